@@ -1,0 +1,150 @@
+//! `bpm bench granular`: times a settled dense bed, the same problem as the LIGGGHTS input in
+//! `shared/peers/liggghts-bench.in`: spheres r = 1 mm, ρ = 2650 kg/m³, E = 5e7 Pa, ν = 0.25,
+//! e = 0.5, μ = 0.5, Hertz–Mindlin with tangential history, Δt = 1e-5 s, gravity, in a
+//! 60 mm × 60 mm box (floor and four side planes).
+
+use crate::contact::ContactModel;
+use crate::material::{InteractionTable, Material};
+use crate::math::Vec3;
+use crate::output::{self, particle_csv};
+use crate::particles::{Particles, NO_CLUSTER};
+use crate::scene::{Scene, Settings};
+use crate::walls::{Motion, Wall};
+use anyhow::{bail, Result};
+use rand::{RngExt, SeedableRng};
+use std::path::PathBuf;
+use std::time::Instant;
+
+pub const BED_RADIUS: f64 = 1e-3;
+pub const BED_SIDE: f64 = 0.06;
+pub const BED_DT: f64 = 1e-5;
+
+#[derive(Clone, Debug)]
+pub struct GranularOptions {
+    pub particles: usize,
+    pub steps: u64,
+    pub threads: usize,
+    pub input: Option<PathBuf>,
+    pub save_bed: Option<PathBuf>,
+    /// Untimed steps before timing (as the LIGGGHTS input's `nrelax`).
+    pub relax: u64,
+}
+
+pub struct BenchReport {
+    pub particles: usize,
+    pub steps: u64,
+    pub threads: usize,
+    pub seconds: f64,
+    pub particle_steps_per_s: f64,
+    pub contacts_per_particle: f64,
+    pub wall_contacts: usize,
+    pub neighbour_builds: u64,
+    pub peak_memory_bytes: Option<u64>,
+    pub scene_heap_bytes: usize,
+    pub settle_steps: u64,
+}
+
+fn bed_table() -> InteractionTable {
+    let m = Material { name: "bed".into(), density: 2650.0, youngs_modulus: 5e7, poisson_ratio: 0.25 };
+    let mut t = InteractionTable::new(vec![m.clone()]);
+    t.set(0, 0, ContactModel::hertz_mindlin(&m, &m, 0.5, 0.5, 0.0));
+    t
+}
+
+fn bed_walls() -> Vec<Wall> {
+    let l = BED_SIDE;
+    vec![
+        Wall::plane("floor", Vec3::zeros(), Vec3::z(), 0, Motion::Fixed),
+        Wall::plane("x0", Vec3::zeros(), Vec3::x(), 0, Motion::Fixed),
+        Wall::plane("x1", Vec3::new(l, 0.0, 0.0), -Vec3::x(), 0, Motion::Fixed),
+        Wall::plane("y0", Vec3::zeros(), Vec3::y(), 0, Motion::Fixed),
+        Wall::plane("y1", Vec3::new(0.0, l, 0.0), -Vec3::y(), 0, Motion::Fixed),
+    ]
+}
+
+fn bed_scene(particles: Particles, local_damping: f64) -> Result<Scene> {
+    let settings = Settings { dt: BED_DT, gravity: Vec3::new(0.0, 0.0, -9.81), local_damping, skin: 2e-4 };
+    Ok(Scene::new(particles, bed_walls(), bed_table(), settings)?)
+}
+
+/// Loose lattice of N spheres above the floor, slightly jittered (seeded).
+fn lattice(n: usize) -> Particles {
+    let spacing = 2.05 * BED_RADIUS;
+    let per_row = ((BED_SIDE - 2.0 * BED_RADIUS) / spacing).floor() as usize + 1;
+    let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(2026);
+    let mut p = Particles::default();
+    for k in 0..n {
+        let (ix, iy, iz) = (k % per_row, (k / per_row) % per_row, k / (per_row * per_row));
+        let jitter = 0.02 * BED_RADIUS;
+        let pos = Vec3::new(
+            BED_RADIUS * 1.01 + ix as f64 * spacing + rng.random_range(-jitter..jitter),
+            BED_RADIUS * 1.01 + iy as f64 * spacing + rng.random_range(-jitter..jitter),
+            BED_RADIUS * 1.01 + iz as f64 * spacing,
+        );
+        p.push(pos, Vec3::zeros(), BED_RADIUS, 2650.0, 0, NO_CLUSTER);
+    }
+    p
+}
+
+/// Settles the lattice under gravity (local damping speeds it up) until the fastest sphere
+/// moves slower than 5 mm/s.
+fn settle(n: usize) -> Result<(Particles, u64)> {
+    let mut scene = bed_scene(lattice(n), 0.3)?;
+    let mut steps = 0;
+    loop {
+        scene.run_steps(500);
+        steps += 500;
+        let vmax = scene.particles.vel.iter().map(|v| v.norm()).fold(0.0, f64::max);
+        if vmax < 5e-3 && steps >= 5000 {
+            break;
+        }
+        if steps >= 200_000 {
+            bail!("bed did not settle in {steps} steps (max speed {vmax} m/s)");
+        }
+    }
+    let mut p = scene.particles.clone();
+    for k in 0..p.len() {
+        p.vel[k] = Vec3::zeros();
+        p.omega[k] = Vec3::zeros();
+    }
+    Ok((p, steps))
+}
+
+pub fn granular(opts: &GranularOptions) -> Result<BenchReport> {
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(opts.threads).build()?;
+    pool.install(|| {
+        let (particles, settle_steps) = match &opts.input {
+            Some(path) => {
+                let mut p = Particles::default();
+                for s in particle_csv::read(path)? {
+                    p.push(s.pos, s.vel, s.radius, 2650.0, 0, NO_CLUSTER);
+                }
+                (p, 0)
+            }
+            None => settle(opts.particles)?,
+        };
+        if let Some(path) = &opts.save_bed {
+            particle_csv::write(path, &particles)?;
+        }
+        let n = particles.len();
+        let mut scene = bed_scene(particles, 0.0)?;
+        scene.run_steps(opts.relax);
+        let builds0 = scene.pairs.builds;
+        let t0 = Instant::now();
+        scene.run_steps(opts.steps);
+        let seconds = t0.elapsed().as_secs_f64();
+        Ok(BenchReport {
+            particles: n,
+            steps: opts.steps,
+            threads: opts.threads,
+            seconds,
+            particle_steps_per_s: n as f64 * opts.steps as f64 / seconds,
+            contacts_per_particle: 2.0 * scene.particle_contacts as f64 / n as f64,
+            wall_contacts: scene.wall_contact_count(),
+            neighbour_builds: scene.pairs.builds - builds0,
+            peak_memory_bytes: output::peak_memory_bytes(),
+            scene_heap_bytes: scene.heap_bytes(),
+            settle_steps,
+        })
+    })
+}

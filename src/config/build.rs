@@ -1,0 +1,305 @@
+//! Scenario → scene: materials and laws, walls, particles, time step, inlets.
+
+use super::schema::*;
+use super::{ConfigError, LoadedScenario};
+use crate::contact::{ContactModel, LinearSpringDashpot};
+use crate::geometry::TriMesh;
+use crate::insertion::{Placer, RadiusRule};
+use crate::material::{InteractionTable, Material};
+use crate::math::{vec3, Vec3};
+use crate::output::particle_csv;
+use crate::particles::{Particles, NO_CLUSTER};
+use crate::scene::{Scene, Settings};
+use crate::walls::{Motion, Wall};
+use rand::SeedableRng;
+use rand_xoshiro::Xoshiro256PlusPlus;
+use serde::{Deserialize, Serialize};
+
+/// A scene ready to run, plus what drives it over time.
+pub struct Built {
+    pub scene: Scene,
+    pub inlets: InletRunner,
+    /// Critical-step estimate before the safety factor, s.
+    pub critical_time_step: f64,
+}
+
+/// Inlets create spheres over time; their progress and RNG are part of a checkpoint.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct InletRunner {
+    pub inlets: Vec<InletState>,
+    pub rng: Xoshiro256PlusPlus,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct InletState {
+    pub material: u16,
+    pub rate: f64,
+    pub count: usize,
+    pub start: f64,
+    pub lo: Vec3,
+    pub hi: Vec3,
+    pub radius: RadiusRule,
+    pub velocity: Vec3,
+    pub created: usize,
+}
+
+impl InletRunner {
+    /// Creates the spheres due by the scene's current time (those that do not fit yet are
+    /// retried at the next call).
+    pub fn apply(&mut self, scene: &mut Scene) {
+        for inlet in &mut self.inlets {
+            if scene.time < inlet.start || inlet.created >= inlet.count {
+                continue;
+            }
+            let due = (((scene.time - inlet.start) * inlet.rate).floor() as usize + 1).min(inlet.count);
+            if due <= inlet.created {
+                continue;
+            }
+            let mut placer = Placer::new(2.0 * inlet.radius.max().max(scene.particles.max_radius()));
+            let reach = scene.particles.max_radius() + inlet.radius.max();
+            for i in 0..scene.particles.len() {
+                let p = scene.particles.pos[i];
+                if (0..3).all(|k| p[k] > inlet.lo[k] - reach && p[k] < inlet.hi[k] + reach) {
+                    placer.add(p, scene.particles.radius[i]);
+                }
+            }
+            while inlet.created < due {
+                let r = inlet.radius.sample(&mut self.rng);
+                match placer.try_place(&inlet.lo, &inlet.hi, r, &mut self.rng, 50) {
+                    Some(p) => {
+                        // Materials were checked at build time.
+                        let _ = scene.add_particle(p, inlet.velocity, r, inlet.material, NO_CLUSTER);
+                        inlet.created += 1;
+                    }
+                    None => break,
+                }
+            }
+        }
+    }
+
+    pub fn pending(&self) -> usize {
+        self.inlets.iter().map(|i| i.count - i.created).sum()
+    }
+}
+
+fn radius_rule(r: Option<f64>, a: Option<f64>, b: Option<f64>) -> RadiusRule {
+    match (r, a, b) {
+        (Some(r), _, _) => RadiusRule::Fixed(r),
+        (None, Some(a), Some(b)) => RadiusRule::Uniform(a, b),
+        _ => unreachable!("validated"),
+    }
+}
+
+fn motion(m: &MotionCfg) -> Motion {
+    match m {
+        MotionCfg::Fixed => Motion::Fixed,
+        MotionCfg::Translate { velocity } => Motion::Translate { velocity: vec3(*velocity) },
+        MotionCfg::Rotate { point, axis, rate } => Motion::Rotate { point: vec3(*point), axis: vec3(*axis), rate: *rate },
+        MotionCfg::Oscillate { amplitude, frequency_hz } => Motion::Oscillate { amplitude: vec3(*amplitude), frequency: *frequency_hz },
+    }
+}
+
+/// Critical time step: the Rayleigh step `π R √(ρ/G) / (0.1631ν + 0.8766)` for materials in
+/// Hertz–Mindlin pairs and `√(m/k)` of the stiffest linear/hysteretic spring, both for the
+/// smallest sphere of each material (DESIGN §4.3).
+pub fn time_step_estimate(table: &InteractionTable, min_radius_of: &[Option<f64>]) -> f64 {
+    let n = table.n_materials();
+    let mut dt = f64::INFINITY;
+    for a in 0..n {
+        let Some(r) = min_radius_of[a] else { continue };
+        let m = &table.materials[a];
+        let mass = m.density * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+        for b in 0..n {
+            let Some(model) = table.get(a, b) else { continue };
+            match model {
+                ContactModel::HertzMindlin(_) => {
+                    let rayleigh = std::f64::consts::PI * r * (m.density / m.shear_modulus()).sqrt() / (0.1631 * m.poisson_ratio + 0.8766);
+                    dt = dt.min(rayleigh);
+                }
+                other => {
+                    if let Some(t) = other.law().spring_time_scale(mass, r) {
+                        dt = dt.min(t);
+                    }
+                }
+            }
+        }
+    }
+    dt
+}
+
+pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
+    let s = &loaded.scenario;
+    let file = loaded.file.as_path();
+    let base = loaded.base_dir();
+    let materials: Vec<Material> = s
+        .materials
+        .iter()
+        .map(|m| Material { name: m.name.clone(), density: m.density, youngs_modulus: m.youngs_modulus, poisson_ratio: m.poisson_ratio })
+        .collect();
+    let mut table = InteractionTable::new(materials.clone());
+    let names: Vec<String> = materials.iter().map(|m| m.name.clone()).collect();
+    let idx = |name: &str| names.iter().position(|n| n == name).expect("validated material") as u16;
+    for it in &s.interactions {
+        let [a, b] = it.materials();
+        let (ia, ib) = (idx(a) as usize, idx(b) as usize);
+        let (ma, mb) = (&materials[ia], &materials[ib]);
+        let model = match it {
+            Interaction::HertzMindlin { restitution, friction, rolling_friction, .. } => {
+                ContactModel::hertz_mindlin(ma, mb, *restitution, *friction, *rolling_friction)
+            }
+            Interaction::Linear { normal_stiffness, tangential_stiffness, restitution, friction, rolling_friction, .. } => {
+                ContactModel::Linear(LinearSpringDashpot::new(*normal_stiffness, *tangential_stiffness, *restitution, *friction, *rolling_friction))
+            }
+            Interaction::Hysteretic { restitution, tangential_stiffness_ratio, friction, rolling_friction, .. } => {
+                ContactModel::hysteretic(ma, mb, *restitution, *tangential_stiffness_ratio, *friction, *rolling_friction)
+            }
+        };
+        table.set(ia, ib, model);
+    }
+
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(s.simulation.seed);
+    let nmat = materials.len();
+    let mut min_radius: Vec<Option<f64>> = vec![None; nmat];
+    let mut note_radius = |m: usize, r: f64| {
+        min_radius[m] = Some(min_radius[m].map_or(r, |x: f64| x.min(r)));
+    };
+    let mut max_radius: f64 = 0.0;
+
+    // Particles from CSV files, then random insertions.
+    let mut particles = Particles::default();
+    for (k, c) in s.csv.iter().enumerate() {
+        let path = base.join(&c.file);
+        let spheres = particle_csv::read(&path)
+            .map_err(|e| ConfigError::invalid(file, format!("particles_csv[{k}].file"), e.to_string()))?;
+        let m = idx(&c.material);
+        for sp in spheres {
+            particles.push(sp.pos, sp.vel, sp.radius, materials[m as usize].density, m, sp.cluster);
+            note_radius(m as usize, sp.radius);
+            max_radius = max_radius.max(sp.radius);
+        }
+    }
+    let mut placer_cell: f64 = particles.max_radius();
+    for ins in &s.inserts {
+        placer_cell = placer_cell.max(radius_rule(ins.radius, ins.radius_min, ins.radius_max).max());
+    }
+    let mut placer = Placer::new((2.0 * placer_cell).max(1e-9));
+    for i in 0..particles.len() {
+        placer.add(particles.pos[i], particles.radius[i]);
+    }
+    for (k, ins) in s.inserts.iter().enumerate() {
+        let rule = radius_rule(ins.radius, ins.radius_min, ins.radius_max);
+        let m = idx(&ins.material);
+        let (lo, hi) = (vec3(ins.region.min), vec3(ins.region.max));
+        for placed in 0..ins.count {
+            let r = rule.sample(&mut rng);
+            let p = placer.try_place(&lo, &hi, r, &mut rng, 2000).ok_or_else(|| {
+                ConfigError::invalid(
+                    file,
+                    format!("insert[{k}].count"),
+                    format!("only {placed} of {} spheres fit into the region without overlap; enlarge the region or lower the count", ins.count),
+                )
+            })?;
+            particles.push(p, vec3(ins.velocity), r, materials[m as usize].density, m, NO_CLUSTER);
+        }
+        note_radius(m as usize, rule.min());
+        max_radius = max_radius.max(rule.max());
+    }
+    let mut inlets = Vec::new();
+    for inl in &s.inlets {
+        let rule = radius_rule(inl.radius, inl.radius_min, inl.radius_max);
+        let m = idx(&inl.material);
+        note_radius(m as usize, rule.min());
+        max_radius = max_radius.max(rule.max());
+        inlets.push(InletState {
+            material: m,
+            rate: inl.rate,
+            count: inl.count,
+            start: inl.start,
+            lo: vec3(inl.region.min),
+            hi: vec3(inl.region.max),
+            radius: rule,
+            velocity: vec3(inl.velocity),
+            created: 0,
+        });
+    }
+
+    // Walls.
+    let mut walls = Vec::new();
+    for (k, w) in s.walls.iter().enumerate() {
+        match w {
+            WallCfg::Plane { name, point, normal, material, motion: mo } => {
+                let name = name.clone().unwrap_or_else(|| format!("wall{k}"));
+                walls.push(Wall::plane(&name, vec3(*point), vec3(*normal), idx(material), motion(mo)));
+            }
+            WallCfg::Mesh { name, file: f, unit, offset, closed, material, motion: mo } => {
+                let path = base.join(f);
+                let mut mesh = TriMesh::load_stl(&path, unit.metres())
+                    .map_err(|e| ConfigError::invalid(file, format!("wall[{k}].file"), e.to_string()))?;
+                if *closed {
+                    mesh.validate_closed(&path).map_err(|e| {
+                        ConfigError::invalid(file, format!("wall[{k}].file"), format!("{e} (set `closed = false` for an open surface)"))
+                    })?;
+                }
+                for v in &mut mesh.vertices {
+                    *v += vec3(*offset);
+                }
+                let name = name.clone().unwrap_or_else(|| format!("wall{k}"));
+                walls.push(Wall::mesh(&name, mesh, max_radius.max(1e-9), idx(material), motion(mo)));
+            }
+            WallCfg::Box { name, min, max, open_top, material } => {
+                let base_name = name.clone().unwrap_or_else(|| format!("wall{k}"));
+                let (lo, hi) = (vec3(*min), vec3(*max));
+                let m = idx(material);
+                let mut faces = vec![
+                    ("floor", lo, Vec3::z()),
+                    ("x_min", lo, Vec3::x()),
+                    ("x_max", hi, -Vec3::x()),
+                    ("y_min", lo, Vec3::y()),
+                    ("y_max", hi, -Vec3::y()),
+                ];
+                if !open_top {
+                    faces.push(("lid", hi, -Vec3::z()));
+                }
+                for (suffix, p, n) in faces {
+                    walls.push(Wall::plane(&format!("{base_name}.{suffix}"), p, n, m, Motion::Fixed));
+                }
+            }
+        }
+    }
+    if walls.len() > u16::MAX as usize {
+        return Err(ConfigError::invalid(file, "wall", format!("at most {} walls", u16::MAX)));
+    }
+
+    // Every pair that can meet needs a law.
+    let mut used: Vec<usize> = s.inserts.iter().map(|i| idx(&i.material) as usize).collect();
+    used.extend(s.inlets.iter().map(|i| idx(&i.material) as usize));
+    used.extend(s.csv.iter().map(|c| idx(&c.material) as usize));
+    used.sort_unstable();
+    used.dedup();
+    table.check_pairs(&used).map_err(|e| ConfigError::invalid(file, "interaction", e.to_string()))?;
+    for w in &walls {
+        for &m in &used {
+            if table.get(m, w.material as usize).is_none() {
+                let e = crate::material::MissingPair { a: materials[m].name.clone(), b: materials[w.material as usize].name.clone() };
+                return Err(ConfigError::invalid(file, "interaction", format!("{e} (wall \"{}\")", w.name)));
+            }
+        }
+    }
+
+    let critical = time_step_estimate(&table, &min_radius);
+    let dt = match s.simulation.time_step {
+        Some(dt) => dt,
+        None => {
+            if !critical.is_finite() {
+                return Err(ConfigError::invalid(file, "simulation.time_step", "cannot estimate a time step (no sized particles); give one"));
+            }
+            s.simulation.time_step_safety * critical
+        }
+    };
+    let r_min = min_radius.iter().flatten().cloned().fold(f64::INFINITY, f64::min);
+    let skin = s.simulation.skin.unwrap_or(0.2 * r_min);
+    let settings = Settings { dt, gravity: vec3(s.simulation.gravity), local_damping: s.simulation.local_damping, skin };
+    let mut scene = Scene::new(particles, walls, table, settings).map_err(|e| ConfigError::invalid(file, "simulation", e.to_string()))?;
+    scene.ensure_mesh_reach(max_radius);
+    Ok(Built { scene, inlets: InletRunner { inlets, rng }, critical_time_step: critical })
+}

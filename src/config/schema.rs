@@ -1,0 +1,252 @@
+//! The scenario file's schema. Every table rejects unknown keys.
+
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    pub simulation: Simulation,
+    #[serde(default)]
+    pub output: Output,
+    #[serde(rename = "material")]
+    pub materials: Vec<MaterialCfg>,
+    #[serde(rename = "interaction", default)]
+    pub interactions: Vec<Interaction>,
+    #[serde(rename = "wall", default)]
+    pub walls: Vec<WallCfg>,
+    /// Random insertion of a number of spheres into a box region at t = 0.
+    #[serde(rename = "insert", default)]
+    pub inserts: Vec<Insert>,
+    /// Spheres created over time at a rate inside a box region.
+    #[serde(rename = "inlet", default)]
+    pub inlets: Vec<Inlet>,
+    /// Spheres read from a particle CSV (`x,y,z,radius` in metres, optional `cluster`).
+    #[serde(rename = "particles_csv", default)]
+    pub csv: Vec<ParticlesCsv>,
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Simulation {
+    pub name: String,
+    /// RNG seed: same seed and thread count, same result.
+    pub seed: u64,
+    /// Simulated time, s.
+    pub duration: f64,
+    /// Fixed time step, s; when absent, `time_step_safety` × the critical step.
+    pub time_step: Option<f64>,
+    #[serde(default = "default_safety")]
+    pub time_step_safety: f64,
+    #[serde(default = "default_gravity")]
+    pub gravity: [f64; 3],
+    /// PFC local damping α (0 = off).
+    #[serde(default)]
+    pub local_damping: f64,
+    /// Verlet skin, m (default 0.2 × the smallest radius).
+    pub skin: Option<f64>,
+}
+
+fn default_safety() -> f64 {
+    0.2
+}
+fn default_gravity() -> [f64; 3] {
+    [0.0, 0.0, -9.81]
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Output {
+    /// Time-series interval, s (default: duration / 100).
+    pub interval: Option<f64>,
+    /// VTK snapshot interval, s (default: none but the final state).
+    pub vtk_interval: Option<f64>,
+    /// Checkpoint interval, s (default: none).
+    pub checkpoint_interval: Option<f64>,
+}
+
+impl Default for Output {
+    fn default() -> Self {
+        Output { interval: None, vtk_interval: None, checkpoint_interval: None }
+    }
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialCfg {
+    pub name: String,
+    /// kg/m³
+    pub density: f64,
+    /// Pa
+    pub youngs_modulus: f64,
+    pub poisson_ratio: f64,
+}
+
+/// The contact law of one material pair; `model` selects it.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(tag = "model", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Interaction {
+    HertzMindlin {
+        materials: [String; 2],
+        restitution: f64,
+        friction: f64,
+        #[serde(default)]
+        rolling_friction: f64,
+    },
+    Linear {
+        materials: [String; 2],
+        /// N/m
+        normal_stiffness: f64,
+        /// N/m
+        tangential_stiffness: f64,
+        restitution: f64,
+        friction: f64,
+        #[serde(default)]
+        rolling_friction: f64,
+    },
+    Hysteretic {
+        materials: [String; 2],
+        restitution: f64,
+        /// kk = Kτ/Knl (seed 001 eq. A4).
+        tangential_stiffness_ratio: f64,
+        friction: f64,
+        #[serde(default)]
+        rolling_friction: f64,
+    },
+}
+
+impl Interaction {
+    pub fn materials(&self) -> &[String; 2] {
+        match self {
+            Interaction::HertzMindlin { materials, .. }
+            | Interaction::Linear { materials, .. }
+            | Interaction::Hysteretic { materials, .. } => materials,
+        }
+    }
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum WallCfg {
+    /// Infinite plane; particles live on the side the normal points to.
+    Plane {
+        name: Option<String>,
+        point: [f64; 3],
+        normal: [f64; 3],
+        material: String,
+        #[serde(default)]
+        motion: MotionCfg,
+    },
+    /// Triangle mesh from an STL file (ASCII or binary).
+    Mesh {
+        name: Option<String>,
+        file: String,
+        /// Length unit of the STL coordinates: "mm" or "m".
+        unit: LengthUnit,
+        #[serde(default)]
+        offset: [f64; 3],
+        /// Require a closed, manifold, consistently oriented mesh (set false for an open
+        /// surface such as a chute or a liner section).
+        #[serde(default = "yes")]
+        closed: bool,
+        material: String,
+        #[serde(default)]
+        motion: MotionCfg,
+    },
+    /// Axis-aligned box of planes: floor, four sides and (unless `open_top`) a lid.
+    Box {
+        name: Option<String>,
+        min: [f64; 3],
+        max: [f64; 3],
+        #[serde(default = "yes")]
+        open_top: bool,
+        material: String,
+    },
+}
+
+fn yes() -> bool {
+    true
+}
+
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(rename_all = "snake_case")]
+pub enum LengthUnit {
+    Mm,
+    M,
+}
+
+impl LengthUnit {
+    pub fn metres(self) -> f64 {
+        match self {
+            LengthUnit::Mm => 1e-3,
+            LengthUnit::M => 1.0,
+        }
+    }
+}
+
+#[derive(Clone, Debug, Default, Deserialize, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum MotionCfg {
+    #[default]
+    Fixed,
+    Translate {
+        /// m/s
+        velocity: [f64; 3],
+    },
+    Rotate {
+        point: [f64; 3],
+        axis: [f64; 3],
+        /// rad/s
+        rate: f64,
+    },
+    Oscillate {
+        /// m
+        amplitude: [f64; 3],
+        frequency_hz: f64,
+    },
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Region {
+    pub min: [f64; 3],
+    pub max: [f64; 3],
+}
+
+/// Sphere size: a single `radius`, or uniform in [`radius_min`, `radius_max`].
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Insert {
+    pub material: String,
+    pub count: usize,
+    pub region: Region,
+    pub radius: Option<f64>,
+    pub radius_min: Option<f64>,
+    pub radius_max: Option<f64>,
+    #[serde(default)]
+    pub velocity: [f64; 3],
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Inlet {
+    pub material: String,
+    /// Spheres per second.
+    pub rate: f64,
+    /// Total spheres to create.
+    pub count: usize,
+    #[serde(default)]
+    pub start: f64,
+    pub region: Region,
+    pub radius: Option<f64>,
+    pub radius_min: Option<f64>,
+    pub radius_max: Option<f64>,
+    #[serde(default)]
+    pub velocity: [f64; 3],
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParticlesCsv {
+    pub file: String,
+    pub material: String,
+}

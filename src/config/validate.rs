@@ -1,0 +1,199 @@
+//! Range checks with errors that name the key and what is allowed.
+
+use super::schema::*;
+use super::ConfigError;
+use std::collections::HashSet;
+use std::path::Path;
+
+struct Check<'a> {
+    file: &'a Path,
+}
+
+impl Check<'_> {
+    fn err(&self, key: &str, msg: String) -> ConfigError {
+        ConfigError::invalid(self.file, key, msg)
+    }
+    fn positive(&self, key: &str, v: f64) -> Result<(), ConfigError> {
+        if v > 0.0 && v.is_finite() { Ok(()) } else { Err(self.err(key, format!("must be a positive number (got {v})"))) }
+    }
+    fn non_negative(&self, key: &str, v: f64) -> Result<(), ConfigError> {
+        if v >= 0.0 && v.is_finite() { Ok(()) } else { Err(self.err(key, format!("must be ≥ 0 (got {v})"))) }
+    }
+    fn range(&self, key: &str, v: f64, lo: f64, hi: f64, what: &str) -> Result<(), ConfigError> {
+        if v.is_finite() && v > lo && v <= hi { Ok(()) } else { Err(self.err(key, format!("must be in {what} (got {v})"))) }
+    }
+    fn finite3(&self, key: &str, v: &[f64; 3]) -> Result<(), ConfigError> {
+        if v.iter().all(|x| x.is_finite()) { Ok(()) } else { Err(self.err(key, format!("must be three finite numbers (got {v:?})"))) }
+    }
+    fn nonzero3(&self, key: &str, v: &[f64; 3]) -> Result<(), ConfigError> {
+        self.finite3(key, v)?;
+        if v.iter().any(|x| *x != 0.0) { Ok(()) } else { Err(self.err(key, "must be a non-zero vector".into())) }
+    }
+    fn material(&self, key: &str, name: &str, names: &HashSet<&str>) -> Result<(), ConfigError> {
+        if names.contains(name) {
+            Ok(())
+        } else {
+            let mut known: Vec<_> = names.iter().copied().collect();
+            known.sort();
+            Err(self.err(key, format!("unknown material \"{name}\"; defined materials: {known:?}")))
+        }
+    }
+    fn region(&self, key: &str, r: &Region) -> Result<(), ConfigError> {
+        self.finite3(&format!("{key}.min"), &r.min)?;
+        self.finite3(&format!("{key}.max"), &r.max)?;
+        if (0..3).all(|k| r.max[k] > r.min[k]) {
+            Ok(())
+        } else {
+            Err(self.err(key, format!("max must exceed min on every axis (min {:?}, max {:?})", r.min, r.max)))
+        }
+    }
+    fn radius(&self, key: &str, r: Option<f64>, rmin: Option<f64>, rmax: Option<f64>) -> Result<(), ConfigError> {
+        match (r, rmin, rmax) {
+            (Some(r), None, None) => self.positive(&format!("{key}.radius"), r),
+            (None, Some(a), Some(b)) => {
+                self.positive(&format!("{key}.radius_min"), a)?;
+                self.positive(&format!("{key}.radius_max"), b)?;
+                if a <= b { Ok(()) } else { Err(self.err(&format!("{key}.radius_min"), format!("must not exceed radius_max ({a} > {b})"))) }
+            }
+            _ => Err(self.err(key, "give either `radius` or both `radius_min` and `radius_max` (m)".into())),
+        }
+    }
+}
+
+pub(super) fn validate(s: &Scenario, file: &Path) -> Result<(), ConfigError> {
+    let c = Check { file };
+    let sim = &s.simulation;
+    if sim.name.trim().is_empty() {
+        return Err(c.err("simulation.name", "must not be empty".into()));
+    }
+    c.positive("simulation.duration", sim.duration)?;
+    if let Some(dt) = sim.time_step {
+        c.positive("simulation.time_step", dt)?;
+    }
+    c.range("simulation.time_step_safety", sim.time_step_safety, 0.0, 1.0, "(0, 1]")?;
+    c.finite3("simulation.gravity", &sim.gravity)?;
+    if !(sim.local_damping >= 0.0 && sim.local_damping < 1.0) {
+        return Err(c.err("simulation.local_damping", format!("must be in [0, 1) (got {})", sim.local_damping)));
+    }
+    if let Some(skin) = sim.skin {
+        c.positive("simulation.skin", skin)?;
+    }
+    for (key, v) in [("output.interval", s.output.interval), ("output.vtk_interval", s.output.vtk_interval), ("output.checkpoint_interval", s.output.checkpoint_interval)] {
+        if let Some(v) = v {
+            c.positive(key, v)?;
+        }
+    }
+
+    if s.materials.is_empty() {
+        return Err(c.err("material", "at least one [[material]] is required".into()));
+    }
+    let mut names = HashSet::new();
+    for (k, m) in s.materials.iter().enumerate() {
+        let key = |f: &str| format!("material[{k}].{f}");
+        if !names.insert(m.name.as_str()) {
+            return Err(c.err(&key("name"), format!("duplicate material name \"{}\"", m.name)));
+        }
+        c.positive(&key("density"), m.density)?;
+        c.positive(&key("youngs_modulus"), m.youngs_modulus)?;
+        if !(m.poisson_ratio > -1.0 && m.poisson_ratio < 0.5) {
+            return Err(c.err(&key("poisson_ratio"), format!("must be in (−1, 0.5) (got {})", m.poisson_ratio)));
+        }
+    }
+
+    let mut pairs = HashSet::new();
+    for (k, it) in s.interactions.iter().enumerate() {
+        let key = |f: &str| format!("interaction[{k}].{f}");
+        let [a, b] = it.materials();
+        c.material(&key("materials"), a, &names)?;
+        c.material(&key("materials"), b, &names)?;
+        let pair = if a <= b { (a.clone(), b.clone()) } else { (b.clone(), a.clone()) };
+        if !pairs.insert(pair) {
+            return Err(c.err(&key("materials"), format!("pair (\"{a}\", \"{b}\") is defined twice")));
+        }
+        let (e, mu, mu_r) = match it {
+            Interaction::HertzMindlin { restitution, friction, rolling_friction, .. } => (*restitution, *friction, *rolling_friction),
+            Interaction::Linear { restitution, friction, rolling_friction, normal_stiffness, tangential_stiffness, .. } => {
+                c.positive(&key("normal_stiffness"), *normal_stiffness)?;
+                c.positive(&key("tangential_stiffness"), *tangential_stiffness)?;
+                (*restitution, *friction, *rolling_friction)
+            }
+            Interaction::Hysteretic { restitution, friction, rolling_friction, tangential_stiffness_ratio, .. } => {
+                c.positive(&key("tangential_stiffness_ratio"), *tangential_stiffness_ratio)?;
+                (*restitution, *friction, *rolling_friction)
+            }
+        };
+        c.range(&key("restitution"), e, 0.0, 1.0, "(0, 1]")?;
+        c.non_negative(&key("friction"), mu)?;
+        c.non_negative(&key("rolling_friction"), mu_r)?;
+    }
+
+    for (k, w) in s.walls.iter().enumerate() {
+        let key = |f: &str| format!("wall[{k}].{f}");
+        match w {
+            WallCfg::Plane { point, normal, material, motion, .. } => {
+                c.finite3(&key("point"), point)?;
+                c.nonzero3(&key("normal"), normal)?;
+                c.material(&key("material"), material, &names)?;
+                check_motion(&c, &key("motion"), motion)?;
+            }
+            WallCfg::Mesh { file: f, offset, material, motion, .. } => {
+                if f.trim().is_empty() {
+                    return Err(c.err(&key("file"), "must name an STL file".into()));
+                }
+                c.finite3(&key("offset"), offset)?;
+                c.material(&key("material"), material, &names)?;
+                check_motion(&c, &key("motion"), motion)?;
+            }
+            WallCfg::Box { min, max, material, .. } => {
+                c.region(&format!("wall[{k}]"), &Region { min: *min, max: *max })?;
+                c.material(&key("material"), material, &names)?;
+            }
+        }
+    }
+
+    for (k, ins) in s.inserts.iter().enumerate() {
+        let key = format!("insert[{k}]");
+        c.material(&format!("{key}.material"), &ins.material, &names)?;
+        if ins.count == 0 {
+            return Err(c.err(&format!("{key}.count"), "must be at least 1".into()));
+        }
+        c.region(&format!("{key}.region"), &ins.region)?;
+        c.radius(&key, ins.radius, ins.radius_min, ins.radius_max)?;
+        c.finite3(&format!("{key}.velocity"), &ins.velocity)?;
+    }
+    for (k, inl) in s.inlets.iter().enumerate() {
+        let key = format!("inlet[{k}]");
+        c.material(&format!("{key}.material"), &inl.material, &names)?;
+        c.positive(&format!("{key}.rate"), inl.rate)?;
+        if inl.count == 0 {
+            return Err(c.err(&format!("{key}.count"), "must be at least 1".into()));
+        }
+        c.non_negative(&format!("{key}.start"), inl.start)?;
+        c.region(&format!("{key}.region"), &inl.region)?;
+        c.radius(&key, inl.radius, inl.radius_min, inl.radius_max)?;
+        c.finite3(&format!("{key}.velocity"), &inl.velocity)?;
+    }
+    for (k, csv) in s.csv.iter().enumerate() {
+        c.material(&format!("particles_csv[{k}].material"), &csv.material, &names)?;
+    }
+    if s.inserts.is_empty() && s.inlets.is_empty() && s.csv.is_empty() {
+        return Err(c.err("insert", "the scenario creates no particles: add an [[insert]], [[inlet]] or [[particles_csv]]".into()));
+    }
+    Ok(())
+}
+
+fn check_motion(c: &Check, key: &str, m: &MotionCfg) -> Result<(), ConfigError> {
+    match m {
+        MotionCfg::Fixed => Ok(()),
+        MotionCfg::Translate { velocity } => c.finite3(&format!("{key}.velocity"), velocity),
+        MotionCfg::Rotate { point, axis, rate } => {
+            c.finite3(&format!("{key}.point"), point)?;
+            c.nonzero3(&format!("{key}.axis"), axis)?;
+            if rate.is_finite() { Ok(()) } else { Err(c.err(&format!("{key}.rate"), "must be finite (rad/s)".into())) }
+        }
+        MotionCfg::Oscillate { amplitude, frequency_hz } => {
+            c.finite3(&format!("{key}.amplitude"), amplitude)?;
+            c.positive(&format!("{key}.frequency_hz"), *frequency_hz)
+        }
+    }
+}

@@ -1,0 +1,77 @@
+//! Hertz–Mindlin (no slip) contact with EDEM-style damping.
+//!
+//! References: Hertz (1882); Mindlin (1949); Tsuji, Tanaka & Ishida (1992) for the damping
+//! form; the EDEM Theory Reference Guide. Equations as in DESIGN §4.1:
+//! - `Fn = 4/3 E* √R* δn^{3/2}`                      (Hertz)
+//! - `Sn = 2 E* √(R* δn)`, `β = ln e / √(ln² e + π²)`
+//! - `Fn_d = −2 √(5/6) β √(Sn m*) vn`                (vn: approach speed, so Fn_d resists approach)
+//! - `St = 8 G* √(R* δn)`, `Ft = −St δt`, `Ft_d = 2 √(5/6) β √(St m*) vt`, `|Ft| ≤ μs Fn`
+
+use super::{coulomb_limit, tangential_loss, ContactGeometry, ContactLaw, ContactOutput, ContactState};
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct HertzMindlin {
+    /// Effective Young's modulus E*, Pa.
+    pub eff_youngs: f64,
+    /// Effective shear modulus G*, Pa.
+    pub eff_shear: f64,
+    /// β from the restitution coefficient.
+    pub beta: f64,
+    pub friction: f64,
+    pub rolling_friction: f64,
+}
+
+const SQRT_5_6: f64 = 0.912_870_929_175_276_9;
+
+impl HertzMindlin {
+    pub fn new(eff_youngs: f64, eff_shear: f64, restitution: f64, friction: f64, rolling_friction: f64) -> Self {
+        HertzMindlin {
+            eff_youngs,
+            eff_shear,
+            beta: super::damping_beta(restitution),
+            friction,
+            rolling_friction,
+        }
+    }
+}
+
+impl ContactLaw for HertzMindlin {
+    #[inline]
+    fn compute(&self, g: &ContactGeometry, state: &mut ContactState, dt: f64) -> ContactOutput {
+        let root = (g.eff_radius * g.overlap).sqrt();
+        let sn = 2.0 * self.eff_youngs * root;
+        let f_elastic = 2.0 / 3.0 * sn * g.overlap; // = 4/3 E* √R* δ^{3/2}
+        let cn = -2.0 * SQRT_5_6 * self.beta * (sn * g.eff_mass).sqrt();
+        let f_normal = f_elastic + cn * g.normal_speed;
+
+        let st = 8.0 * self.eff_shear * root;
+        let ct = -2.0 * SQRT_5_6 * self.beta * (st * g.eff_mass).sqrt();
+        let old = state.tangential;
+        // Stiffness change at fixed displacement (state.overlap holds the previous δn).
+        let st_prev = 8.0 * self.eff_shear * (g.eff_radius * state.overlap).sqrt();
+        let stiffness_work = 0.5 * (st - st_prev) * old.norm_squared();
+        state.overlap = g.overlap;
+        state.tangential += g.tangential_velocity * dt;
+        let trial = -state.tangential * st - g.tangential_velocity * ct;
+        let (ft, _) = coulomb_limit(trial, st, self.friction, f_normal, state);
+
+        let normal_loss = cn * g.normal_speed * g.normal_speed * dt;
+        let t_loss = tangential_loss(&ft, &g.tangential_velocity, dt, st, &old, &state.tangential);
+        ContactOutput {
+            force: -g.normal * f_normal + ft,
+            normal_force: f_normal.max(0.0),
+            elastic_energy: 0.4 * f_elastic * g.overlap + 0.5 * st * state.tangential.norm_squared(),
+            dissipated: normal_loss + t_loss,
+            stiffness_work,
+        }
+    }
+    fn friction(&self) -> f64 {
+        self.friction
+    }
+    fn rolling_friction(&self) -> f64 {
+        self.rolling_friction
+    }
+    fn spring_time_scale(&self, _: f64, _: f64) -> Option<f64> {
+        None
+    }
+}

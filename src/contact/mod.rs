@@ -1,0 +1,225 @@
+//! Contact laws between unbonded spheres and between spheres and walls (DESIGN §4.1).
+//!
+//! The contact geometry (normal, overlap, effective radius and mass, relative velocities) is
+//! computed once by the caller ([`ContactGeometry`]); every law only reads it and updates its
+//! per-contact [`ContactState`]. Laws are small types behind [`ContactLaw`]; the list of
+//! selectable laws lives in one place, [`ContactModel`], which a scenario names per material pair.
+//! The same law serves particle–particle and particle–wall contacts (a wall has R → ∞, m → ∞).
+
+pub mod hertz_mindlin;
+pub mod hysteretic;
+pub mod linear;
+pub mod rolling;
+
+pub use hertz_mindlin::HertzMindlin;
+pub use hysteretic::WaltonBraun;
+pub use linear::LinearSpringDashpot;
+
+use crate::math::Vec3;
+use serde::{Deserialize, Serialize};
+
+/// Geometry of one contact, shared by all laws.
+#[derive(Clone, Copy, Debug)]
+pub struct ContactGeometry {
+    /// Unit normal from body i (always a particle) towards body j (particle or wall).
+    pub normal: Vec3,
+    /// Overlap δn > 0, m.
+    pub overlap: f64,
+    /// Effective radius R*, m (R* = R for a wall).
+    pub eff_radius: f64,
+    /// Effective mass m*, kg (m* = m for a wall).
+    pub eff_mass: f64,
+    /// Approach speed (v_i − v_j)·n at the contact point, m/s; positive when approaching.
+    pub normal_speed: f64,
+    /// Tangential part of the velocity of i's contact point relative to j's, m/s.
+    pub tangential_velocity: Vec3,
+    /// Radii of the two bodies (a wall's is ∞), m; used by size-dependent stiffness laws.
+    pub radius_i: f64,
+    pub radius_j: f64,
+}
+
+/// History kept per contact between steps.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ContactState {
+    /// Accumulated tangential spring displacement δt, m, kept in the current contact plane.
+    pub tangential: Vec3,
+    /// Previous elastic–plastic normal force, N (hysteretic law).
+    pub normal_force: f64,
+    /// Previous overlap, m (hysteretic law).
+    pub overlap: f64,
+}
+
+impl ContactState {
+    /// Rotates the stored tangential displacement into the plane normal to `n`, keeping its
+    /// magnitude (so a rigidly rotating pair keeps its spring, see the objectivity test).
+    #[inline]
+    pub fn rotate_into_plane(&mut self, n: &Vec3) {
+        let t = self.tangential;
+        let mag2 = t.norm_squared();
+        if mag2 == 0.0 {
+            return;
+        }
+        let projected = t - n * n.dot(&t);
+        let p2 = projected.norm_squared();
+        self.tangential = if p2 > 0.0 { projected * (mag2 / p2).sqrt() } else { Vec3::zeros() };
+    }
+}
+
+/// What a law returns for one contact in one step.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ContactOutput {
+    /// Total force on body i, N (body j feels the opposite).
+    pub force: Vec3,
+    /// Repulsive normal force magnitude (≥ 0), N; drives friction and rolling resistance.
+    pub normal_force: f64,
+    /// Elastic energy stored in the contact after the step, J.
+    pub elastic_energy: f64,
+    /// Energy dissipated in the step by dashpots and sliding friction, J.
+    pub dissipated: f64,
+    /// Energy the law itself put into the contact in the step by changing a spring's stiffness
+    /// at fixed displacement, J (Mindlin's `St ∝ √δn`: `½ ΔSt |δt|²`). Not work of any force: a
+    /// known non-conservative trait of the model, booked so that the energy balance closes.
+    pub stiffness_work: f64,
+}
+
+/// One contact law: reads the shared geometry, updates the contact's history.
+pub trait ContactLaw {
+    fn compute(&self, g: &ContactGeometry, state: &mut ContactState, dt: f64) -> ContactOutput;
+    /// Sliding friction coefficient μs.
+    fn friction(&self) -> f64;
+    /// Rolling friction coefficient μr (EDEM type C).
+    fn rolling_friction(&self) -> f64;
+    /// `√(m/k)` for the stiffest spring this law gives a sphere of this mass and radius
+    /// (None when the Rayleigh step governs, as for Hertz–Mindlin).
+    fn spring_time_scale(&self, mass: f64, radius: f64) -> Option<f64>;
+}
+
+/// Restitution-derived damping ratio β = ln e / √(ln² e + π²) (β < 0 for e < 1).
+pub fn damping_beta(restitution: f64) -> f64 {
+    let l = restitution.ln();
+    l / (l * l + std::f64::consts::PI.powi(2)).sqrt()
+}
+
+/// Coulomb limit shared by all laws: caps the trial tangential force at μ·Fn. On sliding, the
+/// spring displacement is rescaled so the spring alone holds the limit. Returns the force and
+/// whether the contact slides.
+#[inline]
+pub fn coulomb_limit(
+    trial_force: Vec3,
+    spring_stiffness: f64,
+    friction: f64,
+    normal_force: f64,
+    state: &mut ContactState,
+) -> (Vec3, bool) {
+    let limit = friction * normal_force.max(0.0);
+    let mag2 = trial_force.norm_squared();
+    if mag2 <= limit * limit {
+        return (trial_force, false);
+    }
+    let force = trial_force * (limit / mag2.sqrt());
+    state.tangential = -force / spring_stiffness;
+    (force, true)
+}
+
+/// Energy dissipated in the tangential direction over one step: the work the tangential force
+/// takes from the relative motion, `−Ft·vt Δt`, less what the spring stored,
+/// `½ kt (|δt_new|² − |δt_old|²)` (at the current kt). Covers dashpot and sliding losses alike.
+#[inline]
+pub fn tangential_loss(force: &Vec3, tangential_velocity: &Vec3, dt: f64, stiffness: f64, old: &Vec3, new: &Vec3) -> f64 {
+    -force.dot(tangential_velocity) * dt - 0.5 * stiffness * (new.norm_squared() - old.norm_squared())
+}
+
+/// The selectable contact laws (one registry). `None` marks an undefined pair in the dense table.
+#[derive(Clone, Debug)]
+pub enum ContactModel {
+    None,
+    HertzMindlin(HertzMindlin),
+    Linear(LinearSpringDashpot),
+    Hysteretic(WaltonBraun),
+}
+
+impl ContactModel {
+    #[inline]
+    pub fn law(&self) -> &dyn ContactLaw {
+        match self {
+            ContactModel::HertzMindlin(m) => m,
+            ContactModel::Linear(m) => m,
+            ContactModel::Hysteretic(m) => m,
+            ContactModel::None => &NoLaw,
+        }
+    }
+
+    /// Static dispatch for the hot loop.
+    #[inline]
+    pub fn compute(&self, g: &ContactGeometry, state: &mut ContactState, dt: f64) -> ContactOutput {
+        match self {
+            ContactModel::HertzMindlin(m) => m.compute(g, state, dt),
+            ContactModel::Linear(m) => m.compute(g, state, dt),
+            ContactModel::Hysteretic(m) => m.compute(g, state, dt),
+            ContactModel::None => ContactOutput::default(),
+        }
+    }
+
+    pub fn name(&self) -> &'static str {
+        match self {
+            ContactModel::HertzMindlin(_) => "hertz_mindlin",
+            ContactModel::Linear(_) => "linear",
+            ContactModel::Hysteretic(_) => "hysteretic",
+            ContactModel::None => "none",
+        }
+    }
+}
+
+struct NoLaw;
+impl ContactLaw for NoLaw {
+    fn compute(&self, _: &ContactGeometry, _: &mut ContactState, _: f64) -> ContactOutput {
+        ContactOutput::default()
+    }
+    fn friction(&self) -> f64 {
+        0.0
+    }
+    fn rolling_friction(&self) -> f64 {
+        0.0
+    }
+    fn spring_time_scale(&self, _: f64, _: f64) -> Option<f64> {
+        None
+    }
+}
+
+impl ContactModel {
+    /// Hertz–Mindlin between two materials (E*, G* from DESIGN §4.1).
+    pub fn hertz_mindlin(
+        a: &crate::material::Material,
+        b: &crate::material::Material,
+        restitution: f64,
+        friction: f64,
+        rolling_friction: f64,
+    ) -> ContactModel {
+        ContactModel::HertzMindlin(HertzMindlin::new(
+            crate::material::effective_youngs(a, b),
+            crate::material::effective_shear(a, b),
+            restitution,
+            friction,
+            rolling_friction,
+        ))
+    }
+
+    /// Walton–Braun hysteretic spring between two materials (seed 001 eq. A1–A4).
+    pub fn hysteretic(
+        a: &crate::material::Material,
+        b: &crate::material::Material,
+        restitution: f64,
+        tangential_stiffness_ratio: f64,
+        friction: f64,
+        rolling_friction: f64,
+    ) -> ContactModel {
+        ContactModel::Hysteretic(WaltonBraun {
+            youngs_i: a.youngs_modulus,
+            youngs_j: b.youngs_modulus,
+            restitution,
+            tangential_stiffness_ratio,
+            friction,
+            rolling_friction,
+        })
+    }
+}

@@ -1,0 +1,29 @@
+//! bpm — a bonded-particle-model discrete element code for rock breakage research.
+//!
+//! Architecture (one module per phase of a DEM step, DESIGN.md §2):
+//! - [`particles`]: struct-of-arrays sphere store;
+//! - [`material`]: materials and the per-pair interaction table;
+//! - [`contact`]: contact geometry and the contact laws (one file each, one trait);
+//! - [`geometry`]: triangle meshes (STL), closest-point queries;
+//! - [`walls`]: rigid walls (planes, meshes), their kinematics and sphere–wall detection;
+//! - [`neighbours`]: cell grid and Verlet pair list with per-pair contact history;
+//! - [`scene`]: the step loop (force pass, gather, integration) and energy bookkeeping;
+//! - [`config`]: TOML scenario schema, validation and scene construction;
+//! - [`output`]: CSV, VTK (ParaView), summary.json, checkpoints;
+//! - [`runner`], [`bench`]: the `bpm run` and `bpm bench` drivers.
+
+pub mod bench;
+pub mod config;
+pub mod contact;
+pub mod geometry;
+pub mod insertion;
+pub mod material;
+pub mod math;
+pub mod neighbours;
+pub mod output;
+pub mod particles;
+pub mod runner;
+pub mod scene;
+pub mod walls;
+
+pub use math::Vec3;

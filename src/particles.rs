@@ -1,0 +1,74 @@
+//! Struct-of-arrays store of spheres.
+
+use crate::math::{Quat, Vec3};
+use serde::{Deserialize, Serialize};
+
+/// All spheres of a scene, one array per property (cache-friendly force loops).
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct Particles {
+    /// Stable identifier (unchanged by removal of other particles).
+    pub id: Vec<u64>,
+    pub pos: Vec<Vec3>,
+    pub vel: Vec<Vec3>,
+    pub omega: Vec<Vec3>,
+    pub orientation: Vec<Quat>,
+    pub radius: Vec<f64>,
+    pub mass: Vec<f64>,
+    /// Moment of inertia of a solid sphere, 2/5 m r².
+    pub inertia: Vec<f64>,
+    pub material: Vec<u16>,
+    /// Cluster (bonded rock) id; `u32::MAX` for a free sphere.
+    pub cluster: Vec<u32>,
+    pub force: Vec<Vec3>,
+    pub torque: Vec<Vec3>,
+    next_id: u64,
+}
+
+pub const NO_CLUSTER: u32 = u32::MAX;
+
+impl Particles {
+    pub fn len(&self) -> usize {
+        self.pos.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.pos.is_empty()
+    }
+
+    /// Adds a solid sphere of the given density; returns its index.
+    pub fn push(&mut self, pos: Vec3, vel: Vec3, radius: f64, density: f64, material: u16, cluster: u32) -> usize {
+        let mass = density * 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3);
+        self.id.push(self.next_id);
+        self.next_id += 1;
+        self.pos.push(pos);
+        self.vel.push(vel);
+        self.omega.push(Vec3::zeros());
+        self.orientation.push(Quat::identity());
+        self.radius.push(radius);
+        self.mass.push(mass);
+        self.inertia.push(0.4 * mass * radius * radius);
+        self.material.push(material);
+        self.cluster.push(cluster);
+        self.force.push(Vec3::zeros());
+        self.torque.push(Vec3::zeros());
+        self.len() - 1
+    }
+
+    pub fn max_radius(&self) -> f64 {
+        self.radius.iter().cloned().fold(0.0, f64::max)
+    }
+
+    pub fn min_radius(&self) -> f64 {
+        self.radius.iter().cloned().fold(f64::INFINITY, f64::min)
+    }
+
+    pub fn total_mass(&self) -> f64 {
+        self.mass.iter().sum()
+    }
+
+    /// Approximate heap bytes held (for memory reports).
+    pub fn heap_bytes(&self) -> usize {
+        self.len()
+            * (8 + 5 * std::mem::size_of::<Vec3>() + std::mem::size_of::<Quat>() + 3 * 8 + 2 + 4)
+    }
+}

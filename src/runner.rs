@@ -1,0 +1,325 @@
+//! `bpm run`: drives a scenario to its end with time series, VTK frames, checkpoints and a
+//! summary. A run that does not finish leaves no summary.json (and an `INCOMPLETE` marker), so
+//! a half-written result never looks complete; it can resume from its last checkpoint.
+
+use crate::config::{self, Built, InletRunner, LoadedScenario};
+use crate::output::{self, particle_csv, timeseries::SeriesWriter, vtk};
+use crate::scene::{EnergyReport, Scene, SceneState};
+use anyhow::{bail, Context, Result};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    pub out: PathBuf,
+    pub threads: Option<usize>,
+    pub resume: bool,
+    pub progress: bool,
+    /// Stop with an error right after this step, as if killed (tests of resume).
+    pub halt_at_step: Option<u64>,
+}
+
+#[derive(Serialize, Deserialize)]
+struct Checkpoint {
+    bpm_version: String,
+    scenario_hash: u64,
+    state: SceneState,
+    inlets: InletRunner,
+    timeseries_rows: usize,
+    walls_rows: usize,
+    vtk_frames: Vec<(f64, String)>,
+    wall_frames: Vec<(f64, String)>,
+}
+
+#[derive(Serialize)]
+pub struct WallSummary {
+    pub name: String,
+    pub force: [f64; 3],
+    pub torque: [f64; 3],
+    pub power: f64,
+    pub work: f64,
+    pub contacts: usize,
+}
+
+#[derive(Serialize)]
+pub struct Summary {
+    pub status: &'static str,
+    pub bpm_version: &'static str,
+    pub scenario_file: String,
+    pub scenario: config::Scenario,
+    pub seed: u64,
+    pub threads: usize,
+    pub time_step: f64,
+    pub critical_time_step: f64,
+    pub steps: u64,
+    pub simulated_time: f64,
+    pub particles: usize,
+    pub particle_contacts: usize,
+    pub wall_contacts: usize,
+    pub inlet_pending: usize,
+    pub neighbour_list_builds: u64,
+    pub wall_time_s: f64,
+    pub particle_steps_per_s: f64,
+    pub resumed_from_step: Option<u64>,
+    pub peak_memory_bytes: Option<u64>,
+    pub energy: EnergyReport,
+    pub walls: Vec<WallSummary>,
+}
+
+const TS_HEADER: [&str; 14] = [
+    "time", "particles", "particle_contacts", "wall_contacts", "kinetic_translational", "kinetic_rotational",
+    "gravitational", "elastic", "dissipated", "wall_work", "inserted", "energy_residual", "relative_residual", "max_speed",
+];
+const WALL_HEADER: [&str; 11] = ["time", "wall", "fx", "fy", "fz", "tx", "ty", "tz", "power", "work", "contacts"];
+
+fn steps_for(interval: Option<f64>, dt: f64) -> Option<u64> {
+    interval.map(|i| ((i / dt).round() as u64).max(1))
+}
+
+/// Runs a loaded scenario with its own rayon pool.
+pub fn run(loaded: &LoadedScenario, opts: &RunOptions) -> Result<Summary> {
+    let threads = opts.threads.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
+    pool.install(|| run_in_pool(loaded, opts, threads))
+}
+
+fn run_in_pool(loaded: &LoadedScenario, opts: &RunOptions, threads: usize) -> Result<Summary> {
+    // Everything that can fail on bad input fails here, before any output exists.
+    let Built { mut scene, mut inlets, critical_time_step } = config::build(loaded)?;
+    let out = &opts.out;
+    let hash = output::fnv1a(&loaded.text);
+    let ck_path = out.join("checkpoint.json");
+    let mut resumed_from = None;
+    let mut ck: Option<Checkpoint> = None;
+    if opts.resume {
+        let text = std::fs::read_to_string(&ck_path).with_context(|| format!("--resume: cannot read {}", ck_path.display()))?;
+        let c: Checkpoint = serde_json::from_str(&text).with_context(|| format!("{}: not a valid checkpoint", ck_path.display()))?;
+        if c.scenario_hash != hash {
+            bail!("{}: written for a different scenario text than {}; refusing to resume", ck_path.display(), loaded.file.display());
+        }
+        ck = Some(c);
+    }
+    std::fs::create_dir_all(out.join("vtk")).with_context(|| format!("cannot create output folder {}", out.display()))?;
+    let _ = std::fs::remove_file(out.join("summary.json"));
+    let _ = std::fs::remove_file(out.join("FAILED.txt"));
+    output::write_atomic(&out.join("INCOMPLETE"), b"This run has not finished: summary.json is written only when it completes.\n")?;
+    std::fs::write(out.join("scenario.toml"), &loaded.text)?;
+
+    let result = drive(&mut scene, &mut inlets, loaded, opts, threads, critical_time_step, hash, ck, &mut resumed_from);
+    match result {
+        Ok(summary) => {
+            let json = serde_json::to_string_pretty(&summary)?;
+            output::write_atomic(&out.join("summary.json"), json.as_bytes())?;
+            let _ = std::fs::remove_file(out.join("INCOMPLETE"));
+            let _ = std::fs::remove_file(&ck_path);
+            Ok(summary)
+        }
+        Err(e) => {
+            let _ = std::fs::write(out.join("FAILED.txt"), format!("{e:#}\n"));
+            Err(e)
+        }
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn drive(
+    scene: &mut Scene,
+    inlets: &mut InletRunner,
+    loaded: &LoadedScenario,
+    opts: &RunOptions,
+    threads: usize,
+    critical_time_step: f64,
+    hash: u64,
+    ck: Option<Checkpoint>,
+    resumed_from: &mut Option<u64>,
+) -> Result<Summary> {
+    let s = &loaded.scenario;
+    let out = &opts.out;
+    let dt = scene.settings.dt;
+    let total_steps = (s.simulation.duration / dt).round().max(1.0) as u64;
+    let ts_every = steps_for(s.output.interval, dt).unwrap_or((total_steps / 100).max(1));
+    let vtk_every = steps_for(s.output.vtk_interval, dt);
+    let ck_every = steps_for(s.output.checkpoint_interval, dt);
+    let plane_size = plane_display_size(scene);
+
+    let (mut ts, mut wl, mut frames, mut wall_frames);
+    if let Some(c) = ck {
+        scene.restore_state(c.state)?;
+        *inlets = c.inlets;
+        ts = SeriesWriter::resume(&out.join("timeseries.csv"), c.timeseries_rows)?;
+        wl = SeriesWriter::resume(&out.join("walls.csv"), c.walls_rows)?;
+        frames = c.vtk_frames;
+        wall_frames = c.wall_frames;
+        *resumed_from = Some(scene.steps);
+    } else {
+        inlets.apply(scene);
+        scene.prepare();
+        ts = SeriesWriter::create(&out.join("timeseries.csv"), &TS_HEADER)?;
+        wl = SeriesWriter::create(&out.join("walls.csv"), &WALL_HEADER)?;
+        frames = Vec::new();
+        wall_frames = Vec::new();
+        record(scene, &mut ts, &mut wl)?;
+        if vtk_every.is_some() {
+            snapshot(scene, out, plane_size, &mut frames, &mut wall_frames)?;
+        }
+    }
+
+    let bar = if opts.progress {
+        let b = indicatif::ProgressBar::new(total_steps);
+        b.set_style(
+            indicatif::ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} steps  ETA {eta}  {msg}")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        b.set_position(scene.steps);
+        b
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+
+    let start_step = scene.steps;
+    let mut particle_steps: f64 = 0.0;
+    let t0 = Instant::now();
+    while scene.steps < total_steps {
+        scene.step();
+        inlets.apply(scene);
+        particle_steps += scene.particles.len() as f64;
+        let k = scene.steps;
+        if k % ts_every == 0 || k == total_steps {
+            if let Some(i) = scene.find_non_finite() {
+                bail!(
+                    "numerical blow-up at t = {:.6e} s (step {k}): particle id {} has a non-finite position or velocity; reduce simulation.time_step_safety",
+                    scene.time,
+                    scene.particles.id[i]
+                );
+            }
+            record(scene, &mut ts, &mut wl)?;
+            bar.set_message(format!("t = {:.4} s, {} particles", scene.time, scene.particles.len()));
+        }
+        if vtk_every.is_some_and(|v| k % v == 0) {
+            snapshot(scene, out, plane_size, &mut frames, &mut wall_frames)?;
+        }
+        if ck_every.is_some_and(|c| k % c == 0) && k < total_steps {
+            ts.flush()?;
+            wl.flush()?;
+            let c = Checkpoint {
+                bpm_version: env!("CARGO_PKG_VERSION").into(),
+                scenario_hash: hash,
+                state: scene.save_state(),
+                inlets: inlets.clone(),
+                timeseries_rows: ts.rows,
+                walls_rows: wl.rows,
+                vtk_frames: frames.clone(),
+                wall_frames: wall_frames.clone(),
+            };
+            output::write_atomic(&out.join("checkpoint.json"), serde_json::to_string(&c)?.as_bytes())?;
+        }
+        if opts.halt_at_step == Some(k) {
+            ts.flush()?;
+            wl.flush()?;
+            bail!("halted at step {k} on request (--halt-at-step)");
+        }
+        if k % 64 == 0 {
+            bar.set_position(k);
+        }
+    }
+    bar.finish_and_clear();
+    let wall_time = t0.elapsed().as_secs_f64();
+    ts.flush()?;
+    wl.flush()?;
+    if vtk_every.is_none_or(|v| total_steps % v != 0) {
+        snapshot(scene, out, plane_size, &mut frames, &mut wall_frames)?;
+    }
+    particle_csv::write(&out.join("particles.csv"), &scene.particles)?;
+
+    let walls = scene
+        .walls
+        .iter()
+        .map(|w| WallSummary {
+            name: w.name.clone(),
+            force: w.load.force.into(),
+            torque: w.load.torque.into(),
+            power: w.load.power,
+            work: w.work,
+            contacts: w.load.contacts,
+        })
+        .collect();
+    let _ = start_step;
+    Ok(Summary {
+        status: "complete",
+        bpm_version: env!("CARGO_PKG_VERSION"),
+        scenario_file: loaded.file.display().to_string(),
+        scenario: s.clone(),
+        seed: s.simulation.seed,
+        threads,
+        time_step: dt,
+        critical_time_step,
+        steps: scene.steps,
+        simulated_time: scene.time,
+        particles: scene.particles.len(),
+        particle_contacts: scene.particle_contacts,
+        wall_contacts: scene.wall_contact_count(),
+        inlet_pending: inlets.pending(),
+        neighbour_list_builds: scene.pairs.builds,
+        wall_time_s: wall_time,
+        particle_steps_per_s: if wall_time > 0.0 { particle_steps / wall_time } else { 0.0 },
+        resumed_from_step: *resumed_from,
+        peak_memory_bytes: output::peak_memory_bytes(),
+        energy: scene.energy_report(),
+        walls,
+    })
+}
+
+fn plane_display_size(scene: &Scene) -> f64 {
+    let p = &scene.particles;
+    if p.is_empty() {
+        return 0.1;
+    }
+    let (mut lo, mut hi) = (p.pos[0], p.pos[0]);
+    for x in &p.pos {
+        lo = lo.inf(x);
+        hi = hi.sup(x);
+    }
+    ((hi - lo).max() * 1.5).max(10.0 * p.max_radius())
+}
+
+fn record(scene: &Scene, ts: &mut SeriesWriter, wl: &mut SeriesWriter) -> Result<()> {
+    let e = scene.energy_report();
+    let vmax = scene.particles.vel.iter().map(|v| v.norm()).fold(0.0, f64::max);
+    ts.row(&[
+        scene.time,
+        scene.particles.len() as f64,
+        scene.particle_contacts as f64,
+        scene.wall_contact_count() as f64,
+        e.kinetic_translational,
+        e.kinetic_rotational,
+        e.gravitational,
+        e.elastic,
+        e.dissipated,
+        e.wall_work,
+        e.inserted,
+        e.residual,
+        e.relative_residual,
+        vmax,
+    ])?;
+    for (k, w) in scene.walls.iter().enumerate() {
+        let l = &w.load;
+        wl.row(&[scene.time, k as f64, l.force.x, l.force.y, l.force.z, l.torque.x, l.torque.y, l.torque.z, l.power, w.work, l.contacts as f64])?;
+    }
+    Ok(())
+}
+
+fn snapshot(scene: &Scene, out: &Path, plane_size: f64, frames: &mut Vec<(f64, String)>, wall_frames: &mut Vec<(f64, String)>) -> Result<()> {
+    let idx = frames.len();
+    let pname = format!("vtk/particles_{idx:05}.vtu");
+    vtk::write(&out.join(&pname), &vtk::particles_vtu(&scene.particles))?;
+    frames.push((scene.time, pname));
+    vtk::write(&out.join("particles.pvd"), &vtk::pvd(frames))?;
+    if !scene.walls.is_empty() {
+        let wname = format!("vtk/walls_{idx:05}.vtu");
+        vtk::write(&out.join(&wname), &vtk::walls_vtu(&scene.walls, plane_size))?;
+        wall_frames.push((scene.time, wname));
+        vtk::write(&out.join("walls.pvd"), &vtk::pvd(wall_frames))?;
+    }
+    Ok(())
+}

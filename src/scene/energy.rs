@@ -1,0 +1,93 @@
+//! Energy bookkeeping (DESIGN §4.1): state energies (kinetic, gravitational, elastic) and the
+//! cumulative flows (work of walls, dissipation by dashpots, friction, rolling resistance and
+//! local damping, energy brought in by inserted particles). Their balance is a check on the
+//! integration and on every law's own accounting.
+
+use crate::math::{Vec3, REDUCE_CHUNK};
+use crate::particles::Particles;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// Cumulative energy flows since t = 0, J.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct EnergyLedger {
+    /// Dissipated in particle–particle contacts (dashpots, sliding, rolling).
+    pub dissipated_particle: f64,
+    /// Dissipated in particle–wall contacts, per wall.
+    pub dissipated_wall: Vec<f64>,
+    /// Dissipated by local (non-viscous) damping.
+    pub dissipated_local_damping: f64,
+    /// Energy put in by contact laws changing a spring's stiffness (Mindlin's St(δn)).
+    pub stiffness_work: f64,
+    /// Kinetic + gravitational energy of particles when inserted.
+    pub inserted: f64,
+    /// Total mechanical energy at t = 0.
+    pub initial: f64,
+    /// Elastic energy stored in contacts at the last force evaluation.
+    pub elastic_particle: f64,
+    pub elastic_wall: f64,
+}
+
+/// Energies of the current state and the balance against the ledger.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct EnergyReport {
+    pub kinetic_translational: f64,
+    pub kinetic_rotational: f64,
+    pub gravitational: f64,
+    pub elastic: f64,
+    pub dissipated: f64,
+    pub wall_work: f64,
+    pub inserted: f64,
+    pub initial: f64,
+    pub stiffness_work: f64,
+    /// (current total) − (initial + inserted + wall work + stiffness work − dissipated), J.
+    pub residual: f64,
+    /// |residual| divided by the sum of the magnitudes of all terms.
+    pub relative_residual: f64,
+}
+
+impl EnergyLedger {
+    pub fn total_dissipated(&self) -> f64 {
+        self.dissipated_particle + self.dissipated_wall.iter().sum::<f64>() + self.dissipated_local_damping
+    }
+}
+
+/// (translational, rotational, gravitational) energies; the gravitational datum is x = 0.
+pub fn state_energies(p: &Particles, gravity: &Vec3) -> (f64, f64, f64) {
+    let sums: Vec<(f64, f64, f64)> = (0..p.len().div_ceil(REDUCE_CHUNK))
+        .into_par_iter()
+        .map(|c| {
+            let mut s = (0.0, 0.0, 0.0);
+            for i in c * REDUCE_CHUNK..((c + 1) * REDUCE_CHUNK).min(p.len()) {
+                s.0 += 0.5 * p.mass[i] * p.vel[i].norm_squared();
+                s.1 += 0.5 * p.inertia[i] * p.omega[i].norm_squared();
+                s.2 -= p.mass[i] * gravity.dot(&p.pos[i]);
+            }
+            s
+        })
+        .collect();
+    sums.iter().fold((0.0, 0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1, a.2 + b.2))
+}
+
+pub fn report(p: &Particles, gravity: &Vec3, ledger: &EnergyLedger, wall_work: f64) -> EnergyReport {
+    let (kt, kr, g) = state_energies(p, gravity);
+    let elastic = ledger.elastic_particle + ledger.elastic_wall;
+    let dissipated = ledger.total_dissipated();
+    let current = kt + kr + g + elastic;
+    let expected = ledger.initial + ledger.inserted + wall_work + ledger.stiffness_work - dissipated;
+    let residual = current - expected;
+    let scale = kt + kr + g.abs() + elastic + dissipated + wall_work.abs() + ledger.initial.abs() + ledger.inserted.abs() + ledger.stiffness_work.abs();
+    EnergyReport {
+        kinetic_translational: kt,
+        kinetic_rotational: kr,
+        gravitational: g,
+        elastic,
+        dissipated,
+        wall_work,
+        inserted: ledger.inserted,
+        initial: ledger.initial,
+        stiffness_work: ledger.stiffness_work,
+        residual,
+        relative_residual: if scale > 0.0 { residual.abs() / scale } else { 0.0 },
+    }
+}

@@ -1,0 +1,314 @@
+//! The force pass: (A) every pair in the Verlet list in parallel, into per-pair results;
+//! (B) every particle in parallel: gather its pair results in a fixed order, add its wall
+//! contacts and gravity, apply local damping. No two threads write the same memory, and every
+//! sum is formed in an order independent of the thread count.
+
+use super::{PairResult, Scene, WallContact};
+use crate::contact::{rolling::rolling_torques, ContactGeometry, ContactModel, ContactState};
+use crate::math::{Vec3, REDUCE_CHUNK};
+use crate::walls::{MeshHit, WallHit, WallLoad};
+use rayon::prelude::*;
+
+const PAIR_CHUNK: usize = 2048;
+
+#[derive(Clone, Default)]
+struct ChunkSums {
+    stiffness_work: f64,
+    elastic_particle: f64,
+    dissipated_particle: f64,
+    elastic_wall: f64,
+    dissipated_wall: Vec<f64>,
+    loads: Vec<WallLoad>,
+    local_damping: f64,
+    contacts: usize,
+}
+
+impl Scene {
+    /// Computes forces and torques at the current positions; `dt` advances contact histories
+    /// (0 for a refresh that must not change them).
+    pub(crate) fn compute_forces(&mut self, dt: f64) {
+        let n_mat = self.interactions.n_materials();
+        let npairs = self.pairs.len();
+        self.pair_results.resize(npairs, PairResult::default());
+        let p = &self.particles;
+        let models = &self.models;
+        let (pi, pj) = (&self.pairs.i, &self.pairs.j);
+
+        // (A) pair pass.
+        self.pair_results
+            .par_chunks_mut(PAIR_CHUNK)
+            .zip(self.pairs.state.par_chunks_mut(PAIR_CHUNK))
+            .enumerate()
+            .for_each(|(c, (results, states))| {
+                let base = c * PAIR_CHUNK;
+                for k in 0..results.len() {
+                    let (i, j) = (pi[base + k] as usize, pj[base + k] as usize);
+                    results[k] = pair_contact(p, models, n_mat, i, j, &mut states[k], dt);
+                }
+            });
+
+        // (B) particle pass.
+        let results = &self.pair_results;
+        let (offsets, adj) = (&self.pairs.offsets, &self.pairs.adj);
+        let walls = &self.walls;
+        let nw = walls.len();
+        let gravity = self.settings.gravity;
+        let alpha = self.settings.local_damping;
+        let n = p.len();
+        let mut force = std::mem::take(&mut self.particles.force);
+        let mut torque = std::mem::take(&mut self.particles.torque);
+        let p = &self.particles;
+        let sums: Vec<ChunkSums> = force
+            .par_chunks_mut(REDUCE_CHUNK)
+            .zip(torque.par_chunks_mut(REDUCE_CHUNK))
+            .zip(self.wall_contacts.par_chunks_mut(REDUCE_CHUNK))
+            .enumerate()
+            .map(|(c, ((fs, ts), wcs))| {
+                let mut s = ChunkSums {
+                    dissipated_wall: vec![0.0; nw],
+                    loads: vec![WallLoad::default(); nw],
+                    ..Default::default()
+                };
+                let mut hits: Vec<WallHit> = Vec::new();
+                let mut hit_walls: Vec<u16> = Vec::new();
+                let mut scratch: Vec<MeshHit> = Vec::new();
+                let mut new_contacts: Vec<WallContact> = Vec::new();
+                for local in 0..fs.len() {
+                    let k = c * REDUCE_CHUNK + local;
+                    let mut f = gravity * p.mass[k];
+                    let mut t = Vec3::zeros();
+                    for &e in &adj[offsets[k] as usize..offsets[k + 1] as usize] {
+                        let r = &results[(e >> 1) as usize];
+                        if !r.active {
+                            continue;
+                        }
+                        if e & 1 == 0 {
+                            f += r.force;
+                            t += r.torque_i;
+                            s.elastic_particle += r.elastic;
+                            s.dissipated_particle += r.dissipated;
+                            s.stiffness_work += r.stiffness_work;
+                            s.contacts += 1;
+                        } else {
+                            f -= r.force;
+                            t += r.torque_j;
+                        }
+                    }
+                    if nw > 0 {
+                        hits.clear();
+                        hit_walls.clear();
+                        for (w, wall) in walls.iter().enumerate() {
+                            wall.detect(&p.pos[k], p.radius[k], &mut hits, &mut scratch);
+                            hit_walls.resize(hits.len(), w as u16);
+                        }
+                        if !hits.is_empty() || !wcs[local].is_empty() {
+                            let ctx = WallPass { walls, models, n_mat, dt };
+                            ctx.particle(p, k, &hits, &hit_walls, &mut wcs[local], &mut new_contacts, &mut f, &mut t, &mut s);
+                        }
+                    }
+                    if alpha > 0.0 {
+                        for d in 0..3 {
+                            let fd = -alpha * f[d].abs() * p.vel[k][d].signum();
+                            s.local_damping -= fd * p.vel[k][d] * dt;
+                            f[d] += fd;
+                            let td = -alpha * t[d].abs() * p.omega[k][d].signum();
+                            s.local_damping -= td * p.omega[k][d] * dt;
+                            t[d] += td;
+                        }
+                    }
+                    fs[local] = f;
+                    ts[local] = t;
+                }
+                s
+            })
+            .collect();
+        self.particles.force = force;
+        self.particles.torque = torque;
+        debug_assert_eq!(self.particles.force.len(), n);
+
+        // Ordered reduction of the chunk sums.
+        let e = &mut self.energy;
+        e.elastic_particle = 0.0;
+        e.elastic_wall = 0.0;
+        for w in self.walls.iter_mut() {
+            w.load = WallLoad::default();
+        }
+        let mut contacts = 0;
+        for s in &sums {
+            e.elastic_particle += s.elastic_particle;
+            e.dissipated_particle += s.dissipated_particle;
+            e.elastic_wall += s.elastic_wall;
+            e.dissipated_local_damping += s.local_damping;
+            e.stiffness_work += s.stiffness_work;
+            contacts += s.contacts;
+            for (w, wall) in self.walls.iter_mut().enumerate() {
+                e.dissipated_wall[w] += s.dissipated_wall[w];
+                let l = &s.loads[w];
+                wall.load.force += l.force;
+                wall.load.torque += l.torque;
+                wall.load.power += l.power;
+                wall.load.contacts += l.contacts;
+            }
+        }
+        for wall in self.walls.iter_mut() {
+            wall.work += wall.load.power * dt;
+        }
+        self.particle_contacts = contacts;
+        self.forces_valid = true;
+    }
+}
+
+/// One particle–particle pair: geometry, law, torques (DESIGN §4.1).
+#[inline]
+fn pair_contact(
+    p: &crate::particles::Particles,
+    models: &[ContactModel],
+    n_mat: usize,
+    i: usize,
+    j: usize,
+    state: &mut ContactState,
+    dt: f64,
+) -> PairResult {
+    let d = p.pos[j] - p.pos[i];
+    let (ri, rj) = (p.radius[i], p.radius[j]);
+    let dist2 = d.norm_squared();
+    let sum = ri + rj;
+    if dist2 >= sum * sum {
+        *state = ContactState::default();
+        return PairResult::default();
+    }
+    let dist = dist2.sqrt();
+    let n = d / dist;
+    let overlap = sum - dist;
+    // Contact point arms: the contact point sits mid-overlap.
+    let ai = ri - 0.5 * overlap;
+    let aj = rj - 0.5 * overlap;
+    let vci = p.vel[i] + p.omega[i].cross(&(n * ai));
+    let vcj = p.vel[j] - p.omega[j].cross(&(n * aj));
+    let vrel = vci - vcj;
+    let vn = vrel.dot(&n);
+    let (mi, mj) = (p.mass[i], p.mass[j]);
+    let g = ContactGeometry {
+        normal: n,
+        overlap,
+        eff_radius: ri * rj / sum,
+        eff_mass: mi * mj / (mi + mj),
+        normal_speed: vn,
+        tangential_velocity: vrel - n * vn,
+        radius_i: ri,
+        radius_j: rj,
+    };
+    state.rotate_into_plane(&n);
+    let model = &models[p.material[i] as usize * n_mat + p.material[j] as usize];
+    let out = model.compute(&g, state, dt);
+    let nxf = n.cross(&out.force);
+    let mut torque_i = nxf * ai;
+    let mut torque_j = nxf * aj;
+    let mut dissipated = out.dissipated;
+    let mu_r = model.law().rolling_friction();
+    if mu_r > 0.0 {
+        let (ii, ij) = (p.inertia[i], p.inertia[j]);
+        let (ti, tj) = rolling_torques(mu_r, out.normal_force, ri, rj, &(p.omega[i] - p.omega[j]), ii * ij / (ii + ij), dt.max(1e-300));
+        torque_i += ti;
+        torque_j += tj;
+        dissipated -= (ti.dot(&p.omega[i]) + tj.dot(&p.omega[j])) * dt;
+    }
+    PairResult { force: out.force, torque_i, torque_j, elastic: out.elastic_energy, dissipated, stiffness_work: out.stiffness_work, active: true }
+}
+
+/// Sphere–wall contacts of particle k: match each hit with the previous step's history (same
+/// wall and triangle; else the best-aligned unmatched contact of the same wall, so a sphere
+/// sliding across triangle edges keeps its tangential spring), apply the law, accumulate.
+struct WallPass<'a> {
+    walls: &'a [crate::walls::Wall],
+    models: &'a [ContactModel],
+    n_mat: usize,
+    dt: f64,
+}
+
+impl WallPass<'_> {
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    fn particle(
+        &self,
+        p: &crate::particles::Particles,
+        k: usize,
+        hits: &[WallHit],
+        hit_walls: &[u16],
+        old: &mut Vec<WallContact>,
+        new_contacts: &mut Vec<WallContact>,
+        f: &mut Vec3,
+        t: &mut Vec3,
+        s: &mut ChunkSums,
+    ) {
+        let dt = self.dt;
+        new_contacts.clear();
+        let mut used: u128 = 0; // bit o: old contact o already inherited (≤ 128 per particle)
+        let (v, w, r, m) = (p.vel[k], p.omega[k], p.radius[k], p.mass[k]);
+        for (h, hit) in hits.iter().enumerate() {
+            let wi = hit_walls[h];
+            let wall = &self.walls[wi as usize];
+            let n = hit.normal;
+            let exact = old.iter().position(|c| c.wall == wi && c.triangle == hit.triangle);
+            let found = exact.or_else(|| {
+                old.iter()
+                    .enumerate()
+                    .filter(|(o, c)| c.wall == wi && *o < 128 && used & (1 << *o) == 0 && c.normal.dot(&n) > 0.9)
+                    .filter(|(_, c)| !(0..hits.len()).any(|q| hit_walls[q] == wi && hits[q].triangle == c.triangle))
+                    .max_by(|a, b| a.1.normal.dot(&n).total_cmp(&b.1.normal.dot(&n)))
+                    .map(|(o, _)| o)
+            });
+            let mut state = match found {
+                Some(o) => {
+                    if o < 128 {
+                        used |= 1 << o;
+                    }
+                    old[o].state
+                }
+                None => ContactState::default(),
+            };
+            let a = r - 0.5 * hit.overlap;
+            let vc = v + w.cross(&(n * a));
+            let vw = wall.velocity_at(&hit.point);
+            let vrel = vc - vw;
+            let vn = vrel.dot(&n);
+            let g = ContactGeometry {
+                normal: n,
+                overlap: hit.overlap,
+                eff_radius: r,
+                eff_mass: m,
+                normal_speed: vn,
+                tangential_velocity: vrel - n * vn,
+                radius_i: r,
+                radius_j: f64::INFINITY,
+            };
+            state.rotate_into_plane(&n);
+            let model = &self.models[p.material[k] as usize * self.n_mat + wall.material as usize];
+            let out = model.compute(&g, &mut state, dt);
+            let mut tq = n.cross(&out.force) * a;
+            let mut dissipated = out.dissipated;
+            let mu_r = model.law().rolling_friction();
+            let mut t_roll = Vec3::zeros();
+            if mu_r > 0.0 {
+                let rel = w - wall.angular_velocity;
+                let (ti, _) = rolling_torques(mu_r, out.normal_force, r, f64::INFINITY, &rel, p.inertia[k], dt.max(1e-300));
+                t_roll = ti;
+                tq += ti;
+                dissipated -= ti.dot(&rel) * dt;
+            }
+            *f += out.force;
+            *t += tq;
+            let load = &mut s.loads[wi as usize];
+            load.force -= out.force;
+            load.torque -= (hit.point - wall.translation).cross(&out.force) + t_roll;
+            load.power += out.force.dot(&vw);
+            load.contacts += 1;
+            s.elastic_wall += out.elastic_energy;
+            s.stiffness_work += out.stiffness_work;
+            s.dissipated_wall[wi as usize] += dissipated;
+            new_contacts.push(WallContact { wall: wi, triangle: hit.triangle, normal: n, state });
+        }
+        old.clear();
+        old.extend_from_slice(new_contacts);
+    }
+}

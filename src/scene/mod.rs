@@ -1,0 +1,333 @@
+//! The simulation core: a [`Scene`] holds particles, walls, the interaction table, contact
+//! history and the energy ledger, and advances them with velocity Verlet (DESIGN §4.3).
+//! Machines build a scene and attach measurements; nothing here knows about machines.
+
+pub mod energy;
+mod forces;
+
+pub use energy::{EnergyLedger, EnergyReport};
+
+use crate::contact::{ContactModel, ContactState};
+use crate::material::{InteractionTable, MissingPair};
+use crate::math::{Quat, Vec3};
+use crate::neighbours::PairList;
+use crate::particles::Particles;
+use crate::walls::{Wall, WallShape};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Settings {
+    /// Time step, s.
+    pub dt: f64,
+    /// m/s².
+    pub gravity: Vec3,
+    /// PFC local damping coefficient α (0 for dynamic runs, ≈ 0.7 for quasi-static ones).
+    pub local_damping: f64,
+    /// Verlet skin distance, m.
+    pub skin: f64,
+}
+
+/// History of one sphere–wall contact.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct WallContact {
+    pub wall: u16,
+    /// Triangle index, or `u32::MAX` for a plane.
+    pub triangle: u32,
+    pub normal: Vec3,
+    pub state: ContactState,
+}
+
+/// The full dynamic state, for checkpoints (bitwise identical resume).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct SceneState {
+    pub particles: Particles,
+    pub time: f64,
+    pub steps: u64,
+    pub pair_states: Vec<(u32, u32, ContactState)>,
+    pub wall_contacts: Vec<Vec<WallContact>>,
+    pub energy: EnergyLedger,
+    pub wall_work: Vec<f64>,
+    pub forces_valid: bool,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    #[error(transparent)]
+    MissingPair(#[from] MissingPair),
+    #[error("time step must be positive and finite (got {0})")]
+    TimeStep(f64),
+    #[error("checkpoint does not match this scene: {0}")]
+    Checkpoint(String),
+}
+
+/// Per-pair result of the force pass, gathered onto particles afterwards.
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct PairResult {
+    force: Vec3,
+    torque_i: Vec3,
+    torque_j: Vec3,
+    elastic: f64,
+    dissipated: f64,
+    stiffness_work: f64,
+    active: bool,
+}
+
+pub struct Scene {
+    pub particles: Particles,
+    pub walls: Vec<Wall>,
+    pub interactions: InteractionTable,
+    models: Vec<ContactModel>,
+    pub settings: Settings,
+    pub time: f64,
+    pub steps: u64,
+    pub pairs: PairList,
+    pub wall_contacts: Vec<Vec<WallContact>>,
+    pub energy: EnergyLedger,
+    /// Active particle–particle contacts at the last force evaluation.
+    pub particle_contacts: usize,
+    forces_valid: bool,
+    energy_initialised: bool,
+    pair_results: Vec<PairResult>,
+}
+
+impl Scene {
+    pub fn new(
+        particles: Particles,
+        walls: Vec<Wall>,
+        interactions: InteractionTable,
+        settings: Settings,
+    ) -> Result<Scene, SceneError> {
+        if !(settings.dt > 0.0 && settings.dt.is_finite()) {
+            return Err(SceneError::TimeStep(settings.dt));
+        }
+        let models = interactions.dense();
+        let n = particles.len();
+        let nw = walls.len();
+        let scene = Scene {
+            particles,
+            walls,
+            interactions,
+            models,
+            pairs: PairList::new(settings.skin),
+            settings,
+            time: 0.0,
+            steps: 0,
+            wall_contacts: vec![Vec::new(); n],
+            energy: EnergyLedger { dissipated_wall: vec![0.0; nw], ..Default::default() },
+            particle_contacts: 0,
+            forces_valid: false,
+            energy_initialised: false,
+            pair_results: Vec::new(),
+        };
+        scene.check_materials()?;
+        Ok(scene)
+    }
+
+    /// Every material pair that can meet must have a law (particles among themselves and with
+    /// every wall).
+    pub fn check_materials(&self) -> Result<(), MissingPair> {
+        let mut used: Vec<usize> = self.particles.material.iter().map(|&m| m as usize).collect();
+        used.sort_unstable();
+        used.dedup();
+        self.interactions.check_pairs(&used)?;
+        for w in &self.walls {
+            for &m in &used {
+                if self.interactions.get(m, w.material as usize).is_none() {
+                    return Err(MissingPair {
+                        a: self.interactions.materials[m].name.clone(),
+                        b: self.interactions.materials[w.material as usize].name.clone(),
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Adds a sphere during a run (insertion, inlets); its energy enters the ledger.
+    pub fn add_particle(&mut self, pos: Vec3, vel: Vec3, radius: f64, material: u16, cluster: u32) -> Result<usize, MissingPair> {
+        let density = self.interactions.materials[material as usize].density;
+        let k = self.particles.push(pos, vel, radius, density, material, cluster);
+        self.wall_contacts.push(Vec::new());
+        if self.particles.material[..k].iter().all(|&m| m != material) {
+            if let Err(e) = self.check_materials() {
+                self.remove_last();
+                return Err(e);
+            }
+        }
+        let m = self.particles.mass[k];
+        self.energy.inserted += 0.5 * m * vel.norm_squared() - m * self.settings.gravity.dot(&pos);
+        self.ensure_mesh_reach(radius);
+        self.forces_valid = false;
+        Ok(k)
+    }
+
+    fn remove_last(&mut self) {
+        let p = &mut self.particles;
+        let n = p.len() - 1;
+        p.id.truncate(n);
+        p.pos.truncate(n);
+        p.vel.truncate(n);
+        p.omega.truncate(n);
+        p.orientation.truncate(n);
+        p.radius.truncate(n);
+        p.mass.truncate(n);
+        p.inertia.truncate(n);
+        p.material.truncate(n);
+        p.cluster.truncate(n);
+        p.force.truncate(n);
+        p.torque.truncate(n);
+        self.wall_contacts.truncate(n);
+    }
+
+    /// Mesh walls index their triangles for spheres up to a radius; grow it when needed.
+    pub fn ensure_mesh_reach(&mut self, radius: f64) {
+        for w in &mut self.walls {
+            if let WallShape::Mesh(m) = &mut w.shape {
+                if m.reach() < radius {
+                    **m = crate::walls::MeshWall::new(m.mesh.clone(), radius * 1.5);
+                }
+            }
+        }
+    }
+
+    /// Makes forces current (without advancing any contact history) and, on first use, fixes
+    /// the initial energy of the ledger. `step` calls it; call it before reporting at t = 0.
+    pub fn prepare(&mut self) {
+        if !self.forces_valid {
+            self.refresh_forces();
+        }
+        if !self.energy_initialised {
+            self.energy.initial = self.current_energy() - self.energy.inserted;
+            self.energy_initialised = true;
+        }
+    }
+
+    /// Advances one time step (velocity Verlet).
+    pub fn step(&mut self) {
+        let dt = self.settings.dt;
+        self.prepare();
+        self.kick(0.5 * dt);
+        self.drift(dt);
+        self.time += dt;
+        self.steps += 1;
+        for w in &mut self.walls {
+            if !w.motion.is_fixed() {
+                w.update(self.time);
+            }
+        }
+        if self.pairs.needs_rebuild(&self.particles.pos) {
+            self.pairs.rebuild(&self.particles.pos, &self.particles.radius);
+        }
+        self.compute_forces(dt);
+        self.kick(0.5 * dt);
+    }
+
+    pub fn run_steps(&mut self, n: u64) {
+        for _ in 0..n {
+            self.step();
+        }
+    }
+
+    fn refresh_forces(&mut self) {
+        for w in &mut self.walls {
+            w.update(self.time);
+        }
+        if self.pairs.needs_rebuild(&self.particles.pos) {
+            self.pairs.rebuild(&self.particles.pos, &self.particles.radius);
+        }
+        self.compute_forces(0.0);
+    }
+
+    fn kick(&mut self, h: f64) {
+        let p = &mut self.particles;
+        let (force, torque, mass, inertia) = (&p.force, &p.torque, &p.mass, &p.inertia);
+        p.vel.par_iter_mut().zip(p.omega.par_iter_mut()).enumerate().for_each(|(i, (v, w))| {
+            *v += force[i] * (h / mass[i]);
+            *w += torque[i] * (h / inertia[i]);
+        });
+    }
+
+    fn drift(&mut self, dt: f64) {
+        let p = &mut self.particles;
+        let (vel, omega) = (&p.vel, &p.omega);
+        p.pos.par_iter_mut().zip(p.orientation.par_iter_mut()).enumerate().for_each(|(i, (x, q))| {
+            *x += vel[i] * dt;
+            let rot = omega[i] * dt;
+            if rot.norm_squared() > 0.0 {
+                *q = Quat::from_scaled_axis(rot) * *q;
+            }
+        });
+    }
+
+    fn current_energy(&self) -> f64 {
+        let (kt, kr, g) = energy::state_energies(&self.particles, &self.settings.gravity);
+        kt + kr + g + self.energy.elastic_particle + self.energy.elastic_wall
+    }
+
+    pub fn wall_work(&self) -> f64 {
+        self.walls.iter().map(|w| w.work).sum()
+    }
+
+    pub fn energy_report(&self) -> EnergyReport {
+        energy::report(&self.particles, &self.settings.gravity, &self.energy, self.wall_work())
+    }
+
+    pub fn wall_contact_count(&self) -> usize {
+        self.wall_contacts.iter().map(|c| c.len()).sum()
+    }
+
+    /// First particle with a non-finite position or velocity (numerical blow-up).
+    pub fn find_non_finite(&self) -> Option<usize> {
+        let p = &self.particles;
+        (0..p.len()).find(|&i| !(p.pos[i].iter().all(|x| x.is_finite()) && p.vel[i].iter().all(|x| x.is_finite())))
+    }
+
+    pub fn save_state(&self) -> SceneState {
+        SceneState {
+            particles: self.particles.clone(),
+            time: self.time,
+            steps: self.steps,
+            pair_states: self.pairs.active_states(),
+            wall_contacts: self.wall_contacts.clone(),
+            energy: self.energy.clone(),
+            wall_work: self.walls.iter().map(|w| w.work).collect(),
+            forces_valid: self.forces_valid,
+        }
+    }
+
+    pub fn restore_state(&mut self, s: SceneState) -> Result<(), SceneError> {
+        if s.wall_work.len() != self.walls.len() || s.wall_contacts.len() != s.particles.len() {
+            return Err(SceneError::Checkpoint(format!(
+                "{} walls and {} particles in the checkpoint, {} walls in the scene",
+                s.wall_work.len(),
+                s.particles.len(),
+                self.walls.len()
+            )));
+        }
+        self.particles = s.particles;
+        self.time = s.time;
+        self.steps = s.steps;
+        self.wall_contacts = s.wall_contacts;
+        self.energy = s.energy;
+        for (w, work) in self.walls.iter_mut().zip(s.wall_work) {
+            w.work = work;
+            w.update(self.time);
+        }
+        self.forces_valid = s.forces_valid;
+        self.energy_initialised = true;
+        self.pairs = PairList::new(self.settings.skin);
+        self.pairs.restore(&self.particles.pos, &self.particles.radius, &s.pair_states);
+        self.check_materials()?;
+        self.ensure_mesh_reach(self.particles.max_radius());
+        Ok(())
+    }
+
+    /// Heap bytes of particles and contact data (memory report).
+    pub fn heap_bytes(&self) -> usize {
+        self.particles.heap_bytes()
+            + self.pairs.heap_bytes()
+            + self.pair_results.capacity() * std::mem::size_of::<PairResult>()
+            + self.wall_contacts.iter().map(|c| 24 + c.capacity() * std::mem::size_of::<WallContact>()).sum::<usize>()
+    }
+}

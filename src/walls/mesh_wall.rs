@@ -1,0 +1,193 @@
+//! Triangle-mesh wall: topology flags for edge/vertex contacts and a body-frame cell grid of
+//! triangles for candidate lookup.
+//!
+//! Face/edge/vertex contacts without double counting: an edge between two coplanar triangles,
+//! or a concave edge seen from the sphere's side, never gives a contact (the faces do); a
+//! vertex gives one only where one of its edges could. Coincident closest points from several
+//! triangles (a sphere right above a shared edge or vertex) are merged into one contact. A
+//! sphere on a finely triangulated flat mesh therefore feels exactly the plane's force.
+
+use crate::geometry::{closest_point_on_triangle, Feature, TriMesh};
+use crate::math::Vec3;
+use std::collections::HashMap;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum EdgeKind {
+    Boundary,
+    Flat,
+    /// Convex seen from the side the triangle normals point to.
+    Convex,
+    Concave,
+}
+
+/// One contact candidate of a sphere with a mesh, in the wall's body frame.
+#[derive(Clone, Copy, Debug)]
+pub struct MeshHit {
+    pub triangle: u32,
+    pub point: Vec3,
+}
+
+#[derive(Clone, Debug)]
+pub struct MeshWall {
+    pub mesh: TriMesh,
+    normals: Vec<Vec3>,
+    edge_kind: Vec<[EdgeKind; 3]>,
+    grid: TriangleGrid,
+}
+
+impl MeshWall {
+    /// `reach`: the largest sphere radius that will be queried.
+    pub fn new(mesh: TriMesh, reach: f64) -> MeshWall {
+        let normals: Vec<Vec3> = (0..mesh.triangles.len()).map(|t| mesh.normal(t)).collect();
+        let edge_kind = classify_edges(&mesh, &normals);
+        let grid = TriangleGrid::new(&mesh, reach);
+        MeshWall { mesh, normals, edge_kind, grid }
+    }
+
+    pub fn reach(&self) -> f64 {
+        self.grid.reach
+    }
+
+    fn edge_active(kind: EdgeKind, positive_side: bool) -> bool {
+        match kind {
+            EdgeKind::Boundary => true,
+            EdgeKind::Flat => false,
+            EdgeKind::Convex => positive_side,
+            EdgeKind::Concave => !positive_side,
+        }
+    }
+
+    /// Contacts of a sphere (centre `p` in body frame, radius `r`) with the mesh, appended to
+    /// `out` in triangle order, one per distinct closest point.
+    pub fn contacts(&self, p: &Vec3, r: f64, out: &mut Vec<MeshHit>) {
+        let start = out.len();
+        for &t in self.grid.candidates(p) {
+            let [a, b, c] = self.mesh.corners(t as usize);
+            let (q, feature) = closest_point_on_triangle(p, &a, &b, &c);
+            let d2 = (p - q).norm_squared();
+            if d2 >= r * r {
+                continue;
+            }
+            let positive = (p - a).dot(&self.normals[t as usize]) >= 0.0;
+            let kinds = &self.edge_kind[t as usize];
+            let ok = match feature {
+                Feature::Face => true,
+                Feature::Edge(k) => Self::edge_active(kinds[k as usize], positive),
+                // A vertex can touch where one of its two edges in this triangle can.
+                Feature::Vertex(k) => {
+                    Self::edge_active(kinds[k as usize], positive)
+                        || Self::edge_active(kinds[(k as usize + 2) % 3], positive)
+                }
+            };
+            if !ok {
+                continue;
+            }
+            let tol2 = (1e-9 * r).powi(2);
+            if out[start..].iter().any(|h| (h.point - q).norm_squared() <= tol2) {
+                continue;
+            }
+            out.push(MeshHit { triangle: t, point: q });
+        }
+    }
+}
+
+fn classify_edges(mesh: &TriMesh, normals: &[Vec3]) -> Vec<[EdgeKind; 3]> {
+    let mut owners: HashMap<(u32, u32), Vec<(usize, usize)>> = HashMap::new();
+    for (t, tri) in mesh.triangles.iter().enumerate() {
+        for k in 0..3 {
+            let (a, b) = (tri[k], tri[(k + 1) % 3]);
+            owners.entry((a.min(b), a.max(b))).or_default().push((t, k));
+        }
+    }
+    let mut kinds = vec![[EdgeKind::Boundary; 3]; mesh.triangles.len()];
+    for list in owners.values() {
+        if list.len() != 2 {
+            continue; // boundary or non-manifold: keep active
+        }
+        let (t1, k1) = list[0];
+        let (t2, k2) = list[1];
+        let n1 = normals[t1];
+        let n2 = normals[t2];
+        let kind = if n1.dot(&n2) > 1.0 - 1e-9 {
+            EdgeKind::Flat
+        } else {
+            // Convex if the far vertex of t2 lies below t1's plane.
+            let opposite = mesh.vertices[mesh.triangles[t2][(k2 + 2) % 3] as usize];
+            let on_edge = mesh.vertices[mesh.triangles[t1][k1] as usize];
+            if (opposite - on_edge).dot(&n1) < 0.0 { EdgeKind::Convex } else { EdgeKind::Concave }
+        };
+        kinds[t1][k1] = kind;
+        kinds[t2][k2] = kind;
+    }
+    kinds
+}
+
+/// Uniform grid over the mesh's bounding box; each cell lists the triangles whose bounding
+/// box, inflated by `reach`, overlaps it, so a sphere only tests its own cell.
+#[derive(Clone, Debug)]
+struct TriangleGrid {
+    origin: Vec3,
+    cell: f64,
+    dims: [usize; 3],
+    start: Vec<u32>,
+    items: Vec<u32>,
+    reach: f64,
+}
+
+impl TriangleGrid {
+    fn new(mesh: &TriMesh, reach: f64) -> TriangleGrid {
+        let (lo, hi) = mesh.bounds();
+        let origin = lo - Vec3::repeat(reach);
+        let extent = hi - lo + Vec3::repeat(2.0 * reach);
+        let mean_edge = (0..mesh.triangles.len())
+            .map(|t| {
+                let [a, b, c] = mesh.corners(t);
+                ((b - a).norm() + (c - b).norm() + (a - c).norm()) / 3.0
+            })
+            .sum::<f64>()
+            / mesh.triangles.len().max(1) as f64;
+        let mut cell = (2.0 * reach).max(mean_edge).max(1e-12);
+        // Keep the grid to at most ~2 million cells.
+        while (extent / cell).iter().map(|e| e.ceil().max(1.0)).product::<f64>() > 2e6 {
+            cell *= 1.5;
+        }
+        let dims = [0, 1, 2].map(|k| ((extent[k] / cell).ceil() as usize).max(1));
+        let ncell = dims[0] * dims[1] * dims[2];
+        let mut lists: Vec<Vec<u32>> = vec![Vec::new(); ncell];
+        for t in 0..mesh.triangles.len() {
+            let [a, b, c] = mesh.corners(t);
+            let tlo = a.inf(&b).inf(&c) - Vec3::repeat(reach);
+            let thi = a.sup(&b).sup(&c) + Vec3::repeat(reach);
+            let i0 = [0, 1, 2].map(|k| (((tlo[k] - origin[k]) / cell).floor().max(0.0) as usize).min(dims[k] - 1));
+            let i1 = [0, 1, 2].map(|k| (((thi[k] - origin[k]) / cell).floor().max(0.0) as usize).min(dims[k] - 1));
+            for z in i0[2]..=i1[2] {
+                for y in i0[1]..=i1[1] {
+                    for x in i0[0]..=i1[0] {
+                        lists[(z * dims[1] + y) * dims[0] + x].push(t as u32);
+                    }
+                }
+            }
+        }
+        let mut start = Vec::with_capacity(ncell + 1);
+        let mut items = Vec::new();
+        for l in &lists {
+            start.push(items.len() as u32);
+            items.extend_from_slice(l);
+        }
+        start.push(items.len() as u32);
+        TriangleGrid { origin, cell, dims, start, items, reach }
+    }
+
+    fn candidates(&self, p: &Vec3) -> &[u32] {
+        let mut idx = [0usize; 3];
+        for k in 0..3 {
+            let f = (p[k] - self.origin[k]) / self.cell;
+            if !(f >= 0.0) || f >= self.dims[k] as f64 {
+                return &[];
+            }
+            idx[k] = f as usize;
+        }
+        let c = (idx[2] * self.dims[1] + idx[1]) * self.dims[0] + idx[0];
+        &self.items[self.start[c] as usize..self.start[c + 1] as usize]
+    }
+}

@@ -1,0 +1,166 @@
+//! Rigid walls: infinite planes and triangle meshes with prescribed kinematics. Walls use the
+//! same contact laws as particle pairs (R → ∞, m → ∞); their forces, torques and work are
+//! accumulated per wall for power and pressure measurements.
+
+pub mod mesh_wall;
+pub mod motion;
+
+pub use mesh_wall::{MeshHit, MeshWall};
+pub use motion::{Motion, RigidMotion};
+
+use crate::geometry::TriMesh;
+use crate::math::{Mat3, Vec3};
+
+#[derive(Clone, Debug)]
+pub enum WallShape {
+    /// Half-space boundary: particles live on the side `normal` points to.
+    Plane { point: Vec3, normal: Vec3 },
+    Mesh(Box<MeshWall>),
+}
+
+/// Force, torque and power of one wall in one step, and its work since the start.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct WallLoad {
+    /// Force exerted by the particles on the wall, N.
+    pub force: Vec3,
+    /// Torque exerted by the particles on the wall about its reference point c(t), N·m.
+    pub torque: Vec3,
+    /// Power delivered by the wall to the particles, Σ F·v_wall, W.
+    pub power: f64,
+    /// Number of contacts.
+    pub contacts: usize,
+}
+
+#[derive(Clone, Debug)]
+pub struct Wall {
+    pub name: String,
+    pub shape: WallShape,
+    pub material: u16,
+    pub motion: Motion,
+    /// Current pose and twist (updated by [`Wall::update`]).
+    pub rotation: Mat3,
+    pub translation: Vec3,
+    pub angular_velocity: Vec3,
+    pub linear_velocity: Vec3,
+    /// Load of the last step.
+    pub load: WallLoad,
+    /// Work done by the wall on the particles since t = 0, J.
+    pub work: f64,
+}
+
+/// One sphere–wall contact point, in world coordinates.
+#[derive(Clone, Copy, Debug)]
+pub struct WallHit {
+    /// Triangle index, or `u32::MAX` for a plane.
+    pub triangle: u32,
+    /// Closest point on the wall surface.
+    pub point: Vec3,
+    /// Unit normal from the sphere centre towards the wall.
+    pub normal: Vec3,
+    /// Overlap r − distance, m (> 0).
+    pub overlap: f64,
+}
+
+pub const PLANE_FEATURE: u32 = u32::MAX;
+
+impl Wall {
+    pub fn new(name: &str, shape: WallShape, material: u16, motion: Motion) -> Wall {
+        let mut w = Wall {
+            name: name.to_string(),
+            shape,
+            material,
+            motion,
+            rotation: Mat3::identity(),
+            translation: Vec3::zeros(),
+            angular_velocity: Vec3::zeros(),
+            linear_velocity: Vec3::zeros(),
+            load: WallLoad::default(),
+            work: 0.0,
+        };
+        w.update(0.0);
+        w
+    }
+
+    pub fn plane(name: &str, point: Vec3, normal: Vec3, material: u16, motion: Motion) -> Wall {
+        Wall::new(name, WallShape::Plane { point, normal: normal.normalize() }, material, motion)
+    }
+
+    pub fn mesh(name: &str, mesh: TriMesh, reach: f64, material: u16, motion: Motion) -> Wall {
+        Wall::new(name, WallShape::Mesh(Box::new(MeshWall::new(mesh, reach))), material, motion)
+    }
+
+    /// Sets the pose and twist at time t.
+    pub fn update(&mut self, t: f64) {
+        let (r, c) = self.motion.pose(t);
+        let (w, cdot) = self.motion.twist(t);
+        self.rotation = r;
+        self.translation = c;
+        self.angular_velocity = w;
+        self.linear_velocity = cdot;
+    }
+
+    /// Velocity of the wall's material point at world position x: `ċ + ω × (x − c)`.
+    #[inline]
+    pub fn velocity_at(&self, x: &Vec3) -> Vec3 {
+        self.linear_velocity + self.angular_velocity.cross(&(x - self.translation))
+    }
+
+    #[inline]
+    pub fn to_world(&self, body: &Vec3) -> Vec3 {
+        self.rotation * body + self.translation
+    }
+
+    #[inline]
+    pub fn to_body(&self, world: &Vec3) -> Vec3 {
+        self.rotation.transpose() * (world - self.translation)
+    }
+
+    /// Contacts of a sphere (world centre `x`, radius `r`) with this wall, appended to `out`.
+    /// `scratch` is reused between calls to avoid allocation.
+    #[inline]
+    pub fn detect(&self, x: &Vec3, r: f64, out: &mut Vec<WallHit>, scratch: &mut Vec<MeshHit>) {
+        match &self.shape {
+            WallShape::Plane { point, normal } => {
+                let p = self.to_world(point);
+                let n = self.rotation * normal;
+                let d = (x - p).dot(&n);
+                if d < r {
+                    out.push(WallHit { triangle: PLANE_FEATURE, point: x - n * d, normal: -n, overlap: r - d });
+                }
+            }
+            WallShape::Mesh(m) => {
+                let local = self.to_body(x);
+                scratch.clear();
+                m.contacts(&local, r, scratch);
+                for h in scratch.iter() {
+                    let point = self.to_world(&h.point);
+                    let d = point - x;
+                    let dist = d.norm();
+                    if dist > 0.0 {
+                        out.push(WallHit { triangle: h.triangle, point, normal: d / dist, overlap: r - dist });
+                    }
+                }
+            }
+        }
+    }
+
+    /// The wall's surface in world coordinates, for output (planes as a square of side `size`).
+    pub fn world_mesh(&self, size: f64) -> TriMesh {
+        match &self.shape {
+            WallShape::Plane { point, normal } => {
+                let a = if normal.x.abs() < 0.9 { Vec3::x() } else { Vec3::y() };
+                let u = normal.cross(&a).normalize() * (0.5 * size);
+                let v = normal.cross(&u);
+                let c = *point;
+                let mut m = TriMesh::default();
+                m.vertices = vec![c - u - v, c + u - v, c + u + v, c - u + v].into_iter().map(|p| self.to_world(&p)).collect();
+                m.triangles = vec![[0, 1, 2], [0, 2, 3]];
+                m
+            }
+            WallShape::Mesh(mw) => TriMesh {
+                vertices: mw.mesh.vertices.iter().map(|p| self.to_world(p)).collect(),
+                triangles: mw.mesh.triangles.clone(),
+            },
+        }
+    }
+}

@@ -1,0 +1,62 @@
+//! Sliding friction against rigid-body mechanics: a sphere launched without spin along a plane
+//! slides until it rolls at 5/7 of its initial speed (dissipating 2/7 of its energy), and a
+//! sphere on an incline with enough friction rolls with acceleration (5/7) g sin θ.
+
+mod common;
+use bpm::walls::{Motion, Wall};
+use bpm::Vec3;
+use common::*;
+
+const R: f64 = 1e-3;
+
+#[test]
+fn launched_sphere_ends_rolling_at_five_sevenths() {
+    let v0 = 0.5;
+    let g = Vec3::new(0.0, 0.0, -9.81);
+    let floor = Wall::plane("floor", Vec3::zeros(), Vec3::z(), 0, Motion::Fixed);
+    let m = rock();
+    let mass = m.density * 4.0 / 3.0 * std::f64::consts::PI * R.powi(3);
+    // Rest at the static Hertz overlap so that no bounce disturbs the slide.
+    let e_star = bpm::material::effective_youngs(&m, &m);
+    let overlap = (mass * 9.81 * 3.0 / (4.0 * e_star * R.sqrt())).powf(2.0 / 3.0);
+    let mut s = scene(&[(Vec3::new(0.0, 0.0, R - overlap), Vec3::new(v0, 0.0, 0.0), R)], vec![floor], hertz_table(0.5, 0.3, 0.0), settings(2e-6, g));
+    // Sliding lasts 2 v0 / (7 μ g) ≈ 0.034 s; run well past it.
+    for _ in 0..50_000 {
+        s.step();
+    }
+    let v = s.particles.vel[0];
+    let w = s.particles.omega[0];
+    let expected = 5.0 / 7.0 * v0;
+    eprintln!("final speed {} (expected {expected}), ω·R {}", v.x, -w.y * R);
+    assert!(rel_err(v.x, expected) < 0.02, "speed {} vs {expected}", v.x);
+    // Rolling without slip: v = ω × R.
+    assert!(rel_err(w.y * R, expected) < 0.02, "ω R = {}", w.y * R);
+    let e = s.energy_report();
+    eprintln!("{e:?}");
+    assert!(e.relative_residual < 0.01, "energy residual {}", e.relative_residual);
+}
+
+#[test]
+fn sphere_rolls_down_incline_at_five_sevenths_g_sin_theta() {
+    let theta: f64 = 20f64.to_radians();
+    // Incline through the origin; gravity tilted instead of the plane: same physics.
+    let g = Vec3::new(9.81 * theta.sin(), 0.0, -9.81 * theta.cos());
+    let floor = Wall::plane("incline", Vec3::zeros(), Vec3::z(), 0, Motion::Fixed);
+    let m = rock();
+    let mass = m.density * 4.0 / 3.0 * std::f64::consts::PI * R.powi(3);
+    let e_star = bpm::material::effective_youngs(&m, &m);
+    let overlap = (mass * g.z.abs() * 3.0 / (4.0 * e_star * R.sqrt())).powf(2.0 / 3.0);
+    // tan θ = 0.36 < (7/2) μ: rolls without slip for μ = 0.5.
+    let mut s = scene(&[(Vec3::new(0.0, 0.0, R - overlap), Vec3::zeros(), R)], vec![floor], hertz_table(0.5, 0.5, 0.0), settings(2e-6, g));
+    let t_end = 0.05;
+    while s.time < t_end {
+        s.step();
+    }
+    let x = s.particles.pos[0].x;
+    let a = 2.0 * x / (s.time * s.time);
+    let expected = 5.0 / 7.0 * 9.81 * theta.sin();
+    eprintln!("acceleration {a} (expected {expected})");
+    assert!(rel_err(a, expected) < 0.02, "acceleration {a} vs {expected}");
+    let e = s.energy_report();
+    assert!(e.relative_residual < 0.01, "energy residual {}", e.relative_residual);
+}
