@@ -63,6 +63,19 @@ impl ContactState {
         let p2 = projected.norm_squared();
         self.tangential = if p2 > 0.0 { projected * (mag2 / p2).sqrt() } else { Vec3::zeros() };
     }
+
+    /// Turns the tangential displacement about `n` by the pair's mean spin about the normal,
+    /// `θ = ½(ω_i + ω_j)·n Δt`, so that a rigidly rotating pair carries its spring along also
+    /// when the rotation has a component along the contact normal.
+    #[inline]
+    pub fn twist_with(&mut self, n: &Vec3, mean_spin: &Vec3, dt: f64) {
+        let theta = mean_spin.dot(n) * dt;
+        if theta == 0.0 || self.tangential.norm_squared() == 0.0 {
+            return;
+        }
+        let (s, c) = theta.sin_cos();
+        self.tangential = self.tangential * c + n.cross(&self.tangential) * s;
+    }
 }
 
 /// What a law returns for one contact in one step.

@@ -199,6 +199,7 @@ fn pair_contact(
         radius_j: rj,
     };
     state.rotate_into_plane(&n);
+    state.twist_with(&n, &((p.omega[i] + p.omega[j]) * 0.5), dt);
     let model = &models[p.material[i] as usize * n_mat + p.material[j] as usize];
     let out = model.compute(&g, state, dt);
     let nxf = n.cross(&out.force);
@@ -283,6 +284,7 @@ impl WallPass<'_> {
                 radius_j: f64::INFINITY,
             };
             state.rotate_into_plane(&n);
+            state.twist_with(&n, &((w + wall.angular_velocity) * 0.5), dt);
             let model = &self.models[p.material[k] as usize * self.n_mat + wall.material as usize];
             let out = model.compute(&g, &mut state, dt);
             let mut tq = n.cross(&out.force) * a;
