@@ -73,7 +73,13 @@ impl ContactState {
         if theta == 0.0 || self.tangential.norm_squared() == 0.0 {
             return;
         }
-        let (s, c) = theta.sin_cos();
+        // Spins per step are tiny: a Taylor series (error < θ⁵/120) avoids sin/cos in the hot loop.
+        let (s, c) = if theta.abs() < 1e-2 {
+            let t2 = theta * theta;
+            (theta * (1.0 - t2 / 6.0), 1.0 - 0.5 * t2 * (1.0 - t2 / 12.0))
+        } else {
+            theta.sin_cos()
+        };
         self.tangential = self.tangential * c + n.cross(&self.tangential) * s;
     }
 }
@@ -170,6 +176,17 @@ impl ContactModel {
             ContactModel::Linear(m) => m.compute(g, state, dt),
             ContactModel::Hysteretic(m) => m.compute(g, state, dt),
             ContactModel::None => ContactOutput::default(),
+        }
+    }
+
+    /// Rolling friction coefficient μr (static dispatch for the hot loop).
+    #[inline]
+    pub fn rolling_friction(&self) -> f64 {
+        match self {
+            ContactModel::HertzMindlin(m) => m.rolling_friction,
+            ContactModel::Linear(m) => m.rolling_friction,
+            ContactModel::Hysteretic(m) => m.rolling_friction,
+            ContactModel::None => 0.0,
         }
     }
 

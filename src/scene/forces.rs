@@ -206,7 +206,7 @@ fn pair_contact(
     let mut torque_i = nxf * ai;
     let mut torque_j = nxf * aj;
     let mut dissipated = out.dissipated;
-    let mu_r = model.law().rolling_friction();
+    let mu_r = model.rolling_friction();
     if mu_r > 0.0 {
         let (ii, ij) = (p.inertia[i], p.inertia[j]);
         let (ti, tj) = rolling_torques(mu_r, out.normal_force, ri, rj, &(p.omega[i] - p.omega[j]), ii * ij / (ii + ij), dt.max(1e-300));
@@ -289,7 +289,7 @@ impl WallPass<'_> {
             let out = model.compute(&g, &mut state, dt);
             let mut tq = n.cross(&out.force) * a;
             let mut dissipated = out.dissipated;
-            let mu_r = model.law().rolling_friction();
+            let mu_r = model.rolling_friction();
             let mut t_roll = Vec3::zeros();
             if mu_r > 0.0 {
                 let rel = w - wall.angular_velocity;

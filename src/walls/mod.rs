@@ -42,6 +42,8 @@ pub struct Wall {
     pub translation: Vec3,
     pub angular_velocity: Vec3,
     pub linear_velocity: Vec3,
+    /// Plane point and normal in world coordinates at the current pose (cached by `update`).
+    plane_world: (Vec3, Vec3),
     /// Load of the last step.
     pub load: WallLoad,
     /// Work done by the wall on the particles since t = 0, J.
@@ -74,6 +76,7 @@ impl Wall {
             translation: Vec3::zeros(),
             angular_velocity: Vec3::zeros(),
             linear_velocity: Vec3::zeros(),
+            plane_world: (Vec3::zeros(), Vec3::z()),
             load: WallLoad::default(),
             work: 0.0,
         };
@@ -97,6 +100,9 @@ impl Wall {
         self.translation = c;
         self.angular_velocity = w;
         self.linear_velocity = cdot;
+        if let WallShape::Plane { point, normal } = &self.shape {
+            self.plane_world = (r * point + c, r * normal);
+        }
     }
 
     /// Velocity of the wall's material point at world position x: `ċ + ω × (x − c)`.
@@ -120,9 +126,8 @@ impl Wall {
     #[inline]
     pub fn detect(&self, x: &Vec3, r: f64, out: &mut Vec<WallHit>, scratch: &mut Vec<MeshHit>) {
         match &self.shape {
-            WallShape::Plane { point, normal } => {
-                let p = self.to_world(point);
-                let n = self.rotation * normal;
+            WallShape::Plane { .. } => {
+                let (p, n) = self.plane_world;
                 let d = (x - p).dot(&n);
                 if d < r {
                     out.push(WallHit { triangle: PLANE_FEATURE, point: x - n * d, normal: -n, overlap: r - d });
