@@ -31,6 +31,7 @@ fn hertz_contact_time_sphere_on_wall() {
     // E* with both bodies of the same material: E/(2(1−ν²)); 1.2746e-4 s (shared/peers/README).
     assert!(rel_err(expected, 1.2746e-4) < 1e-3, "closed form {expected}");
     let (tc, e) = sphere_on_floor(hertz_table(1.0, 0.0, 0.0), 1e-7);
+    eprintln!("sphere–wall: t_c = {tc:e} s, t_H = {expected:e} s, ratio {:.5}, rebound {e:.5}", tc / expected);
     assert!(rel_err(tc, expected) < 0.02, "contact time {tc} vs {expected}");
     assert!(rel_err(e, 1.0) < 0.005, "elastic rebound {e}");
 }
@@ -46,6 +47,7 @@ fn hertz_contact_time_two_spheres() {
     ];
     let mut s = scene(&spheres, vec![], hertz_table(1.0, 0.0, 0.0), settings(1e-7, Vec3::zeros()));
     let (tc, v) = impact(&mut s, 0, 1_000_000);
+    eprintln!("sphere–sphere: t_c = {tc:e} s, t_H = {expected:e} s, ratio {:.5}", tc / expected);
     assert!(rel_err(tc, expected) < 0.02, "contact time {tc} vs {expected}");
     assert!(rel_err(-v.x, V) < 0.005);
 }
@@ -54,6 +56,7 @@ fn hertz_contact_time_two_spheres() {
 fn hertz_mindlin_restitution_matches_configured() {
     for e in [0.3, 0.6, 0.9] {
         let (_, measured) = sphere_on_floor(hertz_table(e, 0.0, 0.0), 1e-7);
+        eprintln!("hertz_mindlin e = {e}: measured {measured:.5}");
         assert!(rel_err(measured, e) < 0.02, "configured {e}, measured {measured}");
     }
 }
@@ -64,6 +67,7 @@ fn linear_spring_dashpot_restitution_and_period() {
     for e in [0.3, 0.6, 0.9] {
         let table = table_with(rock(), |_, _| ContactModel::Linear(LinearSpringDashpot::new(kn, kn, e, 0.0, 0.0)));
         let (tc, measured) = sphere_on_floor(table, 1e-7);
+        eprintln!("linear e = {e}: measured {measured:.5}, t_c = {tc:e} s");
         assert!(rel_err(measured, e) < 0.02, "configured {e}, measured {measured}");
         // Damped half period π/√(k/m − γ²), γ = −β√(k/m)·... : tc = π / (ω0 √(1−β²)).
         let m = rock().density * 4.0 / 3.0 * std::f64::consts::PI * R.powi(3);
@@ -78,6 +82,7 @@ fn walton_braun_restitution_is_sqrt_of_stiffness_ratio() {
     for e in [0.3, 0.6, 0.9] {
         let table = table_with(rock(), |a, b| ContactModel::hysteretic(a, b, e, 0.5, 0.0, 0.0));
         let (_, measured) = sphere_on_floor(table, 1e-7);
+        eprintln!("hysteretic e = {e}: measured {measured:.5}");
         // λ = 0.001 leaves a small residual force at the end of unloading.
         assert!(rel_err(measured, e) < 0.02, "configured {e}, measured {measured}");
     }
