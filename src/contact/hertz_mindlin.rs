@@ -47,10 +47,9 @@ impl ContactLaw for HertzMindlin {
         let st = 8.0 * self.eff_shear * root;
         let ct = -2.0 * SQRT_5_6 * self.beta * (st * g.eff_mass).sqrt();
         let old = state.tangential;
-        // Stiffness change at fixed displacement (state.overlap holds the previous δn).
-        let st_prev = 8.0 * self.eff_shear * (g.eff_radius * state.overlap).sqrt();
-        let stiffness_work = 0.5 * (st - st_prev) * old.norm_squared();
-        state.overlap = g.overlap;
+        // Stiffness change at fixed displacement (state.overlap holds the previous St).
+        let stiffness_work = 0.5 * (st - state.overlap) * old.norm_squared();
+        state.overlap = st;
         state.tangential += g.tangential_velocity * dt;
         let trial = -state.tangential * st - g.tangential_velocity * ct;
         let (ft, _) = coulomb_limit(trial, st, self.friction, f_normal, state);

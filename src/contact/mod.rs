@@ -45,7 +45,8 @@ pub struct ContactState {
     pub tangential: Vec3,
     /// Previous elastic–plastic normal force, N (hysteretic law).
     pub normal_force: f64,
-    /// Previous overlap, m (hysteretic law).
+    /// Previous overlap, m (hysteretic law); previous tangential stiffness St, N/m
+    /// (Hertz–Mindlin, for the stiffness-work term).
     pub overlap: f64,
 }
 

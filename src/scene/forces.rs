@@ -41,9 +41,9 @@ impl Scene {
             .enumerate()
             .for_each(|(c, (results, states))| {
                 let base = c * PAIR_CHUNK;
-                for k in 0..results.len() {
-                    let (i, j) = (pi[base + k] as usize, pj[base + k] as usize);
-                    results[k] = pair_contact(p, models, n_mat, i, j, &mut states[k], dt);
+                let ids = pi[base..base + results.len()].iter().zip(&pj[base..base + results.len()]);
+                for ((result, state), (&i, &j)) in results.iter_mut().zip(states.iter_mut()).zip(ids) {
+                    *result = pair_contact(p, models, n_mat, i as usize, j as usize, state, dt);
                 }
             });
 

@@ -254,8 +254,9 @@ impl Scene {
         p.pos.par_iter_mut().zip(p.orientation.par_iter_mut()).enumerate().for_each(|(i, (x, q))| {
             *x += vel[i] * dt;
             let rot = omega[i] * dt;
-            if rot.norm_squared() > 0.0 {
-                *q = Quat::from_scaled_axis(rot) * *q;
+            let a2 = rot.norm_squared();
+            if a2 > 0.0 {
+                *q = small_rotation(&rot, a2) * *q;
             }
         });
     }
@@ -329,5 +330,32 @@ impl Scene {
             + self.pairs.heap_bytes()
             + self.pair_results.capacity() * std::mem::size_of::<PairResult>()
             + self.wall_contacts.iter().map(|c| 24 + c.capacity() * std::mem::size_of::<WallContact>()).sum::<usize>()
+    }
+}
+
+/// Unit quaternion of the rotation vector `rot` (|rot|² = a2). Rotations per step are tiny, so a
+/// Taylor series replaces sin/cos (error below |rot|⁶/46080), renormalised.
+#[inline]
+fn small_rotation(rot: &Vec3, a2: f64) -> Quat {
+    if a2 < 1e-4 {
+        let w = 1.0 - a2 / 8.0 + a2 * a2 / 384.0;
+        let s = 0.5 - a2 / 48.0;
+        Quat::new_normalize(nalgebra::Quaternion::new(w, rot.x * s, rot.y * s, rot.z * s))
+    } else {
+        Quat::from_scaled_axis(*rot)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn small_rotation_matches_exact() {
+        for rot in [Vec3::new(1e-3, -2e-3, 5e-4), Vec3::new(3e-3, 0.0, 0.0), Vec3::new(0.5, 0.2, -0.1)] {
+            let a = small_rotation(&rot, rot.norm_squared());
+            let b = Quat::from_scaled_axis(rot);
+            assert!(a.angle_to(&b) < 1e-14, "{rot:?}");
+        }
     }
 }
