@@ -13,6 +13,8 @@
 //! - [`runner`], [`bench`]: the `bpm run` and `bpm bench` drivers.
 
 pub mod bench;
+pub mod bond;
+pub mod clusters;
 pub mod config;
 pub mod contact;
 pub mod geometry;

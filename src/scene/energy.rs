@@ -17,6 +17,12 @@ pub struct EnergyLedger {
     pub dissipated_wall: Vec<f64>,
     /// Dissipated by local (non-viscous) damping.
     pub dissipated_local_damping: f64,
+    /// Strain energy released by bond failures (it leaves the elastic store at failure).
+    #[serde(default)]
+    pub released_bond_failure: f64,
+    /// Elastic energy stored in intact bonds at the last force evaluation.
+    #[serde(default)]
+    pub elastic_bond: f64,
     /// Energy put in by contact laws changing a spring's stiffness (Mindlin's St(δn)).
     pub stiffness_work: f64,
     /// Kinetic + gravitational energy of particles when inserted.
@@ -35,7 +41,11 @@ pub struct EnergyReport {
     pub kinetic_rotational: f64,
     pub gravitational: f64,
     pub elastic: f64,
+    /// Of `elastic`: stored in bonds.
+    pub elastic_bond: f64,
     pub dissipated: f64,
+    /// Of `dissipated`: released by bond failures.
+    pub released_bond_failure: f64,
     pub wall_work: f64,
     pub inserted: f64,
     pub initial: f64,
@@ -48,7 +58,7 @@ pub struct EnergyReport {
 
 impl EnergyLedger {
     pub fn total_dissipated(&self) -> f64 {
-        self.dissipated_particle + self.dissipated_wall.iter().sum::<f64>() + self.dissipated_local_damping
+        self.dissipated_particle + self.dissipated_wall.iter().sum::<f64>() + self.dissipated_local_damping + self.released_bond_failure
     }
 }
 
@@ -71,7 +81,7 @@ pub fn state_energies(p: &Particles, gravity: &Vec3) -> (f64, f64, f64) {
 
 pub fn report(p: &Particles, gravity: &Vec3, ledger: &EnergyLedger, wall_work: f64) -> EnergyReport {
     let (kt, kr, g) = state_energies(p, gravity);
-    let elastic = ledger.elastic_particle + ledger.elastic_wall;
+    let elastic = ledger.elastic_particle + ledger.elastic_wall + ledger.elastic_bond;
     let dissipated = ledger.total_dissipated();
     let current = kt + kr + g + elastic;
     let expected = ledger.initial + ledger.inserted + wall_work + ledger.stiffness_work - dissipated;
@@ -82,7 +92,9 @@ pub fn report(p: &Particles, gravity: &Vec3, ledger: &EnergyLedger, wall_work: f
         kinetic_rotational: kr,
         gravitational: g,
         elastic,
+        elastic_bond: ledger.elastic_bond,
         dissipated,
+        released_bond_failure: ledger.released_bond_failure,
         wall_work,
         inserted: ledger.inserted,
         initial: ledger.initial,

@@ -47,6 +47,18 @@ impl Scene {
                 }
             });
 
+        // Bond pass (same scheme: per-bond results, gathered below).
+        if !self.bonds.is_empty() {
+            let (energy, failures) = self.bonds.compute(&self.particles, dt, self.time, &mut self.bond_results);
+            self.energy.elastic_bond = energy;
+            for f in &failures {
+                self.energy.released_bond_failure += f.energy;
+            }
+            self.failures.extend(failures);
+        }
+        let bond_results = &self.bond_results;
+        let bonds = &self.bonds;
+
         // (B) particle pass.
         let results = &self.pair_results;
         let (offsets, adj) = (&self.pairs.offsets, &self.pairs.adj);
@@ -89,6 +101,19 @@ impl Scene {
                             s.dissipated_particle += r.dissipated;
                             s.stiffness_work += r.stiffness_work;
                             s.contacts += 1;
+                        } else {
+                            f -= r.force;
+                            t += r.torque_j;
+                        }
+                    }
+                    for &e in bonds.adjacency(k) {
+                        let r = &bond_results[(e >> 1) as usize];
+                        if !r.active {
+                            continue;
+                        }
+                        if e & 1 == 0 {
+                            f += r.force;
+                            t += r.torque_i;
                         } else {
                             f -= r.force;
                             t += r.torque_j;

@@ -7,6 +7,7 @@ mod forces;
 
 pub use energy::{EnergyLedger, EnergyReport};
 
+use crate::bond::{BondFailure, Bonds};
 use crate::contact::{ContactModel, ContactState};
 use crate::material::{InteractionTable, MissingPair};
 use crate::math::{Quat, Vec3};
@@ -49,6 +50,8 @@ pub struct SceneState {
     pub energy: EnergyLedger,
     pub wall_work: Vec<f64>,
     pub forces_valid: bool,
+    #[serde(default)]
+    pub bonds: Bonds,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -84,11 +87,16 @@ pub struct Scene {
     pub pairs: PairList,
     pub wall_contacts: Vec<Vec<WallContact>>,
     pub energy: EnergyLedger,
+    /// Parallel bonds (empty for a granular scene).
+    pub bonds: Bonds,
+    /// Bond failures since the last [`Scene::take_failures`] (recorders drain them).
+    pub failures: Vec<BondFailure>,
     /// Active particle–particle contacts at the last force evaluation.
     pub particle_contacts: usize,
     forces_valid: bool,
     energy_initialised: bool,
     pair_results: Vec<PairResult>,
+    bond_results: Vec<crate::bond::force::BondResult>,
 }
 
 impl Scene {
@@ -119,6 +127,9 @@ impl Scene {
             forces_valid: false,
             energy_initialised: false,
             pair_results: Vec::new(),
+            bonds: Bonds::default(),
+            failures: Vec::new(),
+            bond_results: Vec::new(),
         };
         scene.check_materials()?;
         Ok(scene)
@@ -142,6 +153,18 @@ impl Scene {
             }
         }
         Ok(())
+    }
+
+    /// Installs bonds (created for the current particles, e.g. by [`crate::bond::create_bonds`]).
+    pub fn set_bonds(&mut self, mut bonds: Bonds) {
+        bonds.build_adjacency(self.particles.len());
+        self.bonds = bonds;
+        self.forces_valid = false;
+    }
+
+    /// Drains the bond-failure events recorded since the last call.
+    pub fn take_failures(&mut self) -> Vec<BondFailure> {
+        std::mem::take(&mut self.failures)
     }
 
     /// Adds a sphere during a run (insertion, inlets); its energy enters the ledger.
@@ -263,7 +286,7 @@ impl Scene {
 
     fn current_energy(&self) -> f64 {
         let (kt, kr, g) = energy::state_energies(&self.particles, &self.settings.gravity);
-        kt + kr + g + self.energy.elastic_particle + self.energy.elastic_wall
+        kt + kr + g + self.energy.elastic_particle + self.energy.elastic_wall + self.energy.elastic_bond
     }
 
     pub fn wall_work(&self) -> f64 {
@@ -294,6 +317,7 @@ impl Scene {
             energy: self.energy.clone(),
             wall_work: self.walls.iter().map(|w| w.work).collect(),
             forces_valid: self.forces_valid,
+            bonds: self.bonds.clone(),
         }
     }
 
@@ -317,6 +341,8 @@ impl Scene {
         }
         self.forces_valid = s.forces_valid;
         self.energy_initialised = true;
+        self.bonds = s.bonds;
+        self.bonds.build_adjacency(self.particles.len());
         self.pairs = PairList::new(self.settings.skin);
         self.pairs.restore(&self.particles.pos, &self.particles.radius, &s.pair_states);
         self.check_materials()?;
@@ -327,6 +353,7 @@ impl Scene {
     /// Heap bytes of particles and contact data (memory report).
     pub fn heap_bytes(&self) -> usize {
         self.particles.heap_bytes()
+            + self.bonds.heap_bytes()
             + self.pairs.heap_bytes()
             + self.pair_results.capacity() * std::mem::size_of::<PairResult>()
             + self.wall_contacts.iter().map(|c| 24 + c.capacity() * std::mem::size_of::<WallContact>()).sum::<usize>()

@@ -62,3 +62,31 @@ pub fn impact(scene: &mut Scene, probe: usize, max_steps: u64) -> (f64, Vec3) {
 pub fn rel_err(a: f64, b: f64) -> f64 {
     (a - b).abs() / b.abs()
 }
+
+/// Seed 003/004 table 1 bond micro-parameters, with strengths as given.
+pub fn seed_bond_params(sigma_c: f64, tau_c: f64) -> bpm::bond::BondParams {
+    bpm::bond::BondParams { normal_stiffness: 1.67e12, shear_stiffness: 6.70e11, tensile_strength: sigma_c, shear_strength: tau_c }
+}
+
+/// A scene of spheres (all in cluster 0) bonded by the gap rule, no gravity unless given.
+pub fn bonded_scene(
+    spheres: &[(Vec3, Vec3, f64)],
+    density: f64,
+    params: &bpm::bond::BondParams,
+    gap: f64,
+    s: Settings,
+) -> Scene {
+    let mut m = rock();
+    m.density = density;
+    let table = table_with(m, |a, b| ContactModel::hertz_mindlin(a, b, 0.5, 0.5, 0.0));
+    let mut p = particles(spheres, density);
+    for c in &mut p.cluster {
+        *c = 0;
+    }
+    use rand::SeedableRng;
+    let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(1);
+    let bonds = bpm::bond::create_bonds(&p, bpm::bond::BondRule::Gap(gap), bpm::bond::BondRadius::Multiplier(1.0), params, bpm::bond::StrengthScatter::None, &mut rng);
+    let mut scene = Scene::new(p, vec![], table, s).expect("valid scene");
+    scene.set_bonds(bonds);
+    scene
+}

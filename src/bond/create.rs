@@ -1,0 +1,148 @@
+//! Bond creation after packing (DESIGN §4.2): every pair of spheres of the same cluster whose
+//! centres are close enough by the chosen rule gets a stress-free bond.
+
+use super::{BondParams, Bonds};
+use crate::neighbours::grid::pairs_within;
+use crate::particles::{Particles, NO_CLUSTER};
+use rand::RngExt;
+use serde::{Deserialize, Serialize};
+
+/// Which pairs are bonded.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum BondRule {
+    /// EDEM's "contact radius": bond when `d ≤ f (rA + rB)` (f = 1.15 for 1.15 mm contact
+    /// radius on 1.0 mm fractions in seeds 003/004).
+    ContactRadius(f64),
+    /// Bond when the surface gap `d − rA − rB` is at most this many metres.
+    Gap(f64),
+}
+
+/// Bond radius R̄.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum RadiusRule {
+    /// `R̄ = λ̄ min(rA, rB)` (P&C eq. 7).
+    Multiplier(f64),
+    /// A given radius, m (EDEM's "bonded disc radius").
+    Fixed(f64),
+}
+
+/// Optional per-bond scatter of σ̄c and τ̄c, drawn independently for each bond (seeded).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum StrengthScatter {
+    None,
+    /// Normal with this coefficient of variation, truncated at zero.
+    Normal { cov: f64 },
+    /// Weibull with this shape modulus m, scaled so the mean is the given strength.
+    Weibull { modulus: f64 },
+}
+
+fn draw(mean: f64, scatter: StrengthScatter, rng: &mut impl rand::Rng) -> f64 {
+    match scatter {
+        StrengthScatter::None => mean,
+        StrengthScatter::Normal { cov } => {
+            // Box–Muller.
+            let u1: f64 = rng.random_range(f64::MIN_POSITIVE..1.0);
+            let u2: f64 = rng.random_range(0.0..1.0);
+            let z = (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos();
+            (mean * (1.0 + cov * z)).max(1e-6 * mean)
+        }
+        StrengthScatter::Weibull { modulus } => {
+            // Mean of Weibull(λ, m) = λ Γ(1 + 1/m).
+            let scale = mean / gamma(1.0 + 1.0 / modulus);
+            let u: f64 = rng.random_range(f64::MIN_POSITIVE..1.0);
+            scale * (-u.ln()).powf(1.0 / modulus)
+        }
+    }
+}
+
+/// Lanczos approximation of Γ(x) for x > 0 (g = 7, 9 terms; ~1e-15 relative).
+fn gamma(x: f64) -> f64 {
+    const G: [f64; 9] = [
+        0.999_999_999_999_809_9,
+        676.520_368_121_885_1,
+        -1_259.139_216_722_402_8,
+        771.323_428_777_653_1,
+        -176.615_029_162_140_6,
+        12.507_343_278_686_905,
+        -0.138_571_095_265_720_12,
+        9.984_369_578_019_572e-6,
+        1.505_632_735_149_311_6e-7,
+    ];
+    if x < 0.5 {
+        return std::f64::consts::PI / ((std::f64::consts::PI * x).sin() * gamma(1.0 - x));
+    }
+    let x = x - 1.0;
+    let mut a = G[0];
+    let t = x + 7.5;
+    for (k, g) in G.iter().enumerate().skip(1) {
+        a += g / (x + k as f64);
+    }
+    (2.0 * std::f64::consts::PI).sqrt() * t.powf(x + 0.5) * (-t).exp() * a
+}
+
+/// Bonds all pairs of spheres in the same cluster (cluster ≠ NO_CLUSTER) selected by `rule`,
+/// in (i, j) order; strengths drawn from `rng` in that order (reproducible).
+pub fn create_bonds(
+    p: &Particles,
+    rule: BondRule,
+    radius: RadiusRule,
+    params: &BondParams,
+    scatter: StrengthScatter,
+    rng: &mut impl rand::Rng,
+) -> Bonds {
+    let rmax = p.max_radius();
+    let reach = match rule {
+        BondRule::ContactRadius(f) => (f - 1.0).max(0.0) * 2.0 * rmax,
+        BondRule::Gap(g) => g.max(0.0),
+    };
+    let (pi, pj) = pairs_within(&p.pos, &p.radius, reach * 1.000_001 + 1e-12);
+    let mut bonds = Bonds::default();
+    for (&i, &j) in pi.iter().zip(&pj) {
+        let (a, b) = (i as usize, j as usize);
+        if p.cluster[a] == NO_CLUSTER || p.cluster[a] != p.cluster[b] {
+            continue;
+        }
+        let d = (p.pos[b] - p.pos[a]).norm();
+        let sum = p.radius[a] + p.radius[b];
+        let ok = match rule {
+            BondRule::ContactRadius(f) => d <= f * sum,
+            BondRule::Gap(g) => d - sum <= g,
+        };
+        if !ok {
+            continue;
+        }
+        let rb = match radius {
+            RadiusRule::Multiplier(l) => l * p.radius[a].min(p.radius[b]),
+            RadiusRule::Fixed(r) => r,
+        };
+        let sc = draw(params.tensile_strength, scatter, rng);
+        let tc = draw(params.shear_strength, scatter, rng);
+        bonds.push(i, j, (p.pos[b] - p.pos[a]) / d, rb, params, sc, tc);
+    }
+    bonds.build_adjacency(p.len());
+    bonds
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gamma_matches_known_values() {
+        assert!((gamma(1.0) - 1.0).abs() < 1e-13);
+        assert!((gamma(5.0) - 24.0).abs() < 1e-11);
+        assert!((gamma(0.5) - std::f64::consts::PI.sqrt()).abs() < 1e-13);
+        assert!((gamma(1.1) - 0.951_350_769_866_873_2).abs() < 1e-13);
+    }
+
+    #[test]
+    fn weibull_and_normal_scatter_keep_the_mean() {
+        use rand::SeedableRng;
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(5);
+        for s in [StrengthScatter::Weibull { modulus: 5.0 }, StrengthScatter::Normal { cov: 0.2 }] {
+            let n = 200_000;
+            let mean = (0..n).map(|_| draw(36e6, s, &mut rng)).sum::<f64>() / n as f64;
+            assert!((mean / 36e6 - 1.0).abs() < 0.005, "{s:?}: {mean}");
+        }
+    }
+}

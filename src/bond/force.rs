@@ -1,0 +1,186 @@
+//! The bond pass: every bond in parallel into per-bond results, gathered onto particles by the
+//! scene. Failures are returned as events in bond order (deterministic).
+
+use super::Bonds;
+use crate::math::Vec3;
+use crate::particles::Particles;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum FailureMode {
+    Tension,
+    Shear,
+}
+
+/// A bond failure event (DESIGN §4.2): when, where, how, and the strain energy released.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BondFailure {
+    pub time: f64,
+    pub bond: usize,
+    pub particle_i: u64,
+    pub particle_j: u64,
+    pub position: Vec3,
+    pub mode: FailureMode,
+    /// Stored bond energy just before failure, J.
+    pub energy: f64,
+    pub sigma_max: f64,
+    pub tau_max: f64,
+}
+
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct BondResult {
+    pub force: Vec3,
+    pub torque_i: Vec3,
+    pub torque_j: Vec3,
+    pub active: bool,
+}
+
+/// Rotates a vector stored in the plane normal to `old` into the plane normal to `new` (the
+/// minimal rotation between the two normals), then about `new` by the angle `twist`.
+#[inline]
+fn carry(v: Vec3, old: &Vec3, new: &Vec3, twist: f64) -> Vec3 {
+    let axis = old.cross(new);
+    let s = axis.norm();
+    let c = old.dot(new);
+    let mut v = if s > 1e-300 {
+        // Rodrigues about axis/s by the angle between old and new.
+        let k = axis / s;
+        v * c + k.cross(&v) * s + k * (k.dot(&v) * (1.0 - c))
+    } else {
+        v
+    };
+    if twist != 0.0 {
+        let (ts, tc) = twist.sin_cos();
+        v = v * tc + new.cross(&v) * ts;
+    }
+    // Keep it exactly in the plane (round-off).
+    v - new * new.dot(&v)
+}
+
+impl Bonds {
+    /// Updates every intact bond over Δt and returns the per-bond loads, the stored energy and
+    /// the failures of this step. `dt = 0` refreshes loads without changing any state.
+    pub(crate) fn compute(&mut self, p: &Particles, dt: f64, time: f64, results: &mut Vec<BondResult>) -> (f64, Vec<BondFailure>) {
+        const CHUNK: usize = 1024;
+        let n = self.len();
+        results.resize(n, BondResult::default());
+        let (bi, bj, radius, kn, ks, sigma_c, tau_c) = (&self.i, &self.j, &self.radius, &self.kn, &self.ks, &self.sigma_c, &self.tau_c);
+        let chunks: Vec<(f64, Vec<BondFailure>)> = results
+            .par_chunks_mut(CHUNK)
+            .zip(self.force_n.par_chunks_mut(CHUNK))
+            .zip(self.force_s.par_chunks_mut(CHUNK))
+            .zip(self.moment_n.par_chunks_mut(CHUNK))
+            .zip(self.moment_s.par_chunks_mut(CHUNK))
+            .zip(self.normal.par_chunks_mut(CHUNK))
+            .zip(self.intact.par_chunks_mut(CHUNK))
+            .enumerate()
+            .map(|(c, ((((((res, fnv), fsv), mnv), msv), nv), alive))| {
+                let mut energy = 0.0;
+                let mut failures = Vec::new();
+                for k in 0..res.len() {
+                    let b = c * CHUNK + k;
+                    if !alive[k] {
+                        res[k].active = false;
+                        continue;
+                    }
+                    let (i, j) = (bi[b] as usize, bj[b] as usize);
+                    let d = p.pos[j] - p.pos[i];
+                    let dist = d.norm();
+                    let nrm = d / dist;
+                    let (ri, rj) = (p.radius[i], p.radius[j]);
+                    // Contact point: mid-way across the gap (or overlap) between the surfaces.
+                    let li = ri + 0.5 * (dist - ri - rj);
+                    let lj = dist - li;
+                    let rb = radius[b];
+                    let area = std::f64::consts::PI * rb * rb;
+                    let inertia = area * rb * rb / 4.0;
+                    let polar = 2.0 * inertia;
+                    // Frame rotation of the stored shear force and bending moment.
+                    let mean_spin = (p.omega[i] + p.omega[j]) * 0.5;
+                    let twist = mean_spin.dot(&nrm) * dt;
+                    let old_n = nv[k];
+                    fsv[k] = carry(fsv[k], &old_n, &nrm, twist);
+                    msv[k] = carry(msv[k], &old_n, &nrm, twist);
+                    nv[k] = nrm;
+                    // Relative motion of j with respect to i at the contact point.
+                    let vci = p.vel[i] + p.omega[i].cross(&(nrm * li));
+                    let vcj = p.vel[j] - p.omega[j].cross(&(nrm * lj));
+                    let vrel = vcj - vci;
+                    let vn = vrel.dot(&nrm);
+                    let vs = vrel - nrm * vn;
+                    let wrel = p.omega[j] - p.omega[i];
+                    let wn = wrel.dot(&nrm);
+                    let ws = wrel - nrm * wn;
+                    fnv[k] += kn[b] * area * vn * dt; // eq. 10a (tension > 0)
+                    fsv[k] += vs * (ks[b] * area * dt); // eq. 10b, force on i
+                    mnv[k] += ks[b] * polar * wn * dt; // eq. 10c, moment on i
+                    msv[k] += ws * (kn[b] * inertia * dt); // eq. 10d
+                    let sigma_max = fnv[k] / area + msv[k].norm() * rb / inertia; // eq. 11
+                    let tau_max = fsv[k].norm() / area + mnv[k].abs() * rb / polar;
+                    let stored = fnv[k].powi(2) / (2.0 * kn[b] * area)
+                        + fsv[k].norm_squared() / (2.0 * ks[b] * area)
+                        + mnv[k].powi(2) / (2.0 * ks[b] * polar)
+                        + msv[k].norm_squared() / (2.0 * kn[b] * inertia);
+                    let mode = if sigma_max >= sigma_c[b] {
+                        Some(FailureMode::Tension)
+                    } else if tau_max >= tau_c[b] {
+                        Some(FailureMode::Shear)
+                    } else {
+                        None
+                    };
+                    if let Some(mode) = mode {
+                        alive[k] = false;
+                        res[k].active = false;
+                        failures.push(BondFailure {
+                            time,
+                            bond: b,
+                            particle_i: p.id[i],
+                            particle_j: p.id[j],
+                            position: p.pos[i] + nrm * li,
+                            mode,
+                            energy: stored,
+                            sigma_max,
+                            tau_max,
+                        });
+                        continue;
+                    }
+                    energy += stored;
+                    // Loads on i: tension pulls i towards j; shear drags i along with j.
+                    let f_i = nrm * fnv[k] + fsv[k];
+                    let m_i = nrm * mnv[k] + msv[k];
+                    res[k] = BondResult {
+                        force: f_i,
+                        torque_i: (nrm * li).cross(&f_i) + m_i,
+                        torque_j: (nrm * lj).cross(&f_i) - m_i, // (−lj n) × (−f_i) − m_i
+                        active: true,
+                    };
+                }
+                (energy, failures)
+            })
+            .collect();
+        let mut energy = 0.0;
+        let mut failures = Vec::new();
+        for (e, f) in chunks {
+            energy += e;
+            failures.extend(f);
+        }
+        (energy, failures)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn carry_follows_a_rotation_of_the_frame() {
+        let old = Vec3::x();
+        let new = Vec3::new(0.6, 0.8, 0.0);
+        let v = Vec3::new(0.0, 1.0, 0.0) * 2.0;
+        let w = carry(v, &old, &new, 0.0);
+        assert!((w - Vec3::new(-0.8, 0.6, 0.0) * 2.0).norm() < 1e-14);
+        let t = carry(Vec3::z(), &old, &old, std::f64::consts::FRAC_PI_2);
+        assert!((t - (-Vec3::y())).norm() < 1e-14);
+    }
+}

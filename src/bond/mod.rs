@@ -1,0 +1,160 @@
+//! Parallel bonds after Potyondy & Cundall (2004), *A bonded-particle model for rock*,
+//! Int. J. Rock Mech. Min. Sci. 41, 1329–1364, §2.2 (DESIGN §4.2).
+//!
+//! A bond joins two fraction spheres of the same cluster and acts in parallel with their
+//! contact law. It is stress-free at creation and carries, incrementally,
+//! - normal force  `ΔF̄n = k̄n A Δun`          (positive in tension)        (P&C eq. 10a)
+//! - shear force   `ΔF̄s = k̄s A Δus`                                      (eq. 10b)
+//! - twist moment  `ΔM̄n = k̄s J Δθn`                                      (eq. 10c)
+//! - bending       `ΔM̄s = k̄n I Δθs`                                      (eq. 10d)
+//! with `A = πR̄²`, `I = πR̄⁴/4`, `J = πR̄⁴/2`, `R̄ = λ̄ min(RA, RB)` (eq. 7–8). The stored
+//! shear force and bending moment turn with the bond frame every step. It fails in tension
+//! when `σ̄max = F̄n/A + |M̄s| R̄/I ≥ σ̄c` and in shear when `τ̄max = |F̄s|/A + |M̄n| R̄/J ≥ τ̄c`
+//! (eq. 11); pure compression never breaks it.
+
+mod create;
+pub(crate) mod force;
+
+pub use create::{create_bonds, BondRule, RadiusRule as BondRadius, StrengthScatter};
+pub use force::{BondFailure, FailureMode};
+
+use crate::math::Vec3;
+use serde::{Deserialize, Serialize};
+
+/// Micro-parameters of a bond family (SI).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BondParams {
+    /// Normal stiffness per unit area k̄n, N/m³.
+    pub normal_stiffness: f64,
+    /// Shear stiffness per unit area k̄s, N/m³.
+    pub shear_stiffness: f64,
+    /// Mean tensile strength σ̄c, Pa.
+    pub tensile_strength: f64,
+    /// Mean shear strength τ̄c, Pa.
+    pub shear_strength: f64,
+}
+
+/// All bonds, struct-of-arrays. Broken bonds stay in the arrays (flagged) so that indices,
+/// and with them the order of every sum, never change during a run.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Bonds {
+    pub i: Vec<u32>,
+    pub j: Vec<u32>,
+    /// Bond radius R̄, m.
+    pub radius: Vec<f64>,
+    /// k̄n, k̄s (N/m³) and σ̄c, τ̄c (Pa) per bond (strengths may be scattered).
+    pub kn: Vec<f64>,
+    pub ks: Vec<f64>,
+    pub sigma_c: Vec<f64>,
+    pub tau_c: Vec<f64>,
+    /// State: normal force (tension > 0), shear force on i, twist and bending moment on i.
+    pub force_n: Vec<f64>,
+    pub force_s: Vec<Vec3>,
+    pub moment_n: Vec<f64>,
+    pub moment_s: Vec<Vec3>,
+    /// Bond normal (i → j) at the last step, for the frame rotation.
+    pub normal: Vec<Vec3>,
+    pub intact: Vec<bool>,
+    /// Gather adjacency (CSR) like the pair list's: `2·bond + role`.
+    #[serde(skip)]
+    offsets: Vec<u32>,
+    #[serde(skip)]
+    adj: Vec<u32>,
+}
+
+impl Bonds {
+    pub fn len(&self) -> usize {
+        self.i.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.i.is_empty()
+    }
+
+    pub fn intact_count(&self) -> usize {
+        self.intact.iter().filter(|&&b| b).count()
+    }
+
+    pub fn area(&self, b: usize) -> f64 {
+        std::f64::consts::PI * self.radius[b].powi(2)
+    }
+
+    pub fn inertia(&self, b: usize) -> f64 {
+        std::f64::consts::PI * self.radius[b].powi(4) / 4.0
+    }
+
+    pub fn polar_inertia(&self, b: usize) -> f64 {
+        std::f64::consts::PI * self.radius[b].powi(4) / 2.0
+    }
+
+    /// Adds a stress-free bond between i and j with normal n (i → j).
+    #[allow(clippy::too_many_arguments)]
+    pub fn push(&mut self, i: u32, j: u32, n: Vec3, radius: f64, params: &BondParams, sigma_c: f64, tau_c: f64) {
+        self.i.push(i);
+        self.j.push(j);
+        self.radius.push(radius);
+        self.kn.push(params.normal_stiffness);
+        self.ks.push(params.shear_stiffness);
+        self.sigma_c.push(sigma_c);
+        self.tau_c.push(tau_c);
+        self.force_n.push(0.0);
+        self.force_s.push(Vec3::zeros());
+        self.moment_n.push(0.0);
+        self.moment_s.push(Vec3::zeros());
+        self.normal.push(n);
+        self.intact.push(true);
+    }
+
+    /// Elastic energy stored in bond b: `F̄n²/(2k̄nA) + |F̄s|²/(2k̄sA) + M̄n²/(2k̄sJ) + |M̄s|²/(2k̄nI)`.
+    pub fn stored_energy(&self, b: usize) -> f64 {
+        let (a, i, j) = (self.area(b), self.inertia(b), self.polar_inertia(b));
+        self.force_n[b].powi(2) / (2.0 * self.kn[b] * a)
+            + self.force_s[b].norm_squared() / (2.0 * self.ks[b] * a)
+            + self.moment_n[b].powi(2) / (2.0 * self.ks[b] * j)
+            + self.moment_s[b].norm_squared() / (2.0 * self.kn[b] * i)
+    }
+
+    /// `√(m/k)` of the stiffest bond spring for the lighter of its spheres (time-step rule).
+    pub fn time_scale(&self, mass: &[f64]) -> f64 {
+        (0..self.len())
+            .map(|b| {
+                let m = mass[self.i[b] as usize].min(mass[self.j[b] as usize]);
+                let k = self.kn[b].max(self.ks[b]) * self.area(b);
+                (m / k).sqrt()
+            })
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// (Re)builds the gather adjacency for n particles.
+    pub fn build_adjacency(&mut self, n: usize) {
+        let mut count = vec![0u32; n + 1];
+        for b in 0..self.len() {
+            count[self.i[b] as usize + 1] += 1;
+            count[self.j[b] as usize + 1] += 1;
+        }
+        for k in 0..n {
+            count[k + 1] += count[k];
+        }
+        let mut cursor = count.clone();
+        let mut adj = vec![0u32; 2 * self.len()];
+        for b in 0..self.len() {
+            for (role, p) in [(0u32, self.i[b]), (1, self.j[b])] {
+                adj[cursor[p as usize] as usize] = 2 * b as u32 + role;
+                cursor[p as usize] += 1;
+            }
+        }
+        self.offsets = count;
+        self.adj = adj;
+    }
+
+    pub(crate) fn adjacency(&self, k: usize) -> &[u32] {
+        if self.offsets.len() <= k + 1 {
+            return &[];
+        }
+        &self.adj[self.offsets[k] as usize..self.offsets[k + 1] as usize]
+    }
+
+    pub fn heap_bytes(&self) -> usize {
+        self.len() * (4 + 4 + 5 * 8 + 8 + 24 + 8 + 24 + 24 + 1) + self.adj.capacity() * 4 + self.offsets.capacity() * 4
+    }
+}

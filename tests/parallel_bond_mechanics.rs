@@ -1,0 +1,229 @@
+//! Parallel bond (Potyondy & Cundall 2004) against closed forms: each loading mode alone, the
+//! failure criteria, objectivity under rigid motion, energy conservation and the energy
+//! released at failure.
+
+mod common;
+use bpm::scene::Scene;
+use bpm::Vec3;
+use common::*;
+
+const R: f64 = 1e-3;
+const GAP: f64 = 1e-5;
+/// Heavy spheres: prescribed velocities stay as set (forces change them by < 1e-12).
+const HEAVY: f64 = 1e20;
+const DT: f64 = 1e-7;
+
+fn pair(params: &bpm::bond::BondParams) -> Scene {
+    let x = R + 0.5 * GAP;
+    bonded_scene(
+        &[(Vec3::new(-x, 0.0, 0.0), Vec3::zeros(), R), (Vec3::new(x, 0.0, 0.0), Vec3::zeros(), R)],
+        HEAVY,
+        params,
+        2.0 * GAP,
+        settings(DT, Vec3::zeros()),
+    )
+}
+
+/// Drives the pair for `steps` with the given velocities and spins of sphere 1 relative to 0
+/// (applied half to each, opposite), returning the scene.
+fn drive(s: &mut Scene, steps: usize, v_rel: Vec3, w_rel: Vec3) {
+    for _ in 0..steps {
+        s.particles.vel[0] = -v_rel * 0.5;
+        s.particles.vel[1] = v_rel * 0.5;
+        s.particles.omega[0] = -w_rel * 0.5;
+        s.particles.omega[1] = w_rel * 0.5;
+        s.step();
+    }
+}
+
+fn strong() -> bpm::bond::BondParams {
+    seed_bond_params(1e30, 1e30)
+}
+
+#[test]
+fn each_loading_mode_alone_matches_its_closed_form() {
+    let p = strong();
+    let rb = R;
+    let area = std::f64::consts::PI * rb * rb;
+    let inertia = std::f64::consts::PI * rb.powi(4) / 4.0;
+    let polar = 2.0 * inertia;
+    let steps = 1000;
+    let t = steps as f64 * DT;
+
+    // Axial: F = k̄n A ΔL (tension pulls sphere 0 towards +x).
+    let mut s = pair(&p);
+    drive(&mut s, steps, Vec3::new(1e-2, 0.0, 0.0), Vec3::zeros());
+    let expected = p.normal_stiffness * area * 1e-2 * t;
+    let got = s.particles.force[0].x;
+    eprintln!("axial: F = {got:e}, k̄n A ΔL = {expected:e}");
+    assert!(rel_err(got, expected) < 0.01);
+
+    // Shear: F = k̄s A Δs (the frame turns by Δs/d ≈ 5e-4 rad; compare magnitudes).
+    let mut s = pair(&p);
+    drive(&mut s, steps, Vec3::new(0.0, 1e-3, 0.0), Vec3::zeros());
+    let expected = p.shear_stiffness * area * 1e-3 * t;
+    let got = s.bonds.force_s[0].norm();
+    eprintln!("shear: F = {got:e}, k̄s A Δs = {expected:e}");
+    assert!(rel_err(got, expected) < 0.01);
+    assert!(rel_err(s.particles.force[0].y, expected) < 0.01);
+
+    // Bending: M = k̄n I θ (opposite spins about z: no shear at the contact point).
+    let mut s = pair(&p);
+    drive(&mut s, steps, Vec3::zeros(), Vec3::new(0.0, 0.0, 1.0));
+    let expected = p.normal_stiffness * inertia * 1.0 * t;
+    let got = s.particles.torque[0].z;
+    eprintln!("bending: M = {got:e}, k̄n I θ = {expected:e}; shear force {:e}", s.bonds.force_s[0].norm());
+    assert!(rel_err(got, expected) < 0.01);
+    assert!(s.bonds.force_s[0].norm() < 1e-9 * p.shear_stiffness * area * 1e-6);
+
+    // Twist: M = k̄s J θ.
+    let mut s = pair(&p);
+    drive(&mut s, steps, Vec3::zeros(), Vec3::new(1.0, 0.0, 0.0));
+    let expected = p.shear_stiffness * polar * 1.0 * t;
+    let got = s.particles.torque[0].x;
+    eprintln!("twist: M = {got:e}, k̄s J θ = {expected:e}");
+    assert!(rel_err(got, expected) < 0.01);
+}
+
+/// Loads until the bond breaks; returns the failure event.
+fn load_to_failure(params: &bpm::bond::BondParams, v_rel: Vec3, w_rel: Vec3, max_steps: usize) -> (Scene, Option<bpm::bond::BondFailure>) {
+    let mut s = pair(params);
+    for _ in 0..max_steps {
+        drive(&mut s, 1, v_rel, w_rel);
+        if let Some(f) = s.take_failures().pop() {
+            return (s, Some(f));
+        }
+    }
+    (s, None)
+}
+
+#[test]
+fn bonds_fail_exactly_at_the_criterion() {
+    use bpm::bond::FailureMode;
+    let (sc, tc) = (36e6, 24e6);
+    let p = seed_bond_params(sc, tc);
+    let area = std::f64::consts::PI * R * R;
+    let inertia = std::f64::consts::PI * R.powi(4) / 4.0;
+
+    // Pure tension: F̄n/A reaches σ̄c.
+    let (_, f) = load_to_failure(&p, Vec3::new(1e-2, 0.0, 0.0), Vec3::zeros(), 1_000_000);
+    let f = f.expect("tension failure");
+    assert_eq!(f.mode, FailureMode::Tension);
+    // The failing increment is small: the stress at failure is σ̄c within one increment.
+    let increment = p.normal_stiffness * 1e-2 * DT;
+    eprintln!("tension: σmax = {:e} at failure, σ̄c = {sc:e} (increment {increment:e} Pa)", f.sigma_max);
+    assert!(f.sigma_max >= sc && f.sigma_max - sc <= increment * 1.0001);
+    assert!(rel_err(f.sigma_max, sc) < 0.01);
+
+    // Pure shear: |F̄s|/A reaches τ̄c.
+    let (_, f) = load_to_failure(&p, Vec3::new(0.0, 0.0, 1e-2), Vec3::zeros(), 1_000_000);
+    let f = f.expect("shear failure");
+    assert_eq!(f.mode, FailureMode::Shear);
+    eprintln!("shear: τmax = {:e}, τ̄c = {tc:e}", f.tau_max);
+    assert!(rel_err(f.tau_max, tc) < 0.01);
+
+    // Tension plus bending: σ̄max = F̄n/A + |M̄s| R̄/I reaches σ̄c with both parts present.
+    let (s, f) = load_to_failure(&p, Vec3::new(5e-3, 0.0, 0.0), Vec3::new(0.0, 0.0, 2.0), 1_000_000);
+    let f = f.expect("combined failure");
+    assert_eq!(f.mode, FailureMode::Tension);
+    let fnorm = s.bonds.force_n[0] / area;
+    let bend = s.bonds.moment_s[0].norm() * R / inertia;
+    eprintln!("tension+bending: σmax = {:e} = {fnorm:e} + {bend:e}, σ̄c = {sc:e}", f.sigma_max);
+    assert!(rel_err(fnorm + bend, sc) < 0.01);
+    assert!(fnorm > 0.2 * sc && bend > 0.2 * sc, "both parts must matter");
+
+    // Pure compression never breaks the bond, even far beyond σ̄c.
+    let (s, f) = load_to_failure(&p, Vec3::new(-0.1, 0.0, 0.0), Vec3::zeros(), 8_000);
+    assert!(f.is_none(), "compression broke the bond");
+    let stress = -s.bonds.force_n[0] / area;
+    eprintln!("compression: {stress:e} Pa and intact");
+    assert!(stress > 3.0 * sc);
+}
+
+#[test]
+fn rigidly_moving_bonded_cluster_builds_no_bond_load() {
+    use nalgebra::{Rotation3, Unit};
+    // A tetrahedron of four bonded spheres, moved and rotated rigidly through 2 radians.
+    let d = 2.0 * R + GAP;
+    let x0 = [
+        Vec3::new(0.0, 0.0, 0.0),
+        Vec3::new(d, 0.0, 0.0),
+        Vec3::new(0.5 * d, 0.75f64.sqrt() * d, 0.0),
+        Vec3::new(0.5 * d, 0.75f64.sqrt() * d / 3.0, (2.0f64 / 3.0).sqrt() * d),
+    ];
+    let spheres: Vec<_> = x0.iter().map(|x| (*x, Vec3::zeros(), R)).collect();
+    let p = seed_bond_params(36e6, 24e6);
+    let mut s = bonded_scene(&spheres, HEAVY, &p, 2.0 * GAP, settings(1e-6, Vec3::zeros()));
+    assert_eq!(s.bonds.len(), 6);
+    let axis = Unit::new_normalize(Vec3::new(0.4, -0.3, 1.0));
+    let rate = 20.0;
+    let v = Vec3::new(0.3, -0.2, 0.1);
+    let omega = axis.into_inner() * rate;
+    let centre = x0.iter().sum::<Vec3>() / 4.0;
+    for k in 1..=100_000 {
+        let t = k as f64 * 1e-6;
+        let rot = Rotation3::from_axis_angle(&axis, rate * t);
+        for i in 0..4 {
+            let x = centre + v * t + rot * (x0[i] - centre);
+            s.particles.vel[i] = v + omega.cross(&(x - centre - v * t));
+            s.particles.omega[i] = omega;
+            s.particles.pos[i] = x - s.particles.vel[i] * 1e-6;
+        }
+        s.step();
+    }
+    let failure_load = 24e6 * std::f64::consts::PI * R * R;
+    let worst = (0..6)
+        .map(|b| s.bonds.force_n[b].abs().max(s.bonds.force_s[b].norm()).max((s.bonds.moment_n[b].abs() + s.bonds.moment_s[b].norm()) / R))
+        .fold(0.0, f64::max);
+    eprintln!("rigid motion: worst bond load {worst:e} N vs failure load {failure_load:e} N");
+    assert!(worst < 1e-9 * failure_load);
+    assert_eq!(s.bonds.intact_count(), 6);
+}
+
+#[test]
+fn undamped_bonded_pair_conserves_energy_and_failure_releases_stored_energy() {
+    let p = strong();
+    let x = R + 0.5 * GAP;
+    let m = 2650.0;
+    // Relative axial, shear and rotational motion, free (no prescribed kinematics).
+    let mut s = bonded_scene(
+        &[(Vec3::new(-x, 0.0, 0.0), Vec3::new(-0.01, 0.004, 0.0), R), (Vec3::new(x, 0.0, 0.0), Vec3::new(0.01, -0.004, 0.002), R)],
+        m,
+        &p,
+        2.0 * GAP,
+        settings(2e-9, Vec3::zeros()),
+    );
+    s.particles.omega[0] = Vec3::new(3.0, 0.0, 5.0);
+    s.prepare();
+    let total = |s: &Scene| {
+        let e = s.energy_report();
+        e.kinetic_translational + e.kinetic_rotational + e.elastic
+    };
+    let e0 = total(&s);
+    let mut worst: f64 = 0.0;
+    let mut peak_bond: f64 = 0.0;
+    for _ in 0..100_000 {
+        s.step();
+        worst = worst.max((total(&s) - e0).abs() / e0);
+        peak_bond = peak_bond.max(s.energy.elastic_bond);
+    }
+    eprintln!("bonded pair: worst energy drift {worst:e}, peak bond energy {:.3} of total", peak_bond / e0);
+    assert!(peak_bond > 0.3 * e0, "the bond must take up a good share of the energy");
+    assert!(worst < 1e-4, "energy drift {worst:e}");
+
+    // Failure: the energy in the event equals the stored energy just before the break.
+    let weak = seed_bond_params(36e6, 24e6);
+    let mut s = pair(&weak);
+    let mut before = 0.0;
+    let event = loop {
+        drive(&mut s, 1, Vec3::new(1e-2, 0.0, 0.0), Vec3::new(0.0, 0.5, 0.0));
+        if let Some(f) = s.take_failures().pop() {
+            break f;
+        }
+        before = s.energy.elastic_bond;
+    };
+    eprintln!("failure energy {:e} J, stored just before {before:e} J", event.energy);
+    assert!(rel_err(event.energy, before) < 1e-3);
+    assert!(rel_err(s.energy.released_bond_failure, event.energy) < 1e-12);
+    assert_eq!(s.energy.elastic_bond, 0.0);
+}
