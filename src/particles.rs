@@ -21,6 +21,10 @@ pub struct Particles {
     pub cluster: Vec<u32>,
     pub force: Vec<Vec3>,
     pub torque: Vec<Vec3>,
+    /// A fixed sphere keeps its prescribed velocity and spin (forces do not accelerate it):
+    /// clamps, driven boundary particles.
+    #[serde(default)]
+    pub fixed: Vec<bool>,
     next_id: u64,
 }
 
@@ -51,6 +55,7 @@ impl Particles {
         self.cluster.push(cluster);
         self.force.push(Vec3::zeros());
         self.torque.push(Vec3::zeros());
+        self.fixed.push(false);
         self.len() - 1
     }
 

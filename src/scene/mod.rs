@@ -200,6 +200,7 @@ impl Scene {
         p.cluster.truncate(n);
         p.force.truncate(n);
         p.torque.truncate(n);
+        p.fixed.truncate(n);
         self.wall_contacts.truncate(n);
     }
 
@@ -264,8 +265,11 @@ impl Scene {
 
     fn kick(&mut self, h: f64) {
         let p = &mut self.particles;
-        let (force, torque, mass, inertia) = (&p.force, &p.torque, &p.mass, &p.inertia);
+        let (force, torque, mass, inertia, fixed) = (&p.force, &p.torque, &p.mass, &p.inertia, &p.fixed);
         p.vel.par_iter_mut().zip(p.omega.par_iter_mut()).enumerate().for_each(|(i, (v, w))| {
+            if fixed[i] {
+                return;
+            }
             *v += force[i] * (h / mass[i]);
             *w += torque[i] * (h / inertia[i]);
         });
