@@ -23,6 +23,7 @@ pub mod material;
 pub mod math;
 pub mod neighbours;
 pub mod output;
+pub mod packing;
 pub mod particles;
 pub mod runner;
 pub mod scene;

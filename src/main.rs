@@ -40,6 +40,59 @@ enum Command {
     },
     /// Validate a scenario without running it.
     Check { scenario: PathBuf },
+    /// Generate an irregular rock shape (convex hull of a perturbed ellipsoid) as STL (mm).
+    Rock {
+        /// Output STL file.
+        out: PathBuf,
+        /// Largest dimension, mm.
+        #[arg(long)]
+        size_mm: f64,
+        /// Intermediate/largest and smallest/largest axis ratios.
+        #[arg(long, num_args = 2, default_values_t = [0.8, 0.6])]
+        aspect: Vec<f64>,
+        /// Number of corners.
+        #[arg(long, default_value_t = 40)]
+        corners: usize,
+        /// Relative radial perturbation of the corners, [0, 0.5).
+        #[arg(long, default_value_t = 0.15)]
+        roughness: f64,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
+    /// Pack a closed STL shape with a bimodal sphere mix; writes packing.csv (x,y,z,radius in m,
+    /// cluster), packing.vtu and summary.json. Reuses an identical earlier packing in OUT.
+    Pack {
+        stl: PathBuf,
+        /// Length unit of the STL: mm or m.
+        #[arg(long, default_value = "mm")]
+        unit: String,
+        /// Large and small sphere radius, mm.
+        #[arg(long)]
+        radius_large_mm: f64,
+        #[arg(long)]
+        radius_small_mm: f64,
+        /// Fraction of spheres (by number) that are large; or use --volume-fraction-large.
+        #[arg(long, conflicts_with = "volume_fraction_large")]
+        number_fraction_large: Option<f64>,
+        #[arg(long)]
+        volume_fraction_large: Option<f64>,
+        /// Solid fraction aimed at when choosing the sphere count.
+        #[arg(long, default_value_t = 0.6)]
+        target_fraction: f64,
+        /// Largest overlap left, as a fraction of the smaller radius.
+        #[arg(long, default_value_t = 0.02)]
+        overlap_tolerance: f64,
+        /// Contact-radius factor used to report bonds per sphere (EDEM: 1.15).
+        #[arg(long, default_value_t = 1.15)]
+        contact_radius_factor: f64,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Output folder (default rocks/packed/<stl name>-<seed>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        #[arg(long, default_value_t = 2)]
+        threads: usize,
+    },
     /// Benchmarks; each prints `particle-steps/s: <number>`.
     #[command(subcommand)]
     Bench(BenchCommand),
@@ -103,6 +156,23 @@ fn dispatch(cli: Cli) -> Result<()> {
                 built.scene.settings.dt,
                 built.critical_time_step
             );
+        }
+        Command::Rock { out, size_mm, aspect, corners, roughness, seed } => {
+            let spec = bpm::geometry::rock::RockSpec { size: size_mm * 1e-3, aspect: [aspect[0], aspect[1]], corners, roughness, seed };
+            let mesh = spec.generate()?;
+            mesh.validate_closed(&out)?;
+            mesh.write_stl(&out, 1e-3)?;
+            let (lo, hi) = mesh.bounds();
+            let e = (hi - lo) * 1e3;
+            println!("{}: {} triangles, extents {:.2} × {:.2} × {:.2} mm, volume {:.2} mm³", out.display(), mesh.triangles.len(), e.x, e.y, e.z, mesh.volume() * 1e9);
+        }
+        Command::Pack { stl, unit, radius_large_mm, radius_small_mm, number_fraction_large, volume_fraction_large, target_fraction, overlap_tolerance, contact_radius_factor, seed, out, threads } => {
+            let opts = bpm::packing::cli::PackOptions {
+                stl, unit, radius_large_mm, radius_small_mm, number_fraction_large, volume_fraction_large, target_fraction, overlap_tolerance, contact_radius_factor, seed, out,
+            };
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
+            let report = pool.install(|| bpm::packing::cli::run(&opts))?;
+            println!("{report}");
         }
         Command::Bench(BenchCommand::Granular { particles, steps, threads, input, save_bed, relax }) => {
             let r = bench::granular(&bench::GranularOptions { particles, steps, threads, input, save_bed, relax })?;

@@ -28,8 +28,12 @@ struct Checkpoint {
     inlets: InletRunner,
     timeseries_rows: usize,
     walls_rows: usize,
+    #[serde(default)]
+    failure_rows: usize,
     vtk_frames: Vec<(f64, String)>,
     wall_frames: Vec<(f64, String)>,
+    #[serde(default)]
+    bond_frames: Vec<(f64, String)>,
 }
 
 #[derive(Serialize)]
@@ -65,11 +69,26 @@ pub struct Summary {
     pub peak_memory_bytes: Option<u64>,
     pub energy: EnergyReport,
     pub walls: Vec<WallSummary>,
+    pub bonds: BondSummary,
 }
 
-const TS_HEADER: [&str; 14] = [
+#[derive(Serialize, Default)]
+pub struct BondSummary {
+    pub created: usize,
+    pub intact: usize,
+    pub failed_tension: usize,
+    pub failed_shear: usize,
+    /// Strain energy released by failures, J.
+    pub released_energy: f64,
+    /// Clusters of intact bonds among the bonded spheres (a lone sphere counts as one).
+    pub clusters: usize,
+}
+
+const FAILURE_HEADER: [&str; 11] = ["time", "bond", "particle_i", "particle_j", "x", "y", "z", "mode", "energy", "sigma_max", "tau_max"];
+const TS_HEADER: [&str; 15] = [
     "time", "particles", "particle_contacts", "wall_contacts", "kinetic_translational", "kinetic_rotational",
     "gravitational", "elastic", "dissipated", "wall_work", "inserted", "energy_residual", "relative_residual", "max_speed",
+    "intact_bonds",
 ];
 const WALL_HEADER: [&str; 11] = ["time", "wall", "fx", "fy", "fz", "tx", "ty", "tz", "power", "work", "contacts"];
 
@@ -143,25 +162,25 @@ fn drive(
     let ck_every = steps_for(s.output.checkpoint_interval, dt);
     let plane_size = plane_display_size(scene);
 
-    let (mut ts, mut wl, mut frames, mut wall_frames);
+    let (mut ts, mut wl, mut fl, mut frames);
     if let Some(c) = ck {
         scene.restore_state(c.state)?;
         *inlets = c.inlets;
         ts = SeriesWriter::resume(&out.join("timeseries.csv"), c.timeseries_rows)?;
         wl = SeriesWriter::resume(&out.join("walls.csv"), c.walls_rows)?;
-        frames = c.vtk_frames;
-        wall_frames = c.wall_frames;
+        fl = SeriesWriter::resume(&out.join("bond_failures.csv"), c.failure_rows)?;
+        frames = Frames { particles: c.vtk_frames, walls: c.wall_frames, bonds: c.bond_frames };
         *resumed_from = Some(scene.steps);
     } else {
         inlets.apply(scene);
         scene.prepare();
         ts = SeriesWriter::create(&out.join("timeseries.csv"), &TS_HEADER)?;
         wl = SeriesWriter::create(&out.join("walls.csv"), &WALL_HEADER)?;
-        frames = Vec::new();
-        wall_frames = Vec::new();
-        record(scene, &mut ts, &mut wl)?;
+        fl = SeriesWriter::create(&out.join("bond_failures.csv"), &FAILURE_HEADER)?;
+        frames = Frames::default();
+        record(scene, &mut ts, &mut wl, &mut fl)?;
         if vtk_every.is_some() {
-            snapshot(scene, out, plane_size, &mut frames, &mut wall_frames)?;
+            snapshot(scene, out, plane_size, &mut frames)?;
         }
     }
 
@@ -193,15 +212,17 @@ fn drive(
                     scene.particles.id[i]
                 );
             }
-            record(scene, &mut ts, &mut wl)?;
+            record(scene, &mut ts, &mut wl, &mut fl)?;
             bar.set_message(format!("t = {:.4} s, {} particles", scene.time, scene.particles.len()));
         }
         if vtk_every.is_some_and(|v| k % v == 0) {
-            snapshot(scene, out, plane_size, &mut frames, &mut wall_frames)?;
+            snapshot(scene, out, plane_size, &mut frames)?;
         }
         if ck_every.is_some_and(|c| k % c == 0) && k < total_steps {
+            write_failures(scene, &mut fl)?;
             ts.flush()?;
             wl.flush()?;
+            fl.flush()?;
             let c = Checkpoint {
                 bpm_version: env!("CARGO_PKG_VERSION").into(),
                 scenario_hash: hash,
@@ -209,14 +230,18 @@ fn drive(
                 inlets: inlets.clone(),
                 timeseries_rows: ts.rows,
                 walls_rows: wl.rows,
-                vtk_frames: frames.clone(),
-                wall_frames: wall_frames.clone(),
+                failure_rows: fl.rows,
+                vtk_frames: frames.particles.clone(),
+                wall_frames: frames.walls.clone(),
+                bond_frames: frames.bonds.clone(),
             };
             output::write_atomic(&out.join("checkpoint.json"), serde_json::to_string(&c)?.as_bytes())?;
         }
         if opts.halt_at_step == Some(k) {
+            write_failures(scene, &mut fl)?;
             ts.flush()?;
             wl.flush()?;
+            fl.flush()?;
             bail!("halted at step {k} on request (--halt-at-step)");
         }
         if k % 64 == 0 {
@@ -225,10 +250,12 @@ fn drive(
     }
     bar.finish_and_clear();
     let wall_time = t0.elapsed().as_secs_f64();
+    write_failures(scene, &mut fl)?;
     ts.flush()?;
     wl.flush()?;
+    fl.flush()?;
     if vtk_every.is_none_or(|v| total_steps % v != 0) {
-        snapshot(scene, out, plane_size, &mut frames, &mut wall_frames)?;
+        snapshot(scene, out, plane_size, &mut frames)?;
     }
     particle_csv::write(&out.join("particles.csv"), &scene.particles)?;
 
@@ -245,6 +272,7 @@ fn drive(
         })
         .collect();
     let _ = start_step;
+    let bonds = bond_summary(scene);
     Ok(Summary {
         status: "complete",
         bpm_version: env!("CARGO_PKG_VERSION"),
@@ -267,6 +295,7 @@ fn drive(
         peak_memory_bytes: output::peak_memory_bytes(),
         energy: scene.energy_report(),
         walls,
+        bonds,
     })
 }
 
@@ -283,7 +312,8 @@ fn plane_display_size(scene: &Scene) -> f64 {
     ((hi - lo).max() * 1.5).max(10.0 * p.max_radius())
 }
 
-fn record(scene: &Scene, ts: &mut SeriesWriter, wl: &mut SeriesWriter) -> Result<()> {
+fn record(scene: &mut Scene, ts: &mut SeriesWriter, wl: &mut SeriesWriter, fl: &mut SeriesWriter) -> Result<()> {
+    write_failures(scene, fl)?;
     let e = scene.energy_report();
     let vmax = scene.particles.vel.iter().map(|v| v.norm()).fold(0.0, f64::max);
     ts.row(&[
@@ -301,6 +331,7 @@ fn record(scene: &Scene, ts: &mut SeriesWriter, wl: &mut SeriesWriter) -> Result
         e.residual,
         e.relative_residual,
         vmax,
+        scene.bonds.intact_count() as f64,
     ])?;
     for (k, w) in scene.walls.iter().enumerate() {
         let l = &w.load;
@@ -309,17 +340,76 @@ fn record(scene: &Scene, ts: &mut SeriesWriter, wl: &mut SeriesWriter) -> Result
     Ok(())
 }
 
-fn snapshot(scene: &Scene, out: &Path, plane_size: f64, frames: &mut Vec<(f64, String)>, wall_frames: &mut Vec<(f64, String)>) -> Result<()> {
-    let idx = frames.len();
+/// Appends the bond failures recorded since the last call to bond_failures.csv.
+fn write_failures(scene: &mut Scene, fl: &mut SeriesWriter) -> Result<()> {
+    for f in scene.take_failures() {
+        let mode = match f.mode {
+            crate::bond::FailureMode::Tension => "tension",
+            crate::bond::FailureMode::Shear => "shear",
+        };
+        fl.row_text(&[
+            f.time.to_string(),
+            f.bond.to_string(),
+            f.particle_i.to_string(),
+            f.particle_j.to_string(),
+            f.position.x.to_string(),
+            f.position.y.to_string(),
+            f.position.z.to_string(),
+            mode.to_string(),
+            f.energy.to_string(),
+            f.sigma_max.to_string(),
+            f.tau_max.to_string(),
+        ])?;
+    }
+    Ok(())
+}
+
+fn bond_summary(scene: &Scene) -> BondSummary {
+    let b = &scene.bonds;
+    if b.is_empty() {
+        return BondSummary::default();
+    }
+    let mut bonded = vec![false; scene.particles.len()];
+    for k in 0..b.len() {
+        bonded[b.i[k] as usize] = true;
+        bonded[b.j[k] as usize] = true;
+    }
+    let labels = crate::clusters::labels(scene.particles.len(), b);
+    let clusters: std::collections::HashSet<usize> = labels.iter().zip(&bonded).filter(|(_, on)| **on).map(|(l, _)| *l).collect();
+    BondSummary {
+        created: b.len(),
+        intact: b.intact_count(),
+        failed_tension: scene.failure_counts.0,
+        failed_shear: scene.failure_counts.1,
+        released_energy: scene.energy.released_bond_failure,
+        clusters: clusters.len(),
+    }
+}
+
+#[derive(Default)]
+struct Frames {
+    particles: Vec<(f64, String)>,
+    walls: Vec<(f64, String)>,
+    bonds: Vec<(f64, String)>,
+}
+
+fn snapshot(scene: &Scene, out: &Path, plane_size: f64, frames: &mut Frames) -> Result<()> {
+    let idx = frames.particles.len();
     let pname = format!("vtk/particles_{idx:05}.vtu");
     vtk::write(&out.join(&pname), &vtk::particles_vtu(&scene.particles))?;
-    frames.push((scene.time, pname));
-    vtk::write(&out.join("particles.pvd"), &vtk::pvd(frames))?;
+    frames.particles.push((scene.time, pname));
+    vtk::write(&out.join("particles.pvd"), &vtk::pvd(&frames.particles))?;
     if !scene.walls.is_empty() {
         let wname = format!("vtk/walls_{idx:05}.vtu");
         vtk::write(&out.join(&wname), &vtk::walls_vtu(&scene.walls, plane_size))?;
-        wall_frames.push((scene.time, wname));
-        vtk::write(&out.join("walls.pvd"), &vtk::pvd(wall_frames))?;
+        frames.walls.push((scene.time, wname));
+        vtk::write(&out.join("walls.pvd"), &vtk::pvd(&frames.walls))?;
+    }
+    if !scene.bonds.is_empty() {
+        let bname = format!("vtk/bonds_{idx:05}.vtu");
+        vtk::write(&out.join(&bname), &vtk::bonds_vtu(&scene.particles, &scene.bonds))?;
+        frames.bonds.push((scene.time, bname));
+        vtk::write(&out.join("bonds.pvd"), &vtk::pvd(&frames.bonds))?;
     }
     Ok(())
 }

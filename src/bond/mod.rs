@@ -105,6 +105,23 @@ impl Bonds {
         self.intact.push(true);
     }
 
+    /// Appends another set of bonds (indices refer to the same particles).
+    pub fn append(&mut self, other: &Bonds) {
+        self.i.extend_from_slice(&other.i);
+        self.j.extend_from_slice(&other.j);
+        self.radius.extend_from_slice(&other.radius);
+        self.kn.extend_from_slice(&other.kn);
+        self.ks.extend_from_slice(&other.ks);
+        self.sigma_c.extend_from_slice(&other.sigma_c);
+        self.tau_c.extend_from_slice(&other.tau_c);
+        self.force_n.extend_from_slice(&other.force_n);
+        self.force_s.extend_from_slice(&other.force_s);
+        self.moment_n.extend_from_slice(&other.moment_n);
+        self.moment_s.extend_from_slice(&other.moment_s);
+        self.normal.extend_from_slice(&other.normal);
+        self.intact.extend_from_slice(&other.intact);
+    }
+
     /// Elastic energy stored in bond b: `F̄n²/(2k̄nA) + |F̄s|²/(2k̄sA) + M̄n²/(2k̄sJ) + |M̄s|²/(2k̄nI)`.
     pub fn stored_energy(&self, b: usize) -> f64 {
         let (a, i, j) = (self.area(b), self.inertia(b), self.polar_inertia(b));

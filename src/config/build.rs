@@ -173,7 +173,9 @@ pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
             .map_err(|e| ConfigError::invalid(file, format!("particles_csv[{k}].file"), e.to_string()))?;
         let m = idx(&c.material);
         for sp in spheres {
-            particles.push(sp.pos, sp.vel, sp.radius, materials[m as usize].density, m, sp.cluster);
+            let vel = c.velocity.map(vec3).unwrap_or(sp.vel);
+            let cluster = c.cluster.unwrap_or(sp.cluster);
+            particles.push(sp.pos + vec3(c.offset), vel, sp.radius, materials[m as usize].density, m, cluster);
             note_radius(m as usize, sp.radius);
             max_radius = max_radius.max(sp.radius);
         }
@@ -199,7 +201,7 @@ pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
                     format!("only {placed} of {} spheres fit into the region without overlap; enlarge the region or lower the count", ins.count),
                 )
             })?;
-            particles.push(p, vec3(ins.velocity), r, materials[m as usize].density, m, NO_CLUSTER);
+            particles.push(p, vec3(ins.velocity), r, materials[m as usize].density, m, ins.cluster.unwrap_or(NO_CLUSTER));
         }
         note_radius(m as usize, rule.min());
         max_radius = max_radius.max(rule.max());
@@ -286,7 +288,46 @@ pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
         }
     }
 
-    let critical = time_step_estimate(&table, &min_radius);
+    // Bonds between spheres of the same cluster, per [[bond]] table (strengths seeded).
+    let mut bonds = crate::bond::Bonds::default();
+    for b in &s.bonds {
+        use crate::bond::{BondRadius, BondRule, StrengthScatter};
+        let m = idx(&b.material);
+        let rule = match b.rule {
+            BondRuleCfg::ContactRadius => BondRule::ContactRadius(b.contact_radius_factor.expect("validated")),
+            BondRuleCfg::Gap => BondRule::Gap(b.gap.expect("validated")),
+        };
+        let radius = match (b.radius_multiplier, b.bond_radius) {
+            (Some(l), _) => BondRadius::Multiplier(l),
+            (_, Some(r)) => BondRadius::Fixed(r),
+            _ => unreachable!("validated"),
+        };
+        let scatter = match b.strength_scatter {
+            ScatterCfg::None => StrengthScatter::None,
+            ScatterCfg::Normal => StrengthScatter::Normal { cov: b.strength_cov.expect("validated") },
+            ScatterCfg::Weibull => StrengthScatter::Weibull { modulus: b.weibull_modulus.expect("validated") },
+        };
+        let params = crate::bond::BondParams {
+            normal_stiffness: b.normal_stiffness,
+            shear_stiffness: b.shear_stiffness,
+            tensile_strength: b.tensile_strength,
+            shear_strength: b.shear_strength,
+        };
+        // Only spheres of this material take part: others are hidden behind a distinct cluster.
+        let mut view = particles.clone();
+        for k in 0..view.len() {
+            if view.material[k] != m {
+                view.cluster[k] = NO_CLUSTER;
+            }
+        }
+        let created = crate::bond::create_bonds(&view, rule, radius, &params, scatter, &mut rng);
+        bonds.append(&created);
+    }
+
+    let mut critical = time_step_estimate(&table, &min_radius);
+    if !bonds.is_empty() {
+        critical = critical.min(bonds.time_scale(&particles.mass));
+    }
     let dt = match s.simulation.time_step {
         Some(dt) => dt,
         None => {
@@ -300,6 +341,9 @@ pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
     let skin = s.simulation.skin.unwrap_or(0.2 * r_min);
     let settings = Settings { dt, gravity: vec3(s.simulation.gravity), local_damping: s.simulation.local_damping, skin };
     let mut scene = Scene::new(particles, walls, table, settings).map_err(|e| ConfigError::invalid(file, "simulation", e.to_string()))?;
+    if !bonds.is_empty() {
+        scene.set_bonds(bonds);
+    }
     scene.ensure_mesh_reach(max_radius);
     Ok(Built { scene, inlets: InletRunner { inlets, rng }, critical_time_step: critical })
 }

@@ -23,6 +23,53 @@ pub struct Scenario {
     /// Spheres read from a particle CSV (`x,y,z,radius` in metres, optional `cluster`).
     #[serde(rename = "particles_csv", default)]
     pub csv: Vec<ParticlesCsv>,
+    /// Parallel bonds between spheres of a material that share a cluster id, created at t = 0.
+    #[serde(rename = "bond", default)]
+    pub bonds: Vec<BondCfg>,
+}
+
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(rename_all = "snake_case")]
+pub enum BondRuleCfg {
+    /// Bond when `d ≤ contact_radius_factor · (rA + rB)` (EDEM's contact radius).
+    ContactRadius,
+    /// Bond when the surface gap `d − rA − rB ≤ gap` (m).
+    Gap,
+}
+
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq)]
+#[serde(rename_all = "snake_case")]
+pub enum ScatterCfg {
+    #[default]
+    None,
+    Normal,
+    Weibull,
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct BondCfg {
+    pub material: String,
+    pub rule: BondRuleCfg,
+    pub contact_radius_factor: Option<f64>,
+    pub gap: Option<f64>,
+    /// λ̄: bond radius = λ̄ · min(rA, rB); or give `bond_radius` (m).
+    pub radius_multiplier: Option<f64>,
+    pub bond_radius: Option<f64>,
+    /// k̄n, N/m³
+    pub normal_stiffness: f64,
+    /// k̄s, N/m³
+    pub shear_stiffness: f64,
+    /// σ̄c, Pa
+    pub tensile_strength: f64,
+    /// τ̄c, Pa
+    pub shear_strength: f64,
+    #[serde(default)]
+    pub strength_scatter: ScatterCfg,
+    /// Coefficient of variation for `strength_scatter = "normal"`.
+    pub strength_cov: Option<f64>,
+    /// Weibull modulus for `strength_scatter = "weibull"`.
+    pub weibull_modulus: Option<f64>,
 }
 
 #[derive(Clone, Debug, Deserialize, Serialize)]
@@ -224,6 +271,8 @@ pub struct Insert {
     pub radius_max: Option<f64>,
     #[serde(default)]
     pub velocity: [f64; 3],
+    /// Cluster id given to every inserted sphere (so that [[bond]] can bond them).
+    pub cluster: Option<u32>,
 }
 
 #[derive(Clone, Debug, Deserialize, Serialize)]
@@ -249,4 +298,11 @@ pub struct Inlet {
 pub struct ParticlesCsv {
     pub file: String,
     pub material: String,
+    /// Added to every position, m.
+    #[serde(default)]
+    pub offset: [f64; 3],
+    /// Initial velocity of every sphere, m/s (replaces any vx,vy,vz columns).
+    pub velocity: Option<[f64; 3]>,
+    /// Cluster id for every sphere (replaces any `cluster` column), e.g. to bond a packing.
+    pub cluster: Option<u32>,
 }

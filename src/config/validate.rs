@@ -175,6 +175,45 @@ pub(super) fn validate(s: &Scenario, file: &Path) -> Result<(), ConfigError> {
     }
     for (k, csv) in s.csv.iter().enumerate() {
         c.material(&format!("particles_csv[{k}].material"), &csv.material, &names)?;
+        c.finite3(&format!("particles_csv[{k}].offset"), &csv.offset)?;
+        if let Some(v) = &csv.velocity {
+            c.finite3(&format!("particles_csv[{k}].velocity"), v)?;
+        }
+    }
+    for (k, b) in s.bonds.iter().enumerate() {
+        let key = |f: &str| format!("bond[{k}].{f}");
+        c.material(&key("material"), &b.material, &names)?;
+        match b.rule {
+            BondRuleCfg::ContactRadius => match b.contact_radius_factor {
+                Some(f) if f.is_finite() && (1.0..=2.0).contains(&f) => {}
+                Some(f) => return Err(c.err(&key("contact_radius_factor"), format!("must be in [1, 2] (got {f})"))),
+                None => return Err(c.err(&key("contact_radius_factor"), "required for rule = \"contact_radius\" (e.g. 1.15)".into())),
+            },
+            BondRuleCfg::Gap => match b.gap {
+                Some(g) => c.non_negative(&key("gap"), g)?,
+                None => return Err(c.err(&key("gap"), "required for rule = \"gap\" (m)".into())),
+            },
+        }
+        match (b.radius_multiplier, b.bond_radius) {
+            (Some(l), None) => c.range(&key("radius_multiplier"), l, 0.0, 2.0, "(0, 2]")?,
+            (None, Some(r)) => c.positive(&key("bond_radius"), r)?,
+            _ => return Err(c.err(&format!("bond[{k}]"), "give either `radius_multiplier` (λ̄) or `bond_radius` (m)".into())),
+        }
+        c.positive(&key("normal_stiffness"), b.normal_stiffness)?;
+        c.positive(&key("shear_stiffness"), b.shear_stiffness)?;
+        c.positive(&key("tensile_strength"), b.tensile_strength)?;
+        c.positive(&key("shear_strength"), b.shear_strength)?;
+        match b.strength_scatter {
+            ScatterCfg::None => {}
+            ScatterCfg::Normal => match b.strength_cov {
+                Some(v) => c.range(&key("strength_cov"), v, 0.0, 1.0, "(0, 1]")?,
+                None => return Err(c.err(&key("strength_cov"), "required for strength_scatter = \"normal\"".into())),
+            },
+            ScatterCfg::Weibull => match b.weibull_modulus {
+                Some(m) => c.range(&key("weibull_modulus"), m, 0.0, 100.0, "(0, 100]")?,
+                None => return Err(c.err(&key("weibull_modulus"), "required for strength_scatter = \"weibull\"".into())),
+            },
+        }
     }
     if s.inserts.is_empty() && s.inlets.is_empty() && s.csv.is_empty() {
         return Err(c.err("insert", "the scenario creates no particles: add an [[insert]], [[inlet]] or [[particles_csv]]".into()));

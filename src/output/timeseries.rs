@@ -38,6 +38,13 @@ impl SeriesWriter {
         Ok(())
     }
 
+    /// A row of already formatted fields (for text columns).
+    pub fn row_text(&mut self, fields: &[String]) -> std::io::Result<()> {
+        writeln!(self.file, "{}", fields.join(","))?;
+        self.rows += 1;
+        Ok(())
+    }
+
     pub fn flush(&mut self) -> std::io::Result<()> {
         self.file.flush()
     }

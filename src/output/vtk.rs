@@ -89,3 +89,27 @@ pub fn pvd(frames: &[(f64, String)]) -> String {
 pub fn write(path: &Path, text: &str) -> std::io::Result<()> {
     super::write_atomic(path, text.as_bytes())
 }
+
+/// Bonds as line cells between particle centres, with cell data `intact` (0/1), normal force
+/// (N, tension > 0), shear force magnitude (N) and bending moment magnitude (N·m). Broken bonds
+/// are kept (intact = 0) so a crack pattern can be shown by thresholding.
+pub fn bonds_vtu(p: &Particles, b: &crate::bond::Bonds) -> String {
+    let n = p.len();
+    let nb = b.len();
+    let mut s = String::new();
+    header(&mut s, n, nb);
+    s.push_str("<CellData Scalars=\"normal_force\">\n");
+    data_array(&mut s, "Int32", "intact", 1, b.intact.iter().map(|&x| (x as i32).to_string()));
+    data_array(&mut s, "Float64", "normal_force", 1, b.force_n.iter().map(|x| x.to_string()));
+    data_array(&mut s, "Float64", "shear_force", 1, b.force_s.iter().map(|x| x.norm().to_string()));
+    data_array(&mut s, "Float64", "bending_moment", 1, b.moment_s.iter().map(|x| x.norm().to_string()));
+    s.push_str("</CellData>\n<Points>\n");
+    data_array(&mut s, "Float64", "Points", 3, p.pos.iter().flat_map(|v| [v.x, v.y, v.z]).map(|x| x.to_string()));
+    s.push_str("</Points>\n<Cells>\n");
+    data_array(&mut s, "Int64", "connectivity", 1, (0..nb).flat_map(|k| [b.i[k].to_string(), b.j[k].to_string()]));
+    data_array(&mut s, "Int64", "offsets", 1, (1..=nb).map(|k| (2 * k).to_string()));
+    data_array(&mut s, "UInt8", "types", 1, (0..nb).map(|_| "3".to_string()));
+    s.push_str("</Cells>\n");
+    s.push_str(FOOTER);
+    s
+}

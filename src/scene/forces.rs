@@ -53,6 +53,10 @@ impl Scene {
             self.energy.elastic_bond = energy;
             for f in &failures {
                 self.energy.released_bond_failure += f.energy;
+                match f.mode {
+                    crate::bond::FailureMode::Tension => self.failure_counts.0 += 1,
+                    crate::bond::FailureMode::Shear => self.failure_counts.1 += 1,
+                }
             }
             self.failures.extend(failures);
         }

@@ -52,6 +52,8 @@ pub struct SceneState {
     pub forces_valid: bool,
     #[serde(default)]
     pub bonds: Bonds,
+    #[serde(default)]
+    pub failure_counts: (usize, usize),
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -91,6 +93,8 @@ pub struct Scene {
     pub bonds: Bonds,
     /// Bond failures since the last [`Scene::take_failures`] (recorders drain them).
     pub failures: Vec<BondFailure>,
+    /// Bond failures so far in (tension, shear).
+    pub failure_counts: (usize, usize),
     /// Active particle–particle contacts at the last force evaluation.
     pub particle_contacts: usize,
     forces_valid: bool,
@@ -129,6 +133,7 @@ impl Scene {
             pair_results: Vec::new(),
             bonds: Bonds::default(),
             failures: Vec::new(),
+            failure_counts: (0, 0),
             bond_results: Vec::new(),
         };
         scene.check_materials()?;
@@ -153,6 +158,22 @@ impl Scene {
             }
         }
         Ok(())
+    }
+
+    /// Sets new radii (radius expansion while packing); masses and inertias follow, the pair
+    /// list is rebuilt and mesh walls re-indexed as needed.
+    pub fn set_radii(&mut self, radii: &[f64]) {
+        let p = &mut self.particles;
+        for k in 0..p.len() {
+            let density = self.interactions.materials[p.material[k] as usize].density;
+            let r = radii[k];
+            p.radius[k] = r;
+            p.mass[k] = density * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+            p.inertia[k] = 0.4 * p.mass[k] * r * r;
+        }
+        self.pairs = PairList::new(self.settings.skin);
+        self.ensure_mesh_reach(self.particles.max_radius());
+        self.forces_valid = false;
     }
 
     /// Installs bonds (created for the current particles, e.g. by [`crate::bond::create_bonds`]).
@@ -322,6 +343,7 @@ impl Scene {
             wall_work: self.walls.iter().map(|w| w.work).collect(),
             forces_valid: self.forces_valid,
             bonds: self.bonds.clone(),
+            failure_counts: self.failure_counts,
         }
     }
 
@@ -346,6 +368,7 @@ impl Scene {
         self.forces_valid = s.forces_valid;
         self.energy_initialised = true;
         self.bonds = s.bonds;
+        self.failure_counts = s.failure_counts;
         self.bonds.build_adjacency(self.particles.len());
         self.pairs = PairList::new(self.settings.skin);
         self.pairs.restore(&self.particles.pos, &self.particles.radius, &s.pair_states);
