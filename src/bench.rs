@@ -148,3 +148,75 @@ pub fn granular(opts: &GranularOptions) -> Result<BenchReport> {
         })
     })
 }
+
+#[derive(Clone, Debug)]
+pub struct BondedOptions {
+    pub particles: usize,
+    pub steps: u64,
+    pub threads: usize,
+}
+
+pub struct BondedReport {
+    pub particles: usize,
+    pub bonds: usize,
+    pub broken: usize,
+    pub steps: u64,
+    pub seconds: f64,
+    pub particle_steps_per_s: f64,
+    pub peak_memory_bytes: Option<u64>,
+}
+
+/// `bpm bench bonded`: a jittered cubic block of bonded spheres (r = 1 mm, seed 003/004 table 1
+/// bond parameters, λ̄ = 1) compressed between a fixed floor and a platen moving down at
+/// 1 m/s, so that bonds load and break while timing.
+pub fn bonded(opts: &BondedOptions) -> Result<BondedReport> {
+    use crate::bond::{create_bonds, BondParams, BondRadius, BondRule, StrengthScatter};
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(opts.threads).build()?;
+    pool.install(|| {
+        let r = 1e-3;
+        let side = (opts.particles as f64).cbrt().ceil() as usize;
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(7);
+        let mut p = Particles::default();
+        'fill: for iz in 0..side {
+            for iy in 0..side {
+                for ix in 0..side {
+                    if p.len() == opts.particles {
+                        break 'fill;
+                    }
+                    let x = Vec3::new(ix as f64, iy as f64, iz as f64) * (2.0 * r) + Vec3::repeat(r)
+                        + Vec3::new(rng.random_range(-1e-5..1e-5), rng.random_range(-1e-5..1e-5), rng.random_range(-1e-5..1e-5));
+                    p.push(x, Vec3::zeros(), r, 2650.0, 0, 0);
+                }
+            }
+        }
+        let n = p.len();
+        let params = BondParams { normal_stiffness: 1.67e12, shear_stiffness: 6.70e11, tensile_strength: 36e6, shear_strength: 24e6 };
+        let bonds = create_bonds(&p, BondRule::ContactRadius(1.05), BondRadius::Multiplier(1.0), &params, StrengthScatter::Weibull { modulus: 5.0 }, &mut rng);
+        let nb = bonds.len();
+        let m = Material { name: "rock".into(), density: 2650.0, youngs_modulus: 1.39e9, poisson_ratio: 0.25 };
+        let mut table = InteractionTable::new(vec![m.clone()]);
+        table.set(0, 0, ContactModel::hertz_mindlin(&m, &m, 0.5, 0.5, 0.0));
+        let top = (side as f64) * 2.0 * r;
+        let walls = vec![
+            Wall::plane("floor", Vec3::zeros(), Vec3::z(), 0, Motion::Fixed),
+            Wall::plane("platen", Vec3::new(0.0, 0.0, top), -Vec3::z(), 0, Motion::Translate { velocity: Vec3::new(0.0, 0.0, -1.0) }),
+        ];
+        let dt = 0.2 * bonds.time_scale(&p.mass);
+        let settings = Settings { dt, gravity: Vec3::zeros(), local_damping: 0.0, skin: 0.1 * r };
+        let mut scene = Scene::new(p, walls, table, settings)?;
+        scene.set_bonds(bonds);
+        scene.run_steps(100);
+        let t0 = Instant::now();
+        scene.run_steps(opts.steps);
+        let seconds = t0.elapsed().as_secs_f64();
+        Ok(BondedReport {
+            particles: n,
+            bonds: nb,
+            broken: nb - scene.bonds.intact_count(),
+            steps: opts.steps,
+            seconds,
+            particle_steps_per_s: n as f64 * opts.steps as f64 / seconds,
+            peak_memory_bytes: output::peak_memory_bytes(),
+        })
+    })
+}

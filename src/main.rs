@@ -59,6 +59,16 @@ enum Command {
         #[arg(long, default_value_t = 1)]
         seed: u64,
     },
+    /// Write a cylindrical specimen (Brazilian disc, UCS cylinder) as STL (mm), axis along z.
+    Specimen {
+        out: PathBuf,
+        #[arg(long)]
+        diameter_mm: f64,
+        #[arg(long)]
+        height_mm: f64,
+        #[arg(long, default_value_t = 48)]
+        segments: usize,
+    },
     /// Pack a closed STL shape with a bimodal sphere mix; writes packing.csv (x,y,z,radius in m,
     /// cluster), packing.vtu and summary.json. Reuses an identical earlier packing in OUT.
     Pack {
@@ -119,6 +129,15 @@ enum BenchCommand {
         #[arg(long, default_value_t = 300)]
         relax: u64,
     },
+    /// Bonded block (r = 1 mm, table 1 bonds) compressed between platens while bonds break.
+    Bonded {
+        #[arg(long, default_value_t = 8_000)]
+        particles: usize,
+        #[arg(long, default_value_t = 2_000)]
+        steps: u64,
+        #[arg(long, default_value_t = 1)]
+        threads: usize,
+    },
 }
 
 fn main() {
@@ -166,6 +185,15 @@ fn dispatch(cli: Cli) -> Result<()> {
             let e = (hi - lo) * 1e3;
             println!("{}: {} triangles, extents {:.2} × {:.2} × {:.2} mm, volume {:.2} mm³", out.display(), mesh.triangles.len(), e.x, e.y, e.z, mesh.volume() * 1e9);
         }
+        Command::Specimen { out, diameter_mm, height_mm, segments } => {
+            if !(diameter_mm > 0.0 && height_mm > 0.0) {
+                anyhow::bail!("--diameter-mm and --height-mm must be positive (got {diameter_mm}, {height_mm})");
+            }
+            let mesh = bpm::geometry::TriMesh::cylinder(0.5 * diameter_mm * 1e-3, height_mm * 1e-3, segments);
+            mesh.validate_closed(&out)?;
+            mesh.write_stl(&out, 1e-3)?;
+            println!("{}: cylinder Ø {diameter_mm} mm × {height_mm} mm, {} triangles", out.display(), mesh.triangles.len());
+        }
         Command::Pack { stl, unit, radius_large_mm, radius_small_mm, number_fraction_large, volume_fraction_large, target_fraction, overlap_tolerance, contact_radius_factor, seed, out, threads } => {
             let opts = bpm::packing::cli::PackOptions {
                 stl, unit, radius_large_mm, radius_small_mm, number_fraction_large, volume_fraction_large, target_fraction, overlap_tolerance, contact_radius_factor, seed, out,
@@ -186,6 +214,16 @@ fn dispatch(cli: Cli) -> Result<()> {
             println!("wall contacts: {}", r.wall_contacts);
             println!("neighbour-list builds: {}", r.neighbour_builds);
             println!("scene heap: {:.1} MB ({:.0} B/particle)", r.scene_heap_bytes as f64 / 1e6, r.scene_heap_bytes as f64 / r.particles as f64);
+            if let Some(m) = r.peak_memory_bytes {
+                println!("peak memory: {:.1} MB ({:.0} B/particle)", m as f64 / 1e6, m as f64 / r.particles as f64);
+            }
+        }
+        Command::Bench(BenchCommand::Bonded { particles, steps, threads }) => {
+            let r = bench::bonded(&bench::BondedOptions { particles, steps, threads })?;
+            println!("bench bonded: {} particles, {} bonds, {} steps, {} thread(s)", r.particles, r.bonds, r.steps, threads);
+            println!("time: {:.3} s", r.seconds);
+            println!("particle-steps/s: {:.4e}", r.particle_steps_per_s);
+            println!("bonds broken while timing: {}", r.broken);
             if let Some(m) = r.peak_memory_bytes {
                 println!("peak memory: {:.1} MB ({:.0} B/particle)", m as f64 / 1e6, m as f64 / r.particles as f64);
             }

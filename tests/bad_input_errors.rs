@@ -151,3 +151,23 @@ fn particle_csv_without_radius_column() {
     let text = format!("{GOOD}\n[[particles_csv]]\nfile = \"{}\"\nmaterial = \"rock\"\n", d.join("p.csv").display());
     expect_error("csv", &text, &["particles_csv[0].file", "missing column `radius`"]);
 }
+
+const BOND: &str = r#"
+[[bond]]
+material = "rock"
+rule = "contact_radius"
+contact_radius_factor = 1.15
+radius_multiplier = 1.0
+normal_stiffness = 1.67e12
+shear_stiffness = 6.70e11
+tensile_strength = 36.0e6
+shear_strength = 24.0e6
+"#;
+
+#[test]
+fn bond_parameters_out_of_range() {
+    expect_error("bond-lambda", &format!("{GOOD}{}", BOND.replace("radius_multiplier = 1.0", "radius_multiplier = 3.0")), &["bond[0].radius_multiplier", "(0, 2]"]);
+    expect_error("bond-factor", &format!("{GOOD}{}", BOND.replace("contact_radius_factor = 1.15", "contact_radius_factor = 0.9")), &["bond[0].contact_radius_factor", "[1, 2]"]);
+    expect_error("bond-strength", &format!("{GOOD}{}", BOND.replace("tensile_strength = 36.0e6", "tensile_strength = -1.0")), &["bond[0].tensile_strength", "positive"]);
+    expect_error("bond-scatter", &format!("{GOOD}{}strength_scatter = \"weibull\"\n", BOND), &["bond[0].weibull_modulus", "required"]);
+}

@@ -127,6 +127,15 @@ pub fn time_step_estimate(table: &InteractionTable, min_radius_of: &[Option<f64>
     dt
 }
 
+/// Uniform random rotation (Shoemake 1992, from three uniform numbers).
+fn random_rotation(rng: &mut impl rand::Rng) -> nalgebra::UnitQuaternion<f64> {
+    use rand::RngExt;
+    let (u1, u2, u3): (f64, f64, f64) = (rng.random_range(0.0..1.0), rng.random_range(0.0..1.0), rng.random_range(0.0..1.0));
+    let tau = 2.0 * std::f64::consts::PI;
+    let (a, b) = ((1.0 - u1).sqrt(), u1.sqrt());
+    nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(b * (tau * u3).cos(), a * (tau * u2).sin(), a * (tau * u2).cos(), b * (tau * u3).sin()))
+}
+
 pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
     let s = &loaded.scenario;
     let file = loaded.file.as_path();
@@ -178,6 +187,31 @@ pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
             particles.push(sp.pos + vec3(c.offset), vel, sp.radius, materials[m as usize].density, m, cluster);
             note_radius(m as usize, sp.radius);
             max_radius = max_radius.max(sp.radius);
+        }
+    }
+    // Rock instances (meta-particles): each copy rotated at random about its centroid and
+    // placed so that bounding spheres neither overlap nor leave the region.
+    let mut next_cluster = particles.cluster.iter().filter(|&&c| c != NO_CLUSTER).map(|&c| c + 1).max().unwrap_or(0);
+    for (k, rc) in s.rocks.iter().enumerate() {
+        let path = base.join(&rc.file);
+        let spheres = particle_csv::read(&path).map_err(|e| ConfigError::invalid(file, format!("rock[{k}].file"), e.to_string()))?;
+        let m = idx(&rc.material);
+        let centroid = spheres.iter().map(|s| s.pos * s.radius.powi(3)).sum::<Vec3>() / spheres.iter().map(|s| s.radius.powi(3)).sum::<f64>();
+        let bound = spheres.iter().map(|s| (s.pos - centroid).norm() + s.radius).fold(0.0, f64::max);
+        let (lo, hi) = (vec3(rc.region.min), vec3(rc.region.max));
+        let mut rocks_placed = Placer::new(2.0 * bound);
+        for placed in 0..rc.count {
+            let at = rocks_placed.try_place(&lo, &hi, bound, &mut rng, 5000).ok_or_else(|| {
+                ConfigError::invalid(file, format!("rock[{k}].count"), format!("only {placed} of {} rocks (bounding radius {bound:.4e} m) fit into the region; enlarge it or lower the count", rc.count))
+            })?;
+            let rot = if rc.random_orientation { random_rotation(&mut rng) } else { nalgebra::UnitQuaternion::identity() };
+            for sp in &spheres {
+                let x = at + rot * (sp.pos - centroid);
+                particles.push(x, vec3(rc.velocity), sp.radius, materials[m as usize].density, m, next_cluster);
+                note_radius(m as usize, sp.radius);
+                max_radius = max_radius.max(sp.radius);
+            }
+            next_cluster += 1;
         }
     }
     let mut placer_cell: f64 = particles.max_radius();
@@ -276,6 +310,7 @@ pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
     let mut used: Vec<usize> = s.inserts.iter().map(|i| idx(&i.material) as usize).collect();
     used.extend(s.inlets.iter().map(|i| idx(&i.material) as usize));
     used.extend(s.csv.iter().map(|c| idx(&c.material) as usize));
+    used.extend(s.rocks.iter().map(|c| idx(&c.material) as usize));
     used.sort_unstable();
     used.dedup();
     table.check_pairs(&used).map_err(|e| ConfigError::invalid(file, "interaction", e.to_string()))?;

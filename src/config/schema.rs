@@ -23,9 +23,28 @@ pub struct Scenario {
     /// Spheres read from a particle CSV (`x,y,z,radius` in metres, optional `cluster`).
     #[serde(rename = "particles_csv", default)]
     pub csv: Vec<ParticlesCsv>,
+    /// Copies of a packed rock (meta-particles) at random positions and orientations, each its
+    /// own cluster.
+    #[serde(rename = "rock", default)]
+    pub rocks: Vec<RockCfg>,
     /// Parallel bonds between spheres of a material that share a cluster id, created at t = 0.
     #[serde(rename = "bond", default)]
     pub bonds: Vec<BondCfg>,
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct RockCfg {
+    /// Packing CSV (x,y,z,radius in m), e.g. rocks/packed/NAME/packing.csv from `bpm pack`.
+    pub file: String,
+    pub material: String,
+    pub count: usize,
+    /// Region for the rocks' bounding spheres (each rock lies wholly inside, none overlap).
+    pub region: Region,
+    #[serde(default = "yes")]
+    pub random_orientation: bool,
+    #[serde(default)]
+    pub velocity: [f64; 3],
 }
 
 #[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq)]

@@ -180,6 +180,15 @@ pub(super) fn validate(s: &Scenario, file: &Path) -> Result<(), ConfigError> {
             c.finite3(&format!("particles_csv[{k}].velocity"), v)?;
         }
     }
+    for (k, r) in s.rocks.iter().enumerate() {
+        let key = format!("rock[{k}]");
+        c.material(&format!("{key}.material"), &r.material, &names)?;
+        if r.count == 0 {
+            return Err(c.err(&format!("{key}.count"), "must be at least 1".into()));
+        }
+        c.region(&format!("{key}.region"), &r.region)?;
+        c.finite3(&format!("{key}.velocity"), &r.velocity)?;
+    }
     for (k, b) in s.bonds.iter().enumerate() {
         let key = |f: &str| format!("bond[{k}].{f}");
         c.material(&key("material"), &b.material, &names)?;
@@ -215,8 +224,8 @@ pub(super) fn validate(s: &Scenario, file: &Path) -> Result<(), ConfigError> {
             },
         }
     }
-    if s.inserts.is_empty() && s.inlets.is_empty() && s.csv.is_empty() {
-        return Err(c.err("insert", "the scenario creates no particles: add an [[insert]], [[inlet]] or [[particles_csv]]".into()));
+    if s.inserts.is_empty() && s.inlets.is_empty() && s.csv.is_empty() && s.rocks.is_empty() {
+        return Err(c.err("insert", "the scenario creates no particles: add an [[insert]], [[inlet]], [[particles_csv]] or [[rock]]".into()));
     }
     Ok(())
 }

@@ -166,6 +166,40 @@ impl TriMesh {
         m
     }
 
+    /// Closed prism: a counter-clockwise polygon in the xy plane extruded from z0 to z1, caps
+    /// fanned from the first vertex (the polygon must be star-shaped from it, e.g. an L).
+    pub fn extrude(polygon: &[(f64, f64)], z0: f64, z1: f64) -> TriMesh {
+        let n = polygon.len() as u32;
+        let mut m = TriMesh::default();
+        for &z in &[z0, z1] {
+            for &(x, y) in polygon {
+                m.vertices.push(Vec3::new(x, y, z));
+            }
+        }
+        for k in 1..n - 1 {
+            m.triangles.push([0, k + 1, k]); // bottom, normal −z
+            m.triangles.push([n, n + k, n + k + 1]); // top, normal +z
+        }
+        for k in 0..n {
+            let j = (k + 1) % n;
+            m.triangles.push([k, j, n + j]);
+            m.triangles.push([k, n + j, n + k]);
+        }
+        m
+    }
+
+    /// Closed cylinder of radius r from z = 0 to z = h, its side split into `segments` facets
+    /// (lab specimens: Brazilian discs, UCS cylinders).
+    pub fn cylinder(r: f64, h: f64, segments: usize) -> TriMesh {
+        let poly: Vec<(f64, f64)> = (0..segments.max(3))
+            .map(|k| {
+                let a = 2.0 * std::f64::consts::PI * k as f64 / segments.max(3) as f64;
+                (r * a.cos(), r * a.sin())
+            })
+            .collect();
+        TriMesh::extrude(&poly, 0.0, h)
+    }
+
     /// Closed axis-aligned box with outward normals (12 triangles).
     pub fn cuboid(lo: Vec3, hi: Vec3) -> TriMesh {
         let v = |x: usize, y: usize, z: usize| {

@@ -109,7 +109,7 @@ pub fn pack(mesh: &TriMesh, spec: &PackSpec) -> Result<Packing, PackError> {
     let mut radii: Vec<f64> = (0..n).map(|k| if k < n_large { spec.radius_large } else { spec.radius_small }).collect();
     radii.shuffle(&mut rng);
 
-    // Place shrunken spheres with centres inside the mesh.
+    // Place shrunken spheres wholly inside the mesh.
     let (lo, hi) = mesh.bounds();
     let start = 0.35;
     let mut placer = Placer::new(2.0 * spec.radius_large * start);
@@ -119,7 +119,7 @@ pub fn pack(mesh: &TriMesh, spec: &PackSpec) -> Result<Packing, PackError> {
         let mut placed = None;
         for _ in 0..20_000 {
             let p = Vec3::new(rng.random_range(lo.x..hi.x), rng.random_range(lo.y..hi.y), rng.random_range(lo.z..hi.z));
-            if inside::contains(mesh, &p) && placer.fits(&p, rr) {
+            if placer.fits(&p, rr) && inside::contains(mesh, &p) && surface_distance(mesh, &p) >= rr {
                 placer.add(p, rr);
                 placed = Some(p);
                 break;
@@ -191,6 +191,16 @@ pub fn pack(mesh: &TriMesh, spec: &PackSpec) -> Result<Packing, PackError> {
         centres,
         radii,
     })
+}
+
+/// Distance from p to the nearest point of the mesh surface.
+fn surface_distance(mesh: &TriMesh, p: &Vec3) -> f64 {
+    (0..mesh.triangles.len())
+        .map(|t| {
+            let [a, b, c] = mesh.corners(t);
+            (crate::geometry::closest_point_on_triangle(p, &a, &b, &c).0 - p).norm()
+        })
+        .fold(f64::INFINITY, f64::min)
 }
 
 fn rebuild_scene(old: &Scene, centres: &[Vec3], radii: &[f64]) -> Scene {

@@ -1,0 +1,74 @@
+//! End to end: a packed, bonded rock dropped on a plate breaks into clusters that conserve its
+//! mass, logs every failure with its energy, and closes the energy balance; rock instancing
+//! makes separate, non-overlapping meta-particles.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn run(scenario: &str, out: &str, extra: &[&str]) -> serde_json::Value {
+    let out = std::env::temp_dir().join(format!("bpm-{out}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let mut args = vec!["run".to_string(), repo().join(scenario).display().to_string(), "--out".into(), out.display().to_string(), "--quiet".into()];
+    args.extend(extra.iter().map(|s| s.to_string()));
+    let o = Command::new(env!("CARGO_BIN_EXE_bpm")).args(&args).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    s["out"] = serde_json::Value::String(out.display().to_string());
+    s
+}
+
+#[test]
+fn dropped_bonded_rock_breaks_and_accounts_for_mass_and_energy() {
+    let s = run("scenarios/bonded-drop.toml", "drop", &[]);
+    let out = PathBuf::from(s["out"].as_str().unwrap());
+    let b = &s["bonds"];
+    let created = b["created"].as_u64().unwrap();
+    let intact = b["intact"].as_u64().unwrap();
+    let failed = b["failed_tension"].as_u64().unwrap() + b["failed_shear"].as_u64().unwrap();
+    eprintln!("bonded drop: {b}");
+    assert!(created > 300 && failed > 0 && created == intact + failed);
+    assert!(b["clusters"].as_u64().unwrap() >= 2, "the rock must break into pieces");
+    // Every failure is in the CSV, and their energies add up to the ledger's.
+    let csv = std::fs::read_to_string(out.join("bond_failures.csv")).unwrap();
+    let rows: Vec<&str> = csv.lines().skip(1).collect();
+    assert_eq!(rows.len() as u64, failed);
+    let energy: f64 = rows.iter().map(|r| r.split(',').nth(8).unwrap().parse::<f64>().unwrap()).sum();
+    let ledger = b["released_energy"].as_f64().unwrap();
+    assert!((energy - ledger).abs() <= 1e-9 * ledger, "{energy} vs {ledger}");
+    assert!(s["energy"]["relative_residual"].as_f64().unwrap() < 0.05);
+    // The bonds file has every bond as a line with its state.
+    let last = std::fs::read_to_string(out.join("bonds.pvd")).unwrap();
+    assert!(last.contains("bonds_00015.vtu"));
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn rock_instances_are_separate_clusters() {
+    // The batch scenario, cut to a few steps: only the set-up is checked here.
+    let text = std::fs::read_to_string(repo().join("scenarios/rock-batch.toml")).unwrap();
+    let short = text.replace("duration = 0.01 ", "duration = 0.00001 ").replace("../rocks/", &format!("{}/rocks/", repo().display()));
+    assert_ne!(short, text);
+    let file = std::env::temp_dir().join(format!("bpm-rock-batch-{}.toml", std::process::id()));
+    std::fs::write(&file, short).unwrap();
+    let s = run(file.to_str().unwrap(), "batch", &[]);
+    let _ = std::fs::remove_file(&file);
+    assert_eq!(s["bonds"]["clusters"], 20);
+    let out = PathBuf::from(s["out"].as_str().unwrap());
+    let csv = std::fs::read_to_string(out.join("particles.csv")).unwrap();
+    let mut per_cluster = std::collections::BTreeMap::new();
+    for line in csv.lines().skip(1) {
+        let c: i64 = line.rsplit(',').next().unwrap().parse().unwrap();
+        *per_cluster.entry(c).or_insert(0) += 1;
+    }
+    let sizes: Vec<i32> = per_cluster.values().copied().collect();
+    let a = std::fs::read_to_string(repo().join("rocks/packed/rock-7mm-a/packing.csv")).unwrap().lines().count() as i32 - 1;
+    let b = std::fs::read_to_string(repo().join("rocks/packed/rock-7mm-b/packing.csv")).unwrap().lines().count() as i32 - 1;
+    assert_eq!(sizes.len(), 20);
+    assert_eq!(sizes.iter().filter(|&&n| n == a).count(), 10);
+    assert_eq!(sizes.iter().filter(|&&n| n == b).count(), 10);
+    let _ = std::fs::remove_dir_all(&out);
+}
