@@ -144,24 +144,7 @@ impl Bonds {
 
     /// (Re)builds the gather adjacency for n particles.
     pub fn build_adjacency(&mut self, n: usize) {
-        let mut count = vec![0u32; n + 1];
-        for b in 0..self.len() {
-            count[self.i[b] as usize + 1] += 1;
-            count[self.j[b] as usize + 1] += 1;
-        }
-        for k in 0..n {
-            count[k + 1] += count[k];
-        }
-        let mut cursor = count.clone();
-        let mut adj = vec![0u32; 2 * self.len()];
-        for b in 0..self.len() {
-            for (role, p) in [(0u32, self.i[b]), (1, self.j[b])] {
-                adj[cursor[p as usize] as usize] = 2 * b as u32 + role;
-                cursor[p as usize] += 1;
-            }
-        }
-        self.offsets = count;
-        self.adj = adj;
+        (self.offsets, self.adj) = crate::neighbours::gather_adjacency(n, &self.i, &self.j);
     }
 
     pub(crate) fn adjacency(&self, k: usize) -> &[u32] {

@@ -7,7 +7,7 @@
 //! - `Fn_d = −2 √(5/6) β √(Sn m*) vn`                (vn: approach speed, so Fn_d resists approach)
 //! - `St = 8 G* √(R* δn)`, `Ft = −St δt`, `Ft_d = 2 √(5/6) β √(St m*) vt`, `|Ft| ≤ μs Fn`
 
-use super::{coulomb_limit, tangential_loss, ContactGeometry, ContactLaw, ContactOutput, ContactState};
+use super::{tangential_spring, ContactGeometry, ContactLaw, ContactOutput, ContactState};
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct HertzMindlin {
@@ -46,20 +46,15 @@ impl ContactLaw for HertzMindlin {
 
         let st = 8.0 * self.eff_shear * root;
         let ct = -2.0 * SQRT_5_6 * self.beta * (st * g.eff_mass).sqrt();
-        let old = state.tangential;
         // Stiffness change at fixed displacement (state.overlap holds the previous St).
-        let stiffness_work = 0.5 * (st - state.overlap) * old.norm_squared();
+        let stiffness_work = 0.5 * (st - state.overlap) * state.tangential.norm_squared();
         state.overlap = st;
-        state.tangential += g.tangential_velocity * dt;
-        let trial = -state.tangential * st - g.tangential_velocity * ct;
-        let (ft, _) = coulomb_limit(trial, st, self.friction, f_normal, state);
-
+        let (ft, spring_energy, t_loss) = tangential_spring(g, state, dt, st, ct, self.friction, f_normal);
         let normal_loss = cn * g.normal_speed * g.normal_speed * dt;
-        let t_loss = tangential_loss(&ft, &g.tangential_velocity, dt, st, &old, &state.tangential);
         ContactOutput {
             force: -g.normal * f_normal + ft,
             normal_force: f_normal.max(0.0),
-            elastic_energy: 0.4 * f_elastic * g.overlap + 0.5 * st * state.tangential.norm_squared(),
+            elastic_energy: 0.4 * f_elastic * g.overlap + spring_energy,
             dissipated: normal_loss + t_loss,
             stiffness_work,
         }

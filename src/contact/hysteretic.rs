@@ -10,7 +10,7 @@
 //!   (checked by the bounce test, tests/hertz_impact_and_restitution.rs).
 //! - Tangential (eq. 13–14): linear spring `Kτ = kk Knl` with the Coulomb limit.
 
-use super::{coulomb_limit, tangential_loss, ContactGeometry, ContactLaw, ContactOutput, ContactState};
+use super::{tangential_spring, ContactGeometry, ContactLaw, ContactOutput, ContactState};
 
 /// Rocky's stabilisation constant λ (seed 001, after eq. 12).
 pub const LAMBDA: f64 = 0.001;
@@ -57,15 +57,11 @@ impl ContactLaw for WaltonBraun {
         state.normal_force = f;
 
         let kt = self.tangential_stiffness_ratio * knl;
-        let old = state.tangential;
-        state.tangential += g.tangential_velocity * dt;
-        let trial = -state.tangential * kt;
-        let (ft, _) = coulomb_limit(trial, kt, self.friction, f, state);
-        let t_loss = tangential_loss(&ft, &g.tangential_velocity, dt, kt, &old, &state.tangential);
+        let (ft, spring_energy, t_loss) = tangential_spring(g, state, dt, kt, 0.0, self.friction, f);
         ContactOutput {
             force: -g.normal * f + ft,
             normal_force: f,
-            elastic_energy: f * f / (2.0 * knu) + 0.5 * kt * state.tangential.norm_squared(),
+            elastic_energy: f * f / (2.0 * knu) + spring_energy,
             dissipated: normal_loss + t_loss,
             stiffness_work: 0.0,
         }

@@ -3,7 +3,7 @@
 //! `Fn = kn δn + cn vn`, `cn = −2 β √(kn m*)`, `Ft = −kt δt − ct vt`, `ct = −2 β √(kt m*)`,
 //! `|Ft| ≤ μs Fn`, with β = ln e / √(ln² e + π²) so that a free collision restitutes exactly e.
 
-use super::{coulomb_limit, tangential_loss, ContactGeometry, ContactLaw, ContactOutput, ContactState};
+use super::{tangential_spring, ContactGeometry, ContactLaw, ContactOutput, ContactState};
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct LinearSpringDashpot {
@@ -37,16 +37,12 @@ impl ContactLaw for LinearSpringDashpot {
         let ct = -2.0 * self.beta * (kt * g.eff_mass).sqrt();
         let f_elastic = kn * g.overlap;
         let f_normal = f_elastic + cn * g.normal_speed;
-        let old = state.tangential;
-        state.tangential += g.tangential_velocity * dt;
-        let trial = -state.tangential * kt - g.tangential_velocity * ct;
-        let (ft, _) = coulomb_limit(trial, kt, self.friction, f_normal, state);
+        let (ft, spring_energy, t_loss) = tangential_spring(g, state, dt, kt, ct, self.friction, f_normal);
         let normal_loss = cn * g.normal_speed * g.normal_speed * dt;
-        let t_loss = tangential_loss(&ft, &g.tangential_velocity, dt, kt, &old, &state.tangential);
         ContactOutput {
             force: -g.normal * f_normal + ft,
             normal_force: f_normal.max(0.0),
-            elastic_energy: 0.5 * f_elastic * g.overlap + 0.5 * kt * state.tangential.norm_squared(),
+            elastic_energy: 0.5 * f_elastic * g.overlap + spring_energy,
             dissipated: normal_loss + t_loss,
             stiffness_work: 0.0,
         }

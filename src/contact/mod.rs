@@ -141,6 +141,19 @@ pub fn coulomb_limit(
     (force, true)
 }
 
+/// Tangential spring–dashpot with the Coulomb limit, shared by all laws: advances δt by vt Δt,
+/// forms the trial force `−kt δt − ct vt`, caps it at μ Fn. Returns the force, the energy the
+/// spring stores afterwards and the energy dissipated in the step.
+#[inline]
+pub fn tangential_spring(g: &ContactGeometry, state: &mut ContactState, dt: f64, kt: f64, ct: f64, friction: f64, normal_force: f64) -> (Vec3, f64, f64) {
+    let old = state.tangential;
+    state.tangential += g.tangential_velocity * dt;
+    let trial = -state.tangential * kt - g.tangential_velocity * ct;
+    let (ft, _) = coulomb_limit(trial, kt, friction, normal_force, state);
+    let loss = tangential_loss(&ft, &g.tangential_velocity, dt, kt, &old, &state.tangential);
+    (ft, 0.5 * kt * state.tangential.norm_squared(), loss)
+}
+
 /// Energy dissipated in the tangential direction over one step: the work the tangential force
 /// takes from the relative motion, `−Ft·vt Δt`, less what the spring stored,
 /// `½ kt (|δt_new|² − |δt_old|²)` (at the current kt). Covers dashpot and sliding losses alike.

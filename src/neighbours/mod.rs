@@ -91,25 +91,7 @@ impl PairList {
     }
 
     fn build_adjacency(&mut self, n: usize) {
-        let mut count = vec![0u32; n + 1];
-        for p in 0..self.i.len() {
-            count[self.i[p] as usize + 1] += 1;
-            count[self.j[p] as usize + 1] += 1;
-        }
-        for k in 0..n {
-            count[k + 1] += count[k];
-        }
-        let mut cursor = count.clone();
-        let mut adj = vec![0u32; 2 * self.i.len()];
-        for p in 0..self.i.len() {
-            let (a, b) = (self.i[p] as usize, self.j[p] as usize);
-            adj[cursor[a] as usize] = 2 * p as u32;
-            cursor[a] += 1;
-            adj[cursor[b] as usize] = 2 * p as u32 + 1;
-            cursor[b] += 1;
-        }
-        self.offsets = count;
-        self.adj = adj;
+        (self.offsets, self.adj) = gather_adjacency(n, &self.i, &self.j);
     }
 
     pub fn heap_bytes(&self) -> usize {
@@ -120,4 +102,27 @@ impl PairList {
             + self.adj.capacity() * 4
             + self.ref_pos.capacity() * 24
     }
+}
+
+/// CSR adjacency for gathering per-link results onto particles: for particle k,
+/// `adj[offsets[k]..offsets[k+1]]` lists `2·link + role` (role 0: k is i, 1: k is j) in
+/// increasing link order. Shared by the pair list and the bonds.
+pub fn gather_adjacency(n: usize, i: &[u32], j: &[u32]) -> (Vec<u32>, Vec<u32>) {
+    let mut count = vec![0u32; n + 1];
+    for (&a, &b) in i.iter().zip(j) {
+        count[a as usize + 1] += 1;
+        count[b as usize + 1] += 1;
+    }
+    for k in 0..n {
+        count[k + 1] += count[k];
+    }
+    let mut cursor = count.clone();
+    let mut adj = vec![0u32; 2 * i.len()];
+    for (p, (&a, &b)) in i.iter().zip(j).enumerate() {
+        adj[cursor[a as usize] as usize] = 2 * p as u32;
+        cursor[a as usize] += 1;
+        adj[cursor[b as usize] as usize] = 2 * p as u32 + 1;
+        cursor[b as usize] += 1;
+    }
+    (count, adj)
 }
