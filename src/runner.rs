@@ -258,6 +258,9 @@ fn drive(
         snapshot(scene, out, plane_size, &mut frames)?;
     }
     particle_csv::write(&out.join("particles.csv"), &scene.particles)?;
+    if !scene.bonds.is_empty() {
+        write_clusters(scene, &out.join("clusters.csv"))?;
+    }
 
     let walls = scene
         .walls
@@ -361,6 +364,29 @@ fn write_failures(scene: &mut Scene, fl: &mut SeriesWriter) -> Result<()> {
             f.tau_max.to_string(),
         ])?;
     }
+    Ok(())
+}
+
+/// Final clusters of intact bonds: `cluster,fractions,mass,cx,cy,cz,extent_1,extent_2,extent_3`
+/// (SI; extents along the principal axes, largest first).
+fn write_clusters(scene: &Scene, path: &Path) -> Result<()> {
+    let mut w = csv::Writer::from_path(path)?;
+    w.write_record(["cluster", "fractions", "mass", "cx", "cy", "cz", "extent_1", "extent_2", "extent_3"])?;
+    for (k, c) in crate::clusters::clusters(&scene.particles, &scene.bonds).iter().enumerate() {
+        let e = c.extents;
+        w.write_record(&[
+            k.to_string(),
+            c.fractions().to_string(),
+            c.mass.to_string(),
+            c.centroid.x.to_string(),
+            c.centroid.y.to_string(),
+            c.centroid.z.to_string(),
+            e[0].to_string(),
+            e[1].to_string(),
+            e[2].to_string(),
+        ])?;
+    }
+    w.flush()?;
     Ok(())
 }
 

@@ -40,6 +40,16 @@ fn dropped_bonded_rock_breaks_and_accounts_for_mass_and_energy() {
     let ledger = b["released_energy"].as_f64().unwrap();
     assert!((energy - ledger).abs() <= 1e-9 * ledger, "{energy} vs {ledger}");
     assert!(s["energy"]["relative_residual"].as_f64().unwrap() < 0.05);
+    // clusters.csv: the pieces, whose masses add up to the rock's.
+    let cl = std::fs::read_to_string(out.join("clusters.csv")).unwrap();
+    let masses: Vec<f64> = cl.lines().skip(1).map(|l| l.split(',').nth(2).unwrap().parse().unwrap()).collect();
+    let pieces = masses.len();
+    assert!(pieces >= b["clusters"].as_u64().unwrap() as usize);
+    let total: f64 = masses.iter().sum();
+    let p = std::fs::read_to_string(out.join("particles.csv")).unwrap();
+    let n = p.lines().count() - 1;
+    let rock_mass: f64 = p.lines().skip(1).map(|l| { let r: f64 = l.split(',').nth(4).unwrap().parse().unwrap(); 2650.0 * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3) }).sum();
+    assert!((total - rock_mass).abs() < 1e-9 * rock_mass, "{total} vs {rock_mass} over {n} spheres");
     // The bonds file has every bond as a line with its state.
     let last = std::fs::read_to_string(out.join("bonds.pvd")).unwrap();
     assert!(last.contains("bonds_00015.vtu"));
