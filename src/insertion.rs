@@ -57,11 +57,10 @@ impl Placer {
         for dz in -1..=1 {
             for dy in -1..=1 {
                 for dx in -1..=1 {
-                    if let Some(list) = self.cells.get(&[k[0] + dx, k[1] + dy, k[2] + dz]) {
-                        if list.iter().any(|(q, rq)| (q - p).norm_squared() < (r + rq) * (r + rq)) {
+                    if let Some(list) = self.cells.get(&[k[0] + dx, k[1] + dy, k[2] + dz])
+                        && list.iter().any(|(q, rq)| (q - p).norm_squared() < (r + rq) * (r + rq)) {
                             return false;
                         }
-                    }
                 }
             }
         }

@@ -196,7 +196,6 @@ fn drive(
         indicatif::ProgressBar::hidden()
     };
 
-    let start_step = scene.steps;
     let mut particle_steps: f64 = 0.0;
     let t0 = Instant::now();
     while scene.steps < total_steps {
@@ -204,7 +203,7 @@ fn drive(
         inlets.apply(scene);
         particle_steps += scene.particles.len() as f64;
         let k = scene.steps;
-        if k % ts_every == 0 || k == total_steps {
+        if k.is_multiple_of(ts_every) || k == total_steps {
             if let Some(i) = scene.find_non_finite() {
                 bail!(
                     "numerical blow-up at t = {:.6e} s (step {k}): particle id {} has a non-finite position or velocity; reduce simulation.time_step_safety",
@@ -215,10 +214,10 @@ fn drive(
             record(scene, &mut ts, &mut wl, &mut fl)?;
             bar.set_message(format!("t = {:.4} s, {} particles", scene.time, scene.particles.len()));
         }
-        if vtk_every.is_some_and(|v| k % v == 0) {
+        if vtk_every.is_some_and(|v| k.is_multiple_of(v)) {
             snapshot(scene, out, plane_size, &mut frames)?;
         }
-        if ck_every.is_some_and(|c| k % c == 0) && k < total_steps {
+        if ck_every.is_some_and(|c| k.is_multiple_of(c)) && k < total_steps {
             write_failures(scene, &mut fl)?;
             ts.flush()?;
             wl.flush()?;
@@ -244,7 +243,7 @@ fn drive(
             fl.flush()?;
             bail!("halted at step {k} on request (--halt-at-step)");
         }
-        if k % 64 == 0 {
+        if k.is_multiple_of(64) {
             bar.set_position(k);
         }
     }
@@ -254,7 +253,7 @@ fn drive(
     ts.flush()?;
     wl.flush()?;
     fl.flush()?;
-    if vtk_every.is_none_or(|v| total_steps % v != 0) {
+    if vtk_every.is_none_or(|v| !total_steps.is_multiple_of(v)) {
         snapshot(scene, out, plane_size, &mut frames)?;
     }
     particle_csv::write(&out.join("particles.csv"), &scene.particles)?;
@@ -274,7 +273,6 @@ fn drive(
             contacts: w.load.contacts,
         })
         .collect();
-    let _ = start_step;
     let bonds = bond_summary(scene);
     Ok(Summary {
         status: "complete",

@@ -7,6 +7,7 @@
 //! - shear force   `ΔF̄s = k̄s A Δus`                                      (eq. 10b)
 //! - twist moment  `ΔM̄n = k̄s J Δθn`                                      (eq. 10c)
 //! - bending       `ΔM̄s = k̄n I Δθs`                                      (eq. 10d)
+//!
 //! with `A = πR̄²`, `I = πR̄⁴/4`, `J = πR̄⁴/2`, `R̄ = λ̄ min(RA, RB)` (eq. 7–8). The stored
 //! shear force and bending moment turn with the bond frame every step. It fails in tension
 //! when `σ̄max = F̄n/A + |M̄s| R̄/I ≥ σ̄c` and in shear when `τ̄max = |F̄s|/A + |M̄n| R̄/J ≥ τ̄c`

@@ -121,6 +121,7 @@ fn default_gravity() -> [f64; 3] {
 
 #[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
+#[derive(Default)]
 pub struct Output {
     /// Time-series interval, s (default: duration / 100).
     pub interval: Option<f64>,
@@ -130,11 +131,6 @@ pub struct Output {
     pub checkpoint_interval: Option<f64>,
 }
 
-impl Default for Output {
-    fn default() -> Self {
-        Output { interval: None, vtk_interval: None, checkpoint_interval: None }
-    }
-}
 
 #[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]

@@ -8,7 +8,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 fn data_array(out: &mut String, ty: &str, name: &str, comps: usize, values: impl Iterator<Item = String>) {
-    let _ = write!(out, "<DataArray type=\"{ty}\" Name=\"{name}\" NumberOfComponents=\"{comps}\" format=\"ascii\">\n");
+    let _ = writeln!(out, "<DataArray type=\"{ty}\" Name=\"{name}\" NumberOfComponents=\"{comps}\" format=\"ascii\">");
     for (k, v) in values.enumerate() {
         out.push_str(&v);
         out.push(if k % 9 == 8 { '\n' } else { ' ' });
@@ -18,7 +18,7 @@ fn data_array(out: &mut String, ty: &str, name: &str, comps: usize, values: impl
 
 fn header(out: &mut String, points: usize, cells: usize) {
     out.push_str("<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n<UnstructuredGrid>\n");
-    let _ = write!(out, "<Piece NumberOfPoints=\"{points}\" NumberOfCells=\"{cells}\">\n");
+    let _ = writeln!(out, "<Piece NumberOfPoints=\"{points}\" NumberOfCells=\"{cells}\">");
 }
 
 const FOOTER: &str = "</Piece>\n</UnstructuredGrid>\n</VTKFile>\n";

@@ -79,13 +79,11 @@ pub fn run(o: &PackOptions) -> Result<String> {
     };
     let stem = o.stl.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| "rock".into());
     let out = o.out.clone().unwrap_or_else(|| PathBuf::from("rocks/packed").join(format!("{stem}-{}", o.seed)));
-    if let Ok(text) = std::fs::read_to_string(out.join("summary.json")) {
-        if let Ok(old) = serde_json::from_str::<PackSummary>(&text) {
-            if old.key == key && out.join("packing.csv").exists() {
+    if let Ok(text) = std::fs::read_to_string(out.join("summary.json"))
+        && let Ok(old) = serde_json::from_str::<PackSummary>(&text)
+            && old.key == key && out.join("packing.csv").exists() {
                 return Ok(format!("{}: cached packing reused ({} spheres, solid fraction {:.3})", out.display(), old.spheres, old.solid_fraction));
             }
-        }
-    }
     let mix = match (o.number_fraction_large, o.volume_fraction_large) {
         (Some(f), None) => Mix::NumberFractionLarge(f),
         (None, Some(q)) => Mix::VolumeFractionLarge(q),

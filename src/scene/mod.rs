@@ -193,12 +193,11 @@ impl Scene {
         let density = self.interactions.materials[material as usize].density;
         let k = self.particles.push(pos, vel, radius, density, material, cluster);
         self.wall_contacts.push(Vec::new());
-        if self.particles.material[..k].iter().all(|&m| m != material) {
-            if let Err(e) = self.check_materials() {
+        if self.particles.material[..k].iter().all(|&m| m != material)
+            && let Err(e) = self.check_materials() {
                 self.remove_last();
                 return Err(e);
             }
-        }
         let m = self.particles.mass[k];
         self.energy.inserted += 0.5 * m * vel.norm_squared() - m * self.settings.gravity.dot(&pos);
         self.ensure_mesh_reach(radius);
@@ -228,11 +227,10 @@ impl Scene {
     /// Mesh walls index their triangles for spheres up to a radius; grow it when needed.
     pub fn ensure_mesh_reach(&mut self, radius: f64) {
         for w in &mut self.walls {
-            if let WallShape::Mesh(m) = &mut w.shape {
-                if m.reach() < radius {
+            if let WallShape::Mesh(m) = &mut w.shape
+                && m.reach() < radius {
                     **m = crate::walls::MeshWall::new(m.mesh.clone(), radius * 1.5);
                 }
-            }
         }
     }
 
