@@ -82,3 +82,34 @@ fn rock_instances_are_separate_clusters() {
     assert_eq!(sizes.iter().filter(|&&n| n == b).count(), 10);
     let _ = std::fs::remove_dir_all(&out);
 }
+
+#[test]
+fn bonded_run_resumes_to_the_identical_state() {
+    let text = std::fs::read_to_string(repo().join("scenarios/bonded-drop.toml")).unwrap();
+    let text = text
+        .replace("../rocks/", &format!("{}/rocks/", repo().display()))
+        .replace("vtk_interval = 0.0002", "vtk_interval = 0.0002\ncheckpoint_interval = 0.0005");
+    let file = std::env::temp_dir().join(format!("bpm-drop-resume-{}.toml", std::process::id()));
+    std::fs::write(&file, &text).unwrap();
+    let base = std::env::temp_dir().join(format!("bpm-drop-resume-out-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&base);
+    let bpm = |out: &str, extra: &[&str]| {
+        let mut args = vec!["run".to_string(), file.display().to_string(), "--out".into(), base.join(out).display().to_string(), "--quiet".into()];
+        args.extend(extra.iter().map(|s| s.to_string()));
+        Command::new(env!("CARGO_BIN_EXE_bpm")).args(&args).output().unwrap()
+    };
+    assert!(bpm("full", &[]).status.success());
+    // The rock hits the plate after ~0.1 ms; halt well into the breakage (step 12 000 ≈ 2 ms).
+    assert!(!bpm("part", &["--halt-at-step", "12000"]).status.success());
+    let r = bpm("part", &["--resume", "--threads", "1"]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    for f in ["particles.csv", "bond_failures.csv", "clusters.csv", "timeseries.csv"] {
+        let a = std::fs::read_to_string(base.join("full").join(f)).unwrap();
+        let b = std::fs::read_to_string(base.join("part").join(f)).unwrap();
+        assert_eq!(a, b, "{f} differs after resume");
+    }
+    let failures = std::fs::read_to_string(base.join("full/bond_failures.csv")).unwrap().lines().count() - 1;
+    assert!(failures > 0);
+    let _ = std::fs::remove_dir_all(&base);
+    let _ = std::fs::remove_file(&file);
+}
