@@ -19,3 +19,15 @@ pub fn unit_or_zero(v: &Vec3) -> Vec3 {
     let n = v.norm();
     if n > 1e-300 { v / n } else { Vec3::zeros() }
 }
+
+/// (sin θ, cos θ), by a Taylor series for the tiny angles of one time step (error < θ⁵/120
+/// below 0.01 rad) and by the library otherwise: keeps sin/cos out of the hot loops.
+#[inline]
+pub fn sin_cos_small(theta: f64) -> (f64, f64) {
+    if theta.abs() < 1e-2 {
+        let t2 = theta * theta;
+        (theta * (1.0 - t2 / 6.0), 1.0 - 0.5 * t2 * (1.0 - t2 / 12.0))
+    } else {
+        theta.sin_cos()
+    }
+}

@@ -51,7 +51,7 @@ fn carry(v: Vec3, old: &Vec3, new: &Vec3, twist: f64) -> Vec3 {
         v
     };
     if twist != 0.0 {
-        let (ts, tc) = twist.sin_cos();
+        let (ts, tc) = crate::math::sin_cos_small(twist);
         v = v * tc + new.cross(&v) * ts;
     }
     // Keep it exactly in the plane (round-off).

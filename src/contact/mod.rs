@@ -74,13 +74,7 @@ impl ContactState {
         if theta == 0.0 || self.tangential.norm_squared() == 0.0 {
             return;
         }
-        // Spins per step are tiny: a Taylor series (error < θ⁵/120) avoids sin/cos in the hot loop.
-        let (s, c) = if theta.abs() < 1e-2 {
-            let t2 = theta * theta;
-            (theta * (1.0 - t2 / 6.0), 1.0 - 0.5 * t2 * (1.0 - t2 / 12.0))
-        } else {
-            theta.sin_cos()
-        };
+        let (s, c) = crate::math::sin_cos_small(theta);
         self.tangential = self.tangential * c + n.cross(&self.tangential) * s;
     }
 }
