@@ -93,9 +93,8 @@ impl Bonds {
                     let li = ri + 0.5 * (dist - ri - rj);
                     let lj = dist - li;
                     let rb = radius[b];
-                    let area = std::f64::consts::PI * rb * rb;
-                    let inertia = area * rb * rb / 4.0;
-                    let polar = 2.0 * inertia;
+                    let sec = super::Section::of(rb);
+                    let (area, inertia, polar) = (sec.area, sec.inertia, sec.polar);
                     // Frame rotation of the stored shear force and bending moment.
                     let mean_spin = (p.omega[i] + p.omega[j]) * 0.5;
                     let twist = mean_spin.dot(&nrm) * dt;
@@ -118,10 +117,7 @@ impl Bonds {
                     msv[k] += ws * (kn[b] * inertia * dt); // eq. 10d
                     let sigma_max = fnv[k] / area + msv[k].norm() * rb / inertia; // eq. 11
                     let tau_max = fsv[k].norm() / area + mnv[k].abs() * rb / polar;
-                    let stored = fnv[k].powi(2) / (2.0 * kn[b] * area)
-                        + fsv[k].norm_squared() / (2.0 * ks[b] * area)
-                        + mnv[k].powi(2) / (2.0 * ks[b] * polar)
-                        + msv[k].norm_squared() / (2.0 * kn[b] * inertia);
+                    let stored = sec.strain_energy(kn[b], ks[b], fnv[k], &fsv[k], mnv[k], &msv[k]);
                     let mode = if sigma_max >= sigma_c[b] {
                         Some(FailureMode::Tension)
                     } else if tau_max >= tau_c[b] {

@@ -35,6 +35,33 @@ pub struct BondParams {
     pub shear_strength: f64,
 }
 
+/// Cross-section of a bond of radius R̄: `A = πR̄²`, `I = πR̄⁴/4`, `J = πR̄⁴/2` (P&C eq. 8).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Section {
+    pub area: f64,
+    pub inertia: f64,
+    pub polar: f64,
+}
+
+impl Section {
+    #[inline]
+    pub fn of(radius: f64) -> Section {
+        let area = std::f64::consts::PI * radius * radius;
+        let inertia = area * radius * radius / 4.0;
+        Section { area, inertia, polar: 2.0 * inertia }
+    }
+
+    /// Strain energy `F̄n²/(2k̄nA) + |F̄s|²/(2k̄sA) + M̄n²/(2k̄sJ) + |M̄s|²/(2k̄nI)` of a bond
+    /// carrying these loads.
+    #[inline]
+    pub fn strain_energy(&self, kn: f64, ks: f64, force_n: f64, force_s: &Vec3, moment_n: f64, moment_s: &Vec3) -> f64 {
+        force_n * force_n / (2.0 * kn * self.area)
+            + force_s.norm_squared() / (2.0 * ks * self.area)
+            + moment_n * moment_n / (2.0 * ks * self.polar)
+            + moment_s.norm_squared() / (2.0 * kn * self.inertia)
+    }
+}
+
 /// All bonds, struct-of-arrays. Broken bonds stay in the arrays (flagged) so that indices,
 /// and with them the order of every sum, never change during a run.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -76,16 +103,8 @@ impl Bonds {
         self.intact.iter().filter(|&&b| b).count()
     }
 
-    pub fn area(&self, b: usize) -> f64 {
-        std::f64::consts::PI * self.radius[b].powi(2)
-    }
-
-    pub fn inertia(&self, b: usize) -> f64 {
-        std::f64::consts::PI * self.radius[b].powi(4) / 4.0
-    }
-
-    pub fn polar_inertia(&self, b: usize) -> f64 {
-        std::f64::consts::PI * self.radius[b].powi(4) / 2.0
+    pub fn section(&self, b: usize) -> Section {
+        Section::of(self.radius[b])
     }
 
     /// Adds a stress-free bond between i and j with normal n (i → j).
@@ -123,13 +142,9 @@ impl Bonds {
         self.intact.extend_from_slice(&other.intact);
     }
 
-    /// Elastic energy stored in bond b: `F̄n²/(2k̄nA) + |F̄s|²/(2k̄sA) + M̄n²/(2k̄sJ) + |M̄s|²/(2k̄nI)`.
+    /// Elastic energy stored in bond b ([`Section::strain_energy`]).
     pub fn stored_energy(&self, b: usize) -> f64 {
-        let (a, i, j) = (self.area(b), self.inertia(b), self.polar_inertia(b));
-        self.force_n[b].powi(2) / (2.0 * self.kn[b] * a)
-            + self.force_s[b].norm_squared() / (2.0 * self.ks[b] * a)
-            + self.moment_n[b].powi(2) / (2.0 * self.ks[b] * j)
-            + self.moment_s[b].norm_squared() / (2.0 * self.kn[b] * i)
+        self.section(b).strain_energy(self.kn[b], self.ks[b], self.force_n[b], &self.force_s[b], self.moment_n[b], &self.moment_s[b])
     }
 
     /// `√(m/k)` of the stiffest bond spring for the lighter of its spheres (time-step rule).
@@ -137,7 +152,7 @@ impl Bonds {
         (0..self.len())
             .map(|b| {
                 let m = mass[self.i[b] as usize].min(mass[self.j[b] as usize]);
-                let k = self.kn[b].max(self.ks[b]) * self.area(b);
+                let k = self.kn[b].max(self.ks[b]) * self.section(b).area;
                 (m / k).sqrt()
             })
             .fold(f64::INFINITY, f64::min)

@@ -174,7 +174,7 @@ pub fn pack(mesh: &TriMesh, spec: &PackSpec) -> Result<Packing, PackError> {
     }
     let centres = scene.particles.pos.clone();
     let radii = scene.particles.radius.clone();
-    let (max_overlap, _) = worst_overlap(&scene);
+    let max_overlap = worst_overlap(&scene);
     let solid: f64 = radii.iter().map(|&r| sphere_volume(r)).sum();
     let touching = contacts(&centres, &radii, 0.0);
     let large = radii.iter().filter(|&&r| r == spec.radius_large).count();
@@ -212,33 +212,28 @@ fn rebuild_scene(old: &Scene, centres: &[Vec3], radii: &[f64]) -> Scene {
     Scene::new(p, old.walls.clone(), old.interactions.clone(), old.settings.clone()).expect("packing scene")
 }
 
-/// Largest pair overlap divided by the smaller radius of the pair.
-fn worst_overlap(scene: &Scene) -> (f64, usize) {
+/// Every overlapping pair as (overlap / smaller radius, index of the smaller sphere).
+fn pair_overlaps(scene: &Scene) -> Vec<(f64, usize)> {
     let p = &scene.particles;
     let (pi, pj) = crate::neighbours::grid::pairs_within(&p.pos, &p.radius, 0.0);
-    let mut worst = (0.0, 0);
-    for (&i, &j) in pi.iter().zip(&pj) {
-        let (i, j) = (i as usize, j as usize);
-        let f = (p.radius[i] + p.radius[j] - (p.pos[i] - p.pos[j]).norm()) / p.radius[i].min(p.radius[j]);
-        if f > worst.0 {
-            worst = (f, i);
-        }
-    }
-    worst
+    pi.iter()
+        .zip(&pj)
+        .map(|(&i, &j)| {
+            let (i, j) = (i as usize, j as usize);
+            let f = (p.radius[i] + p.radius[j] - (p.pos[i] - p.pos[j]).norm()) / p.radius[i].min(p.radius[j]);
+            (f, if p.radius[i] <= p.radius[j] { i } else { j })
+        })
+        .collect()
+}
+
+/// Largest pair overlap divided by the smaller radius of the pair (0 when none overlap).
+fn worst_overlap(scene: &Scene) -> f64 {
+    pair_overlaps(scene).iter().map(|o| o.0).fold(0.0, f64::max)
 }
 
 /// Spheres to drop: the smaller of each pair overlapping beyond `tol`, worst first.
 fn overlapped(scene: &Scene, tol: f64) -> Vec<usize> {
-    let p = &scene.particles;
-    let (pi, pj) = crate::neighbours::grid::pairs_within(&p.pos, &p.radius, 0.0);
-    let mut bad: Vec<(f64, usize)> = Vec::new();
-    for (&i, &j) in pi.iter().zip(&pj) {
-        let (i, j) = (i as usize, j as usize);
-        let f = (p.radius[i] + p.radius[j] - (p.pos[i] - p.pos[j]).norm()) / p.radius[i].min(p.radius[j]);
-        if f > tol {
-            bad.push((f, if p.radius[i] <= p.radius[j] { i } else { j }));
-        }
-    }
+    let mut bad: Vec<(f64, usize)> = pair_overlaps(scene).into_iter().filter(|o| o.0 > tol).collect();
     bad.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
     let mut seen = std::collections::HashSet::new();
     bad.into_iter().filter(|(_, k)| seen.insert(*k)).map(|(_, k)| k).collect()
