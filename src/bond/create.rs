@@ -90,6 +90,19 @@ pub fn create_bonds(
     scatter: StrengthScatter,
     rng: &mut impl rand::Rng,
 ) -> Bonds {
+    create_bonds_where(p, |_| true, rule, radius, params, scatter, rng)
+}
+
+/// As [`create_bonds`], restricted to the spheres for which `include` holds (e.g. one material).
+pub fn create_bonds_where(
+    p: &Particles,
+    include: impl Fn(usize) -> bool,
+    rule: BondRule,
+    radius: RadiusRule,
+    params: &BondParams,
+    scatter: StrengthScatter,
+    rng: &mut impl rand::Rng,
+) -> Bonds {
     let rmax = p.max_radius();
     let reach = match rule {
         BondRule::ContactRadius(f) => (f - 1.0).max(0.0) * 2.0 * rmax,
@@ -99,7 +112,7 @@ pub fn create_bonds(
     let mut bonds = Bonds::default();
     for (&i, &j) in pi.iter().zip(&pj) {
         let (a, b) = (i as usize, j as usize);
-        if p.cluster[a] == NO_CLUSTER || p.cluster[a] != p.cluster[b] {
+        if p.cluster[a] == NO_CLUSTER || p.cluster[a] != p.cluster[b] || !include(a) || !include(b) {
             continue;
         }
         let d = (p.pos[b] - p.pos[a]).norm();

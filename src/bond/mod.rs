@@ -16,7 +16,7 @@
 mod create;
 pub(crate) mod force;
 
-pub use create::{create_bonds, BondRule, RadiusRule as BondRadius, StrengthScatter};
+pub use create::{create_bonds, create_bonds_where, BondRule, RadiusRule as BondRadius, StrengthScatter};
 pub use force::{BondFailure, FailureMode};
 
 use crate::math::Vec3;

@@ -348,14 +348,8 @@ pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
             tensile_strength: b.tensile_strength,
             shear_strength: b.shear_strength,
         };
-        // Only spheres of this material take part: others are hidden behind a distinct cluster.
-        let mut view = particles.clone();
-        for k in 0..view.len() {
-            if view.material[k] != m {
-                view.cluster[k] = NO_CLUSTER;
-            }
-        }
-        let created = crate::bond::create_bonds(&view, rule, radius, &params, scatter, &mut rng);
+        // Only spheres of this material take part.
+        let created = crate::bond::create_bonds_where(&particles, |k| particles.material[k] == m, rule, radius, &params, scatter, &mut rng);
         bonds.append(&created);
     }
 
