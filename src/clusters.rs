@@ -77,38 +77,42 @@ pub fn labels(n: usize, bonds: &Bonds) -> Vec<usize> {
 
 /// All clusters with their mass, centroid and principal extents.
 pub fn clusters(p: &Particles, bonds: &Bonds) -> Vec<Cluster> {
-    let lab = labels(p.len(), bonds);
+    members_by_label(&labels(p.len(), bonds)).into_iter().map(|m| measure(p, m)).collect()
+}
+
+/// Member lists per label, each ascending.
+pub fn members_by_label(lab: &[usize]) -> Vec<Vec<usize>> {
     let count = lab.iter().copied().max().map_or(0, |m| m + 1);
     let mut members: Vec<Vec<usize>> = vec![Vec::new(); count];
     for (k, &l) in lab.iter().enumerate() {
         members[l].push(k);
     }
     members
-        .into_iter()
-        .map(|m| {
-            let mass: f64 = m.iter().map(|&k| p.mass[k]).sum();
-            let centroid = m.iter().map(|&k| p.pos[k] * p.mass[k]).sum::<Vec3>() / mass;
-            // Mass-weighted second moment about the centroid (spheres' own moment included).
-            let mut cov = Mat3::zeros();
+}
+
+/// Mass, centroid and principal extents of the spheres `m` (indices, ascending).
+pub fn measure(p: &Particles, m: Vec<usize>) -> Cluster {
+    let mass: f64 = m.iter().map(|&k| p.mass[k]).sum();
+    let centroid = m.iter().map(|&k| p.pos[k] * p.mass[k]).sum::<Vec3>() / mass;
+    // Mass-weighted second moment about the centroid (spheres' own moment included).
+    let mut cov = Mat3::zeros();
+    for &k in &m {
+        let d = p.pos[k] - centroid;
+        cov += d * d.transpose() * p.mass[k] + Mat3::identity() * (0.2 * p.mass[k] * p.radius[k].powi(2));
+    }
+    let eig = nalgebra::SymmetricEigen::new(cov / mass);
+    let mut ext: Vec<f64> = (0..3)
+        .map(|a| {
+            let axis: Vec3 = eig.eigenvectors.column(a).into();
+            let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
             for &k in &m {
-                let d = p.pos[k] - centroid;
-                cov += d * d.transpose() * p.mass[k] + Mat3::identity() * (0.2 * p.mass[k] * p.radius[k].powi(2));
+                let s = (p.pos[k] - centroid).dot(&axis);
+                lo = lo.min(s - p.radius[k]);
+                hi = hi.max(s + p.radius[k]);
             }
-            let eig = nalgebra::SymmetricEigen::new(cov / mass);
-            let mut ext: Vec<f64> = (0..3)
-                .map(|a| {
-                    let axis: Vec3 = eig.eigenvectors.column(a).into();
-                    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-                    for &k in &m {
-                        let s = (p.pos[k] - centroid).dot(&axis);
-                        lo = lo.min(s - p.radius[k]);
-                        hi = hi.max(s + p.radius[k]);
-                    }
-                    hi - lo
-                })
-                .collect();
-            ext.sort_by(|a, b| b.total_cmp(a));
-            Cluster { members: m, mass, centroid, extents: [ext[0], ext[1], ext[2]] }
+            hi - lo
         })
-        .collect()
+        .collect();
+    ext.sort_by(|a, b| b.total_cmp(a));
+    Cluster { members: m, mass, centroid, extents: [ext[0], ext[1], ext[2]] }
 }

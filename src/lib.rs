@@ -10,6 +10,8 @@
 //! - [`scene`]: the step loop (force pass, gather, integration) and energy bookkeeping;
 //! - [`config`]: TOML scenario schema, validation and scene construction;
 //! - [`output`]: CSV, VTK (ParaView), summary.json, checkpoints;
+//! - [`crusher`]: the sectioned cone crusher machine (geometry, nutation, feed, discharge,
+//!   measurements), hooked into `bpm run`;
 //! - [`runner`], [`bench`]: the `bpm run` and `bpm bench` drivers.
 
 pub mod bench;
@@ -17,6 +19,7 @@ pub mod bond;
 pub mod clusters;
 pub mod config;
 pub mod contact;
+pub mod crusher;
 pub mod geometry;
 pub mod insertion;
 pub mod material;

@@ -30,6 +30,15 @@ pub struct Particles {
 
 pub const NO_CLUSTER: u32 = u32::MAX;
 
+/// Keeps the elements `k` of `v` with `keep[k]`, in order (particle and bond removal).
+pub fn retain_flagged<T>(v: &mut Vec<T>, keep: &[bool]) {
+    let mut k = 0;
+    v.retain(|_| {
+        k += 1;
+        keep[k - 1]
+    });
+}
+
 impl Particles {
     pub fn len(&self) -> usize {
         self.pos.len()
@@ -57,6 +66,24 @@ impl Particles {
         self.torque.push(Vec3::zeros());
         self.fixed.push(false);
         self.len() - 1
+    }
+
+    /// Keeps the particles with `keep[k]`, in order.
+    pub fn retain(&mut self, keep: &[bool]) {
+        use retain_flagged as filter;
+        filter(&mut self.id, keep);
+        filter(&mut self.pos, keep);
+        filter(&mut self.vel, keep);
+        filter(&mut self.omega, keep);
+        filter(&mut self.orientation, keep);
+        filter(&mut self.radius, keep);
+        filter(&mut self.mass, keep);
+        filter(&mut self.inertia, keep);
+        filter(&mut self.material, keep);
+        filter(&mut self.cluster, keep);
+        filter(&mut self.force, keep);
+        filter(&mut self.torque, keep);
+        filter(&mut self.fixed, keep);
     }
 
     pub fn max_radius(&self) -> f64 {

@@ -3,6 +3,7 @@
 //! a half-written result never looks complete; it can resume from its last checkpoint.
 
 use crate::config::{self, Built, InletRunner, LoadedScenario};
+use crate::crusher::{report::CrusherSummary, Crusher, CrusherState, CRUSHER_HEADER};
 use crate::output::{self, particle_csv, timeseries::SeriesWriter, vtk};
 use crate::scene::{EnergyReport, Scene, SceneState};
 use anyhow::{bail, Context, Result};
@@ -34,6 +35,10 @@ struct Checkpoint {
     wall_frames: Vec<(f64, String)>,
     #[serde(default)]
     bond_frames: Vec<(f64, String)>,
+    #[serde(default)]
+    crusher: Option<CrusherState>,
+    #[serde(default)]
+    crusher_rows: usize,
 }
 
 #[derive(Serialize)]
@@ -70,6 +75,8 @@ pub struct Summary {
     pub energy: EnergyReport,
     pub walls: Vec<WallSummary>,
     pub bonds: BondSummary,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub crusher: Option<CrusherSummary>,
 }
 
 #[derive(Serialize, Default)]
@@ -105,7 +112,7 @@ pub fn run(loaded: &LoadedScenario, opts: &RunOptions) -> Result<Summary> {
 
 fn run_in_pool(loaded: &LoadedScenario, opts: &RunOptions, threads: usize) -> Result<Summary> {
     // Everything that can fail on bad input fails here, before any output exists.
-    let Built { mut scene, mut inlets, critical_time_step } = config::build(loaded)?;
+    let Built { mut scene, mut inlets, critical_time_step, mut crusher } = config::build(loaded)?;
     let out = &opts.out;
     let hash = output::fnv1a(&loaded.text);
     let ck_path = out.join("checkpoint.json");
@@ -125,7 +132,8 @@ fn run_in_pool(loaded: &LoadedScenario, opts: &RunOptions, threads: usize) -> Re
     output::write_atomic(&out.join("INCOMPLETE"), b"This run has not finished: summary.json is written only when it completes.\n")?;
     std::fs::write(out.join("scenario.toml"), &loaded.text)?;
 
-    let result = drive(&mut scene, &mut inlets, loaded, opts, threads, critical_time_step, hash, ck, &mut resumed_from);
+    let mut ctx = DriveCtx { loaded, opts, threads, critical_time_step, hash };
+    let result = drive(&mut scene, &mut inlets, &mut crusher, &mut ctx, ck, &mut resumed_from);
     match result {
         Ok(summary) => {
             let json = serde_json::to_string_pretty(&summary)?;
@@ -141,18 +149,43 @@ fn run_in_pool(loaded: &LoadedScenario, opts: &RunOptions, threads: usize) -> Re
     }
 }
 
-#[allow(clippy::too_many_arguments)]
-fn drive(
-    scene: &mut Scene,
-    inlets: &mut InletRunner,
-    loaded: &LoadedScenario,
-    opts: &RunOptions,
+struct DriveCtx<'a> {
+    loaded: &'a LoadedScenario,
+    opts: &'a RunOptions,
     threads: usize,
     critical_time_step: f64,
     hash: u64,
+}
+
+/// The time-series writers of a run.
+struct Writers {
+    ts: SeriesWriter,
+    wl: SeriesWriter,
+    fl: SeriesWriter,
+    cr: Option<SeriesWriter>,
+}
+
+impl Writers {
+    fn flush(&mut self) -> Result<()> {
+        self.ts.flush()?;
+        self.wl.flush()?;
+        self.fl.flush()?;
+        if let Some(c) = &mut self.cr {
+            c.flush()?;
+        }
+        Ok(())
+    }
+}
+
+fn drive(
+    scene: &mut Scene,
+    inlets: &mut InletRunner,
+    crusher: &mut Option<Crusher>,
+    ctx: &mut DriveCtx,
     ck: Option<Checkpoint>,
     resumed_from: &mut Option<u64>,
 ) -> Result<Summary> {
+    let DriveCtx { loaded, opts, threads, critical_time_step, hash } = *ctx;
     let s = &loaded.scenario;
     let out = &opts.out;
     let dt = scene.settings.dt;
@@ -162,23 +195,36 @@ fn drive(
     let ck_every = steps_for(s.output.checkpoint_interval, dt);
     let plane_size = plane_display_size(scene);
 
-    let (mut ts, mut wl, mut fl, mut frames);
+    let (mut wr, mut frames);
     if let Some(c) = ck {
+        // The head spin must be back before the walls take their pose.
+        if let (Some(cr), Some(state)) = (crusher.as_mut(), c.crusher) {
+            cr.restore(state);
+        }
         scene.restore_state(c.state)?;
+        if let Some(cr) = crusher.as_ref() {
+            cr.sync_walls(scene);
+        }
         *inlets = c.inlets;
-        ts = SeriesWriter::resume(&out.join("timeseries.csv"), c.timeseries_rows)?;
-        wl = SeriesWriter::resume(&out.join("walls.csv"), c.walls_rows)?;
-        fl = SeriesWriter::resume(&out.join("bond_failures.csv"), c.failure_rows)?;
+        wr = Writers {
+            ts: SeriesWriter::resume(&out.join("timeseries.csv"), c.timeseries_rows)?,
+            wl: SeriesWriter::resume(&out.join("walls.csv"), c.walls_rows)?,
+            fl: SeriesWriter::resume(&out.join("bond_failures.csv"), c.failure_rows)?,
+            cr: if crusher.is_some() { Some(SeriesWriter::resume(&out.join("crusher.csv"), c.crusher_rows)?) } else { None },
+        };
         frames = Frames { particles: c.vtk_frames, walls: c.wall_frames, bonds: c.bond_frames };
         *resumed_from = Some(scene.steps);
     } else {
         inlets.apply(scene);
         scene.prepare();
-        ts = SeriesWriter::create(&out.join("timeseries.csv"), &TS_HEADER)?;
-        wl = SeriesWriter::create(&out.join("walls.csv"), &WALL_HEADER)?;
-        fl = SeriesWriter::create(&out.join("bond_failures.csv"), &FAILURE_HEADER)?;
+        wr = Writers {
+            ts: SeriesWriter::create(&out.join("timeseries.csv"), &TS_HEADER)?,
+            wl: SeriesWriter::create(&out.join("walls.csv"), &WALL_HEADER)?,
+            fl: SeriesWriter::create(&out.join("bond_failures.csv"), &FAILURE_HEADER)?,
+            cr: if crusher.is_some() { Some(SeriesWriter::create(&out.join("crusher.csv"), &CRUSHER_HEADER)?) } else { None },
+        };
         frames = Frames::default();
-        record(scene, &mut ts, &mut wl, &mut fl)?;
+        record(scene, crusher, &mut wr)?;
         if vtk_every.is_some() {
             snapshot(scene, out, plane_size, &mut frames)?;
         }
@@ -200,6 +246,9 @@ fn drive(
     let t0 = Instant::now();
     while scene.steps < total_steps {
         scene.step();
+        if let Some(c) = crusher.as_mut() {
+            c.after_step(scene);
+        }
         inlets.apply(scene);
         particle_steps += scene.particles.len() as f64;
         let k = scene.steps;
@@ -211,25 +260,25 @@ fn drive(
                     scene.particles.id[i]
                 );
             }
-            record(scene, &mut ts, &mut wl, &mut fl)?;
+            record(scene, crusher, &mut wr)?;
             bar.set_message(format!("t = {:.4} s, {} particles", scene.time, scene.particles.len()));
         }
         if vtk_every.is_some_and(|v| k.is_multiple_of(v)) {
             snapshot(scene, out, plane_size, &mut frames)?;
         }
         if ck_every.is_some_and(|c| k.is_multiple_of(c)) && k < total_steps {
-            write_failures(scene, &mut fl)?;
-            ts.flush()?;
-            wl.flush()?;
-            fl.flush()?;
+            write_failures(scene, crusher, &mut wr.fl)?;
+            wr.flush()?;
             let c = Checkpoint {
                 bpm_version: env!("CARGO_PKG_VERSION").into(),
                 scenario_hash: hash,
                 state: scene.save_state(),
                 inlets: inlets.clone(),
-                timeseries_rows: ts.rows,
-                walls_rows: wl.rows,
-                failure_rows: fl.rows,
+                timeseries_rows: wr.ts.rows,
+                walls_rows: wr.wl.rows,
+                failure_rows: wr.fl.rows,
+                crusher: crusher.as_ref().map(|c| c.state.clone()),
+                crusher_rows: wr.cr.as_ref().map_or(0, |c| c.rows),
                 vtk_frames: frames.particles.clone(),
                 wall_frames: frames.walls.clone(),
                 bond_frames: frames.bonds.clone(),
@@ -237,10 +286,8 @@ fn drive(
             output::write_atomic(&out.join("checkpoint.json"), serde_json::to_string(&c)?.as_bytes())?;
         }
         if opts.halt_at_step == Some(k) {
-            write_failures(scene, &mut fl)?;
-            ts.flush()?;
-            wl.flush()?;
-            fl.flush()?;
+            write_failures(scene, crusher, &mut wr.fl)?;
+            wr.flush()?;
             bail!("halted at step {k} on request (--halt-at-step)");
         }
         if k.is_multiple_of(64) {
@@ -249,10 +296,12 @@ fn drive(
     }
     bar.finish_and_clear();
     let wall_time = t0.elapsed().as_secs_f64();
-    write_failures(scene, &mut fl)?;
-    ts.flush()?;
-    wl.flush()?;
-    fl.flush()?;
+    write_failures(scene, crusher, &mut wr.fl)?;
+    wr.flush()?;
+    let crusher_summary = match crusher.as_ref() {
+        Some(c) => Some(crate::crusher::report::finish(c, scene, out)?),
+        None => None,
+    };
     if vtk_every.is_none_or(|v| !total_steps.is_multiple_of(v)) {
         snapshot(scene, out, plane_size, &mut frames)?;
     }
@@ -297,6 +346,7 @@ fn drive(
         energy: scene.energy_report(),
         walls,
         bonds,
+        crusher: crusher_summary,
     })
 }
 
@@ -313,8 +363,12 @@ fn plane_display_size(scene: &Scene) -> f64 {
     ((hi - lo).max() * 1.5).max(10.0 * p.max_radius())
 }
 
-fn record(scene: &mut Scene, ts: &mut SeriesWriter, wl: &mut SeriesWriter, fl: &mut SeriesWriter) -> Result<()> {
-    write_failures(scene, fl)?;
+fn record(scene: &mut Scene, crusher: &mut Option<Crusher>, wr: &mut Writers) -> Result<()> {
+    let Writers { ts, wl, fl, cr } = wr;
+    write_failures(scene, crusher, fl)?;
+    if let (Some(c), Some(w)) = (crusher.as_mut(), cr.as_mut()) {
+        w.row(&c.row(scene))?;
+    }
     let e = scene.energy_report();
     let vmax = scene.particles.vel.iter().map(|v| v.norm()).fold(0.0, f64::max);
     ts.row(&[
@@ -342,8 +396,12 @@ fn record(scene: &mut Scene, ts: &mut SeriesWriter, wl: &mut SeriesWriter, fl: &
 }
 
 /// Appends the bond failures recorded since the last call to bond_failures.csv.
-fn write_failures(scene: &mut Scene, fl: &mut SeriesWriter) -> Result<()> {
-    for f in scene.take_failures() {
+fn write_failures(scene: &mut Scene, crusher: &mut Option<Crusher>, fl: &mut SeriesWriter) -> Result<()> {
+    let failures = scene.take_failures();
+    if let Some(c) = crusher.as_mut() {
+        c.observe_failures(&failures);
+    }
+    for f in failures {
         let mode = match f.mode {
             crate::bond::FailureMode::Tension => "tension",
             crate::bond::FailureMode::Shear => "shear",

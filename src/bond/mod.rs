@@ -142,6 +142,29 @@ impl Bonds {
         self.intact.extend_from_slice(&other.intact);
     }
 
+    /// Keeps the bonds whose both spheres are kept, renumbering their spheres by `new_index`
+    /// (call `build_adjacency` afterwards).
+    pub fn retain_between(&mut self, keep_particle: &[bool], new_index: &[u32]) {
+        let keep: Vec<bool> = (0..self.len()).map(|b| keep_particle[self.i[b] as usize] && keep_particle[self.j[b] as usize]).collect();
+        use crate::particles::retain_flagged as filter;
+        filter(&mut self.i, &keep);
+        filter(&mut self.j, &keep);
+        for x in self.i.iter_mut().chain(self.j.iter_mut()) {
+            *x = new_index[*x as usize];
+        }
+        filter(&mut self.radius, &keep);
+        filter(&mut self.kn, &keep);
+        filter(&mut self.ks, &keep);
+        filter(&mut self.sigma_c, &keep);
+        filter(&mut self.tau_c, &keep);
+        filter(&mut self.force_n, &keep);
+        filter(&mut self.force_s, &keep);
+        filter(&mut self.moment_n, &keep);
+        filter(&mut self.moment_s, &keep);
+        filter(&mut self.normal, &keep);
+        filter(&mut self.intact, &keep);
+    }
+
     /// Elastic energy stored in bond b ([`Section::strain_energy`]).
     pub fn stored_energy(&self, b: usize) -> f64 {
         self.section(b).strain_energy(self.kn[b], self.ks[b], self.force_n[b], &self.force_s[b], self.moment_n[b], &self.moment_s[b])

@@ -21,6 +21,8 @@ pub struct Built {
     pub inlets: InletRunner,
     /// Critical-step estimate before the safety factor, s.
     pub critical_time_step: f64,
+    /// The cone crusher machine, for a scenario with a `[crusher]` table.
+    pub crusher: Option<crate::crusher::Crusher>,
 }
 
 /// Inlets create spheres over time; their progress and RNG are part of a checkpoint.
@@ -128,7 +130,7 @@ pub fn time_step_estimate(table: &InteractionTable, min_radius_of: &[Option<f64>
 }
 
 /// Uniform random rotation (Shoemake 1992, from three uniform numbers).
-fn random_rotation(rng: &mut impl rand::Rng) -> nalgebra::UnitQuaternion<f64> {
+pub fn random_rotation(rng: &mut impl rand::Rng) -> nalgebra::UnitQuaternion<f64> {
     use rand::RngExt;
     let (u1, u2, u3): (f64, f64, f64) = (rng.random_range(0.0..1.0), rng.random_range(0.0..1.0), rng.random_range(0.0..1.0));
     let tau = 2.0 * std::f64::consts::PI;
@@ -213,6 +215,19 @@ pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
             }
             next_cluster += 1;
         }
+    }
+    // The crusher's feed (and choke spheres) and walls.
+    let mut crusher_build = None;
+    if let Some(cc) = &s.crusher {
+        let lookup = |name: &str| names.iter().position(|n| n == name).map(|k| k as u16);
+        let densities: Vec<f64> = materials.iter().map(|m| m.density).collect();
+        let first = particles.len();
+        let b = crate::crusher::build(cc, file, &base, &lookup, &densities, &mut particles, &mut next_cluster, &mut rng)?;
+        for k in first..particles.len() {
+            note_radius(particles.material[k] as usize, particles.radius[k]);
+            max_radius = max_radius.max(particles.radius[k]);
+        }
+        crusher_build = Some(b);
     }
     let mut placer_cell: f64 = particles.max_radius();
     for ins in &s.inserts {
@@ -302,6 +317,12 @@ pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
             }
         }
     }
+    let crusher = crusher_build.map(|b| {
+        let mut c = b.crusher;
+        c.place_walls(walls.len());
+        walls.extend(b.walls);
+        c
+    });
     if walls.len() > u16::MAX as usize {
         return Err(ConfigError::invalid(file, "wall", format!("at most {} walls", u16::MAX)));
     }
@@ -311,6 +332,10 @@ pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
     used.extend(s.inlets.iter().map(|i| idx(&i.material) as usize));
     used.extend(s.csv.iter().map(|c| idx(&c.material) as usize));
     used.extend(s.rocks.iter().map(|c| idx(&c.material) as usize));
+    if let Some(cc) = &s.crusher {
+        used.push(idx(&cc.feed.material) as usize);
+        used.extend(cc.choke.iter().map(|c| idx(&c.material) as usize));
+    }
     used.sort_unstable();
     used.dedup();
     table.check_pairs(&used).map_err(|e| ConfigError::invalid(file, "interaction", e.to_string()))?;
@@ -374,5 +399,5 @@ pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
         scene.set_bonds(bonds);
     }
     scene.ensure_mesh_reach(max_radius);
-    Ok(Built { scene, inlets: InletRunner { inlets, rng }, critical_time_step: critical })
+    Ok(Built { scene, inlets: InletRunner { inlets, rng }, critical_time_step: critical, crusher })
 }

@@ -6,7 +6,7 @@ mod build;
 mod schema;
 mod validate;
 
-pub use build::{build, time_step_estimate, Built, InletRunner, InletState};
+pub use build::{build, random_rotation, time_step_estimate, Built, InletRunner, InletState};
 pub use schema::*;
 
 use std::path::{Path, PathBuf};

@@ -30,6 +30,8 @@ pub struct Scenario {
     /// Parallel bonds between spheres of a material that share a cluster id, created at t = 0.
     #[serde(rename = "bond", default)]
     pub bonds: Vec<BondCfg>,
+    /// A sectioned cone crusher with its feed (DESIGN §4.7).
+    pub crusher: Option<crate::crusher::CrusherCfg>,
 }
 
 #[derive(Clone, Debug, Deserialize, Serialize)]

@@ -224,7 +224,7 @@ pub(super) fn validate(s: &Scenario, file: &Path) -> Result<(), ConfigError> {
             },
         }
     }
-    if s.inserts.is_empty() && s.inlets.is_empty() && s.csv.is_empty() && s.rocks.is_empty() {
+    if s.inserts.is_empty() && s.inlets.is_empty() && s.csv.is_empty() && s.rocks.is_empty() && s.crusher.is_none() {
         return Err(c.err("insert", "the scenario creates no particles: add an [[insert]], [[inlet]], [[particles_csv]] or [[rock]]".into()));
     }
     Ok(())

@@ -2,6 +2,7 @@
 //! Files that mark a result as complete are written atomically (temporary file, then rename).
 
 pub mod particle_csv;
+pub mod plot;
 pub mod timeseries;
 pub mod vtk;
 

@@ -27,6 +27,10 @@ pub struct EnergyLedger {
     pub stiffness_work: f64,
     /// Kinetic + gravitational energy of particles when inserted.
     pub inserted: f64,
+    /// Kinetic + gravitational energy of particles when removed (discharge), plus the strain
+    /// energy of the bonds cut by the removal.
+    #[serde(default)]
+    pub removed: f64,
     /// Total mechanical energy at t = 0.
     pub initial: f64,
     /// Elastic energy stored in contacts at the last force evaluation.
@@ -48,6 +52,7 @@ pub struct EnergyReport {
     pub released_bond_failure: f64,
     pub wall_work: f64,
     pub inserted: f64,
+    pub removed: f64,
     pub initial: f64,
     pub stiffness_work: f64,
     /// (current total) − (initial + inserted + wall work + stiffness work − dissipated), J.
@@ -84,9 +89,9 @@ pub fn report(p: &Particles, gravity: &Vec3, ledger: &EnergyLedger, wall_work: f
     let elastic = ledger.elastic_particle + ledger.elastic_wall + ledger.elastic_bond;
     let dissipated = ledger.total_dissipated();
     let current = kt + kr + g + elastic;
-    let expected = ledger.initial + ledger.inserted + wall_work + ledger.stiffness_work - dissipated;
+    let expected = ledger.initial + ledger.inserted - ledger.removed + wall_work + ledger.stiffness_work - dissipated;
     let residual = current - expected;
-    let scale = kt + kr + g.abs() + elastic + dissipated + wall_work.abs() + ledger.initial.abs() + ledger.inserted.abs() + ledger.stiffness_work.abs();
+    let scale = kt + kr + g.abs() + elastic + dissipated + wall_work.abs() + ledger.initial.abs() + ledger.inserted.abs() + ledger.removed.abs() + ledger.stiffness_work.abs();
     EnergyReport {
         kinetic_translational: kt,
         kinetic_rotational: kr,
@@ -97,6 +102,7 @@ pub fn report(p: &Particles, gravity: &Vec3, ledger: &EnergyLedger, wall_work: f
         released_bond_failure: ledger.released_bond_failure,
         wall_work,
         inserted: ledger.inserted,
+        removed: ledger.removed,
         initial: ledger.initial,
         stiffness_work: ledger.stiffness_work,
         residual,

@@ -177,6 +177,8 @@ impl Scene {
                 wall.load.torque += l.torque;
                 wall.load.power += l.power;
                 wall.load.contacts += l.contacts;
+                wall.load.normal_force_sum += l.normal_force_sum;
+                wall.load.radial_torque += l.radial_torque;
             }
         }
         for wall in self.walls.iter_mut() {
@@ -334,6 +336,10 @@ impl WallPass<'_> {
             load.torque -= (hit.point - wall.translation).cross(&out.force) + t_roll;
             load.power += out.force.dot(&vw);
             load.contacts += 1;
+            load.normal_force_sum += out.normal_force.abs();
+            if let Some(ecc) = &wall.eccentric {
+                load.radial_torque += ecc.radial_torque(&wall.axis(), &hit.point, &-out.force);
+            }
             s.elastic_wall += out.elastic_energy;
             s.stiffness_work += out.stiffness_work;
             s.dissipated_wall[wi as usize] += dissipated;

@@ -205,6 +205,55 @@ impl Scene {
         Ok(k)
     }
 
+    /// Removes the flagged particles (discharge), keeping the others in their order. Bonds and
+    /// contact histories among the kept particles survive with renumbered indices; bonds to a
+    /// removed particle are dropped. The removed energy (kinetic, gravitational, cut bonds'
+    /// strain) is booked in the ledger so that the balance still closes.
+    pub fn remove_particles(&mut self, remove: &[bool]) {
+        assert_eq!(remove.len(), self.particles.len());
+        if !remove.iter().any(|&r| r) {
+            return;
+        }
+        let g = self.settings.gravity;
+        let mut new_index = vec![u32::MAX; remove.len()];
+        let mut next = 0u32;
+        for (k, &r) in remove.iter().enumerate() {
+            if r {
+                let p = &self.particles;
+                self.energy.removed += 0.5 * p.mass[k] * p.vel[k].norm_squared()
+                    + 0.5 * p.inertia[k] * p.omega[k].norm_squared()
+                    - p.mass[k] * g.dot(&p.pos[k]);
+            } else {
+                new_index[k] = next;
+                next += 1;
+            }
+        }
+        let pair_states: Vec<(u32, u32, ContactState)> = self
+            .pairs
+            .active_states()
+            .into_iter()
+            .filter_map(|(i, j, st)| {
+                let (a, b) = (new_index[i as usize], new_index[j as usize]);
+                (a != u32::MAX && b != u32::MAX).then_some((a, b, st))
+            })
+            .collect();
+        let keep: Vec<bool> = remove.iter().map(|r| !r).collect();
+        for b in 0..self.bonds.len() {
+            let cut = !keep[self.bonds.i[b] as usize] || !keep[self.bonds.j[b] as usize];
+            if cut && self.bonds.intact[b] {
+                self.energy.removed += self.bonds.stored_energy(b);
+            }
+        }
+        self.bonds.retain_between(&keep, &new_index);
+        self.particles.retain(&keep);
+        crate::particles::retain_flagged(&mut self.wall_contacts, &keep);
+        let n = self.particles.len();
+        self.bonds.build_adjacency(n);
+        self.pairs = PairList::new(self.settings.skin);
+        self.pairs.restore(&self.particles.pos, &self.particles.radius, &pair_states);
+        self.forces_valid = false;
+    }
+
     fn remove_last(&mut self) {
         let p = &mut self.particles;
         let n = p.len() - 1;

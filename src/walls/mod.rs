@@ -29,6 +29,46 @@ pub struct WallLoad {
     pub power: f64,
     /// Number of contacts.
     pub contacts: usize,
+    /// Sum of the normal-force magnitudes of all contacts, N (pressure = this / area).
+    #[serde(default)]
+    pub normal_force_sum: f64,
+    /// For a wall with an [`Eccentric`] frame: torque about the vertical crusher axis of the
+    /// radial force components only, N·m (seed 001 eq. 2–3). Zero otherwise.
+    #[serde(default)]
+    pub radial_torque: f64,
+}
+
+/// Frame for the crushing torque of a nutating mantle (seed 001 §2, eq. 2–3, 8–10): the
+/// crusher (eccentric) axis is vertical through `pivot`; the mantle axis is the wall's body z
+/// axis mapped by its current rotation. At a contact point A, the radial direction is the
+/// horizontal unit vector from O′ (mantle axis at A's height) to A, and the torque arm is the
+/// horizontal vector from O (crusher axis at A's height) to A.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Eccentric {
+    pub pivot: Vec3,
+}
+
+impl Eccentric {
+    /// Vertical torque component `((A − O) × F_r) · ẑ` of force `f` (on the wall) at `a`, with
+    /// `F_r = (F · ê_r) ê_r` (seed 001 eq. 2–3); `axis` is the current mantle axis (unit).
+    #[inline]
+    pub fn radial_torque(&self, axis: &Vec3, a: &Vec3, f: &Vec3) -> f64 {
+        if axis.z.abs() < 1e-12 {
+            return 0.0;
+        }
+        let s = (a.z - self.pivot.z) / axis.z;
+        let o_prime = self.pivot + axis * s;
+        let mut er = a - o_prime;
+        er.z = 0.0;
+        let len = er.norm();
+        if len == 0.0 {
+            return 0.0;
+        }
+        er /= len;
+        let fr = er * f.dot(&er);
+        let arm = Vec3::new(a.x - self.pivot.x, a.y - self.pivot.y, 0.0);
+        arm.cross(&fr).z
+    }
 }
 
 #[derive(Clone, Debug)]
@@ -48,6 +88,10 @@ pub struct Wall {
     pub load: WallLoad,
     /// Work done by the wall on the particles since t = 0, J.
     pub work: f64,
+    /// A disabled wall has no contacts (a temporary feed gate after its release).
+    pub enabled: bool,
+    /// Set for a nutating mantle: its loads include the radial crushing torque.
+    pub eccentric: Option<Eccentric>,
 }
 
 /// One sphere–wall contact point, in world coordinates.
@@ -79,6 +123,8 @@ impl Wall {
             plane_world: (Vec3::zeros(), Vec3::z()),
             load: WallLoad::default(),
             work: 0.0,
+            enabled: true,
+            eccentric: None,
         };
         w.update(0.0);
         w
@@ -111,6 +157,12 @@ impl Wall {
         self.linear_velocity + self.angular_velocity.cross(&(x - self.translation))
     }
 
+    /// Current direction of the body z axis (a mantle's axis), unit.
+    #[inline]
+    pub fn axis(&self) -> Vec3 {
+        self.rotation.column(2).into()
+    }
+
     #[inline]
     pub fn to_world(&self, body: &Vec3) -> Vec3 {
         self.rotation * body + self.translation
@@ -125,6 +177,9 @@ impl Wall {
     /// `scratch` is reused between calls to avoid allocation.
     #[inline]
     pub fn detect(&self, x: &Vec3, r: f64, out: &mut Vec<WallHit>, scratch: &mut Vec<MeshHit>) {
+        if !self.enabled {
+            return;
+        }
         match &self.shape {
             WallShape::Plane { .. } => {
                 let (p, n) = self.plane_world;

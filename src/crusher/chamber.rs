@@ -1,0 +1,220 @@
+//! The crushing chamber: mantle and concave profiles, the mantle tilt γ that gives the
+//! configured throw, and the concave height that gives the configured CSS (as an operator
+//! sets a cone crusher by raising or lowering the top shell). Gaps are horizontal distances
+//! between the liners at a height and azimuth, computed exactly on the tilted mantle.
+
+use super::liner::Profile;
+use super::nutation::{HeadSpin, Nutation};
+use crate::math::{Mat3, Vec3};
+
+#[derive(Clone, Debug)]
+pub struct Chamber {
+    pub mantle: Profile,
+    /// Concave profile after the CSS adjustment.
+    pub concave: Profile,
+    /// How far the concave was raised to reach the CSS, m.
+    pub concave_shift: f64,
+    pub pivot: Vec3,
+    /// Mantle tilt, rad.
+    pub gamma: f64,
+    pub css_height: f64,
+    pub exit_height: f64,
+    pub css: f64,
+    pub throw: f64,
+}
+
+/// A setting the profiles cannot realise, with the key to blame.
+#[derive(Debug)]
+pub struct ChamberError {
+    pub key: &'static str,
+    pub message: String,
+}
+
+fn fail<T>(key: &'static str, message: String) -> Result<T, ChamberError> {
+    Err(ChamberError { key, message })
+}
+
+/// Horizontal distance from the crusher axis to the surface of a mantle posed by (R, c) at
+/// azimuth θ and height z (bisection on the exact body-frame test), None if there is no mantle
+/// there.
+pub fn mantle_radius_world(mantle: &Profile, r: &Mat3, c: &Vec3, theta: f64, z: f64) -> Option<f64> {
+    let (s, co) = theta.sin_cos();
+    let rt = r.transpose();
+    let inside = |rho: f64| {
+        let b = rt * (Vec3::new(rho * co, rho * s, z) - c);
+        let rb = (b.x * b.x + b.y * b.y).sqrt();
+        match mantle.radius_at(b.z) {
+            Some(rm) => rb < rm,
+            None => false,
+        }
+    };
+    if !inside(0.0) {
+        return None;
+    }
+    let (mut lo, mut hi) = (0.0, 2.0 * mantle.max_radius() + 1.0);
+    for _ in 0..80 {
+        let mid = 0.5 * (lo + hi);
+        if inside(mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    Some(0.5 * (lo + hi))
+}
+
+impl Chamber {
+    /// Mantle-to-concave horizontal gap at azimuth θ and height z for a mantle pose.
+    pub fn gap_for_pose(&self, r: &Mat3, c: &Vec3, theta: f64, z: f64) -> Option<f64> {
+        let rc = self.concave.radius_at(z)?;
+        Some(rc - mantle_radius_world(&self.mantle, r, c, theta, z)?)
+    }
+
+    /// Gap at azimuth θ and height z at time t of a nutation.
+    pub fn gap(&self, nutation: &Nutation, t: f64, theta: f64, z: f64) -> Option<f64> {
+        let (r, c) = crate::walls::RigidMotion::pose(nutation, t);
+        self.gap_for_pose(&r, &c, theta, z)
+    }
+
+    /// (closed-side, open-side) gaps at height z for tilt γ.
+    fn extreme_gaps(mantle: &Profile, concave: &Profile, pivot: Vec3, gamma: f64, z: f64) -> Option<(f64, f64)> {
+        let n = Nutation::new(pivot, gamma, 1.0, 0.0, HeadSpin::None);
+        let (r, c) = n.pose_with_spin(0.0, 0.0);
+        let closed = n.closed_side_azimuth(0.0);
+        let rc = concave.radius_at(z)?;
+        let g_closed = rc - mantle_radius_world(mantle, &r, &c, closed, z)?;
+        let g_open = rc - mantle_radius_world(mantle, &r, &c, closed + std::f64::consts::PI, z)?;
+        Some((g_closed, g_open))
+    }
+
+    /// Solves γ from the throw and the concave height from the CSS, then checks the chamber.
+    pub fn new(
+        mantle: Profile,
+        concave: Profile,
+        pivot_height: f64,
+        css: f64,
+        throw: f64,
+        css_height: Option<f64>,
+        exit_height: Option<f64>,
+    ) -> Result<Chamber, ChamberError> {
+        if !(css > 0.0 && css.is_finite()) {
+            return fail("crusher.css", format!("must be positive (got {css} m)"));
+        }
+        if !(throw > 0.0 && throw.is_finite()) {
+            return fail("crusher.throw", format!("must be positive (got {throw} m)"));
+        }
+        // The profiles as given must not cross where both exist.
+        let (m0, m1) = mantle.z_range();
+        let (c0, c1) = concave.z_range();
+        let (lo, hi) = (m0.max(c0), m1.min(c1));
+        if hi <= lo {
+            return fail("crusher.concave_profile", format!("mantle (z {m0}..{m1} m) and concave (z {c0}..{c1} m) share no height"));
+        }
+        for k in 0..=200 {
+            let z = (lo + (hi - lo) * k as f64 / 200.0).clamp(lo, hi);
+            let (rm, rc) = (mantle.radius_at(z).unwrap(), concave.radius_at(z).unwrap());
+            if rc <= rm {
+                return fail(
+                    "crusher.concave_profile",
+                    format!("the mantle and concave profiles cross at z = {:.2} mm (mantle r = {:.2} mm, concave r = {:.2} mm)", z * 1e3, rm * 1e3, rc * 1e3),
+                );
+            }
+        }
+        let exit = exit_height.unwrap_or(c0);
+        if exit < lo || exit > hi {
+            return fail("crusher.exit_height", format!("must lie where both liners exist, {:.2}..{:.2} mm (got {:.2} mm)", lo * 1e3, hi * 1e3, exit * 1e3));
+        }
+        let zc = css_height.unwrap_or(exit);
+        if zc < lo || zc > hi {
+            return fail("crusher.css_height", format!("must lie where both liners exist, {:.2}..{:.2} mm (got {:.2} mm)", lo * 1e3, hi * 1e3, zc * 1e3));
+        }
+        if pivot_height <= m1 {
+            return fail("crusher.pivot_height", format!("must be above the mantle top ({:.2} mm), got {:.2} mm", m1 * 1e3, pivot_height * 1e3));
+        }
+        let pivot = Vec3::new(0.0, 0.0, pivot_height);
+        // γ: the throw grows monotonically with the tilt.
+        let throw_of = |g: f64| Self::extreme_gaps(&mantle, &concave, pivot, g, zc).map(|(a, b)| b - a);
+        let (mut g_lo, mut g_hi) = (0.0, 1e-4);
+        loop {
+            match throw_of(g_hi) {
+                Some(t) if t >= throw => break,
+                Some(_) if g_hi < 0.3 => {
+                    g_lo = g_hi;
+                    g_hi *= 1.5;
+                }
+                _ => return fail("crusher.throw", format!("{:.3} mm cannot be reached by tilting the mantle about the pivot", throw * 1e3)),
+            }
+        }
+        for _ in 0..60 {
+            let g = 0.5 * (g_lo + g_hi);
+            if throw_of(g).is_some_and(|t| t < throw) {
+                g_lo = g;
+            } else {
+                g_hi = g;
+            }
+        }
+        let gamma = 0.5 * (g_lo + g_hi);
+        // Concave height: raising it narrows the gap where the concave widens upwards.
+        let closed_of = |shift: f64| Self::extreme_gaps(&mantle, &concave.shifted(shift), pivot, gamma, zc).map(|g| g.0);
+        let span = (c1 - c0).max(m1 - m0);
+        let samples: Vec<(f64, f64)> = (-200..=200)
+            .filter_map(|k| {
+                let s = span * k as f64 / 400.0;
+                closed_of(s).map(|g| (s, g))
+            })
+            .collect();
+        // The bracket nearest to zero shift where the closed gap crosses the CSS.
+        let bracket = samples
+            .windows(2)
+            .filter(|w| (w[0].1 - css) * (w[1].1 - css) <= 0.0)
+            .min_by(|a, b| a[0].0.abs().total_cmp(&b[0].0.abs()));
+        let Some(w) = bracket else {
+            return fail(
+                "crusher.css",
+                format!("{:.3} mm cannot be set by moving the concave up or down with these profiles at css_height {:.2} mm", css * 1e3, zc * 1e3),
+            );
+        };
+        let (mut s_lo, mut s_hi) = (w[0].0, w[1].0);
+        let f_lo = closed_of(s_lo).unwrap() - css;
+        for _ in 0..60 {
+            let s = 0.5 * (s_lo + s_hi);
+            let f = closed_of(s).map_or(f64::NAN, |g| g - css);
+            if f * f_lo > 0.0 {
+                s_lo = s;
+            } else {
+                s_hi = s;
+            }
+        }
+        let shift = 0.5 * (s_lo + s_hi);
+        let chamber = Chamber { mantle, concave: concave.shifted(shift), concave_shift: shift, pivot, gamma, css_height: zc, exit_height: exit, css, throw };
+        // Over a cycle the gap must stay open over the whole chamber height.
+        let n = Nutation::new(pivot, gamma, 1.0, 0.0, HeadSpin::None);
+        let (r, c) = n.pose_with_spin(0.0, 0.0);
+        let closed = n.closed_side_azimuth(0.0);
+        let (lo, hi) = chamber.shared_heights();
+        for k in 0..=100 {
+            let z = lo + (hi - lo) * k as f64 / 100.0;
+            if let Some(g) = chamber.gap_for_pose(&r, &c, closed, z)
+                && g <= 0.0 {
+                    return fail(
+                        "crusher.throw",
+                        format!("with a throw of {:.3} mm the mantle closes the gap at z = {:.2} mm (gap {:.3} mm); reduce the throw or widen the profiles", throw * 1e3, z * 1e3, g * 1e3),
+                    );
+                }
+        }
+        Ok(chamber)
+    }
+
+    /// Heights where both liners exist (after the CSS adjustment).
+    pub fn shared_heights(&self) -> (f64, f64) {
+        let (m0, m1) = self.mantle.z_range();
+        let (c0, c1) = self.concave.z_range();
+        (m0.max(c0), m1.min(c1))
+    }
+
+    /// The largest gap at height z over a cycle (open side).
+    pub fn open_gap(&self, z: f64) -> Option<f64> {
+        Self::extreme_gaps(&self.mantle, &self.concave, self.pivot, self.gamma, z).map(|g| g.1)
+    }
+}
+

@@ -1,0 +1,147 @@
+//! The `[crusher]` table of a scenario: liner profiles (inline or from a liner file), setting,
+//! kinematics, section, feed and discharge. Lengths are in `length_unit` (mm or m), converted
+//! to metres once here; angles in degrees and speeds in Hz, as the keys say.
+
+use crate::config::{ConfigError, LengthUnit};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct CrusherCfg {
+    /// Unit of every length in this table (and in the liner file's profiles).
+    pub length_unit: LengthUnit,
+    /// A liner file (`mantle_profile`, `concave_profile`, `description`), relative to the
+    /// scenario; or give the two profiles inline.
+    pub liner: Option<String>,
+    pub mantle_profile: Option<Vec<[f64; 2]>>,
+    pub concave_profile: Option<Vec<[f64; 2]>>,
+    /// Closed side setting: smallest horizontal gap at `css_height` over a cycle.
+    pub css: f64,
+    /// Eccentric throw: largest minus smallest gap at `css_height`.
+    pub throw: f64,
+    /// Height at which CSS and throw are measured (default: the exit height).
+    pub css_height: Option<f64>,
+    /// Chamber exit: clusters discharge below it (default: lowest point of the concave).
+    pub exit_height: Option<f64>,
+    /// Pivot point of the mantle axis on the crusher axis.
+    pub pivot_height: f64,
+    pub eccentric_speed_hz: f64,
+    /// Azimuth of the closed side at t = 0 (the section spans ±angle/2 about azimuth 0).
+    #[serde(default = "default_closed_side")]
+    pub initial_closed_side_deg: f64,
+    #[serde(default = "default_section")]
+    pub section_angle_deg: f64,
+    /// Largest liner triangle edge (default: 2 mm).
+    pub mesh_edge: Option<f64>,
+    pub mantle_material: String,
+    pub concave_material: String,
+    /// Material of the section walls (give it a low friction in its [[interaction]]).
+    pub section_material: String,
+    #[serde(default)]
+    pub head_spin: HeadSpinCfg,
+    /// A cluster is discharged when its centre of mass is this far below the exit (default 3 mm).
+    pub discharge_depth: Option<f64>,
+    /// Seconds between discharge checks (default 1e-4 s).
+    pub discharge_interval: Option<f64>,
+    pub feed: FeedCfg,
+    pub choke: Option<ChokeCfg>,
+}
+
+fn default_closed_side() -> f64 {
+    180.0
+}
+fn default_section() -> f64 {
+    40.0
+}
+
+#[derive(Clone, Debug, Default, Deserialize, Serialize)]
+#[serde(tag = "mode", rename_all = "snake_case", deny_unknown_fields)]
+pub enum HeadSpinCfg {
+    #[default]
+    None,
+    /// φ̇ = ratio × eccentric speed.
+    Ratio { ratio: f64 },
+    /// Driven by the particles' torque: inertia kg·m², Coulomb bearing torque N·m, viscous N·m·s.
+    Free {
+        inertia: f64,
+        friction_torque: f64,
+        #[serde(default)]
+        viscous: f64,
+    },
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct FeedCfg {
+    /// Material of the feed rocks (bonded by the scenario's [[bond]] table for it).
+    pub material: String,
+    /// Packed rocks (particle CSV with one cluster each, in metres) and copies of each.
+    pub rocks: Vec<FeedRock>,
+    /// Height of the temporary plane the feed settles on.
+    pub gate_height: f64,
+    /// Height of the region above the gate in which rocks are placed.
+    pub fill_height: f64,
+    /// Time at which the gate is removed, s.
+    pub release_time: f64,
+    /// Initial downward speed of the rocks, m/s (default 0).
+    #[serde(default)]
+    pub drop_speed: f64,
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct FeedRock {
+    pub file: String,
+    pub count: usize,
+}
+
+/// Large unbonded spheres on top of the feed for a choke pressure (seed 004 §2.2).
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ChokeCfg {
+    pub material: String,
+    pub radius: f64,
+    pub count: usize,
+}
+
+/// The liner file's schema.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct LinerFile {
+    pub description: String,
+    pub length_unit: LengthUnit,
+    pub mantle_profile: Vec<[f64; 2]>,
+    pub concave_profile: Vec<[f64; 2]>,
+}
+
+/// The two profiles in metres, as (r, z) points.
+pub type Profiles = (Vec<(f64, f64)>, Vec<(f64, f64)>);
+
+impl CrusherCfg {
+    /// Reads the profiles (from the liner file or inline), in metres.
+    pub fn profiles(&self, file: &Path, base: &Path) -> Result<Profiles, ConfigError> {
+        let conv = |pts: &[[f64; 2]], unit: LengthUnit| pts.iter().map(|p| (p[0] * unit.metres(), p[1] * unit.metres())).collect::<Vec<_>>();
+        match (&self.liner, &self.mantle_profile, &self.concave_profile) {
+            (Some(l), None, None) => {
+                let path = base.join(l);
+                let text = std::fs::read_to_string(&path)
+                    .map_err(|e| ConfigError::invalid(file, "crusher.liner", format!("cannot read {}: {e}", path.display())))?;
+                let lf: LinerFile = toml::from_str(&text)
+                    .map_err(|e| ConfigError::invalid(file, "crusher.liner", format!("{}: {}", path.display(), e.to_string().trim_end())))?;
+                Ok((conv(&lf.mantle_profile, lf.length_unit), conv(&lf.concave_profile, lf.length_unit)))
+            }
+            (None, Some(m), Some(c)) => Ok((conv(m, self.length_unit), conv(c, self.length_unit))),
+            _ => Err(ConfigError::invalid(
+                file,
+                "crusher.liner",
+                "give either `liner` (a liner file) or both `mantle_profile` and `concave_profile`, not a mix",
+            )),
+        }
+    }
+
+    /// Metres per unit of this table's lengths.
+    pub fn unit(&self) -> f64 {
+        self.length_unit.metres()
+    }
+}

@@ -1,0 +1,282 @@
+//! Crusher results: product size distribution from the discharged clusters (exact, DESIGN
+//! §4.8), P80/F80, mass flow, power (F·v and radial torque), specific energy, pressure; the
+//! summary section, CSV files and PNG plots.
+
+use super::{Crusher, CRUSHER_HEADER};
+use crate::output::plot::{line_plot, Axes, Series};
+use anyhow::{Context, Result};
+use serde::Serialize;
+use std::path::Path;
+
+/// Sieve sizes of a √2 series through 1 mm covering [lower, upper], m.
+pub fn sqrt2_classes(lower: f64, upper: f64) -> Vec<f64> {
+    let mut k = ((lower / 1e-3).log2() * 2.0).floor() as i32;
+    let mut out = Vec::new();
+    loop {
+        let s = 1e-3 * 2f64.powf(k as f64 / 2.0);
+        if s >= lower * (1.0 - 1e-9) {
+            out.push(s);
+        }
+        if s > upper {
+            break;
+        }
+        k += 1;
+    }
+    out
+}
+
+/// Cumulative mass % passing each sieve for (size, mass) items; items with size ≤ 0
+/// (liberated fraction spheres) pass every sieve.
+pub fn passing(items: &[(f64, f64)], sieves: &[f64]) -> Vec<f64> {
+    let total: f64 = items.iter().map(|i| i.1).sum();
+    sieves
+        .iter()
+        .map(|&s| if total > 0.0 { 100.0 * items.iter().filter(|i| i.0 < s).map(|i| i.1).sum::<f64>() / total } else { 0.0 })
+        .collect()
+}
+
+/// Size at which `pct` % passes, interpolated linearly in log size between sieves; None when
+/// it lies outside the sieves.
+pub fn percentile_size(sieves: &[f64], pass: &[f64], pct: f64) -> Option<f64> {
+    for k in 1..sieves.len() {
+        let (p0, p1) = (pass[k - 1], pass[k]);
+        if p0 < pct && p1 >= pct {
+            let f = (pct - p0) / (p1 - p0);
+            return Some((sieves[k - 1].ln() + f * (sieves[k].ln() - sieves[k - 1].ln())).exp());
+        }
+    }
+    None
+}
+
+/// Largest mean over a window of length `w` of a step signal sampled as (time, rate) rows.
+fn peak_window_mean(rows: &[(f64, f64)], w: f64) -> f64 {
+    let mut best: f64 = 0.0;
+    for (a, &(t0, _)) in rows.iter().enumerate() {
+        let mut acc = 0.0;
+        let mut prev = t0;
+        for &(t, v) in &rows[a + 1..] {
+            let t_end = t.min(t0 + w);
+            acc += v * (t_end - prev);
+            prev = t_end;
+            if t >= t0 + w {
+                break;
+            }
+        }
+        if prev - t0 >= w * 0.999 {
+            best = best.max(acc / w);
+        }
+    }
+    best
+}
+
+#[derive(Serialize)]
+pub struct Both {
+    pub section: f64,
+    pub full_machine: f64,
+}
+
+#[derive(Serialize)]
+pub struct CrusherSummary {
+    pub css_mm: f64,
+    pub throw_mm: f64,
+    pub css_height_mm: f64,
+    pub exit_height_mm: f64,
+    pub mantle_tilt_deg: f64,
+    pub concave_shift_mm: f64,
+    pub eccentric_speed_hz: f64,
+    pub section_angle_deg: f64,
+    pub scale_to_full_machine: f64,
+    pub feed_rocks: usize,
+    pub feed_mass_kg: Both,
+    pub discharged_mass_kg: Both,
+    pub chamber_mass_kg: f64,
+    /// feed − discharged − in chamber (should be 0 up to rounding), kg.
+    pub mass_balance_error_kg: f64,
+    pub product_clusters: usize,
+    /// Share of the product mass in liberated fraction spheres (below the resolvable size), %.
+    pub liberated_mass_percent: f64,
+    pub f80_mm: Option<f64>,
+    pub p80_mm: Option<f64>,
+    pub p50_mm: Option<f64>,
+    pub reduction_ratio: Option<f64>,
+    /// Mean over the discharge period (first to last discharge), kg/s.
+    pub mass_flow_mean_kg_s: Both,
+    /// Largest one-cycle mean, kg/s (seed 003/004 use the peak for short batches).
+    pub mass_flow_peak_kg_s: Both,
+    /// Mean after the release, W: Σ F·v over mantle contacts.
+    pub power_fv_mean_w: Both,
+    pub power_fv_peak_w: Both,
+    /// Mean after the release, W: radial-force torque × ω (seed 001 eq. 2–4).
+    pub power_radial_mean_w: Both,
+    pub power_radial_peak_w: Both,
+    /// Mantle work after the release per discharged mass, J/kg.
+    pub specific_energy_j_kg: Option<f64>,
+    /// Mean F·v power over mean mass flow, J/kg (seed 004 table 2's definition).
+    pub specific_energy_power_over_flow_j_kg: Option<f64>,
+    pub specific_energy_radial_j_kg: Option<f64>,
+    pub mantle_pressure_mean_pa: f64,
+    pub mantle_pressure_peak_pa: f64,
+    pub bond_failures: u64,
+    pub head_spin_final_rate_rad_s: f64,
+    pub released_at_s: f64,
+}
+
+/// Writes psd.csv, discharge.csv, discharged_particles.csv, failures_by_height.csv and the
+/// plots, and returns the summary section. Reads crusher.csv back for the time averages.
+pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<CrusherSummary> {
+    let st = &c.state;
+    let product: Vec<_> = st.discharged.iter().filter(|d| d.material == c.feed_material).collect();
+    let items: Vec<(f64, f64)> = product.iter().map(|d| (if d.fractions > 1 { d.extents[1] } else { 0.0 }, d.mass)).collect();
+    let liberated: f64 = product.iter().filter(|d| d.fractions == 1).map(|d| d.mass).sum();
+    let total: f64 = product.iter().map(|d| d.mass).sum();
+    let upper = c.feed_sizes.iter().map(|f| f.0).chain(items.iter().map(|i| i.0)).fold(1e-3, f64::max);
+    let sieves = sqrt2_classes(0.5e-3, upper);
+    let pass = passing(&items, &sieves);
+    let feed_pass = passing(&c.feed_sizes, &sieves);
+    let p80 = percentile_size(&sieves, &pass, 80.0);
+    let p50 = percentile_size(&sieves, &pass, 50.0);
+    let f80 = percentile_size(&sieves, &feed_pass, 80.0);
+
+    let mut w = csv::Writer::from_path(out.join("psd.csv"))?;
+    w.write_record(["sieve_mm", "product_passing_percent", "feed_passing_percent"])?;
+    for k in 0..sieves.len() {
+        w.write_record([format!("{:.4}", sieves[k] * 1e3), pass[k].to_string(), feed_pass[k].to_string()])?;
+    }
+    w.flush()?;
+    let mut w = csv::Writer::from_path(out.join("discharge.csv"))?;
+    w.write_record(["time", "cluster", "rock", "material", "fractions", "mass", "extent_1", "extent_2", "extent_3", "cx", "cy", "cz"])?;
+    for (k, d) in st.discharged.iter().enumerate() {
+        let rock = if d.rock == u32::MAX { "-1".to_string() } else { d.rock.to_string() };
+        w.write_record([
+            d.time.to_string(), k.to_string(), rock, scene.interactions.materials[d.material as usize].name.clone(), d.fractions.to_string(), d.mass.to_string(),
+            d.extents[0].to_string(), d.extents[1].to_string(), d.extents[2].to_string(), d.centroid[0].to_string(), d.centroid[1].to_string(), d.centroid[2].to_string(),
+        ])?;
+    }
+    w.flush()?;
+    // The product as a clustered particle CSV (positions at discharge): input for `bpm psd`.
+    let mut w = csv::Writer::from_path(out.join("discharged_particles.csv"))?;
+    w.write_record(["x", "y", "z", "radius", "cluster"])?;
+    for s in &st.spheres {
+        w.write_record([s.pos[0].to_string(), s.pos[1].to_string(), s.pos[2].to_string(), s.radius.to_string(), s.cluster.to_string()])?;
+    }
+    w.flush()?;
+    let mut w = csv::Writer::from_path(out.join("failures_by_height.csv"))?;
+    w.write_record(["z_low_mm", "z_high_mm", "bond_failures"])?;
+    let z0 = c.chamber.exit_height - 0.02;
+    for (k, n) in st.failures_by_height.iter().enumerate() {
+        let lo = z0 + k as f64 * c.height_bin;
+        w.write_record([format!("{:.2}", lo * 1e3), format!("{:.2}", (lo + c.height_bin) * 1e3), n.to_string()])?;
+    }
+    w.flush()?;
+
+    // Time averages from crusher.csv.
+    let mut rd = csv::Reader::from_path(out.join("crusher.csv")).context("reading crusher.csv back")?;
+    let col = |name: &str| CRUSHER_HEADER.iter().position(|h| *h == name).expect("column");
+    let mut rows: Vec<Vec<f64>> = Vec::new();
+    for r in rd.records() {
+        rows.push(r?.iter().map(|x| x.parse::<f64>().unwrap_or(f64::NAN)).collect());
+    }
+    let after: Vec<&Vec<f64>> = rows.iter().filter(|r| r[0] > c.release_time).collect();
+    let series = |name: &str| -> Vec<(f64, f64)> { after.iter().map(|r| (r[0], r[col(name)])).collect() };
+    let duration = after.last().map_or(0.0, |r| r[0]) - c.release_time;
+    let mean = |name: &str| {
+        let s = series(name);
+        let mut acc = 0.0;
+        let mut prev = c.release_time;
+        for (t, v) in &s {
+            acc += v * (t - prev);
+            prev = *t;
+        }
+        if duration > 0.0 { acc / duration } else { 0.0 }
+    };
+    let cycle = std::f64::consts::TAU / c.omega();
+    let both = |v: f64| Both { section: v, full_machine: v * c.scale };
+    let pf = mean("power_fv_section");
+    let pr = mean("power_radial_section");
+    let times: Vec<f64> = product.iter().map(|d| d.time).collect();
+    let flow_mean = match (times.first(), times.last()) {
+        (Some(a), Some(b)) if b > a => total / (b - a),
+        _ => 0.0,
+    };
+    let mut flow_peak: f64 = 0.0;
+    for (a, &t0) in times.iter().enumerate() {
+        let m: f64 = product[a..].iter().take_while(|d| d.time < t0 + cycle).map(|d| d.mass).sum();
+        flow_peak = flow_peak.max(m / cycle);
+    }
+    let pressures = series("mantle_pressure");
+    let work_after = pf * duration;
+    let summary = CrusherSummary {
+        css_mm: c.chamber.css * 1e3,
+        throw_mm: c.chamber.throw * 1e3,
+        css_height_mm: c.chamber.css_height * 1e3,
+        exit_height_mm: c.chamber.exit_height * 1e3,
+        mantle_tilt_deg: c.chamber.gamma.to_degrees(),
+        concave_shift_mm: c.chamber.concave_shift * 1e3,
+        eccentric_speed_hz: c.omega() / std::f64::consts::TAU,
+        section_angle_deg: c.section_angle,
+        scale_to_full_machine: c.scale,
+        feed_rocks: c.feed_sizes.len(),
+        feed_mass_kg: both(c.feed_mass),
+        discharged_mass_kg: both(total),
+        chamber_mass_kg: c.chamber_mass(scene),
+        mass_balance_error_kg: c.feed_mass - total - c.chamber_mass(scene),
+        product_clusters: product.len(),
+        liberated_mass_percent: if total > 0.0 { 100.0 * liberated / total } else { 0.0 },
+        f80_mm: f80.map(|x| x * 1e3),
+        p80_mm: p80.map(|x| x * 1e3),
+        p50_mm: p50.map(|x| x * 1e3),
+        reduction_ratio: f80.zip(p80).map(|(f, p)| f / p),
+        mass_flow_mean_kg_s: both(flow_mean),
+        mass_flow_peak_kg_s: both(flow_peak),
+        power_fv_mean_w: both(pf),
+        power_fv_peak_w: both(peak_window_mean(&series("power_fv_section"), cycle)),
+        power_radial_mean_w: both(pr),
+        power_radial_peak_w: both(peak_window_mean(&series("power_radial_section"), cycle)),
+        specific_energy_j_kg: (total > 0.0).then(|| work_after / total),
+        specific_energy_power_over_flow_j_kg: (flow_mean > 0.0).then(|| pf / flow_mean),
+        specific_energy_radial_j_kg: (total > 0.0).then(|| pr * duration / total),
+        mantle_pressure_mean_pa: mean("mantle_pressure"),
+        mantle_pressure_peak_pa: pressures.iter().map(|p| p.1).fold(0.0, f64::max),
+        bond_failures: st.failures_by_height.iter().sum(),
+        head_spin_final_rate_rad_s: st.spin.rate,
+        released_at_s: c.release_time,
+    };
+
+    // Plots.
+    let all = |name: &str| -> Vec<(f64, f64)> { rows.iter().map(|r| (r[0], r[col(name)] * c.scale)).collect() };
+    line_plot(
+        &out.join("power.png"),
+        &Axes { title: "Mantle power (full machine)", x_label: "time [s]", y_label: "power [W]", log_x: false },
+        &[Series { label: "Σ F·v", points: all("power_fv_section") }, Series { label: "radial torque × ω", points: all("power_radial_section") }],
+    )?;
+    line_plot(
+        &out.join("mass_flow.png"),
+        &Axes { title: "Discharge (full machine)", x_label: "time [s]", y_label: "mass flow [kg/s]", log_x: false },
+        &[Series { label: "mass flow", points: all("mass_flow_section") }],
+    )?;
+    let mm = |v: &[f64]| -> Vec<(f64, f64)> { sieves.iter().zip(v).map(|(s, p)| (s * 1e3, *p)).collect() };
+    line_plot(
+        &out.join("psd.png"),
+        &Axes { title: "Size distribution (exact, from clusters)", x_label: "sieve size [mm]", y_label: "cumulative passing [%]", log_x: true },
+        &[Series { label: "product", points: mm(&pass) }, Series { label: "feed", points: mm(&feed_pass) }],
+    )?;
+    Ok(summary)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sieves_and_percentiles() {
+        let s = sqrt2_classes(0.5e-3, 8e-3);
+        assert!((s[0] - 0.5e-3).abs() < 1e-12 && (s[2] - 1e-3).abs() < 1e-12);
+        assert!(*s.last().unwrap() > 8e-3);
+        // Two equal masses at 1.2 and 3 mm: 50 % passes 2 mm, 100 % passes 4 mm.
+        let p = passing(&[(1.2e-3, 1.0), (3e-3, 1.0)], &s);
+        let k2 = s.iter().position(|x| (x - 2e-3).abs() < 1e-12).unwrap();
+        assert_eq!(p[k2], 50.0);
+        let p80 = percentile_size(&s, &p, 80.0).unwrap();
+        assert!(p80 > 2.83e-3 && p80 <= 4e-3);
+    }
+}
