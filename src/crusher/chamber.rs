@@ -98,10 +98,10 @@ impl Chamber {
         exit_height: Option<f64>,
     ) -> Result<Chamber, ChamberError> {
         if !(css > 0.0 && css.is_finite()) {
-            return fail("crusher.css", format!("must be positive (got {css} m)"));
+            return fail("crusher.css", format!("must be positive (got {} mm)", css * 1e3));
         }
         if !(throw > 0.0 && throw.is_finite()) {
-            return fail("crusher.throw", format!("must be positive (got {throw} m)"));
+            return fail("crusher.throw", format!("must be positive (got {} mm)", throw * 1e3));
         }
         // The profiles as given must not cross where both exist.
         let (m0, m1) = mantle.z_range();
@@ -156,6 +156,13 @@ impl Chamber {
         let gamma = 0.5 * (g_lo + g_hi);
         // Concave height: raising it narrows the gap where the concave widens upwards.
         let closed_of = |shift: f64| Self::extreme_gaps(&mantle, &concave.shifted(shift), pivot, gamma, zc).map(|g| g.0);
+        if let Some(g) = closed_of(0.0)
+            && g <= 0.0 {
+                return fail(
+                    "crusher.throw",
+                    format!("a throw of {:.3} mm closes the gap at css_height {:.2} mm (closed-side gap {:.3} mm with the profiles as given); reduce the throw or widen the profiles", throw * 1e3, zc * 1e3, g * 1e3),
+                );
+            }
         let span = (c1 - c0).max(m1 - m0);
         let samples: Vec<(f64, f64)> = (-200..=200)
             .filter_map(|k| {

@@ -177,9 +177,14 @@ pub fn build(
     }
     let opening = chamber.open_gap(gate).unwrap_or(0.0);
     let half = 0.5 * a.to_radians();
-    let margin = chamber.throw;
-    let inner = |z0: f64, z1: f64| {
-        (0..=8).map(|k| chamber.mantle.radius_at(z0 + (z1 - z0) * k as f64 / 8.0).unwrap_or(0.0)).fold(0.0, f64::max) + margin
+    // Clearance from the mantle where it is at t = 0 (it moves by at most half the throw).
+    let (pose_r, pose_c) = crate::walls::RigidMotion::pose(&*nutation, 0.0);
+    let margin = 0.2e-3;
+    let inner = |th: f64, z0: f64, z1: f64| {
+        (0..=8)
+            .map(|k| chamber::mantle_radius_world(&chamber.mantle, &pose_r, &pose_c, th, z0 + (z1 - z0) * k as f64 / 8.0).unwrap_or(0.0))
+            .fold(0.0, f64::max)
+            + margin
     };
     let outer = |z0: f64, z1: f64| (0..=8).filter_map(|k| chamber.concave.radius_at(z0 + (z1 - z0) * k as f64 / 8.0)).fold(f64::INFINITY, f64::min);
     let mut rocks: Vec<Vec<particle_csv::CsvSphere>> = Vec::new();
@@ -223,12 +228,12 @@ pub fn build(
             let mut at = None;
             for _ in 0..20000 {
                 let z = rng.random_range(gate + bound..(gate + fill - bound).max(gate + bound + 1e-12));
-                let (r0, r1) = (inner(z - bound, z + bound) + bound, outer(z - bound, z + bound) - bound);
+                let th = if a >= 360.0 { rng.random_range(-std::f64::consts::PI..std::f64::consts::PI) } else { rng.random_range(-half..half) };
+                let (r0, r1) = (inner(th, z - bound, z + bound) + bound, outer(z - bound, z + bound) - bound);
                 if r1 <= r0 {
                     continue;
                 }
                 let rho = rng.random_range(r0..r1);
-                let th = if a >= 360.0 { rng.random_range(-std::f64::consts::PI..std::f64::consts::PI) } else { rng.random_range(-half..half) };
                 if a < 360.0 && (half - th.abs() >= std::f64::consts::FRAC_PI_2 || rho * (half - th.abs()).sin() < bound) {
                     continue;
                 }
@@ -265,12 +270,12 @@ pub fn build(
             let mut done = false;
             for _ in 0..20000 {
                 let z = rng.random_range(z0 + r..(z1 - r).max(z0 + r + 1e-12));
-                let (r0, r1) = (inner(z - r, z + r) + r, outer(z - r, z + r) - r);
+                let th = if a >= 360.0 { rng.random_range(-std::f64::consts::PI..std::f64::consts::PI) } else { rng.random_range(-half..half) };
+                let (r0, r1) = (inner(th, z - r, z + r) + r, outer(z - r, z + r) - r);
                 if r1 <= r0 {
                     continue;
                 }
                 let rho = rng.random_range(r0..r1);
-                let th = if a >= 360.0 { rng.random_range(-std::f64::consts::PI..std::f64::consts::PI) } else { rng.random_range(-half..half) };
                 if a < 360.0 && rho * (half - th.abs()).sin() < r {
                     continue;
                 }

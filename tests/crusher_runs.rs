@@ -1,0 +1,307 @@
+//! Cone crusher runs end to end (DESIGN §4.7): a short run breaks bonds and discharges
+//! product while the mass balance closes at every output time and a killed run resumes to the
+//! same result; a wedge scaled by 360°/angle reproduces a full-circle granular run; bad
+//! settings are refused with the key named.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("bpm-crusher-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A cubic lattice of n³ touching spheres of radius r (one cluster), as a particle CSV.
+fn lattice_csv(path: &Path, n: usize, r: f64) {
+    let mut s = String::from("x,y,z,radius,cluster\n");
+    for i in 0..n {
+        for j in 0..n {
+            for k in 0..n {
+                s += &format!("{},{},{},{r},0\n", 2.0 * r * i as f64, 2.0 * r * j as f64, 2.0 * r * k as f64);
+            }
+        }
+    }
+    std::fs::write(path, s).unwrap();
+}
+
+struct Case<'a> {
+    duration: f64,
+    rock: &'a str,
+    count: usize,
+    gate: f64,
+    fill: f64,
+    angle: f64,
+    css: f64,
+    throw: f64,
+    youngs: f64,
+    bonded: bool,
+    extra: &'a str,
+}
+
+fn scenario(dir: &Path, c: &Case) -> PathBuf {
+    let liner = repo().join("scenarios/liners/b90-like.toml");
+    let bond = if c.bonded {
+        r#"
+[[bond]]
+material = "granite"
+rule = "contact_radius"
+contact_radius_factor = 1.15
+radius_multiplier = 1.0
+normal_stiffness = 1.67e12
+shear_stiffness = 6.70e11
+tensile_strength = 36.0e6
+shear_strength = 24.0e6
+"#
+    } else {
+        ""
+    };
+    let text = format!(
+        r#"
+[simulation]
+name = "crusher-test"
+seed = 3
+duration = {duration}
+time_step_safety = 0.3
+
+[output]
+interval = 0.001
+
+[[material]]
+name = "granite"
+density = 2650.0
+youngs_modulus = {youngs}
+poisson_ratio = 0.25
+
+[[material]]
+name = "steel"
+density = 7800.0
+youngs_modulus = 2.0e11
+poisson_ratio = 0.3
+
+[[material]]
+name = "section"
+density = 7800.0
+youngs_modulus = 2.0e11
+poisson_ratio = 0.3
+
+[[interaction]]
+model = "hertz_mindlin"
+materials = ["granite", "granite"]
+restitution = 0.5
+friction = 0.5
+
+[[interaction]]
+model = "hertz_mindlin"
+materials = ["granite", "section"]
+restitution = 0.5
+friction = 0.05
+
+[[interaction]]
+model = "hertz_mindlin"
+materials = ["granite", "steel"]
+restitution = 0.5
+friction = 0.3
+{bond}
+[crusher]
+length_unit = "mm"
+liner = "{liner}"
+css = {css}
+throw = {throw}
+exit_height = 0.0
+pivot_height = 160.0
+eccentric_speed_hz = 20.0
+section_angle_deg = {angle}
+mantle_material = "steel"
+concave_material = "steel"
+section_material = "section"
+{extra}
+
+[crusher.feed]
+material = "granite"
+gate_height = {gate}
+fill_height = {fill}
+release_time = 0.0
+drop_speed = 0.3
+rocks = [{{ file = "{rock}", count = {count} }}]
+"#,
+        duration = c.duration,
+        youngs = c.youngs,
+        liner = liner.display(),
+        css = c.css,
+        throw = c.throw,
+        angle = c.angle,
+        gate = c.gate,
+        fill = c.fill,
+        rock = c.rock,
+        count = c.count,
+        extra = c.extra,
+    );
+    let p = dir.join("scenario.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn bpm(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_bpm")).args(args).output().unwrap()
+}
+
+fn run(scn: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+    let mut a = vec!["run", scn.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"];
+    a.extend_from_slice(extra);
+    bpm(&a)
+}
+
+fn summary(out: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
+}
+
+fn rows(path: &Path) -> Vec<Vec<f64>> {
+    std::fs::read_to_string(path).unwrap().lines().skip(1).map(|l| l.split(',').map(|x| x.parse().unwrap()).collect()).collect()
+}
+
+fn small_bonded_case(rock: &str) -> Case<'_> {
+    // 3 mm lattice cubes released low in the chamber, where the closed side squeezes them
+    // below their size when it passes the section (t ≈ 0.025 s).
+    Case { duration: 0.06, rock, count: 6, gate: 4.0, fill: 8.0, angle: 40.0, css: 2.2, throw: 4.3, youngs: 1.39e9, bonded: true, extra: "" }
+}
+
+#[test]
+fn short_bonded_run_breaks_discharges_conserves_mass_and_resumes() {
+    let d = tmp("smoke");
+    lattice_csv(&d.join("cube.csv"), 3, 0.5e-3);
+    let scn = scenario(&d, &small_bonded_case("cube.csv"));
+    let out = d.join("out");
+    let o = run(&scn, &out, &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s = summary(&out);
+    let c = &s["crusher"];
+    eprintln!("smoke: {}", serde_json::to_string_pretty(c).unwrap());
+    let failed = s["bonds"]["failed_tension"].as_u64().unwrap() + s["bonds"]["failed_shear"].as_u64().unwrap();
+    assert!(failed > 0, "the crusher must break bonds");
+    assert_eq!(c["bond_failures"].as_u64().unwrap(), failed);
+    let discharged = c["discharged_mass_kg"]["section"].as_f64().unwrap();
+    let feed = c["feed_mass_kg"]["section"].as_f64().unwrap();
+    assert!(discharged > 0.05 * feed, "product must leave the chamber ({discharged} of {feed} kg)");
+    assert!(c["product_clusters"].as_u64().unwrap() > 0);
+    // Feed = discharged + in chamber at every output time.
+    let rs = rows(&out.join("crusher.csv"));
+    assert!(rs.len() > 50);
+    for r in &rs {
+        assert!((r[1] - r[2] - r[3]).abs() <= 1e-12 * r[1], "mass balance at t = {}: {} vs {} + {}", r[0], r[1], r[2], r[3]);
+    }
+    // Discharged particles file holds every discharged sphere, product PSD exists.
+    let dp = std::fs::read_to_string(out.join("discharged_particles.csv")).unwrap();
+    assert!(dp.lines().count() > 1);
+    for f in ["psd.csv", "psd.png", "power.png", "mass_flow.png", "discharge.csv", "failures_by_height.csv"] {
+        assert!(out.join(f).exists(), "{f} missing");
+    }
+    let by_height: u64 = std::fs::read_to_string(out.join("failures_by_height.csv")).unwrap().lines().skip(1).map(|l| l.split(',').nth(2).unwrap().parse::<u64>().unwrap()).sum();
+    assert_eq!(by_height, failed);
+    // Killed halfway and resumed: the same crusher record and summary numbers.
+    let out2 = d.join("out2");
+    let k = (s["steps"].as_u64().unwrap() / 2).to_string();
+    let ck = format!("{}", 0.01);
+    let scn_text = std::fs::read_to_string(&scn).unwrap().replace("interval = 0.001\n", &format!("interval = 0.001\ncheckpoint_interval = {ck}\n"));
+    let scn2 = d.join("scenario2.toml");
+    std::fs::write(&scn2, &scn_text).unwrap();
+    let o = run(&scn2, &out2, &["--halt-at-step", &k]);
+    assert!(!o.status.success());
+    assert!(!out2.join("summary.json").exists());
+    let o = run(&scn2, &out2, &["--resume"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(std::fs::read_to_string(out.join("crusher.csv")).unwrap(), std::fs::read_to_string(out2.join("crusher.csv")).unwrap());
+    assert_eq!(std::fs::read_to_string(out.join("discharge.csv")).unwrap(), std::fs::read_to_string(out2.join("discharge.csv")).unwrap());
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn wedge_scaled_by_its_angle_matches_the_full_circle() {
+    // Soft unbonded 1.6 mm spheres (smaller than the CSS) flowing through: rotationally
+    // symmetric on average over a cycle. A 90° wedge × 4 vs the full turn, same feed density.
+    let d = tmp("section");
+    std::fs::write(d.join("sphere.csv"), "x,y,z,radius,cluster\n0,0,0,0.0008,0\n").unwrap();
+    let mut res = Vec::new();
+    for (angle, count) in [(360.0, 1200), (90.0, 300)] {
+        let case = Case { duration: 0.16, rock: "sphere.csv", count, gate: 42.0, fill: 30.0, angle, css: 2.2, throw: 4.3, youngs: 5e7, bonded: false, extra: "" };
+        let dd = d.join(format!("a{angle}"));
+        std::fs::create_dir_all(&dd).unwrap();
+        std::fs::copy(d.join("sphere.csv"), dd.join("sphere.csv")).unwrap();
+        let scn = scenario(&dd, &case);
+        let out = dd.join("out");
+        let o = run(&scn, &out, &[]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let c = summary(&out)["crusher"].clone();
+        let scale = c["scale_to_full_machine"].as_f64().unwrap();
+        // Discharged mass (full machine) at every output time.
+        let curve: Vec<(f64, f64)> = rows(&out.join("crusher.csv")).iter().map(|r| (r[0], r[2] * scale)).collect();
+        let feed = c["feed_mass_kg"]["full_machine"].as_f64().unwrap();
+        eprintln!("{angle}°: feed {feed:.4e} kg, discharged (full machine) {:.4e} kg", curve.last().unwrap().1);
+        res.push((feed, curve));
+    }
+    let (full, wedge) = (&res[0], &res[1]);
+    assert!((full.0 - wedge.0).abs() < 1e-9 * full.0, "same feed mass once scaled");
+    // A wedge discharges in bursts as the closed side passes it, the full circle steadily, so
+    // compare over whole eccentric cycles (20 Hz: 50 output rows). Statistics: about 140
+    // spheres leave the wedge per cycle, a Poisson spread of ±8 %.
+    let per_cycle = 50;
+    let n = full.1.len();
+    let flow = |c: &[(f64, f64)]| (c[n - 1].1 - c[n - 1 - per_cycle].1) / (c[n - 1].0 - c[n - 1 - per_cycle].0);
+    let (qf, qw) = (flow(&full.1), flow(&wedge.1));
+    let cycle_mean = |c: &[(f64, f64)]| c[n - per_cycle..].iter().map(|p| p.1).sum::<f64>() / per_cycle as f64;
+    let (mf, mw) = (cycle_mean(&full.1), cycle_mean(&wedge.1));
+    eprintln!("mass flow over the last cycle: full {qf:.4e} kg/s, wedge × 4 {qw:.4e} kg/s ({:+.1} %)", 100.0 * (qw - qf) / qf);
+    eprintln!("discharged mass averaged over the last cycle: full {mf:.4e} kg, wedge × 4 {mw:.4e} kg ({:+.1} %)", 100.0 * (mw - mf) / mf);
+    assert!(mf > 0.3 * full.0, "the case must discharge a good part of its feed");
+    assert!((qw - qf).abs() < 0.15 * qf, "mass flow: wedge × 4 {qw} vs full {qf}");
+    assert!((mw - mf).abs() < 0.10 * mf, "discharged mass: wedge × 4 {mw} vs full {mf}");
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn bad_crusher_settings_name_the_key() {
+    let d = tmp("bad");
+    lattice_csv(&d.join("cube.csv"), 3, 0.5e-3);
+    // A 19 × 19 mm plate of spheres.
+    std::fs::write(d.join("big.csv"), {
+        let mut s = String::from("x,y,z,radius,cluster\n");
+        for i in 0..12 {
+            for j in 0..12 {
+                s += &format!("{},{},0,0.0008,0\n", 1.6e-3 * i as f64, 1.6e-3 * j as f64);
+            }
+        }
+        s
+    })
+    .unwrap();
+    let base = small_bonded_case("cube.csv");
+    let check = |c: &Case, key: &str| {
+        let scn = scenario(&d, c);
+        let o = bpm(&["check", scn.to_str().unwrap()]);
+        let err = String::from_utf8_lossy(&o.stderr).to_string();
+        assert!(!o.status.success(), "accepted a bad {key}");
+        assert!(err.contains(key), "error for {key} does not name it: {err}");
+        eprintln!("{err}");
+    };
+    check(&Case { css: 0.0, ..small_bonded_case("cube.csv") }, "crusher.css");
+    check(&Case { css: -1.0, ..small_bonded_case("cube.csv") }, "crusher.css");
+    check(&Case { throw: 12.0, ..small_bonded_case("cube.csv") }, "crusher.throw");
+    check(&Case { angle: 0.0, ..small_bonded_case("cube.csv") }, "crusher.section_angle_deg");
+    check(&Case { angle: 400.0, ..small_bonded_case("cube.csv") }, "crusher.section_angle_deg");
+    // A 19 mm feed rock cannot enter a ~15 mm opening.
+    check(&Case { rock: "big.csv", count: 1, gate: 42.0, fill: 40.0, ..small_bonded_case("cube.csv") }, "crusher.feed.rocks[0].file");
+    // Crossing profiles, inline.
+    let crossing = "mantle_profile = [[45.0, 0.0], [25.0, 40.0]]\nconcave_profile = [[49.5, 0.0], [20.0, 40.0]]";
+    let scn = scenario(&d, &base);
+    let text = std::fs::read_to_string(&scn).unwrap();
+    let liner_line = text.lines().find(|l| l.starts_with("liner = ")).unwrap().to_string();
+    std::fs::write(&scn, text.replace(&liner_line, crossing)).unwrap();
+    let o = bpm(&["check", scn.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("crusher.concave_profile") && err.contains("cross"), "{err}");
+    let _ = std::fs::remove_dir_all(&d);
+}
