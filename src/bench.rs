@@ -220,3 +220,62 @@ pub fn bonded(opts: &BondedOptions) -> Result<BondedReport> {
         })
     })
 }
+
+pub struct CrusherOptions {
+    pub scenario: std::path::PathBuf,
+    /// Simulated seconds run before timing (to load the chamber).
+    pub warmup: f64,
+    pub steps: u64,
+    pub threads: usize,
+}
+
+pub struct CrusherReport {
+    pub particles: usize,
+    pub bonds: usize,
+    pub mantle_contacts: usize,
+    pub wall_contacts: usize,
+    pub seconds: f64,
+    pub particle_steps_per_s: f64,
+    pub steps_per_s: f64,
+    pub time_step: f64,
+    pub peak_memory_bytes: Option<u64>,
+}
+
+/// Times a crusher scenario with its chamber loaded: runs `warmup` simulated seconds with the
+/// machine's hooks (gate release, discharge), then times `steps` more.
+pub fn crusher(opts: &CrusherOptions) -> Result<CrusherReport> {
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(opts.threads).build()?;
+    pool.install(|| {
+        let loaded = crate::config::load(&opts.scenario)?;
+        let built = crate::config::build(&loaded)?;
+        let mut scene = built.scene;
+        let Some(mut machine) = built.crusher else {
+            anyhow::bail!("{}: no [crusher] table; `bench crusher` needs a crusher scenario", opts.scenario.display());
+        };
+        scene.prepare();
+        let warm = (opts.warmup / scene.settings.dt).round() as u64;
+        for _ in 0..warm {
+            scene.step();
+            machine.after_step(&mut scene);
+        }
+        let t0 = Instant::now();
+        let mut particle_steps = 0.0;
+        for _ in 0..opts.steps {
+            scene.step();
+            machine.after_step(&mut scene);
+            particle_steps += scene.particles.len() as f64;
+        }
+        let seconds = t0.elapsed().as_secs_f64();
+        Ok(CrusherReport {
+            particles: scene.particles.len(),
+            bonds: scene.bonds.intact_count(),
+            mantle_contacts: scene.walls[machine.mantle].load.contacts,
+            wall_contacts: scene.wall_contact_count(),
+            seconds,
+            particle_steps_per_s: particle_steps / seconds,
+            steps_per_s: opts.steps as f64 / seconds,
+            time_step: scene.settings.dt,
+            peak_memory_bytes: crate::output::peak_memory_bytes(),
+        })
+    })
+}

@@ -15,7 +15,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Run a scenario (TOML). Without SCENARIO, runs the built-in default (a settling box).
+    /// Run a scenario (TOML). Without SCENARIO, runs the main job: the reduced B90 cone crusher
+    /// (scenarios/b90-quick.toml).
     ///
     /// Writes OUT/summary.json (only when the run completes), timeseries.csv, walls.csv,
     /// particles.csv, vtk/*.vtu with particles.pvd and walls.pvd for ParaView, and
@@ -138,6 +139,17 @@ enum BenchCommand {
         #[arg(long, default_value_t = 1)]
         threads: usize,
     },
+    /// A crusher scenario (default: the b90-quick main job) timed with a loaded chamber.
+    Crusher {
+        scenario: Option<PathBuf>,
+        /// Simulated seconds before timing, to fill the chamber.
+        #[arg(long, default_value_t = 0.08)]
+        warmup: f64,
+        #[arg(long, default_value_t = 20_000)]
+        steps: u64,
+        #[arg(long, default_value_t = 2)]
+        threads: usize,
+    },
 }
 
 fn main() {
@@ -153,7 +165,7 @@ fn dispatch(cli: Cli) -> Result<()> {
         Command::Run { scenario, out, threads, resume, quiet, halt_at_step } => {
             let loaded = match &scenario {
                 Some(p) => config::load(p)?,
-                None => config::parse(config::DEFAULT_SCENARIO, std::path::Path::new("scenarios/default.toml (built in)"))?,
+                None => config::load(&config::main_job_path())?,
             };
             let out = out.unwrap_or_else(|| PathBuf::from("runs").join(&loaded.scenario.simulation.name));
             let opts = runner::RunOptions { out: out.clone(), threads, resume, progress: !quiet && std::io::stderr().is_terminal(), halt_at_step };
@@ -226,6 +238,16 @@ fn dispatch(cli: Cli) -> Result<()> {
             println!("bonds broken while timing: {}", r.broken);
             if let Some(m) = r.peak_memory_bytes {
                 println!("peak memory: {:.1} MB ({:.0} B/particle)", m as f64 / 1e6, m as f64 / r.particles as f64);
+            }
+        }
+        Command::Bench(BenchCommand::Crusher { scenario, warmup, steps, threads }) => {
+            let scenario = scenario.unwrap_or_else(config::main_job_path);
+            let r = bench::crusher(&bench::CrusherOptions { scenario: scenario.clone(), warmup, steps, threads })?;
+            println!("bench crusher: {} after {warmup} s: {} particles, {} intact bonds, {} mantle contacts, {} wall contacts", scenario.display(), r.particles, r.bonds, r.mantle_contacts, r.wall_contacts);
+            println!("{steps} steps of {:.3e} s in {:.3} s ({} thread(s)): {:.1} steps/s, {:.1} s wall per simulated s", r.time_step, r.seconds, threads, r.steps_per_s, 1.0 / (r.steps_per_s * r.time_step));
+            println!("particle-steps/s: {:.4e}", r.particle_steps_per_s);
+            if let Some(m) = r.peak_memory_bytes {
+                println!("peak memory: {:.1} MB", m as f64 / 1e6);
             }
         }
     }

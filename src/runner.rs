@@ -306,6 +306,7 @@ fn drive(
         snapshot(scene, out, plane_size, &mut frames)?;
     }
     particle_csv::write(&out.join("particles.csv"), &scene.particles)?;
+    scene.collisions.write_csv(&out.join("collision_spectrum.csv"))?;
     if !scene.bonds.is_empty() {
         write_clusters(scene, &out.join("clusters.csv"))?;
     }

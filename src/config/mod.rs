@@ -56,5 +56,8 @@ pub fn load(file: &Path) -> Result<LoadedScenario, ConfigError> {
     parse(&text, file)
 }
 
-/// The built-in default scenario (`bpm run` with no argument).
-pub const DEFAULT_SCENARIO: &str = include_str!("../../scenarios/default.toml");
+/// The main job (`bpm run` with no argument): the reduced B90 crusher scenario of this
+/// checkout (it refers to liner and rock files next to it).
+pub fn main_job_path() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/b90-quick.toml")
+}

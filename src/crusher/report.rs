@@ -119,6 +119,8 @@ pub struct CrusherSummary {
     pub bond_failures: u64,
     pub head_spin_final_rate_rad_s: f64,
     pub released_at_s: f64,
+    /// Collisions counted in the energy spectrum (particle–particle, particle–wall).
+    pub collisions: (u64, u64),
 }
 
 /// Writes psd.csv, discharge.csv, discharged_particles.csv, failures_by_height.csv and the
@@ -240,6 +242,7 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
         bond_failures: st.failures_by_height.iter().sum(),
         head_spin_final_rate_rad_s: st.spin.rate,
         released_at_s: c.release_time,
+        collisions: scene.collisions.total(),
     };
 
     // Plots.
@@ -259,6 +262,18 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
         &out.join("psd.png"),
         &Axes { title: "Size distribution (exact, from clusters)", x_label: "sieve size [mm]", y_label: "cumulative passing [%]", log_x: true },
         &[Series { label: "product", points: mm(&pass) }, Series { label: "feed", points: mm(&feed_pass) }],
+    )?;
+    let sp = &scene.collisions;
+    let centre = |k: usize| {
+        let (a, b) = sp.edges(k);
+        (a * b).sqrt()
+    };
+    let used: Vec<usize> = (0..sp.particle_count.len()).filter(|&k| sp.particle_count[k] + sp.wall_count[k] > 0).collect();
+    let pick = |v: &[u64]| -> Vec<(f64, f64)> { used.iter().map(|&k| (centre(k), v[k] as f64)).collect() };
+    line_plot(
+        &out.join("energy_spectrum.png"),
+        &Axes { title: "Collision energy spectrum (impact energy ½ m* vn²)", x_label: "impact energy [J]", y_label: "collisions per bin (10 per decade)", log_x: true },
+        &[Series { label: "particle–particle", points: pick(&sp.particle_count) }, Series { label: "particle–wall", points: pick(&sp.wall_count) }],
     )?;
     Ok(summary)
 }

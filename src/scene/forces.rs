@@ -21,6 +21,9 @@ struct ChunkSums {
     loads: Vec<WallLoad>,
     local_damping: f64,
     contacts: usize,
+    /// Impact energies of contacts that started this step (collision spectrum).
+    impacts_particle: Vec<f64>,
+    impacts_wall: Vec<f64>,
 }
 
 impl Scene {
@@ -105,6 +108,9 @@ impl Scene {
                             s.dissipated_particle += r.dissipated;
                             s.stiffness_work += r.stiffness_work;
                             s.contacts += 1;
+                            if r.impact > 0.0 {
+                                s.impacts_particle.push(r.impact);
+                            }
                         } else {
                             f -= r.force;
                             t += r.torque_j;
@@ -170,6 +176,12 @@ impl Scene {
             e.dissipated_local_damping += s.local_damping;
             e.stiffness_work += s.stiffness_work;
             contacts += s.contacts;
+            for &x in &s.impacts_particle {
+                self.collisions.add_particle(x);
+            }
+            for &x in &s.impacts_wall {
+                self.collisions.add_wall(x);
+            }
             for (w, wall) in self.walls.iter_mut().enumerate() {
                 e.dissipated_wall[w] += s.dissipated_wall[w];
                 let l = &s.loads[w];
@@ -229,6 +241,7 @@ fn pair_contact(
         radius_i: ri,
         radius_j: rj,
     };
+    let fresh = dt > 0.0 && *state == ContactState::default();
     state.rotate_into_plane(&n);
     state.twist_with(&n, &((p.omega[i] + p.omega[j]) * 0.5), dt);
     let model = &models[p.material[i] as usize * n_mat + p.material[j] as usize];
@@ -245,7 +258,8 @@ fn pair_contact(
         torque_j += tj;
         dissipated -= (ti.dot(&p.omega[i]) + tj.dot(&p.omega[j])) * dt;
     }
-    PairResult { force: out.force, torque_i, torque_j, elastic: out.elastic_energy, dissipated, stiffness_work: out.stiffness_work, active: true }
+    let impact = if fresh { 0.5 * g.eff_mass * vn * vn } else { 0.0 };
+    PairResult { force: out.force, torque_i, torque_j, elastic: out.elastic_energy, dissipated, stiffness_work: out.stiffness_work, impact, active: true }
 }
 
 /// Sphere–wall contacts of particle k: match each hit with the previous step's history (same
@@ -290,6 +304,7 @@ impl WallPass<'_> {
                     .max_by(|a, b| a.1.normal.dot(&n).total_cmp(&b.1.normal.dot(&n)))
                     .map(|(o, _)| o)
             });
+            let mut new_wall_contact = false;
             let mut state = match found {
                 Some(o) => {
                     if o < 128 {
@@ -297,13 +312,21 @@ impl WallPass<'_> {
                     }
                     old[o].state
                 }
-                None => ContactState::default(),
+                None => {
+                    if dt > 0.0 {
+                        new_wall_contact = true;
+                    }
+                    ContactState::default()
+                }
             };
             let a = r - 0.5 * hit.overlap;
             let vc = v + w.cross(&(n * a));
             let vw = wall.velocity_at(&hit.point);
             let vrel = vc - vw;
             let vn = vrel.dot(&n);
+            if new_wall_contact {
+                s.impacts_wall.push(0.5 * m * vn * vn);
+            }
             let g = ContactGeometry {
                 normal: n,
                 overlap: hit.overlap,

@@ -4,8 +4,10 @@
 
 pub mod energy;
 mod forces;
+pub mod spectrum;
 
 pub use energy::{EnergyLedger, EnergyReport};
+pub use spectrum::CollisionSpectrum;
 
 use crate::bond::{BondFailure, Bonds};
 use crate::contact::{ContactModel, ContactState};
@@ -54,6 +56,8 @@ pub struct SceneState {
     pub bonds: Bonds,
     #[serde(default)]
     pub failure_counts: (usize, usize),
+    #[serde(default)]
+    pub collisions: CollisionSpectrum,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -75,6 +79,8 @@ pub(crate) struct PairResult {
     elastic: f64,
     dissipated: f64,
     stiffness_work: f64,
+    /// Impact energy of a contact that started this step (0 otherwise), J.
+    impact: f64,
     active: bool,
 }
 
@@ -97,6 +103,8 @@ pub struct Scene {
     pub failure_counts: (usize, usize),
     /// Active particle–particle contacts at the last force evaluation.
     pub particle_contacts: usize,
+    /// Impact energies of all collisions so far.
+    pub collisions: CollisionSpectrum,
     forces_valid: bool,
     energy_initialised: bool,
     pair_results: Vec<PairResult>,
@@ -128,6 +136,7 @@ impl Scene {
             wall_contacts: vec![Vec::new(); n],
             energy: EnergyLedger { dissipated_wall: vec![0.0; nw], ..Default::default() },
             particle_contacts: 0,
+            collisions: CollisionSpectrum::default(),
             forces_valid: false,
             energy_initialised: false,
             pair_results: Vec::new(),
@@ -391,6 +400,7 @@ impl Scene {
             forces_valid: self.forces_valid,
             bonds: self.bonds.clone(),
             failure_counts: self.failure_counts,
+            collisions: self.collisions.clone(),
         }
     }
 
@@ -416,6 +426,7 @@ impl Scene {
         self.energy_initialised = true;
         self.bonds = s.bonds;
         self.failure_counts = s.failure_counts;
+        self.collisions = s.collisions;
         self.bonds.build_adjacency(self.particles.len());
         self.pairs = PairList::new(self.settings.skin);
         self.pairs.restore(&self.particles.pos, &self.particles.radius, &s.pair_states);

@@ -31,6 +31,9 @@ pub struct MeshHit {
 pub struct MeshWall {
     pub mesh: TriMesh,
     normals: Vec<Vec3>,
+    /// Bounding sphere of each triangle (centre, radius): a cheap rejection before the
+    /// closest-point computation.
+    bounds: Vec<(Vec3, f64)>,
     edge_kind: Vec<[EdgeKind; 3]>,
     grid: TriangleGrid,
 }
@@ -41,7 +44,14 @@ impl MeshWall {
         let normals: Vec<Vec3> = (0..mesh.triangles.len()).map(|t| mesh.normal(t)).collect();
         let edge_kind = classify_edges(&mesh, &normals);
         let grid = TriangleGrid::new(&mesh, reach);
-        MeshWall { mesh, normals, edge_kind, grid }
+        let bounds = (0..mesh.triangles.len())
+            .map(|t| {
+                let [a, b, c] = mesh.corners(t);
+                let centre = (a + b + c) / 3.0;
+                (centre, (a - centre).norm().max((b - centre).norm()).max((c - centre).norm()))
+            })
+            .collect();
+        MeshWall { mesh, normals, bounds, edge_kind, grid }
     }
 
     pub fn reach(&self) -> f64 {
@@ -62,7 +72,15 @@ impl MeshWall {
     pub fn contacts(&self, p: &Vec3, r: f64, out: &mut Vec<MeshHit>) {
         let start = out.len();
         for &t in self.grid.candidates(p) {
+            let (centre, radius) = self.bounds[t as usize];
+            let reach = radius + r;
+            if (p - centre).norm_squared() >= reach * reach {
+                continue;
+            }
             let [a, b, c] = self.mesh.corners(t as usize);
+            if (p - a).dot(&self.normals[t as usize]).abs() >= r {
+                continue;
+            }
             let (q, feature) = closest_point_on_triangle(p, &a, &b, &c);
             let d2 = (p - q).norm_squared();
             if d2 >= r * r {

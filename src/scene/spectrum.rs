@@ -1,0 +1,90 @@
+//! Collision energy spectra (seed 002: PFC impact crusher energy spectra): every new contact
+//! adds its impact energy `½ m* v_n²` (relative normal speed at first touch, m* the reduced
+//! mass; the sphere's mass against a wall) to a log-spaced histogram, separately for
+//! particle–particle and particle–wall contacts. Energies below `e_min` are not counted (the
+//! resting contacts of bonded neighbours start at zero speed).
+
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CollisionSpectrum {
+    /// Lower edge of the first bin, J.
+    pub e_min: f64,
+    pub bins_per_decade: usize,
+    /// Counts and summed energies per bin.
+    pub particle_count: Vec<u64>,
+    pub particle_energy: Vec<f64>,
+    pub wall_count: Vec<u64>,
+    pub wall_energy: Vec<f64>,
+}
+
+impl Default for CollisionSpectrum {
+    fn default() -> Self {
+        // 1e-12 J … 1e2 J in tenths of a decade.
+        let n = 140;
+        CollisionSpectrum { e_min: 1e-12, bins_per_decade: 10, particle_count: vec![0; n], particle_energy: vec![0.0; n], wall_count: vec![0; n], wall_energy: vec![0.0; n] }
+    }
+}
+
+impl CollisionSpectrum {
+    pub fn bin(&self, e: f64) -> Option<usize> {
+        if !(e >= self.e_min) {
+            return None;
+        }
+        let k = ((e / self.e_min).log10() * self.bins_per_decade as f64).floor() as usize;
+        Some(k.min(self.particle_count.len() - 1))
+    }
+
+    /// Lower and upper edge of bin k, J.
+    pub fn edges(&self, k: usize) -> (f64, f64) {
+        let f = |k: usize| self.e_min * 10f64.powf(k as f64 / self.bins_per_decade as f64);
+        (f(k), f(k + 1))
+    }
+
+    pub fn add_particle(&mut self, e: f64) {
+        if let Some(k) = self.bin(e) {
+            self.particle_count[k] += 1;
+            self.particle_energy[k] += e;
+        }
+    }
+
+    pub fn add_wall(&mut self, e: f64) {
+        if let Some(k) = self.bin(e) {
+            self.wall_count[k] += 1;
+            self.wall_energy[k] += e;
+        }
+    }
+
+    pub fn total(&self) -> (u64, u64) {
+        (self.particle_count.iter().sum(), self.wall_count.iter().sum())
+    }
+
+    /// `e_low,e_high,particle_collisions,particle_energy,wall_collisions,wall_energy` rows
+    /// from the first to the last non-empty bin.
+    pub fn write_csv(&self, path: &std::path::Path) -> std::io::Result<()> {
+        let used: Vec<usize> = (0..self.particle_count.len()).filter(|&k| self.particle_count[k] + self.wall_count[k] > 0).collect();
+        let mut s = String::from("e_low,e_high,particle_collisions,particle_energy,wall_collisions,wall_energy\n");
+        if let (Some(&a), Some(&b)) = (used.first(), used.last()) {
+            for k in a..=b {
+                let (lo, hi) = self.edges(k);
+                s += &format!("{lo:.4e},{hi:.4e},{},{},{},{}\n", self.particle_count[k], self.particle_energy[k], self.wall_count[k], self.wall_energy[k]);
+            }
+        }
+        crate::output::write_atomic(path, s.as_bytes())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bins_are_log_spaced() {
+        let s = CollisionSpectrum::default();
+        assert_eq!(s.bin(1e-13), None);
+        assert_eq!(s.bin(1e-12), Some(0));
+        assert_eq!(s.bin(1.5e-9), Some(31));
+        let (lo, hi) = s.edges(31);
+        assert!(lo <= 1.5e-9 && 1.5e-9 < hi);
+    }
+}
