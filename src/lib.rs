@@ -27,6 +27,7 @@ pub mod math;
 pub mod neighbours;
 pub mod output;
 pub mod packing;
+pub mod psd;
 pub mod particles;
 pub mod runner;
 pub mod scene;

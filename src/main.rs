@@ -104,6 +104,48 @@ enum Command {
         #[arg(long, default_value_t = 2)]
         threads: usize,
     },
+    /// Size distributions of a clustered sphere set (x,y,z,radius,cluster CSV, metres): exact
+    /// from the clusters and image-based as in the lab (seed 004 §2.3), with the bias per class.
+    ///
+    /// Writes OUT/psd.csv, summary.json, psd.png, regions.csv, image_discharged.png and
+    /// image_singulated.png.
+    Psd {
+        input: PathBuf,
+        #[arg(long, value_enum, default_value = "both")]
+        method: bpm::psd::cli::Method,
+        /// Image rendering: the set as discharged, each cluster singulated, or both.
+        #[arg(long, value_enum, default_value = "both")]
+        mode: bpm::psd::cli::Mode,
+        /// Output folder (default: psd/ next to INPUT).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        #[arg(long, default_value_t = 20.0)]
+        px_per_mm: f64,
+        /// View direction x y z (the camera looks along it).
+        #[arg(long, num_args = 3, default_values_t = [0.0, 0.0, -1.0], allow_negative_numbers = true)]
+        direction: Vec<f64>,
+        /// Solid density of the spheres, kg/m³.
+        #[arg(long, default_value_t = 2650.0)]
+        density: f64,
+        /// Factor on the imaged ellipsoid volume (1 = solid).
+        #[arg(long, default_value_t = 1.0)]
+        packing_density: f64,
+        /// Gaussian filter σ in pixels.
+        #[arg(long, default_value_t = 1.0)]
+        sigma_px: f32,
+        /// Grey-level threshold 0–255 (default: Otsu).
+        #[arg(long)]
+        threshold: Option<u8>,
+        /// Smallest resolved size, mm (seed 004: 0.5).
+        #[arg(long, default_value_t = 0.5)]
+        lower_cut_mm: f64,
+        /// Added to each imaged minor axis, mm (seed 004 suggests about one fraction radius per side).
+        #[arg(long, default_value_t = 0.0)]
+        compensation_mm: f64,
+        /// Discharged-mode field of view u_min v_min u_max v_max in the image plane, mm.
+        #[arg(long, num_args = 4, allow_negative_numbers = true)]
+        view_mm: Option<Vec<f64>>,
+    },
     /// Benchmarks; each prints `particle-steps/s: <number>`.
     #[command(subcommand)]
     Bench(BenchCommand),
@@ -238,6 +280,30 @@ fn dispatch(cli: Cli) -> Result<()> {
             println!("bonds broken while timing: {}", r.broken);
             if let Some(m) = r.peak_memory_bytes {
                 println!("peak memory: {:.1} MB ({:.0} B/particle)", m as f64 / 1e6, m as f64 / r.particles as f64);
+            }
+        }
+        Command::Psd { input, method, mode, out, px_per_mm, direction, density, packing_density, sigma_px, threshold, lower_cut_mm, compensation_mm, view_mm } => {
+            let out = out.unwrap_or_else(|| input.parent().map(|p| p.join("psd")).unwrap_or_else(|| PathBuf::from("psd")));
+            let opts = bpm::psd::cli::PsdOptions {
+                input,
+                method,
+                mode,
+                out: out.clone(),
+                px_per_mm,
+                direction: [direction[0], direction[1], direction[2]],
+                density,
+                packing_density,
+                sigma_px,
+                threshold,
+                lower_cut_mm,
+                compensation_mm,
+                view_mm: view_mm.map(|v| [v[0], v[1], v[2], v[3]]),
+            };
+            let s = bpm::psd::cli::run(&opts)?;
+            println!("{}: {} clusters, {} spheres, {:.4e} kg → {}", s.input, s.clusters, s.spheres, s.exact_mass_kg, out.display());
+            for (name, m) in &s.methods {
+                let f = |x: Option<f64>| x.map_or("below/above the sieves".to_string(), |v| format!("{v:.3} mm"));
+                println!("  {name:<17} {:>6} particles  P50 {}  P80 {}", m.particles, f(m.p50_mm), f(m.p80_mm));
             }
         }
         Command::Bench(BenchCommand::Crusher { scenario, warmup, steps, threads }) => {

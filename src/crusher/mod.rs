@@ -456,7 +456,7 @@ impl Crusher {
 
     /// Product discharged so far (feed material), kg.
     pub fn discharged_mass(&self) -> f64 {
-        self.state.discharged.iter().filter(|d| d.material == self.feed_material).map(|d| d.mass).sum()
+        self.state.discharged.iter().filter(|d| d.material == self.feed_material).map(|d| d.mass).sum::<f64>() + 0.0
     }
 
     /// Feed material still in the scene, kg.
