@@ -124,7 +124,7 @@ pub fn granular(opts: &GranularOptions) -> Result<BenchReport> {
             None => settle(opts.particles)?,
         };
         if let Some(path) = &opts.save_bed {
-            particle_csv::write(path, &particles)?;
+            particle_csv::write(path, &particles, None)?;
         }
         let n = particles.len();
         let mut scene = bed_scene(particles, 0.0)?;

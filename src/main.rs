@@ -145,6 +145,10 @@ enum Command {
         /// Discharged-mode field of view u_min v_min u_max v_max in the image plane, mm.
         #[arg(long, num_args = 4, allow_negative_numbers = true)]
         view_mm: Option<Vec<f64>>,
+        /// Column with the cluster id: `cluster`, or `fragment` for a `bpm run` particles.csv
+        /// (clusters of intact bonds at the end of the run).
+        #[arg(long, default_value = "cluster")]
+        cluster_column: String,
     },
     /// Benchmarks; each prints `particle-steps/s: <number>`.
     #[command(subcommand)]
@@ -282,7 +286,7 @@ fn dispatch(cli: Cli) -> Result<()> {
                 println!("peak memory: {:.1} MB ({:.0} B/particle)", m as f64 / 1e6, m as f64 / r.particles as f64);
             }
         }
-        Command::Psd { input, method, mode, out, px_per_mm, direction, density, packing_density, sigma_px, threshold, lower_cut_mm, compensation_mm, view_mm } => {
+        Command::Psd { input, method, mode, out, px_per_mm, direction, density, packing_density, sigma_px, threshold, lower_cut_mm, compensation_mm, view_mm, cluster_column } => {
             let out = out.unwrap_or_else(|| input.parent().map(|p| p.join("psd")).unwrap_or_else(|| PathBuf::from("psd")));
             let opts = bpm::psd::cli::PsdOptions {
                 input,
@@ -298,6 +302,7 @@ fn dispatch(cli: Cli) -> Result<()> {
                 lower_cut_mm,
                 compensation_mm,
                 view_mm: view_mm.map(|v| [v[0], v[1], v[2], v[3]]),
+                cluster_column,
             };
             let s = bpm::psd::cli::run(&opts)?;
             println!("{}: {} clusters, {} spheres, {:.4e} kg → {}", s.input, s.clusters, s.spheres, s.exact_mass_kg, out.display());

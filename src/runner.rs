@@ -305,7 +305,8 @@ fn drive(
     if vtk_every.is_none_or(|v| !total_steps.is_multiple_of(v)) {
         snapshot(scene, out, plane_size, &mut frames)?;
     }
-    particle_csv::write(&out.join("particles.csv"), &scene.particles)?;
+    let fragments = (!scene.bonds.is_empty()).then(|| crate::clusters::labels(scene.particles.len(), &scene.bonds));
+    particle_csv::write(&out.join("particles.csv"), &scene.particles, fragments.as_deref())?;
     scene.collisions.write_csv(&out.join("collision_spectrum.csv"))?;
     if !scene.bonds.is_empty() {
         write_clusters(scene, &out.join("clusters.csv"))?;

@@ -46,6 +46,7 @@ fn opts(px_per_mm: f64) -> PsdOptions {
         lower_cut_mm: 0.5,
         compensation_mm: 0.0,
         view_mm: None,
+        cluster_column: "cluster".into(),
     }
 }
 
@@ -175,15 +176,15 @@ fn bad_csv_input_gets_a_clear_error() {
     std::fs::create_dir_all(&d).unwrap();
     let no_cluster = d.join("a.csv");
     std::fs::write(&no_cluster, "x,y,z,radius\n0,0,0,0.001\n").unwrap();
-    let e = read_clusters(&no_cluster).unwrap_err().to_string();
+    let e = read_clusters(&no_cluster, "cluster").unwrap_err().to_string();
     assert!(e.contains("cluster") && e.contains("a.csv"), "{e}");
     let no_radius = d.join("b.csv");
     std::fs::write(&no_radius, "x,y,z,cluster\n0,0,0,1\n").unwrap();
-    let e = read_clusters(&no_radius).unwrap_err().to_string();
+    let e = read_clusters(&no_radius, "cluster").unwrap_err().to_string();
     assert!(e.contains("radius"), "{e}");
     let bad_number = d.join("c.csv");
     std::fs::write(&bad_number, "x,y,z,radius,cluster\n0,zero,0,0.001,1\n").unwrap();
-    let e = read_clusters(&bad_number).unwrap_err().to_string();
+    let e = read_clusters(&bad_number, "cluster").unwrap_err().to_string();
     assert!(e.contains("line 2") && e.contains("`y`"), "{e}");
     // Through the command: non-zero exit and the message.
     let o = std::process::Command::new(env!("CARGO_BIN_EXE_bpm")).args(["psd", bad_number.to_str().unwrap(), "--out", d.join("out").to_str().unwrap()]).output().unwrap();

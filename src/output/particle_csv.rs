@@ -21,6 +21,12 @@ pub struct CsvError {
 }
 
 pub fn read(path: &Path) -> Result<Vec<CsvSphere>, CsvError> {
+    read_grouped_by(path, "cluster")
+}
+
+/// Like [`read`], with the cluster id taken from the column `cluster_column` (for example
+/// `fragment`, the bonded-cluster label `bpm run` writes after breakage).
+pub fn read_grouped_by(path: &Path, cluster_column: &str) -> Result<Vec<CsvSphere>, CsvError> {
     let err = |message: String| CsvError { file: path.display().to_string(), message };
     let mut rdr = csv::ReaderBuilder::new().trim(csv::Trim::All).from_path(path).map_err(|e| err(e.to_string()))?;
     let headers = rdr.headers().map_err(|e| err(e.to_string()))?.clone();
@@ -31,7 +37,7 @@ pub fn read(path: &Path) -> Result<Vec<CsvSphere>, CsvError> {
         .map(|n| col(n).ok_or_else(|| err(format!("missing column `{n}`; the header must contain x,y,z,radius (metres), found {:?}", headers.iter().collect::<Vec<_>>()))))
         .collect::<Result<_, _>>()?;
     let vel_idx = [col("vx"), col("vy"), col("vz")];
-    let cluster_idx = col("cluster");
+    let cluster_idx = col(cluster_column);
     let mut out = Vec::new();
     for (row, rec) in rdr.records().enumerate() {
         let line = row + 2;
@@ -60,7 +66,7 @@ pub fn read(path: &Path) -> Result<Vec<CsvSphere>, CsvError> {
                 if s.is_empty() || s == "-1" {
                     NO_CLUSTER
                 } else {
-                    s.parse::<u32>().map_err(|_| err(format!("line {line}, column `cluster`: not a non-negative integer: {s:?}")))?
+                    s.parse::<u32>().map_err(|_| err(format!("line {line}, column `{cluster_column}`: not a non-negative integer: {s:?}")))?
                 }
             }
             None => NO_CLUSTER,
@@ -73,11 +79,12 @@ pub fn read(path: &Path) -> Result<Vec<CsvSphere>, CsvError> {
     Ok(out)
 }
 
-/// Writes all particles with `id,x,y,z,radius,vx,vy,vz,wx,wy,wz,material,cluster` (cluster −1
-/// for a free sphere).
-pub fn write(path: &Path, p: &Particles) -> std::io::Result<()> {
+/// Writes all particles with `id,x,y,z,radius,vx,vy,vz,wx,wy,wz,material,cluster,fragment`
+/// (cluster −1 for a free sphere; `fragment`: label of the cluster of intact bonds the sphere
+/// belongs to now, −1 when not given).
+pub fn write(path: &Path, p: &Particles, fragments: Option<&[usize]>) -> std::io::Result<()> {
     let mut w = csv::Writer::from_path(path)?;
-    w.write_record(["id", "x", "y", "z", "radius", "vx", "vy", "vz", "wx", "wy", "wz", "material", "cluster"])?;
+    w.write_record(["id", "x", "y", "z", "radius", "vx", "vy", "vz", "wx", "wy", "wz", "material", "cluster", "fragment"])?;
     for i in 0..p.len() {
         let c = if p.cluster[i] == NO_CLUSTER { "-1".to_string() } else { p.cluster[i].to_string() };
         let (x, v, o) = (p.pos[i], p.vel[i], p.omega[i]);
@@ -89,6 +96,7 @@ pub fn write(path: &Path, p: &Particles) -> std::io::Result<()> {
             o.x.to_string(), o.y.to_string(), o.z.to_string(),
             p.material[i].to_string(),
             c,
+            fragments.map_or("-1".to_string(), |f| f[i].to_string()),
         ])?;
     }
     w.flush()

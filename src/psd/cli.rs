@@ -56,6 +56,9 @@ pub struct PsdOptions {
     /// Discharged-mode field of view `[u_min, v_min, u_max, v_max]` in mm in the image plane
     /// (default: everything with a margin).
     pub view_mm: Option<[f64; 4]>,
+    /// Column holding the cluster id (`cluster`; `fragment` for a `bpm run` particles.csv
+    /// after breakage).
+    pub cluster_column: String,
 }
 
 /// One sized particle of a method.
@@ -92,13 +95,13 @@ pub struct PsdSummary {
 
 /// Reads a clustered particle CSV: spheres grouped by cluster id (a sphere without one is its
 /// own cluster).
-pub fn read_clusters(path: &Path) -> Result<Vec<Vec<(Vec3, f64)>>> {
+pub fn read_clusters(path: &Path, column: &str) -> Result<Vec<Vec<(Vec3, f64)>>> {
     let text_head = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
     let header = text_head.lines().next().unwrap_or("");
-    if !header.split(',').any(|h| h.trim().eq_ignore_ascii_case("cluster")) {
-        bail!("{}: missing column `cluster`; the header must contain x,y,z,radius (metres) and cluster, found {header:?}", path.display());
+    if !header.split(',').any(|h| h.trim().eq_ignore_ascii_case(column)) {
+        bail!("{}: missing column `{column}`; the header must contain x,y,z,radius (metres) and {column}, found {header:?}", path.display());
     }
-    let spheres = particle_csv::read(path)?;
+    let spheres = particle_csv::read_grouped_by(path, column)?;
     let mut by: BTreeMap<u32, Vec<(Vec3, f64)>> = BTreeMap::new();
     let mut loose = Vec::new();
     for s in spheres {
@@ -217,7 +220,7 @@ fn check(o: &PsdOptions) -> Result<()> {
 /// Runs the analysis and writes psd.csv, summary.json, psd.png, regions.csv and the images.
 pub fn run(o: &PsdOptions) -> Result<PsdSummary> {
     check(o)?;
-    let clusters = read_clusters(&o.input)?;
+    let clusters = read_clusters(&o.input, &o.cluster_column)?;
     std::fs::create_dir_all(&o.out).with_context(|| format!("cannot create {}", o.out.display()))?;
     let exact_items = exact(&clusters, o.density);
     let exact_mass: f64 = exact_items.iter().map(|s| s.mass).sum();
