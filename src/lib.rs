@@ -14,6 +14,9 @@
 //!   measurements), hooked into `bpm run`;
 //! - [`runner`], [`bench`]: the `bpm run` and `bpm bench` drivers.
 
+// Input checks are written `!(x > 0.0)` on purpose: the negation also rejects NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod bench;
 pub mod bond;
 pub mod clusters;

@@ -162,7 +162,7 @@ fn border_regions_are_dropped_and_overlaps_merge_in_the_discharged_scene() {
     let (sized, _, _, merged) = image_discharged(&pair, &o);
     assert_eq!(sized.len(), 1, "overlapping clusters are one region");
     assert_eq!(exact(&pair, 2650.0).len(), 2);
-    let (_, _, _, alone) = image_discharged(&[a.clone()], &o);
+    let (_, _, _, alone) = image_discharged(std::slice::from_ref(&a), &o);
     eprintln!("major axis: one cluster {:.2} mm, the overlapping pair {:.2} mm", alone[0].major_px / 20.0, merged[0].major_px / 20.0);
     assert!(merged[0].major_px > 1.4 * alone[0].major_px, "the merged region is one long particle");
     let (single, _) = image_singulated(&pair, &o);

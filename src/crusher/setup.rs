@@ -1,0 +1,278 @@
+//! Building a crusher from its `[crusher]` table: chamber, nutation, feed rocks placed in the
+//! wedge above the gate, choke spheres, and the walls (mantle, concave, section panels, gate).
+
+use super::{chamber, config, liner, Chamber, Crusher, CrusherCfg, CrusherState, HeadSpin, Nutation};
+use crate::clusters;
+use crate::config::ConfigError;
+use crate::geometry::TriMesh;
+use crate::insertion::Placer;
+use crate::math::Vec3;
+use crate::output::particle_csv;
+use crate::particles::{Particles, NO_CLUSTER};
+use crate::walls::{Eccentric, Motion, Wall};
+use rand::RngExt;
+use std::path::Path;
+
+/// What the scenario builder gets: the walls to add and the crusher (wall indices are offsets
+/// into the added list until [`Crusher::place_walls`] fixes them).
+pub struct CrusherBuild {
+    pub crusher: Crusher,
+    pub walls: Vec<Wall>,
+}
+
+fn err(file: &Path, key: &str, msg: String) -> ConfigError {
+    ConfigError::invalid(file, key, msg)
+}
+
+/// Builds the chamber, walls and feed; feed spheres are appended to `particles` with new
+/// cluster ids from `next_cluster`. `idx` maps a material name to its index.
+#[allow(clippy::too_many_arguments)]
+pub fn build(
+    cfg: &CrusherCfg,
+    file: &Path,
+    base: &Path,
+    idx: &dyn Fn(&str) -> Option<u16>,
+    densities: &[f64],
+    particles: &mut Particles,
+    next_cluster: &mut u32,
+    rng: &mut impl rand::Rng,
+) -> Result<CrusherBuild, ConfigError> {
+    let u = cfg.unit();
+    let mat = |key: &str, name: &str| idx(name).ok_or_else(|| err(file, key, format!("unknown material \"{name}\"")));
+    let (mp, cp) = cfg.profiles(file, base)?;
+    let mantle = liner::Profile::new(mp).map_err(|m| err(file, "crusher.mantle_profile", m))?;
+    let concave = liner::Profile::new(cp).map_err(|m| err(file, "crusher.concave_profile", m))?;
+    let a = cfg.section_angle_deg;
+    if !(a > 0.0 && a <= 360.0) {
+        return Err(err(file, "crusher.section_angle_deg", format!("must be in (0°, 360°] (got {a})")));
+    }
+    if !(cfg.eccentric_speed_hz > 0.0 && cfg.eccentric_speed_hz.is_finite()) {
+        return Err(err(file, "crusher.eccentric_speed_hz", format!("must be positive (got {})", cfg.eccentric_speed_hz)));
+    }
+    let chamber = Chamber::new(mantle, concave, cfg.pivot_height * u, cfg.css * u, cfg.throw * u, cfg.css_height.map(|z| z * u), cfg.exit_height.map(|z| z * u))
+        .map_err(|e| err(file, e.key, e.message))?;
+    let omega = std::f64::consts::TAU * cfg.eccentric_speed_hz;
+    // Closed side at azimuth θc at t = 0: θc = α0 + π/2 for R = Rz(α0) Rx(γ) Rz(−α0).
+    let phase = cfg.initial_closed_side_deg.to_radians() - std::f64::consts::FRAC_PI_2;
+    let spin = match cfg.head_spin {
+        config::HeadSpinCfg::None => HeadSpin::None,
+        config::HeadSpinCfg::Ratio { ratio } => {
+            if !ratio.is_finite() {
+                return Err(err(file, "crusher.head_spin.ratio", "must be finite".into()));
+            }
+            HeadSpin::Ratio(ratio)
+        }
+        config::HeadSpinCfg::Free { inertia, friction_torque, viscous } => {
+            if !(inertia > 0.0 && inertia.is_finite()) {
+                return Err(err(file, "crusher.head_spin.inertia", format!("must be positive, kg·m² (got {inertia})")));
+            }
+            if !(friction_torque >= 0.0 && viscous >= 0.0) {
+                return Err(err(file, "crusher.head_spin", "friction_torque and viscous must be ≥ 0".into()));
+            }
+            HeadSpin::Free { inertia, friction_torque, viscous }
+        }
+    };
+    let nutation = Nutation::new(chamber.pivot, chamber.gamma, omega, phase, spin);
+
+    // Feed: rocks placed at random orientations in the wedge above the gate.
+    let feed = &cfg.feed;
+    let feed_material = mat("crusher.feed.material", &feed.material)?;
+    let gate = feed.gate_height * u;
+    let fill = feed.fill_height * u;
+    if !(fill > 0.0) {
+        return Err(err(file, "crusher.feed.fill_height", format!("must be positive (got {})", feed.fill_height)));
+    }
+    if !(feed.release_time >= 0.0) {
+        return Err(err(file, "crusher.feed.release_time", format!("must be ≥ 0 s (got {})", feed.release_time)));
+    }
+    let (_, hi_z) = chamber.shared_heights();
+    if gate <= chamber.exit_height || gate > hi_z {
+        return Err(err(file, "crusher.feed.gate_height", format!("must lie above the exit and where both liners exist ({:.2}..{:.2} mm)", chamber.exit_height * 1e3, hi_z * 1e3)));
+    }
+    let (_, c_top) = chamber.concave.z_range();
+    if gate + fill > c_top {
+        return Err(err(file, "crusher.feed.fill_height", format!("the feed region reaches {:.2} mm, above the concave's top ({:.2} mm): extend the concave profile upwards (a hopper) or lower fill_height", (gate + fill) * 1e3, c_top * 1e3)));
+    }
+    let opening = chamber.open_gap(gate).unwrap_or(0.0);
+    let half = 0.5 * a.to_radians();
+    // Clearance from the mantle where it is at t = 0 (it moves by at most half the throw).
+    let (pose_r, pose_c) = crate::walls::RigidMotion::pose(&*nutation, 0.0);
+    let margin = 0.2e-3;
+    let inner = |th: f64, z0: f64, z1: f64| {
+        (0..=8)
+            .map(|k| chamber::mantle_radius_world(&chamber.mantle, &pose_r, &pose_c, th, z0 + (z1 - z0) * k as f64 / 8.0).unwrap_or(0.0))
+            .fold(0.0, f64::max)
+            + margin
+    };
+    let outer = |z0: f64, z1: f64| (0..=8).filter_map(|k| chamber.concave.radius_at(z0 + (z1 - z0) * k as f64 / 8.0)).fold(f64::INFINITY, f64::min);
+    let mut rocks: Vec<Vec<particle_csv::CsvSphere>> = Vec::new();
+    for (k, fr) in feed.rocks.iter().enumerate() {
+        let spheres = particle_csv::read(&base.join(&fr.file)).map_err(|e| err(file, &format!("crusher.feed.rocks[{k}].file"), e.to_string()))?;
+        if spheres.is_empty() {
+            return Err(err(file, &format!("crusher.feed.rocks[{k}].file"), "has no spheres".into()));
+        }
+        rocks.push(spheres);
+    }
+    // Centroid and bounding radius of each rock; placement keeps bounding spheres apart.
+    let shapes: Vec<(Vec3, f64)> = rocks
+        .iter()
+        .map(|spheres| {
+            let w: f64 = spheres.iter().map(|s| s.radius.powi(3)).sum();
+            let centroid = spheres.iter().map(|s| s.pos * s.radius.powi(3)).sum::<Vec3>() / w;
+            (centroid, spheres.iter().map(|s| (s.pos - centroid).norm() + s.radius).fold(0.0, f64::max))
+        })
+        .collect();
+    let choke_r = cfg.choke.as_ref().map_or(0.0, |c| c.radius * u);
+    let mut placer = Placer::new(2.0 * shapes.iter().map(|s| s.1).fold(choke_r, f64::max).max(1e-6));
+    let mut feed_sizes = Vec::new();
+    let mut feed_mass = 0.0;
+    for (k, fr) in feed.rocks.iter().enumerate() {
+        let spheres = &rocks[k];
+        let (centroid, bound) = shapes[k];
+        // The rock's sieve size (intermediate extent) must pass the chamber opening.
+        let mut one = Particles::default();
+        for s in spheres {
+            one.push(s.pos, Vec3::zeros(), s.radius, densities[feed_material as usize], feed_material, 0);
+        }
+        let c = clusters::measure(&one, (0..one.len()).collect());
+        if c.extents[1] >= opening {
+            return Err(err(
+                file,
+                &format!("crusher.feed.rocks[{k}].file"),
+                format!("feed rock size {:.2} mm (intermediate extent) is not smaller than the chamber opening {:.2} mm at the gate height", c.extents[1] * 1e3, opening * 1e3),
+            ));
+        }
+        for placed in 0..fr.count {
+            let mut at = None;
+            for _ in 0..20000 {
+                let z = rng.random_range(gate + bound..(gate + fill - bound).max(gate + bound + 1e-12));
+                let th = if a >= 360.0 { rng.random_range(-std::f64::consts::PI..std::f64::consts::PI) } else { rng.random_range(-half..half) };
+                let (r0, r1) = (inner(th, z - bound, z + bound) + bound, outer(z - bound, z + bound) - bound);
+                if r1 <= r0 {
+                    continue;
+                }
+                let rho = rng.random_range(r0..r1);
+                if a < 360.0 && (half - th.abs() >= std::f64::consts::FRAC_PI_2 || rho * (half - th.abs()).sin() < bound) {
+                    continue;
+                }
+                let p = Vec3::new(rho * th.cos(), rho * th.sin(), z);
+                if placer.fits(&p, bound) {
+                    placer.add(p, bound);
+                    at = Some(p);
+                    break;
+                }
+            }
+            let Some(at) = at else {
+                return Err(err(file, &format!("crusher.feed.rocks[{k}].count"), format!("only {placed} of {} rocks (bounding radius {:.2} mm) fit above the gate in the section; raise fill_height or lower the count", fr.count, bound * 1e3)));
+            };
+            let rot = crate::config::random_rotation(rng);
+            let first = particles.len();
+            for s in spheres {
+                let x = at + rot * (s.pos - centroid);
+                particles.push(x, Vec3::new(0.0, 0.0, -feed.drop_speed), s.radius, densities[feed_material as usize], feed_material, *next_cluster);
+            }
+            feed_mass += particles.mass[first..].iter().sum::<f64>();
+            feed_sizes.push((c.extents[1], c.mass));
+            *next_cluster += 1;
+        }
+    }
+    // Optional choke spheres above the feed.
+    if let Some(ch) = &cfg.choke {
+        let m = mat("crusher.choke.material", &ch.material)?;
+        let r = ch.radius * u;
+        if !(r > 0.0) {
+            return Err(err(file, "crusher.choke.radius", format!("must be positive (got {})", ch.radius)));
+        }
+        let (z0, z1) = (gate + fill, (gate + 2.0 * fill).min(c_top));
+        for placed in 0..ch.count {
+            let mut done = false;
+            for _ in 0..20000 {
+                let z = rng.random_range(z0 + r..(z1 - r).max(z0 + r + 1e-12));
+                let th = if a >= 360.0 { rng.random_range(-std::f64::consts::PI..std::f64::consts::PI) } else { rng.random_range(-half..half) };
+                let (r0, r1) = (inner(th, z - r, z + r) + r, outer(z - r, z + r) - r);
+                if r1 <= r0 {
+                    continue;
+                }
+                let rho = rng.random_range(r0..r1);
+                if a < 360.0 && rho * (half - th.abs()).sin() < r {
+                    continue;
+                }
+                let p = Vec3::new(rho * th.cos(), rho * th.sin(), z);
+                if placer.fits(&p, r) {
+                    placer.add(p, r);
+                    particles.push(p, Vec3::zeros(), r, densities[m as usize], m, NO_CLUSTER);
+                    done = true;
+                    break;
+                }
+            }
+            if !done {
+                return Err(err(file, "crusher.choke.count", format!("only {placed} of {} choke spheres fit above the feed (up to {:.1} mm)", ch.count, z1 * 1e3)));
+            }
+        }
+    }
+
+    // Walls: the mantle (full turn: it may spin), the concave over the section plus a margin,
+    // two radial section panels and the gate.
+    let edge = cfg.mesh_edge.map_or(2e-3, |e| e * u);
+    if !(edge > 0.0) {
+        return Err(err(file, "crusher.mesh_edge", format!("must be positive (got {:?})", cfg.mesh_edge)));
+    }
+    let reach = particles.max_radius().max(1e-4);
+    let mantle_mat = mat("crusher.mantle_material", &cfg.mantle_material)?;
+    let concave_mat = mat("crusher.concave_material", &cfg.concave_material)?;
+    let section_mat = mat("crusher.section_material", &cfg.section_material)?;
+    let mut walls = Vec::new();
+    let mut mantle_wall = Wall::mesh("mantle", chamber.mantle.revolve(0.0, std::f64::consts::TAU, edge, true), reach, mantle_mat, Motion::Custom(nutation.clone()));
+    mantle_wall.eccentric = Some(Eccentric { pivot: chamber.pivot });
+    walls.push(mantle_wall);
+    let (t0, t1) = if a >= 360.0 { (0.0, std::f64::consts::TAU) } else { (-half - 10f64.to_radians(), half + 10f64.to_radians()) };
+    walls.push(Wall::mesh("concave", chamber.concave.revolve(t0, t1, edge, false), reach, concave_mat, Motion::Fixed));
+    let top = particles.pos.iter().map(|p| p.z).fold(c_top, f64::max) + 0.01;
+    if a < 360.0 {
+        let r_max = chamber.concave.max_radius() + 0.005;
+        for (name, th) in [("section.minus", -half), ("section.plus", half)] {
+            let z_lo = chamber.exit_height - 0.02;
+            let nx = (r_max / (4.0 * edge)).ceil() as usize;
+            let ny = ((top - z_lo) / (4.0 * edge)).ceil() as usize;
+            let mut m = TriMesh::grid_rectangle(0.0, r_max, z_lo, top, 0.0, nx.max(1), ny.max(1));
+            let (s, c) = f64::sin_cos(th);
+            for v in &mut m.vertices {
+                *v = Vec3::new(v.x * c, v.x * s, v.y);
+            }
+            walls.push(Wall::mesh(name, m, reach, section_mat, Motion::Fixed));
+        }
+    }
+    let gate_index = walls.len();
+    walls.push(Wall::plane("gate", Vec3::new(0.0, 0.0, gate), Vec3::z(), concave_mat, Motion::Fixed));
+    // Mantle area in the section, for the pressure: lateral area of the frustum pieces.
+    let mantle_area = chamber.mantle.points.windows(2).map(|w| {
+        let ((r0, z0), (r1, z1)) = (w[0], w[1]);
+        std::f64::consts::PI * (r0 + r1) * ((r1 - r0).powi(2) + (z1 - z0).powi(2)).sqrt()
+    }).sum::<f64>() * a / 360.0;
+    let discharge_depth = cfg.discharge_depth.map_or(3e-3, |d| d * u);
+    let discharge_interval = cfg.discharge_interval.unwrap_or(1e-4);
+    if !(discharge_interval > 0.0) {
+        return Err(err(file, "crusher.discharge_interval", format!("must be positive, s (got {discharge_interval})")));
+    }
+    let height_bin = 2e-3;
+    let nbins = ((top - chamber.exit_height + 0.02) / height_bin).ceil() as usize + 1;
+    let crusher = Crusher {
+        state: CrusherState { failures_by_height: vec![0; nbins], spin: nutation.spin_state(), ..Default::default() },
+        chamber,
+        nutation,
+        mantle: 0,
+        gate: gate_index,
+        section_angle: a,
+        scale: 360.0 / a,
+        release_time: feed.release_time,
+        discharge_depth,
+        discharge_interval,
+        feed_material,
+        feed_mass,
+        feed_sizes,
+        mantle_area,
+        height_bin,
+    };
+    Ok(CrusherBuild { crusher, walls })
+}
+
