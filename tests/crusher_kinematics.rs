@@ -148,3 +148,38 @@ fn impossible_settings_are_rejected_with_the_key() {
     let crossing = mm(&[[50.1, -2.0], [49.5, 0.0], [20.0, 40.0]]);
     assert_eq!(key(Chamber::new(m.clone(), crossing, 0.16, 2.2e-3, 4.3e-3, None, Some(0.0))).0, "crusher.concave_profile");
 }
+
+#[test]
+fn free_head_spin_follows_the_torque_balance() {
+    let ch = b90(2.2e-3, 4.3e-3);
+    let (inertia, friction) = (2e-3, 0.05);
+    let n = Nutation::new(ch.pivot, ch.gamma, TAU * 10.0, 0.0, HeadSpin::Free { inertia, friction_torque: friction, viscous: 0.0 });
+    let dt = 1e-5;
+    // Below the bearing's Coulomb torque the mantle stays put.
+    for k in 0..1000 {
+        n.advance_free_spin(k as f64 * dt, dt, 0.8 * friction);
+    }
+    assert_eq!(n.spin_state().rate, 0.0);
+    // Above it: φ̈ = (T − T_f)/I, so φ̇ and φ grow linearly and quadratically.
+    let torque = 0.3;
+    let steps = 2000;
+    let t0 = 1000.0 * dt;
+    for k in 0..steps {
+        n.advance_free_spin(t0 + k as f64 * dt, dt, torque);
+    }
+    let t = steps as f64 * dt;
+    let acc = (torque - friction) / inertia;
+    let s = n.spin_state();
+    assert!((s.rate - acc * t).abs() < 1e-9 * acc * t, "rate {} vs {}", s.rate, acc * t);
+    let phi = s.angle_at(t0 + t);
+    assert!((phi - 0.5 * acc * t * t).abs() < 1e-3 * 0.5 * acc * t * t, "φ {phi} vs {}", 0.5 * acc * t * t);
+    // The twist carries the spin: ω·m̂ = φ̇ − ω(1 − cos γ).
+    let (w, _) = n.twist(t0 + t);
+    let axial = w.dot(&n.axis(t0 + t));
+    assert!((axial - (s.rate - n.omega * (1.0 - ch.gamma.cos()))).abs() < 1e-9);
+    // Released, friction brings it to rest without reversing.
+    for k in 0..100_000 {
+        n.advance_free_spin(t0 + t + k as f64 * dt, dt, 0.0);
+    }
+    assert_eq!(n.spin_state().rate, 0.0);
+}
