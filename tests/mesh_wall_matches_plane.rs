@@ -36,13 +36,17 @@ fn triangulated_plane_gives_plane_force_on_face_edge_and_vertex() {
         for v in [Vec3::new(0.0, 0.0, -0.3), Vec3::new(0.2, 0.1, -0.3)] {
             let x0 = at + Vec3::new(0.0, 0.0, R + 1e-5);
             let plane = Wall::plane("plane", Vec3::zeros(), Vec3::z(), 0, Motion::Fixed);
-            let tri = Wall::mesh("mesh", mesh.clone(), R, 0, Motion::Fixed);
             let a = history(plane, x0, v);
-            let b = history(tri, x0, v);
-            let peak = a.iter().map(|f| f.norm()).fold(0.0, f64::max);
-            let worst = a.iter().zip(&b).map(|(p, q)| (p - q).norm()).fold(0.0, f64::max) / peak;
-            eprintln!("{name}, v = {v:?}: max |ΔF| / peak = {worst:e}");
-            assert!(worst < 1e-6, "{name}: mesh force differs from the plane's by {worst:e} of the peak");
+            // The mesh's triangle grid sized for this sphere, and for one 4× smaller (the
+            // sphere then gathers several cells, as a large choke ball does in the crusher).
+            for reach in [R, 0.25 * R] {
+                let tri = Wall::mesh("mesh", mesh.clone(), reach, 0, Motion::Fixed);
+                let b = history(tri, x0, v);
+                let peak = a.iter().map(|f| f.norm()).fold(0.0, f64::max);
+                let worst = a.iter().zip(&b).map(|(p, q)| (p - q).norm()).fold(0.0, f64::max) / peak;
+                eprintln!("{name}, v = {v:?}, grid reach {reach:e}: max |ΔF| / peak = {worst:e}");
+                assert!(worst < 1e-6, "{name}: mesh force differs from the plane's by {worst:e} of the peak");
+            }
         }
     }
 }

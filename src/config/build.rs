@@ -398,6 +398,5 @@ pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
     if !bonds.is_empty() {
         scene.set_bonds(bonds);
     }
-    scene.ensure_mesh_reach(max_radius);
     Ok(Built { scene, inlets: InletRunner { inlets, rng }, critical_time_step: critical, crusher })
 }

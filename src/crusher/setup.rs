@@ -217,7 +217,8 @@ pub fn build(
     if !(edge > 0.0) {
         return Err(err(file, "crusher.mesh_edge", format!("must be positive (got {:?})", cfg.mesh_edge)));
     }
-    let reach = particles.max_radius().max(1e-4);
+    // Triangle grids sized for the fraction spheres; larger (choke) spheres query more cells.
+    let reach = (0..particles.len()).filter(|&k| particles.material[k] == feed_material).map(|k| particles.radius[k]).fold(1e-4, f64::max);
     let mantle_mat = mat("crusher.mantle_material", &cfg.mantle_material)?;
     let concave_mat = mat("crusher.concave_material", &cfg.concave_material)?;
     let section_mat = mat("crusher.section_material", &cfg.section_material)?;
@@ -228,12 +229,19 @@ pub fn build(
     let (t0, t1) = if a >= 360.0 { (0.0, std::f64::consts::TAU) } else { (-half - 10f64.to_radians(), half + 10f64.to_radians()) };
     walls.push(Wall::mesh("concave", chamber.concave.revolve(t0, t1, edge, false), reach, concave_mat, Motion::Fixed));
     let top = particles.pos.iter().map(|p| p.z).fold(c_top, f64::max) + 0.01;
-    if a < 360.0 {
+    if a <= 180.0 {
+        // A wedge of at most 180° is the intersection of two half-spaces: exact, cheap planes
+        // through the axis, normals pointing into the wedge.
+        let (s, c) = half.sin_cos();
+        walls.push(Wall::plane("section.minus", Vec3::zeros(), Vec3::new(s, c, 0.0), section_mat, Motion::Fixed));
+        walls.push(Wall::plane("section.plus", Vec3::zeros(), Vec3::new(s, -c, 0.0), section_mat, Motion::Fixed));
+    } else if a < 360.0 {
+        // Wider wedges: radial panels (half-planes) as meshes.
         let r_max = chamber.concave.max_radius() + 0.005;
         for (name, th) in [("section.minus", -half), ("section.plus", half)] {
             let z_lo = chamber.exit_height - 0.02;
-            let nx = (r_max / (4.0 * edge)).ceil() as usize;
-            let ny = ((top - z_lo) / (4.0 * edge)).ceil() as usize;
+            let nx = (r_max / edge).ceil() as usize;
+            let ny = ((top - z_lo) / edge).ceil() as usize;
             let mut m = TriMesh::grid_rectangle(0.0, r_max, z_lo, top, 0.0, nx.max(1), ny.max(1));
             let (s, c) = f64::sin_cos(th);
             for v in &mut m.vertices {

@@ -15,7 +15,7 @@ use crate::material::{InteractionTable, MissingPair};
 use crate::math::{Quat, Vec3};
 use crate::neighbours::PairList;
 use crate::particles::Particles;
-use crate::walls::{Wall, WallShape};
+use crate::walls::Wall;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -181,7 +181,6 @@ impl Scene {
             p.inertia[k] = 0.4 * p.mass[k] * r * r;
         }
         self.pairs = PairList::new(self.settings.skin);
-        self.ensure_mesh_reach(self.particles.max_radius());
         self.forces_valid = false;
     }
 
@@ -209,7 +208,6 @@ impl Scene {
             }
         let m = self.particles.mass[k];
         self.energy.inserted += 0.5 * m * vel.norm_squared() - m * self.settings.gravity.dot(&pos);
-        self.ensure_mesh_reach(radius);
         self.forces_valid = false;
         Ok(k)
     }
@@ -280,16 +278,6 @@ impl Scene {
         p.torque.truncate(n);
         p.fixed.truncate(n);
         self.wall_contacts.truncate(n);
-    }
-
-    /// Mesh walls index their triangles for spheres up to a radius; grow it when needed.
-    pub fn ensure_mesh_reach(&mut self, radius: f64) {
-        for w in &mut self.walls {
-            if let WallShape::Mesh(m) = &mut w.shape
-                && m.reach() < radius {
-                    **m = crate::walls::MeshWall::new(m.mesh.clone(), radius * 1.5);
-                }
-        }
     }
 
     /// Makes forces current (without advancing any contact history) and, on first use, fixes
@@ -431,7 +419,6 @@ impl Scene {
         self.pairs = PairList::new(self.settings.skin);
         self.pairs.restore(&self.particles.pos, &self.particles.radius, &s.pair_states);
         self.check_materials()?;
-        self.ensure_mesh_reach(self.particles.max_radius());
         Ok(())
     }
 

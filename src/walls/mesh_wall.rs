@@ -39,7 +39,8 @@ pub struct MeshWall {
 }
 
 impl MeshWall {
-    /// `reach`: the largest sphere radius that will be queried.
+    /// `reach`: the sphere radius the triangle grid is sized for (typically the largest of the
+    /// common spheres); larger spheres still get every contact, by gathering more cells.
     pub fn new(mesh: TriMesh, reach: f64) -> MeshWall {
         let normals: Vec<Vec3> = (0..mesh.triangles.len()).map(|t| mesh.normal(t)).collect();
         let edge_kind = classify_edges(&mesh, &normals);
@@ -70,8 +71,18 @@ impl MeshWall {
     /// Contacts of a sphere (centre `p` in body frame, radius `r`) with the mesh, appended to
     /// `out` in triangle order, one per distinct closest point.
     pub fn contacts(&self, p: &Vec3, r: f64, out: &mut Vec<MeshHit>) {
+        if r <= self.grid.reach {
+            self.contacts_among(self.grid.candidates(p), p, r, out);
+        } else {
+            // A sphere larger than the grid was built for: gather the cells it can reach.
+            let list = self.grid.candidates_within(p, r);
+            self.contacts_among(&list, p, r, out);
+        }
+    }
+
+    fn contacts_among(&self, candidates: &[u32], p: &Vec3, r: f64, out: &mut Vec<MeshHit>) {
         let start = out.len();
-        for &t in self.grid.candidates(p) {
+        for &t in candidates {
             let (centre, radius) = self.bounds[t as usize];
             let reach = radius + r;
             if (p - centre).norm_squared() >= reach * reach {
@@ -194,6 +205,29 @@ impl TriangleGrid {
         }
         start.push(items.len() as u32);
         TriangleGrid { origin, cell, dims, start, items, reach }
+    }
+
+    /// Triangles of every cell within `r − reach` of p, ascending and without repeats.
+    fn candidates_within(&self, p: &Vec3, r: f64) -> Vec<u32> {
+        let extra = r - self.reach;
+        let lo = [0, 1, 2].map(|k| ((p[k] - extra - self.origin[k]) / self.cell).floor());
+        let hi = [0, 1, 2].map(|k| ((p[k] + extra - self.origin[k]) / self.cell).floor());
+        let mut out = Vec::new();
+        if (0..3).any(|k| hi[k] < 0.0 || lo[k] >= self.dims[k] as f64) {
+            return out;
+        }
+        let clamp = |v: f64, k: usize| (v.max(0.0) as usize).min(self.dims[k] - 1);
+        for z in clamp(lo[2], 2)..=clamp(hi[2], 2) {
+            for y in clamp(lo[1], 1)..=clamp(hi[1], 1) {
+                for x in clamp(lo[0], 0)..=clamp(hi[0], 0) {
+                    let c = (z * self.dims[1] + y) * self.dims[0] + x;
+                    out.extend_from_slice(&self.items[self.start[c] as usize..self.start[c + 1] as usize]);
+                }
+            }
+        }
+        out.sort_unstable();
+        out.dedup();
+        out
     }
 
     fn candidates(&self, p: &Vec3) -> &[u32] {
