@@ -57,8 +57,14 @@ pub struct CrusherSummary {
     /// Share of the product mass in liberated fraction spheres (below the resolvable size), %.
     pub liberated_mass_percent: f64,
     pub f80_mm: Option<f64>,
+    /// Product P80/P50 with liberated fraction spheres counted as fines (they pass every sieve).
     pub p80_mm: Option<f64>,
     pub p50_mm: Option<f64>,
+    /// Seed 004's convention: surviving clusters only (liberated spheres disregarded), above
+    /// 0.5 mm: exact, and from images (singulated; as discharged, looking down at 20 px/mm).
+    pub p80_clusters_exact_mm: Option<f64>,
+    pub p80_clusters_image_singulated_mm: Option<f64>,
+    pub p80_clusters_image_discharged_mm: Option<f64>,
     pub reduction_ratio: Option<f64>,
     /// Mean over the discharge period (first to last discharge), kg/s.
     pub mass_flow_mean_kg_s: Both,
@@ -99,11 +105,51 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
     let p80 = percentile_size(&sieves, &pass, 80.0);
     let p50 = percentile_size(&sieves, &pass, 50.0);
     let f80 = percentile_size(&sieves, &feed_pass, 80.0);
+    // Surviving clusters (≥ 2 spheres) only, as seed 004 measured them, exact and from images.
+    let mut groups: Vec<Vec<(crate::math::Vec3, f64)>> = vec![Vec::new(); st.discharged.len()];
+    for sp in &st.spheres {
+        groups[sp.cluster as usize].push((crate::math::Vec3::from(sp.pos), sp.radius));
+    }
+    let surviving: Vec<Vec<(crate::math::Vec3, f64)>> =
+        st.discharged.iter().zip(groups).filter(|(d, _)| d.material == c.feed_material && d.fractions > 1).map(|(_, g)| g).collect();
+    let density = scene.interactions.materials[c.feed_material as usize].density;
+    let image_opts = crate::psd::cli::PsdOptions {
+        input: out.join("discharged_particles.csv"),
+        method: crate::psd::cli::Method::Both,
+        mode: crate::psd::cli::Mode::Both,
+        out: out.to_path_buf(),
+        px_per_mm: 20.0,
+        direction: [0.0, 0.0, -1.0],
+        density,
+        packing_density: 1.0,
+        sigma_px: 1.0,
+        threshold: None,
+        lower_cut_mm: 0.5,
+        compensation_mm: 0.0,
+        view_mm: None,
+        cluster_column: "cluster".into(),
+    };
+    let cut = 0.5e-3;
+    let to_items = |v: &[crate::psd::cli::Sized]| v.iter().map(|s| (s.size, s.mass)).collect::<Vec<_>>();
+    let clusters_exact = crate::psd::passing_above(&to_items(&crate::psd::cli::exact(&surviving, density)), &sieves, cut);
+    let (sing, _) = crate::psd::cli::image_singulated(&surviving, &image_opts);
+    let clusters_sing = crate::psd::passing_above(&to_items(&sing), &sieves, cut);
+    let (disc, _, disc_img, _) = crate::psd::cli::image_discharged(&surviving, &image_opts);
+    if !surviving.is_empty() {
+        disc_img.save(out.join("product_image_discharged.png"))?;
+    }
+    let clusters_disc = crate::psd::passing_above(&to_items(&disc), &sieves, cut);
 
     let mut w = csv::Writer::from_path(out.join("psd.csv"))?;
-    w.write_record(["sieve_mm", "product_passing_percent", "feed_passing_percent"])?;
+    w.write_record([
+        "sieve_mm", "product_passing_percent", "feed_passing_percent", "clusters_exact_passing_percent", "clusters_image_singulated_passing_percent",
+        "clusters_image_discharged_passing_percent",
+    ])?;
     for k in 0..sieves.len() {
-        w.write_record([format!("{:.4}", sieves[k] * 1e3), pass[k].to_string(), feed_pass[k].to_string()])?;
+        w.write_record([
+            format!("{:.4}", sieves[k] * 1e3), pass[k].to_string(), feed_pass[k].to_string(), clusters_exact[k].to_string(), clusters_sing[k].to_string(),
+            clusters_disc[k].to_string(),
+        ])?;
     }
     w.flush()?;
     let mut w = csv::Writer::from_path(out.join("discharge.csv"))?;
@@ -188,6 +234,9 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
         f80_mm: f80.map(|x| x * 1e3),
         p80_mm: p80.map(|x| x * 1e3),
         p50_mm: p50.map(|x| x * 1e3),
+        p80_clusters_exact_mm: percentile_size(&sieves, &clusters_exact, 80.0).map(|x| x * 1e3),
+        p80_clusters_image_singulated_mm: percentile_size(&sieves, &clusters_sing, 80.0).map(|x| x * 1e3),
+        p80_clusters_image_discharged_mm: percentile_size(&sieves, &clusters_disc, 80.0).map(|x| x * 1e3),
         reduction_ratio: f80.zip(p80).map(|(f, p)| f / p),
         mass_flow_mean_kg_s: both(flow_mean),
         mass_flow_peak_kg_s: both(flow_peak),
@@ -221,8 +270,14 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
     let mm = |v: &[f64]| -> Vec<(f64, f64)> { sieves.iter().zip(v).map(|(s, p)| (s * 1e3, *p)).collect() };
     line_plot(
         &out.join("psd.png"),
-        &Axes { title: "Size distribution (exact, from clusters)", x_label: "sieve size [mm]", y_label: "cumulative passing [%]", log_x: true },
-        &[Series { label: "product", points: mm(&pass) }, Series { label: "feed", points: mm(&feed_pass) }],
+        &Axes { title: "Size distributions (exact from clusters, and from images)", x_label: "sieve size [mm]", y_label: "cumulative passing [%]", log_x: true },
+        &[
+            Series { label: "product (liberated spheres as fines)", points: mm(&pass) },
+            Series { label: "feed", points: mm(&feed_pass) },
+            Series { label: "surviving clusters, exact", points: mm(&clusters_exact) },
+            Series { label: "surviving clusters, image singulated", points: mm(&clusters_sing) },
+            Series { label: "surviving clusters, image as discharged", points: mm(&clusters_disc) },
+        ],
     )?;
     let sp = &scene.collisions;
     let centre = |k: usize| {
