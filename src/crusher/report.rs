@@ -128,6 +128,8 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
         compensation_mm: 0.0,
         view_mm: None,
         cluster_column: "cluster".into(),
+        sieve_base_mm: 1.0,
+        sieve_ratio: std::f64::consts::SQRT_2,
     };
     let cut = 0.5e-3;
     let to_items = |v: &[crate::psd::cli::Sized]| v.iter().map(|s| (s.size, s.mass)).collect::<Vec<_>>();

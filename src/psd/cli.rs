@@ -56,6 +56,9 @@ pub struct PsdOptions {
     /// Discharged-mode field of view `[u_min, v_min, u_max, v_max]` in mm in the image plane
     /// (default: everything with a margin).
     pub view_mm: Option<[f64; 4]>,
+    /// Sieve series `base · ratio^k` (seed 004: √2 through 1 mm).
+    pub sieve_base_mm: f64,
+    pub sieve_ratio: f64,
     /// Column holding the cluster id (`cluster`; `fragment` for a `bpm run` particles.csv
     /// after breakage).
     pub cluster_column: String,
@@ -201,6 +204,10 @@ fn check(o: &PsdOptions) -> Result<()> {
     pos("density", o.density)?;
     pos("packing-density", o.packing_density)?;
     pos("lower-cut-mm", o.lower_cut_mm)?;
+    pos("sieve-base-mm", o.sieve_base_mm)?;
+    if !(o.sieve_ratio > 1.0 && o.sieve_ratio.is_finite()) {
+        bail!("--sieve-ratio must be above 1 (got {})", o.sieve_ratio);
+    }
     if !(o.sigma_px >= 0.0) {
         bail!("--sigma-px must be ≥ 0 (got {})", o.sigma_px);
     }
@@ -251,7 +258,7 @@ pub fn run(o: &PsdOptions) -> Result<PsdSummary> {
     }
     std::fs::write(o.out.join("regions.csv"), regions_csv)?;
     let upper = results.iter().flat_map(|r| r.1.iter().map(|s| s.size)).fold(o.lower_cut_mm * 1e-3, f64::max);
-    let sieves = super::sqrt2_classes(o.lower_cut_mm * 1e-3, upper);
+    let sieves = super::sieve_series(o.lower_cut_mm * 1e-3, upper, o.sieve_base_mm * 1e-3, o.sieve_ratio);
     let cut = o.lower_cut_mm * 1e-3;
     let curves: Vec<Vec<f64>> = results.iter().map(|r| passing_above(&r.1.iter().map(|s| (s.size, s.mass)).collect::<Vec<_>>(), &sieves, cut)).collect();
     let exact_curve = passing_above(&exact_items.iter().map(|s| (s.size, s.mass)).collect::<Vec<_>>(), &sieves, cut);

@@ -12,10 +12,15 @@ pub mod render;
 
 /// Sieve sizes of a √2 series through 1 mm covering [lower, upper], m.
 pub fn sqrt2_classes(lower: f64, upper: f64) -> Vec<f64> {
-    let mut k = ((lower / 1e-3).log2() * 2.0).floor() as i32;
+    sieve_series(lower, upper, 1e-3, std::f64::consts::SQRT_2)
+}
+
+/// Sieve sizes `base · ratio^k` from the first at or above `lower` to the first above `upper`.
+pub fn sieve_series(lower: f64, upper: f64, base: f64, ratio: f64) -> Vec<f64> {
+    let mut k = ((lower / base).ln() / ratio.ln()).floor() as i32;
     let mut out = Vec::new();
     loop {
-        let s = 1e-3 * 2f64.powf(k as f64 / 2.0);
+        let s = base * ratio.powi(k);
         if s >= lower * (1.0 - 1e-9) {
             out.push(s);
         }
