@@ -256,13 +256,13 @@ pub fn crusher(opts: &CrusherOptions) -> Result<CrusherReport> {
         let warm = (opts.warmup / scene.settings.dt).round() as u64;
         for _ in 0..warm {
             scene.step();
-            machine.after_step(&mut scene);
+            machine.step_hook(&mut scene);
         }
         let t0 = Instant::now();
         let mut particle_steps = 0.0;
         for _ in 0..opts.steps {
             scene.step();
-            machine.after_step(&mut scene);
+            machine.step_hook(&mut scene);
             particle_steps += scene.particles.len() as f64;
         }
         let seconds = t0.elapsed().as_secs_f64();

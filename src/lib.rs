@@ -12,6 +12,7 @@
 //! - [`output`]: CSV, VTK (ParaView), summary.json, checkpoints;
 //! - [`crusher`]: the sectioned cone crusher machine (geometry, nutation, feed, discharge,
 //!   measurements), hooked into `bpm run`;
+//! - [`machine`]: the trait machines implement to plug into `bpm run`;
 //! - [`runner`], [`bench`]: the `bpm run` and `bpm bench` drivers.
 
 // Input checks are written `!(x > 0.0)` on purpose: the negation also rejects NaN.
@@ -25,6 +26,7 @@ pub mod contact;
 pub mod crusher;
 pub mod geometry;
 pub mod insertion;
+pub mod machine;
 pub mod material;
 pub mod math;
 pub mod neighbours;

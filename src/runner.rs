@@ -3,7 +3,7 @@
 //! a half-written result never looks complete; it can resume from its last checkpoint.
 
 use crate::config::{self, Built, InletRunner, LoadedScenario};
-use crate::crusher::{report::CrusherSummary, Crusher, CrusherState, CRUSHER_HEADER};
+use crate::machine::{Control, Machine};
 use crate::output::{self, particle_csv, timeseries::SeriesWriter, vtk};
 use crate::scene::{EnergyReport, Scene, SceneState};
 use anyhow::{bail, Context, Result};
@@ -35,10 +35,11 @@ struct Checkpoint {
     wall_frames: Vec<(f64, String)>,
     #[serde(default)]
     bond_frames: Vec<(f64, String)>,
+    /// The machine's state and its time-series rows.
     #[serde(default)]
-    crusher: Option<CrusherState>,
+    machine: Option<serde_json::Value>,
     #[serde(default)]
-    crusher_rows: usize,
+    machine_rows: usize,
 }
 
 #[derive(Serialize)]
@@ -75,8 +76,12 @@ pub struct Summary {
     pub energy: EnergyReport,
     pub walls: Vec<WallSummary>,
     pub bonds: BondSummary,
+    /// The machine's section, under its name (`crusher`, …).
+    #[serde(flatten)]
+    pub machine: std::collections::BTreeMap<String, serde_json::Value>,
+    /// Why the run ended before `simulation.duration` (a machine's stop condition), if it did.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub crusher: Option<CrusherSummary>,
+    pub stopped_early: Option<String>,
 }
 
 #[derive(Serialize, Default)]
@@ -112,7 +117,8 @@ pub fn run(loaded: &LoadedScenario, opts: &RunOptions) -> Result<Summary> {
 
 fn run_in_pool(loaded: &LoadedScenario, opts: &RunOptions, threads: usize) -> Result<Summary> {
     // Everything that can fail on bad input fails here, before any output exists.
-    let Built { mut scene, mut inlets, critical_time_step, mut crusher } = config::build(loaded)?;
+    let Built { mut scene, mut inlets, critical_time_step, crusher } = config::build(loaded)?;
+    let mut machine: Option<Box<dyn Machine>> = crusher.map(|c| Box::new(c) as Box<dyn Machine>);
     let out = &opts.out;
     let hash = output::fnv1a(&loaded.text);
     let ck_path = out.join("checkpoint.json");
@@ -133,7 +139,7 @@ fn run_in_pool(loaded: &LoadedScenario, opts: &RunOptions, threads: usize) -> Re
     std::fs::write(out.join("scenario.toml"), &loaded.text)?;
 
     let mut ctx = DriveCtx { loaded, opts, threads, critical_time_step, hash };
-    let result = drive(&mut scene, &mut inlets, &mut crusher, &mut ctx, ck, &mut resumed_from);
+    let result = drive(&mut scene, &mut inlets, &mut machine, &mut ctx, ck, &mut resumed_from);
     match result {
         Ok(summary) => {
             let json = serde_json::to_string_pretty(&summary)?;
@@ -180,7 +186,7 @@ impl Writers {
 fn drive(
     scene: &mut Scene,
     inlets: &mut InletRunner,
-    crusher: &mut Option<Crusher>,
+    machine: &mut Option<Box<dyn Machine>>,
     ctx: &mut DriveCtx,
     ck: Option<Checkpoint>,
     resumed_from: &mut Option<u64>,
@@ -198,19 +204,22 @@ fn drive(
     let (mut wr, mut frames);
     if let Some(c) = ck {
         // The head spin must be back before the walls take their pose.
-        if let (Some(cr), Some(state)) = (crusher.as_mut(), c.crusher) {
-            cr.restore(state);
+        if let (Some(m), Some(state)) = (machine.as_mut(), c.machine) {
+            m.restore(state).context("checkpoint: machine state")?;
         }
         scene.restore_state(c.state)?;
-        if let Some(cr) = crusher.as_ref() {
-            cr.sync_walls(scene);
+        if let Some(m) = machine.as_ref() {
+            m.sync(scene);
         }
         *inlets = c.inlets;
         wr = Writers {
             ts: SeriesWriter::resume(&out.join("timeseries.csv"), c.timeseries_rows)?,
             wl: SeriesWriter::resume(&out.join("walls.csv"), c.walls_rows)?,
             fl: SeriesWriter::resume(&out.join("bond_failures.csv"), c.failure_rows)?,
-            cr: if crusher.is_some() { Some(SeriesWriter::resume(&out.join("crusher.csv"), c.crusher_rows)?) } else { None },
+            cr: match machine.as_ref() {
+                Some(m) => Some(SeriesWriter::resume(&out.join(format!("{}.csv", m.name())), c.machine_rows)?),
+                None => None,
+            },
         };
         frames = Frames { particles: c.vtk_frames, walls: c.wall_frames, bonds: c.bond_frames };
         *resumed_from = Some(scene.steps);
@@ -221,10 +230,13 @@ fn drive(
             ts: SeriesWriter::create(&out.join("timeseries.csv"), &TS_HEADER)?,
             wl: SeriesWriter::create(&out.join("walls.csv"), &WALL_HEADER)?,
             fl: SeriesWriter::create(&out.join("bond_failures.csv"), &FAILURE_HEADER)?,
-            cr: if crusher.is_some() { Some(SeriesWriter::create(&out.join("crusher.csv"), &CRUSHER_HEADER)?) } else { None },
+            cr: match machine.as_ref() {
+                Some(m) => Some(SeriesWriter::create(&out.join(format!("{}.csv", m.name())), &m.header())?),
+                None => None,
+            },
         };
         frames = Frames::default();
-        record(scene, crusher, &mut wr)?;
+        record(scene, machine, &mut wr)?;
         if vtk_every.is_some() {
             snapshot(scene, out, plane_size, &mut frames)?;
         }
@@ -243,16 +255,18 @@ fn drive(
     };
 
     let mut particle_steps: f64 = 0.0;
+    let mut stopped_early = None;
     let t0 = Instant::now();
     while scene.steps < total_steps {
         scene.step();
-        if let Some(c) = crusher.as_mut() {
-            c.after_step(scene);
+        let mut stop = false;
+        if let Some(m) = machine.as_mut() {
+            stop = m.after_step(scene) == Control::Stop;
         }
         inlets.apply(scene);
         particle_steps += scene.particles.len() as f64;
         let k = scene.steps;
-        if k.is_multiple_of(ts_every) || k == total_steps {
+        if k.is_multiple_of(ts_every) || k == total_steps || stop {
             if let Some(i) = scene.find_non_finite() {
                 bail!(
                     "numerical blow-up at t = {:.6e} s (step {k}): particle id {} has a non-finite position or velocity; reduce simulation.time_step_safety",
@@ -260,14 +274,18 @@ fn drive(
                     scene.particles.id[i]
                 );
             }
-            record(scene, crusher, &mut wr)?;
+            record(scene, machine, &mut wr)?;
             bar.set_message(format!("t = {:.4} s, {} particles", scene.time, scene.particles.len()));
         }
         if vtk_every.is_some_and(|v| k.is_multiple_of(v)) {
             snapshot(scene, out, plane_size, &mut frames)?;
         }
+        if stop {
+            stopped_early = Some(format!("the {} machine's end condition at t = {:.6e} s (step {k})", machine.as_ref().map_or("", |m| m.name()), scene.time));
+            break;
+        }
         if ck_every.is_some_and(|c| k.is_multiple_of(c)) && k < total_steps {
-            write_failures(scene, crusher, &mut wr.fl)?;
+            write_failures(scene, machine, &mut wr.fl)?;
             wr.flush()?;
             let c = Checkpoint {
                 bpm_version: env!("CARGO_PKG_VERSION").into(),
@@ -277,8 +295,8 @@ fn drive(
                 timeseries_rows: wr.ts.rows,
                 walls_rows: wr.wl.rows,
                 failure_rows: wr.fl.rows,
-                crusher: crusher.as_ref().map(|c| c.state.clone()),
-                crusher_rows: wr.cr.as_ref().map_or(0, |c| c.rows),
+                machine: machine.as_ref().map(|m| m.save()),
+                machine_rows: wr.cr.as_ref().map_or(0, |c| c.rows),
                 vtk_frames: frames.particles.clone(),
                 wall_frames: frames.walls.clone(),
                 bond_frames: frames.bonds.clone(),
@@ -286,7 +304,7 @@ fn drive(
             output::write_atomic(&out.join("checkpoint.json"), serde_json::to_string(&c)?.as_bytes())?;
         }
         if opts.halt_at_step == Some(k) {
-            write_failures(scene, crusher, &mut wr.fl)?;
+            write_failures(scene, machine, &mut wr.fl)?;
             wr.flush()?;
             bail!("halted at step {k} on request (--halt-at-step)");
         }
@@ -296,13 +314,13 @@ fn drive(
     }
     bar.finish_and_clear();
     let wall_time = t0.elapsed().as_secs_f64();
-    write_failures(scene, crusher, &mut wr.fl)?;
+    write_failures(scene, machine, &mut wr.fl)?;
     wr.flush()?;
-    let crusher_summary = match crusher.as_ref() {
-        Some(c) => Some(crate::crusher::report::finish(c, scene, out)?),
-        None => None,
-    };
-    if vtk_every.is_none_or(|v| !total_steps.is_multiple_of(v)) {
+    let mut machine_summary = std::collections::BTreeMap::new();
+    if let Some(m) = machine.as_ref() {
+        machine_summary.insert(m.name().to_string(), m.finish(scene, out)?);
+    }
+    if vtk_every.is_none_or(|v| !scene.steps.is_multiple_of(v)) {
         snapshot(scene, out, plane_size, &mut frames)?;
     }
     let fragments = (!scene.bonds.is_empty()).then(|| crate::clusters::labels(scene.particles.len(), &scene.bonds));
@@ -348,7 +366,8 @@ fn drive(
         energy: scene.energy_report(),
         walls,
         bonds,
-        crusher: crusher_summary,
+        machine: machine_summary,
+        stopped_early,
     })
 }
 
@@ -365,11 +384,11 @@ fn plane_display_size(scene: &Scene) -> f64 {
     ((hi - lo).max() * 1.5).max(10.0 * p.max_radius())
 }
 
-fn record(scene: &mut Scene, crusher: &mut Option<Crusher>, wr: &mut Writers) -> Result<()> {
+fn record(scene: &mut Scene, machine: &mut Option<Box<dyn Machine>>, wr: &mut Writers) -> Result<()> {
     let Writers { ts, wl, fl, cr } = wr;
-    write_failures(scene, crusher, fl)?;
-    if let (Some(c), Some(w)) = (crusher.as_mut(), cr.as_mut()) {
-        w.row(&c.row(scene))?;
+    write_failures(scene, machine, fl)?;
+    if let (Some(m), Some(w)) = (machine.as_mut(), cr.as_mut()) {
+        w.row(&m.row(scene))?;
     }
     let e = scene.energy_report();
     let vmax = scene.particles.vel.iter().map(|v| v.norm()).fold(0.0, f64::max);
@@ -398,10 +417,10 @@ fn record(scene: &mut Scene, crusher: &mut Option<Crusher>, wr: &mut Writers) ->
 }
 
 /// Appends the bond failures recorded since the last call to bond_failures.csv.
-fn write_failures(scene: &mut Scene, crusher: &mut Option<Crusher>, fl: &mut SeriesWriter) -> Result<()> {
+fn write_failures(scene: &mut Scene, machine: &mut Option<Box<dyn Machine>>, fl: &mut SeriesWriter) -> Result<()> {
     let failures = scene.take_failures();
-    if let Some(c) = crusher.as_mut() {
-        c.observe_failures(&failures);
+    if let Some(m) = machine.as_mut() {
+        m.observe_failures(&failures);
     }
     for f in failures {
         let mode = match f.mode {

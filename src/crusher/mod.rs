@@ -100,19 +100,14 @@ impl Crusher {
     }
 
     /// Restores a checkpointed state (before the scene's walls are updated).
-    pub fn restore(&mut self, state: CrusherState) {
+    pub fn restore_state(&mut self, state: CrusherState) {
         self.nutation.set_spin_state(state.spin);
         self.state = state;
     }
 
-    /// Applies the gate state to the scene (after a restore).
-    pub fn sync_walls(&self, scene: &mut Scene) {
-        scene.walls[self.gate].enabled = !self.state.released;
-    }
-
     /// Every step: release the gate on time, integrate the radial power and the free head spin,
     /// and discharge clusters below the exit at the discharge interval.
-    pub fn after_step(&mut self, scene: &mut Scene) {
+    pub fn step_hook(&mut self, scene: &mut Scene) {
         let dt = scene.settings.dt;
         if !self.state.released && scene.time >= self.release_time {
             scene.walls[self.gate].enabled = false;
@@ -176,7 +171,7 @@ impl Crusher {
     }
 
     /// Bins bond failures by height.
-    pub fn observe_failures(&mut self, failures: &[BondFailure]) {
+    pub fn bin_failures(&mut self, failures: &[BondFailure]) {
         let z0 = self.chamber.exit_height - 0.02;
         for f in failures {
             let bin = (((f.position.z - z0) / self.height_bin).floor().max(0.0) as usize).min(self.state.failures_by_height.len() - 1);
@@ -196,7 +191,7 @@ impl Crusher {
     }
 
     /// One crusher.csv row (section values; rates averaged since the previous row).
-    pub fn row(&mut self, scene: &Scene) -> [f64; 13] {
+    pub fn row_values(&mut self, scene: &Scene) -> [f64; 13] {
         let w = &scene.walls[self.mantle];
         let [t0, work0, radial0, mass0] = self.state.last_row;
         let discharged = self.discharged_mass();
@@ -219,5 +214,45 @@ impl Crusher {
         ];
         self.state.last_row = [scene.time, w.work, self.state.radial_work, discharged];
         row
+    }
+}
+
+impl crate::machine::Machine for Crusher {
+    fn name(&self) -> &'static str {
+        "crusher"
+    }
+
+    fn header(&self) -> Vec<&'static str> {
+        CRUSHER_HEADER.to_vec()
+    }
+
+    fn after_step(&mut self, scene: &mut Scene) -> crate::machine::Control {
+        self.step_hook(scene);
+        crate::machine::Control::Continue
+    }
+
+    fn row(&mut self, scene: &Scene) -> Vec<f64> {
+        self.row_values(scene).to_vec()
+    }
+
+    fn observe_failures(&mut self, failures: &[BondFailure]) {
+        self.bin_failures(failures);
+    }
+
+    fn save(&self) -> serde_json::Value {
+        serde_json::to_value(&self.state).expect("crusher state serialises")
+    }
+
+    fn restore(&mut self, state: serde_json::Value) -> anyhow::Result<()> {
+        self.restore_state(serde_json::from_value(state)?);
+        Ok(())
+    }
+
+    fn sync(&self, scene: &mut Scene) {
+        scene.walls[self.gate].enabled = !self.state.released;
+    }
+
+    fn finish(&self, scene: &Scene, out: &std::path::Path) -> anyhow::Result<serde_json::Value> {
+        Ok(serde_json::to_value(report::finish(self, scene, out)?)?)
     }
 }
