@@ -12,6 +12,7 @@
 //! - [`output`]: CSV, VTK (ParaView), summary.json, checkpoints;
 //! - [`crusher`]: the sectioned cone crusher machine (geometry, nutation, feed, discharge,
 //!   measurements), hooked into `bpm run`;
+//! - [`lab`]: laboratory tests on bonded specimens (Brazilian);
 //! - [`machine`]: the trait machines implement to plug into `bpm run`;
 //! - [`runner`], [`bench`]: the `bpm run` and `bpm bench` drivers.
 
@@ -26,6 +27,7 @@ pub mod contact;
 pub mod crusher;
 pub mod geometry;
 pub mod insertion;
+pub mod lab;
 pub mod machine;
 pub mod material;
 pub mod math;

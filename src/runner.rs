@@ -117,8 +117,12 @@ pub fn run(loaded: &LoadedScenario, opts: &RunOptions) -> Result<Summary> {
 
 fn run_in_pool(loaded: &LoadedScenario, opts: &RunOptions, threads: usize) -> Result<Summary> {
     // Everything that can fail on bad input fails here, before any output exists.
-    let Built { mut scene, mut inlets, critical_time_step, crusher } = config::build(loaded)?;
-    let mut machine: Option<Box<dyn Machine>> = crusher.map(|c| Box::new(c) as Box<dyn Machine>);
+    let Built { mut scene, mut inlets, critical_time_step, crusher, brazilian } = config::build(loaded)?;
+    let mut machine: Option<Box<dyn Machine>> = match (crusher, brazilian) {
+        (Some(c), _) => Some(Box::new(c)),
+        (_, Some(b)) => Some(Box::new(b)),
+        _ => None,
+    };
     let out = &opts.out;
     let hash = output::fnv1a(&loaded.text);
     let ck_path = out.join("checkpoint.json");

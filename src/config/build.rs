@@ -23,6 +23,8 @@ pub struct Built {
     pub critical_time_step: f64,
     /// The cone crusher machine, for a scenario with a `[crusher]` table.
     pub crusher: Option<crate::crusher::Crusher>,
+    /// The Brazilian test machine, for a scenario with a `[brazilian]` table.
+    pub brazilian: Option<crate::lab::Brazilian>,
 }
 
 /// Inlets create spheres over time; their progress and RNG are part of a checkpoint.
@@ -323,6 +325,21 @@ pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
         walls.extend(b.walls);
         c
     });
+    let brazilian = match &s.brazilian {
+        Some(bc) => {
+            let m = names.iter().position(|n| *n == bc.platen_material).ok_or_else(|| {
+                ConfigError::invalid(file, "brazilian.platen_material", format!("unknown material \"{}\"; defined materials: {names:?}", bc.platen_material))
+            })?;
+            let (mut b, w) = crate::lab::Brazilian::build(bc, file, &particles, m as u16)?;
+            b.place_walls(walls.len());
+            walls.extend(w);
+            Some(b)
+        }
+        None => None,
+    };
+    if s.crusher.is_some() && s.brazilian.is_some() {
+        return Err(ConfigError::invalid(file, "brazilian", "a scenario runs one machine: [crusher] or [brazilian], not both"));
+    }
     if walls.len() > u16::MAX as usize {
         return Err(ConfigError::invalid(file, "wall", format!("at most {} walls", u16::MAX)));
     }
@@ -398,5 +415,5 @@ pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
     if !bonds.is_empty() {
         scene.set_bonds(bonds);
     }
-    Ok(Built { scene, inlets: InletRunner { inlets, rng }, critical_time_step: critical, crusher })
+    Ok(Built { scene, inlets: InletRunner { inlets, rng }, critical_time_step: critical, crusher, brazilian })
 }

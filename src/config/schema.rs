@@ -32,6 +32,8 @@ pub struct Scenario {
     pub bonds: Vec<BondCfg>,
     /// A sectioned cone crusher with its feed (DESIGN §4.7).
     pub crusher: Option<crate::crusher::CrusherCfg>,
+    /// A Brazilian test of the specimen given by [[particles_csv]] (DESIGN §4.5).
+    pub brazilian: Option<crate::lab::BrazilianCfg>,
 }
 
 #[derive(Clone, Debug, Deserialize, Serialize)]

@@ -1,0 +1,62 @@
+//! Brazilian test machine (DESIGN §4.5): σt = 2F/(πDt) on the measured peak, the run ends
+//! once the disc has split (force below half its peak and staying there), and the loading is
+//! quasi-static (the two platens carry the same force, negligible kinetic energy).
+//!
+//! Not yet asserted (issue 4 stays open): σt ∝ σ̄c and speed independence. On this small
+//! disc (≈ 11 fractions across) the flat platens crush it locally before it splits, and the
+//! doubling ratio came out 1.86–2.39 depending on the contact set-up (see the issue notes).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// The shipped disc scenario with the given bond strengths (MPa) and platen speed (m/s).
+fn run(name: &str, sigma_mpa: f64, tau_mpa: f64, speed: f64) -> serde_json::Value {
+    let d = std::env::temp_dir().join(format!("bpm-brazilian-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    let text = std::fs::read_to_string(repo().join("scenarios/brazilian-disc.toml"))
+        .unwrap()
+        .replace("../rocks", &repo().join("rocks").display().to_string())
+        .replace("tensile_strength = 36.0e6", &format!("tensile_strength = {}e6", sigma_mpa))
+        .replace("shear_strength = 24.0e6", &format!("shear_strength = {}e6", tau_mpa))
+        .replace("platen_speed = 0.02", &format!("platen_speed = {speed}"))
+        .replace("vtk_interval = 0.002\n", "");
+    let scn = d.join("scenario.toml");
+    std::fs::write(&scn, text).unwrap();
+    let out = d.join("out");
+    let o = Command::new(env!("CARGO_BIN_EXE_bpm")).args(["run", scn.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    s["out"] = serde_json::Value::String(out.display().to_string());
+    s
+}
+
+fn curve_max(out: &Path) -> f64 {
+    std::fs::read_to_string(out.join("brazilian.csv")).unwrap().lines().skip(1).map(|l| l.split(',').nth(4).unwrap().parse::<f64>().unwrap()).fold(0.0, f64::max)
+}
+
+#[test]
+fn tensile_strength_follows_the_formula_on_the_measured_peak() {
+    let base = run("base", 18.0, 12.0, 0.02);
+    let b = &base["brazilian"];
+    eprintln!("base: {}", serde_json::to_string_pretty(b).unwrap());
+    let (f, d, t) = (b["peak_force_n"].as_f64().unwrap(), b["diameter_m"].as_f64().unwrap(), b["thickness_m"].as_f64().unwrap());
+    let st = b["tensile_strength_pa"].as_f64().unwrap();
+    assert!((d - 8e-3).abs() < 1e-12 && (t - 3e-3).abs() < 1e-12);
+    assert!((st - 2.0 * f / (std::f64::consts::PI * d * t)).abs() < 1e-9 * st);
+    // The peak is the largest force seen; the sampled curve comes within a sample of it.
+    let out = PathBuf::from(base["out"].as_str().unwrap());
+    let sampled = curve_max(&out);
+    assert!(sampled <= f * (1.0 + 1e-12) && sampled > 0.95 * f, "curve max {sampled} vs peak {f}");
+    assert!(b["end"].as_str().unwrap().contains("fell below"), "the disc must split: {}", b["end"]);
+    assert!(base["stopped_early"].is_string());
+    assert!(b["bond_failures"].as_u64().unwrap() > b["bond_failures_at_peak"].as_u64().unwrap());
+    assert!(b["platen_force_imbalance_at_peak"].as_f64().unwrap() < 0.01, "platens out of balance: not quasi-static");
+    assert!(b["kinetic_over_work_at_peak"].as_f64().unwrap() < 0.01);
+    assert!(out.join("brazilian.png").exists());
+    let _ = std::fs::remove_dir_all(out.parent().unwrap());
+}
