@@ -149,6 +149,10 @@ enum Command {
         /// (clusters of intact bonds at the end of the run).
         #[arg(long, default_value = "cluster")]
         cluster_column: String,
+        /// Discharged mode: one image per time window of this many seconds (needs a `time`
+        /// column, as a crusher's discharged_particles.csv has).
+        #[arg(long)]
+        frame_interval: Option<f64>,
         /// Sieve series base · ratio^k, mm (seed 004: √2 series through 1 mm).
         #[arg(long, default_value_t = 1.0)]
         sieve_base_mm: f64,
@@ -291,7 +295,7 @@ fn dispatch(cli: Cli) -> Result<()> {
                 println!("peak memory: {:.1} MB ({:.0} B/particle)", m as f64 / 1e6, m as f64 / r.particles as f64);
             }
         }
-        Command::Psd { input, method, mode, out, px_per_mm, direction, density, packing_density, sigma_px, threshold, lower_cut_mm, compensation_mm, view_mm, cluster_column, sieve_base_mm, sieve_ratio } => {
+        Command::Psd { input, method, mode, out, px_per_mm, direction, density, packing_density, sigma_px, threshold, lower_cut_mm, compensation_mm, view_mm, cluster_column, frame_interval, sieve_base_mm, sieve_ratio } => {
             let out = out.unwrap_or_else(|| input.parent().map(|p| p.join("psd")).unwrap_or_else(|| PathBuf::from("psd")));
             let opts = bpm::psd::cli::PsdOptions {
                 input,
@@ -308,6 +312,7 @@ fn dispatch(cli: Cli) -> Result<()> {
                 compensation_mm,
                 view_mm: view_mm.map(|v| [v[0], v[1], v[2], v[3]]),
                 cluster_column,
+                frame_interval,
                 sieve_base_mm,
                 sieve_ratio,
             };

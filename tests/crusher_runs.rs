@@ -294,6 +294,8 @@ fn bad_crusher_settings_name_the_key() {
     check(&Case { angle: 400.0, ..small_bonded_case("cube.csv") }, "crusher.section_angle_deg");
     // A 19 mm feed rock cannot enter a ~15 mm opening.
     check(&Case { rock: "big.csv", count: 1, gate: 42.0, fill: 40.0, ..small_bonded_case("cube.csv") }, "crusher.feed.rocks[0].file");
+    // Choke balls small enough to enter the chamber would jam between the liners.
+    check(&Case { extra: "[crusher.choke]\nmaterial = \"granite\"\nradius = 3.0\ncount = 1", ..small_bonded_case("cube.csv") }, "crusher.choke.radius");
     // Crossing profiles, inline.
     let crossing = "mantle_profile = [[45.0, 0.0], [25.0, 40.0]]\nconcave_profile = [[49.5, 0.0], [20.0, 40.0]]";
     let scn = scenario(&d, &base);

@@ -47,6 +47,7 @@ fn opts(px_per_mm: f64) -> PsdOptions {
         compensation_mm: 0.0,
         view_mm: None,
         cluster_column: "cluster".into(),
+        frame_interval: None,
         sieve_base_mm: 1.0,
         sieve_ratio: std::f64::consts::SQRT_2,
     }

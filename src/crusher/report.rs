@@ -110,8 +110,8 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
     for sp in &st.spheres {
         groups[sp.cluster as usize].push((crate::math::Vec3::from(sp.pos), sp.radius));
     }
-    let surviving: Vec<Vec<(crate::math::Vec3, f64)>> =
-        st.discharged.iter().zip(groups).filter(|(d, _)| d.material == c.feed_material && d.fractions > 1).map(|(_, g)| g).collect();
+    let (surviving, surviving_times): (Vec<Vec<(crate::math::Vec3, f64)>>, Vec<f64>) =
+        st.discharged.iter().zip(groups).filter(|(d, _)| d.material == c.feed_material && d.fractions > 1).map(|(d, g)| (g, d.time)).unzip();
     let density = scene.interactions.materials[c.feed_material as usize].density;
     let image_opts = crate::psd::cli::PsdOptions {
         input: out.join("discharged_particles.csv"),
@@ -128,6 +128,8 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
         compensation_mm: 0.0,
         view_mm: None,
         cluster_column: "cluster".into(),
+        // As the seeds' camera over the discharge: one picture per eccentric cycle.
+        frame_interval: Some(std::f64::consts::TAU / c.omega()),
         sieve_base_mm: 1.0,
         sieve_ratio: std::f64::consts::SQRT_2,
     };
@@ -136,9 +138,9 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
     let clusters_exact = crate::psd::passing_above(&to_items(&crate::psd::cli::exact(&surviving, density)), &sieves, cut);
     let (sing, _) = crate::psd::cli::image_singulated(&surviving, &image_opts);
     let clusters_sing = crate::psd::passing_above(&to_items(&sing), &sieves, cut);
-    let (disc, _, disc_img, _) = crate::psd::cli::image_discharged(&surviving, &image_opts);
+    let (disc, _, disc_imgs) = crate::psd::cli::image_discharged_frames(&surviving, Some(&surviving_times), &image_opts);
     if !surviving.is_empty() {
-        disc_img.save(out.join("product_image_discharged.png"))?;
+        crate::psd::cli::mosaic(&disc_imgs).save(out.join("product_image_discharged.png"))?;
     }
     let clusters_disc = crate::psd::passing_above(&to_items(&disc), &sieves, cut);
 
@@ -166,9 +168,10 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
     w.flush()?;
     // The product as a clustered particle CSV (positions at discharge): input for `bpm psd`.
     let mut w = csv::Writer::from_path(out.join("discharged_particles.csv"))?;
-    w.write_record(["x", "y", "z", "radius", "cluster"])?;
+    w.write_record(["x", "y", "z", "radius", "cluster", "time"])?;
     for s in &st.spheres {
-        w.write_record([s.pos[0].to_string(), s.pos[1].to_string(), s.pos[2].to_string(), s.radius.to_string(), s.cluster.to_string()])?;
+        let t = st.discharged[s.cluster as usize].time;
+        w.write_record([s.pos[0].to_string(), s.pos[1].to_string(), s.pos[2].to_string(), s.radius.to_string(), s.cluster.to_string(), t.to_string()])?;
     }
     w.flush()?;
     let mut w = csv::Writer::from_path(out.join("failures_by_height.csv"))?;

@@ -183,6 +183,15 @@ pub fn build(
         if !(r > 0.0) {
             return Err(err(file, "crusher.choke.radius", format!("must be positive (got {})", ch.radius)));
         }
+        // Unbreakable balls that enter the chamber get jammed between the liners, where the
+        // prescribed mantle drives them into enormous overlaps: they must stay on top.
+        if 2.0 * r <= opening {
+            return Err(err(
+                file,
+                "crusher.choke.radius",
+                format!("choke spheres of {:.2} mm diameter would enter the chamber (opening {:.2} mm at the gate) and jam; use a radius above {:.2} mm", 2e3 * r, opening * 1e3, 0.5e3 * opening),
+            ));
+        }
         let (z0, z1) = (gate + fill, (gate + 2.0 * fill).min(c_top));
         for placed in 0..ch.count {
             let mut done = false;

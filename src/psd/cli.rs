@@ -56,6 +56,9 @@ pub struct PsdOptions {
     /// Discharged-mode field of view `[u_min, v_min, u_max, v_max]` in mm in the image plane
     /// (default: everything with a margin).
     pub view_mm: Option<[f64; 4]>,
+    /// Discharged mode: one image per time window of this length, s (needs a `time` column,
+    /// as in a crusher's discharged_particles.csv); None: one image of everything.
+    pub frame_interval: Option<f64>,
     /// Sieve series `base · ratio^k` (seed 004: √2 through 1 mm).
     pub sieve_base_mm: f64,
     pub sieve_ratio: f64,
@@ -99,22 +102,44 @@ pub struct PsdSummary {
 /// Reads a clustered particle CSV: spheres grouped by cluster id (a sphere without one is its
 /// own cluster).
 pub fn read_clusters(path: &Path, column: &str) -> Result<Vec<Vec<(Vec3, f64)>>> {
+    Ok(read_clusters_timed(path, column)?.0)
+}
+
+/// Per-row values of an optional numeric column (None when the header lacks it).
+fn optional_column(path: &Path, name: &str) -> Result<Option<Vec<f64>>> {
+    let mut rdr = csv::ReaderBuilder::new().trim(csv::Trim::All).from_path(path)?;
+    let Some(i) = rdr.headers()?.iter().position(|h| h.eq_ignore_ascii_case(name)) else { return Ok(None) };
+    let mut out = Vec::new();
+    for (row, rec) in rdr.records().enumerate() {
+        let rec = rec?;
+        let v = rec.get(i).unwrap_or("");
+        out.push(v.parse::<f64>().ok().filter(|x| x.is_finite()).ok_or_else(|| anyhow::anyhow!("{}: line {}, column `{name}`: not a finite number: {v:?}", path.display(), row + 2))?);
+    }
+    Ok(Some(out))
+}
+
+/// Like [`read_clusters`], with each cluster's time (its first sphere's `time`) when the
+/// file has that column.
+pub fn read_clusters_timed(path: &Path, column: &str) -> Result<(Vec<Vec<(Vec3, f64)>>, Option<Vec<f64>>)> {
     let text_head = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
     let header = text_head.lines().next().unwrap_or("");
     if !header.split(',').any(|h| h.trim().eq_ignore_ascii_case(column)) {
         bail!("{}: missing column `{column}`; the header must contain x,y,z,radius (metres) and {column}, found {header:?}", path.display());
     }
     let spheres = particle_csv::read_grouped_by(path, column)?;
-    let mut by: BTreeMap<u32, Vec<(Vec3, f64)>> = BTreeMap::new();
+    let times = optional_column(path, "time")?;
+    let mut by: BTreeMap<u32, (Vec<(Vec3, f64)>, f64)> = BTreeMap::new();
     let mut loose = Vec::new();
-    for s in spheres {
+    for (k, s) in spheres.into_iter().enumerate() {
+        let t = times.as_ref().map_or(0.0, |v| v[k]);
         if s.cluster == NO_CLUSTER {
-            loose.push(vec![(s.pos, s.radius)]);
+            loose.push((vec![(s.pos, s.radius)], t));
         } else {
-            by.entry(s.cluster).or_default().push((s.pos, s.radius));
+            by.entry(s.cluster).or_insert_with(|| (Vec::new(), t)).0.push((s.pos, s.radius));
         }
     }
-    Ok(by.into_values().chain(loose).collect())
+    let (clusters, t): (Vec<_>, Vec<_>) = by.into_values().chain(loose).unzip();
+    Ok((clusters, times.map(|_| t)))
 }
 
 /// Exact reference (DESIGN §4.8): mass of the fraction spheres, sieve size the intermediate
@@ -164,6 +189,27 @@ pub fn image_discharged(clusters: &[Vec<(Vec3, f64)>], o: &PsdOptions) -> (Vec<S
     (sized, dropped, img, regs)
 }
 
+/// Discharged mode in time frames (one picture per window of `frame_interval`, as a camera
+/// over the discharge takes them); without times or interval, one picture of everything.
+pub fn image_discharged_frames(clusters: &[Vec<(Vec3, f64)>], times: Option<&[f64]>, o: &PsdOptions) -> (Vec<Sized>, usize, Vec<image::GrayImage>) {
+    let (Some(times), Some(dt)) = (times, o.frame_interval) else {
+        let (s, d, img, _) = image_discharged(clusters, o);
+        return (s, d, vec![img]);
+    };
+    let mut frames: BTreeMap<i64, Vec<Vec<(Vec3, f64)>>> = BTreeMap::new();
+    for (c, t) in clusters.iter().zip(times) {
+        frames.entry((t / dt).floor() as i64).or_default().push(c.clone());
+    }
+    let (mut sized, mut dropped, mut imgs) = (Vec::new(), 0, Vec::new());
+    for group in frames.values() {
+        let (s, d, img, _) = image_discharged(group, o);
+        sized.extend(s);
+        dropped += d;
+        imgs.push(img);
+    }
+    (sized, dropped, imgs)
+}
+
 /// Singulated mode: each cluster alone in its own frame, all its foreground one particle.
 pub fn image_singulated(clusters: &[Vec<(Vec3, f64)>], o: &PsdOptions) -> (Vec<Sized>, Vec<image::GrayImage>) {
     let dir = Vec3::from(o.direction);
@@ -183,7 +229,7 @@ pub fn image_singulated(clusters: &[Vec<(Vec3, f64)>], o: &PsdOptions) -> (Vec<S
 }
 
 /// Tiles images into one sheet (for looking at the singulated particles).
-fn mosaic(imgs: &[image::GrayImage]) -> image::GrayImage {
+pub fn mosaic(imgs: &[image::GrayImage]) -> image::GrayImage {
     let cols = (imgs.len() as f64).sqrt().ceil().max(1.0) as usize;
     let cell_w = imgs.iter().map(|i| i.width()).max().unwrap_or(1) + 2;
     let cell_h = imgs.iter().map(|i| i.height()).max().unwrap_or(1) + 2;
@@ -227,7 +273,14 @@ fn check(o: &PsdOptions) -> Result<()> {
 /// Runs the analysis and writes psd.csv, summary.json, psd.png, regions.csv and the images.
 pub fn run(o: &PsdOptions) -> Result<PsdSummary> {
     check(o)?;
-    let clusters = read_clusters(&o.input, &o.cluster_column)?;
+    let (clusters, times) = read_clusters_timed(&o.input, &o.cluster_column)?;
+    if o.frame_interval.is_some() && times.is_none() {
+        bail!("{}: --frame-interval needs a `time` column", o.input.display());
+    }
+    if let Some(f) = o.frame_interval
+        && !(f > 0.0) {
+            bail!("--frame-interval must be positive (got {f})");
+        }
     std::fs::create_dir_all(&o.out).with_context(|| format!("cannot create {}", o.out.display()))?;
     let exact_items = exact(&clusters, o.density);
     let exact_mass: f64 = exact_items.iter().map(|s| s.mass).sum();
@@ -238,12 +291,10 @@ pub fn run(o: &PsdOptions) -> Result<PsdSummary> {
     let mut regions_csv = String::from("mode,region,major_mm,minor_mm,mass_kg,touches_border\n");
     if o.method != Method::Exact {
         if o.mode != Mode::Singulated {
-            let (sized, dropped, img, regs) = image_discharged(&clusters, o);
-            img.save(o.out.join("image_discharged.png"))?;
-            let s = o.px_per_mm;
-            for (k, r) in regs.iter().enumerate() {
-                let z = sized_from_region(r, o);
-                regions_csv += &format!("discharged,{k},{:.4},{:.4},{:.6e},{}\n", r.major_px / s, r.minor_px / s, z.mass, r.touches_border);
+            let (sized, dropped, imgs) = image_discharged_frames(&clusters, times.as_deref(), o);
+            mosaic(&imgs).save(o.out.join("image_discharged.png"))?;
+            for (k, z) in sized.iter().enumerate() {
+                regions_csv += &format!("discharged,{k},,{:.4},{:.6e},false\n", z.size * 1e3, z.mass);
             }
             results.push(("image_discharged".into(), sized, Some(dropped)));
         }
