@@ -98,13 +98,6 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
     let items: Vec<(f64, f64)> = product.iter().map(|d| (if d.fractions > 1 { d.extents[1] } else { 0.0 }, d.mass)).collect();
     let liberated: f64 = product.iter().filter(|d| d.fractions == 1).map(|d| d.mass).sum();
     let total: f64 = product.iter().map(|d| d.mass).sum();
-    let upper = c.feed_sizes.iter().map(|f| f.0).chain(items.iter().map(|i| i.0)).fold(1e-3, f64::max);
-    let sieves = sqrt2_classes(0.5e-3, upper);
-    let pass = passing(&items, &sieves);
-    let feed_pass = passing(&c.feed_sizes, &sieves);
-    let p80 = percentile_size(&sieves, &pass, 80.0);
-    let p50 = percentile_size(&sieves, &pass, 50.0);
-    let f80 = percentile_size(&sieves, &feed_pass, 80.0);
     // Surviving clusters (≥ 2 spheres) only, as seed 004 measured them, exact and from images.
     let mut groups: Vec<Vec<(crate::math::Vec3, f64)>> = vec![Vec::new(); st.discharged.len()];
     for sp in &st.spheres {
@@ -135,14 +128,23 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
     };
     let cut = 0.5e-3;
     let to_items = |v: &[crate::psd::cli::Sized]| v.iter().map(|s| (s.size, s.mass)).collect::<Vec<_>>();
-    let clusters_exact = crate::psd::passing_above(&to_items(&crate::psd::cli::exact(&surviving, density)), &sieves, cut);
+    let exact_clusters = crate::psd::cli::exact(&surviving, density);
     let (sing, _) = crate::psd::cli::image_singulated(&surviving, &image_opts);
-    let clusters_sing = crate::psd::passing_above(&to_items(&sing), &sieves, cut);
     let (disc, _, disc_imgs) = crate::psd::cli::image_discharged_frames(&surviving, Some(&surviving_times), &image_opts);
     if !surviving.is_empty() {
         crate::psd::cli::mosaic(&disc_imgs).save(out.join("product_image_discharged.png"))?;
     }
+    // Sieves up to the largest size any method saw.
+    let upper = c.feed_sizes.iter().map(|f| f.0).chain(items.iter().map(|i| i.0)).chain(sing.iter().chain(&disc).map(|s| s.size)).fold(1e-3, f64::max);
+    let sieves = sqrt2_classes(0.5e-3, upper);
+    let pass = passing(&items, &sieves);
+    let feed_pass = passing(&c.feed_sizes, &sieves);
+    let clusters_exact = crate::psd::passing_above(&to_items(&exact_clusters), &sieves, cut);
+    let clusters_sing = crate::psd::passing_above(&to_items(&sing), &sieves, cut);
     let clusters_disc = crate::psd::passing_above(&to_items(&disc), &sieves, cut);
+    let p80 = percentile_size(&sieves, &pass, 80.0);
+    let p50 = percentile_size(&sieves, &pass, 50.0);
+    let f80 = percentile_size(&sieves, &feed_pass, 80.0);
 
     let mut w = csv::Writer::from_path(out.join("psd.csv"))?;
     w.write_record([
