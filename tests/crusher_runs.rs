@@ -307,3 +307,30 @@ fn bad_crusher_settings_name_the_key() {
     assert!(!o.status.success() && err.contains("crusher.concave_profile") && err.contains("cross"), "{err}");
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn stl_liners_give_the_chamber_of_their_profiles() {
+    use bpm::crusher::liner::Profile;
+    let d = tmp("stl");
+    lattice_csv(&d.join("cube.csv"), 3, 0.5e-3);
+    let mm = |pts: &[[f64; 2]]| Profile::new(pts.iter().map(|p| (p[0] * 1e-3, p[1] * 1e-3)).collect()).unwrap();
+    let mantle = mm(&[[47.5, -5.0], [45.0, 0.0], [25.0, 40.0], [15.0, 50.0], [0.0, 56.0]]);
+    let concave = mm(&[[50.1, -2.0], [49.5, 0.0], [37.5, 40.0], [40.0, 46.0], [40.0, 160.0]]);
+    mantle.revolve(0.0, std::f64::consts::TAU, 2e-3, true).write_stl(&d.join("mantle.stl"), 1e-3).unwrap();
+    concave.revolve(0.0, std::f64::consts::TAU, 2e-3, false).write_stl(&d.join("concave.stl"), 1e-3).unwrap();
+    let from_profiles = scenario(&d, &small_bonded_case("cube.csv"));
+    let text = std::fs::read_to_string(&from_profiles).unwrap();
+    let liner_line = text.lines().find(|l| l.starts_with("liner = ")).unwrap().to_string();
+    let stl = d.join("stl.toml");
+    std::fs::write(&stl, text.replace(&liner_line, "mantle_stl = \"mantle.stl\"\nconcave_stl = \"concave.stl\"")).unwrap();
+    let build = |p: &Path| bpm::config::build(&bpm::config::load(p).unwrap()).unwrap().crusher.unwrap();
+    let (a, b) = (build(&from_profiles), build(&stl));
+    eprintln!("γ {:.9}° vs {:.9}°, concave shift {:.6} vs {:.6} mm", a.chamber.gamma.to_degrees(), b.chamber.gamma.to_degrees(), a.chamber.concave_shift * 1e3, b.chamber.concave_shift * 1e3);
+    assert!((a.chamber.gamma - b.chamber.gamma).abs() < 1e-6 * a.chamber.gamma);
+    assert!((a.chamber.concave_shift - b.chamber.concave_shift).abs() < 1e-8);
+    // Half-specified STL liners are refused with the key.
+    std::fs::write(&stl, text.replace(&liner_line, "mantle_stl = \"mantle.stl\"")).unwrap();
+    let e = bpm::config::build(&bpm::config::load(&stl).unwrap()).err().unwrap().to_string();
+    assert!(e.contains("crusher.mantle_stl"), "{e}");
+    let _ = std::fs::remove_dir_all(&d);
+}

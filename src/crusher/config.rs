@@ -16,6 +16,11 @@ pub struct CrusherCfg {
     pub liner: Option<String>,
     pub mantle_profile: Option<Vec<[f64; 2]>>,
     pub concave_profile: Option<Vec<[f64; 2]>>,
+    /// Or STL liners (surfaces of revolution about z, mantle in its untilted pose, in
+    /// `length_unit`): the meshes become the walls and their r(z), averaged over each ring
+    /// of vertices, drives the CSS/throw solver and the gap checks.
+    pub mantle_stl: Option<String>,
+    pub concave_stl: Option<String>,
     /// Closed side setting: smallest horizontal gap at `css_height` over a cycle.
     pub css: f64,
     /// Eccentric throw: largest minus smallest gap at `css_height`.
@@ -115,13 +120,48 @@ pub struct LinerFile {
     pub concave_profile: Vec<[f64; 2]>,
 }
 
-/// The two profiles in metres, as (r, z) points.
-pub type Profiles = (Vec<(f64, f64)>, Vec<(f64, f64)>);
+/// The two profiles in metres, as (r, z) points, and the liner meshes when given as STL.
+pub struct Profiles {
+    pub mantle: Vec<(f64, f64)>,
+    pub concave: Vec<(f64, f64)>,
+    pub mantle_mesh: Option<crate::geometry::TriMesh>,
+    pub concave_mesh: Option<crate::geometry::TriMesh>,
+}
+
+/// r(z) of a mesh of revolution about z: the mean radius of the vertices on each height
+/// (rings within 1e-9 m of each other count as one).
+pub fn profile_of_mesh(mesh: &crate::geometry::TriMesh) -> Vec<(f64, f64)> {
+    let mut pts: Vec<(f64, f64)> = mesh.vertices.iter().map(|v| (v.z, (v.x * v.x + v.y * v.y).sqrt())).collect();
+    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut out: Vec<(f64, f64, usize)> = Vec::new();
+    for (z, r) in pts {
+        match out.last_mut() {
+            Some(last) if (z - last.0).abs() <= 1e-9 => {
+                last.1 += r;
+                last.2 += 1;
+            }
+            _ => out.push((z, r, 1)),
+        }
+    }
+    out.into_iter().map(|(z, r, n)| (r / n as f64, z)).collect()
+}
 
 impl CrusherCfg {
     /// Reads the profiles (from the liner file or inline), in metres.
     pub fn profiles(&self, file: &Path, base: &Path) -> Result<Profiles, ConfigError> {
         let conv = |pts: &[[f64; 2]], unit: LengthUnit| pts.iter().map(|p| (p[0] * unit.metres(), p[1] * unit.metres())).collect::<Vec<_>>();
+        let none = |m: Vec<(f64, f64)>, c: Vec<(f64, f64)>| Profiles { mantle: m, concave: c, mantle_mesh: None, concave_mesh: None };
+        if self.mantle_stl.is_some() || self.concave_stl.is_some() {
+            let (Some(ms), Some(cs), None, None, None) = (&self.mantle_stl, &self.concave_stl, &self.liner, &self.mantle_profile, &self.concave_profile) else {
+                return Err(ConfigError::invalid(file, "crusher.mantle_stl", "STL liners need both `mantle_stl` and `concave_stl`, and no `liner` or profiles"));
+            };
+            let load = |key: &str, f: &str| {
+                let path = base.join(f);
+                crate::geometry::TriMesh::load_stl(&path, self.unit()).map_err(|e| ConfigError::invalid(file, key, e.to_string()))
+            };
+            let (mm, cm) = (load("crusher.mantle_stl", ms)?, load("crusher.concave_stl", cs)?);
+            return Ok(Profiles { mantle: profile_of_mesh(&mm), concave: profile_of_mesh(&cm), mantle_mesh: Some(mm), concave_mesh: Some(cm) });
+        }
         match (&self.liner, &self.mantle_profile, &self.concave_profile) {
             (Some(l), None, None) => {
                 let path = base.join(l);
@@ -129,13 +169,13 @@ impl CrusherCfg {
                     .map_err(|e| ConfigError::invalid(file, "crusher.liner", format!("cannot read {}: {e}", path.display())))?;
                 let lf: LinerFile = toml::from_str(&text)
                     .map_err(|e| ConfigError::invalid(file, "crusher.liner", format!("{}: {}", path.display(), e.to_string().trim_end())))?;
-                Ok((conv(&lf.mantle_profile, lf.length_unit), conv(&lf.concave_profile, lf.length_unit)))
+                Ok(none(conv(&lf.mantle_profile, lf.length_unit), conv(&lf.concave_profile, lf.length_unit)))
             }
-            (None, Some(m), Some(c)) => Ok((conv(m, self.length_unit), conv(c, self.length_unit))),
+            (None, Some(m), Some(c)) => Ok(none(conv(m, self.length_unit), conv(c, self.length_unit))),
             _ => Err(ConfigError::invalid(
                 file,
                 "crusher.liner",
-                "give either `liner` (a liner file) or both `mantle_profile` and `concave_profile`, not a mix",
+                "give either `liner` (a liner file), both `mantle_profile` and `concave_profile`, or both `mantle_stl` and `concave_stl`, not a mix",
             )),
         }
     }

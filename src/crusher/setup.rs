@@ -39,9 +39,10 @@ pub fn build(
 ) -> Result<CrusherBuild, ConfigError> {
     let u = cfg.unit();
     let mat = |key: &str, name: &str| idx(name).ok_or_else(|| err(file, key, format!("unknown material \"{name}\"")));
-    let (mp, cp) = cfg.profiles(file, base)?;
-    let mantle = liner::Profile::new(mp).map_err(|m| err(file, "crusher.mantle_profile", m))?;
-    let concave = liner::Profile::new(cp).map_err(|m| err(file, "crusher.concave_profile", m))?;
+    let liners = cfg.profiles(file, base)?;
+    let (mkey, ckey) = if liners.mantle_mesh.is_some() { ("crusher.mantle_stl", "crusher.concave_stl") } else { ("crusher.mantle_profile", "crusher.concave_profile") };
+    let mantle = liner::Profile::new(liners.mantle.clone()).map_err(|m| err(file, mkey, m))?;
+    let concave = liner::Profile::new(liners.concave.clone()).map_err(|m| err(file, ckey, m))?;
     let a = cfg.section_angle_deg;
     if !(a > 0.0 && a <= 360.0) {
         return Err(err(file, "crusher.section_angle_deg", format!("must be in (0°, 360°] (got {a})")));
@@ -232,11 +233,23 @@ pub fn build(
     let concave_mat = mat("crusher.concave_material", &cfg.concave_material)?;
     let section_mat = mat("crusher.section_material", &cfg.section_material)?;
     let mut walls = Vec::new();
-    let mut mantle_wall = Wall::mesh("mantle", chamber.mantle.revolve(0.0, std::f64::consts::TAU, edge, true), reach, mantle_mat, Motion::Custom(nutation.clone()));
+    let mantle_mesh = liners.mantle_mesh.clone().unwrap_or_else(|| chamber.mantle.revolve(0.0, std::f64::consts::TAU, edge, true));
+    let mut mantle_wall = Wall::mesh("mantle", mantle_mesh, reach, mantle_mat, Motion::Custom(nutation.clone()));
     mantle_wall.eccentric = Some(Eccentric { pivot: chamber.pivot });
     walls.push(mantle_wall);
     let (t0, t1) = if a >= 360.0 { (0.0, std::f64::consts::TAU) } else { (-half - 10f64.to_radians(), half + 10f64.to_radians()) };
-    walls.push(Wall::mesh("concave", chamber.concave.revolve(t0, t1, edge, false), reach, concave_mat, Motion::Fixed));
+    let concave_mesh = match &liners.concave_mesh {
+        // An STL concave moves with the CSS adjustment.
+        Some(m) => {
+            let mut m = m.clone();
+            for v in &mut m.vertices {
+                v.z += chamber.concave_shift;
+            }
+            m
+        }
+        None => chamber.concave.revolve(t0, t1, edge, false),
+    };
+    walls.push(Wall::mesh("concave", concave_mesh, reach, concave_mat, Motion::Fixed));
     let top = particles.pos.iter().map(|p| p.z).fold(c_top, f64::max) + 0.01;
     if a <= 180.0 {
         // A wedge of at most 180° is the intersection of two half-spaces: exact, cheap planes
