@@ -142,8 +142,8 @@ fn run_in_pool(loaded: &LoadedScenario, opts: &RunOptions, threads: usize) -> Re
     output::write_atomic(&out.join("INCOMPLETE"), b"This run has not finished: summary.json is written only when it completes.\n")?;
     std::fs::write(out.join("scenario.toml"), &loaded.text)?;
 
-    let mut ctx = DriveCtx { loaded, opts, threads, critical_time_step, hash };
-    let result = drive(&mut scene, &mut inlets, &mut machine, &mut ctx, ck, &mut resumed_from);
+    let ctx = DriveCtx { loaded, opts, threads, critical_time_step, hash };
+    let result = drive(&mut scene, &mut inlets, &mut machine, &ctx, ck, &mut resumed_from);
     match result {
         Ok(summary) => {
             let json = serde_json::to_string_pretty(&summary)?;
@@ -191,7 +191,7 @@ fn drive(
     scene: &mut Scene,
     inlets: &mut InletRunner,
     machine: &mut Option<Box<dyn Machine>>,
-    ctx: &mut DriveCtx,
+    ctx: &DriveCtx,
     ck: Option<Checkpoint>,
     resumed_from: &mut Option<u64>,
 ) -> Result<Summary> {

@@ -3,7 +3,7 @@
 //! spheres and ellipsoid clusters in the right sieve classes, border removal, overlap
 //! merging in the discharged scene, mass conservation of the exact PSD, bad CSV input.
 
-use bpm::psd::cli::{exact, image_discharged, image_singulated, read_clusters, Method, Mode, PsdOptions};
+use bpm::psd::cli::{exact, image_discharged, image_singulated, read_clusters, PsdOptions};
 use bpm::psd::regions::{regions, Threshold};
 use bpm::psd::render::{render, View};
 use bpm::psd::{passing_above, percentile_size, sqrt2_classes};
@@ -32,25 +32,7 @@ fn ellipse(w: u32, h: u32, a: f64, b: f64, theta: f64) -> GrayImage {
 }
 
 fn opts(px_per_mm: f64) -> PsdOptions {
-    PsdOptions {
-        input: PathBuf::new(),
-        method: Method::Both,
-        mode: Mode::Both,
-        out: PathBuf::new(),
-        px_per_mm,
-        direction: [0.0, 0.0, -1.0],
-        density: 2650.0,
-        packing_density: 1.0,
-        sigma_px: 1.0,
-        threshold: None,
-        lower_cut_mm: 0.5,
-        compensation_mm: 0.0,
-        view_mm: None,
-        cluster_column: "cluster".into(),
-        frame_interval: None,
-        sieve_base_mm: 1.0,
-        sieve_ratio: std::f64::consts::SQRT_2,
-    }
+    PsdOptions { px_per_mm, ..PsdOptions::seed004(PathBuf::new(), PathBuf::new(), 2650.0) }
 }
 
 #[test]

@@ -107,24 +107,9 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
         st.discharged.iter().zip(groups).filter(|(d, _)| d.material == c.feed_material && d.fractions > 1).map(|(d, g)| (g, d.time)).unzip();
     let density = scene.interactions.materials[c.feed_material as usize].density;
     let image_opts = crate::psd::cli::PsdOptions {
-        input: out.join("discharged_particles.csv"),
-        method: crate::psd::cli::Method::Both,
-        mode: crate::psd::cli::Mode::Both,
-        out: out.to_path_buf(),
-        px_per_mm: 20.0,
-        direction: [0.0, 0.0, -1.0],
-        density,
-        packing_density: 1.0,
-        sigma_px: 1.0,
-        threshold: None,
-        lower_cut_mm: 0.5,
-        compensation_mm: 0.0,
-        view_mm: None,
-        cluster_column: "cluster".into(),
         // As the seeds' camera over the discharge: one picture per eccentric cycle.
         frame_interval: Some(std::f64::consts::TAU / c.omega()),
-        sieve_base_mm: 1.0,
-        sieve_ratio: std::f64::consts::SQRT_2,
+        ..crate::psd::cli::PsdOptions::seed004(out.join("discharged_particles.csv"), out.to_path_buf(), density)
     };
     let cut = 0.5e-3;
     let to_items = |v: &[crate::psd::cli::Sized]| v.iter().map(|s| (s.size, s.mass)).collect::<Vec<_>>();

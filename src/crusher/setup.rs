@@ -27,7 +27,7 @@ fn err(file: &Path, key: &str, msg: String) -> ConfigError {
 /// Builds the chamber, walls and feed; feed spheres are appended to `particles` with new
 /// cluster ids from `next_cluster`. `idx` maps a material name to its index.
 #[allow(clippy::too_many_arguments)]
-pub fn build(
+pub fn build<R: rand::Rng>(
     cfg: &CrusherCfg,
     file: &Path,
     base: &Path,
@@ -35,7 +35,7 @@ pub fn build(
     densities: &[f64],
     particles: &mut Particles,
     next_cluster: &mut u32,
-    rng: &mut impl rand::Rng,
+    rng: &mut R,
 ) -> Result<CrusherBuild, ConfigError> {
     let u = cfg.unit();
     let mat = |key: &str, name: &str| idx(name).ok_or_else(|| err(file, key, format!("unknown material \"{name}\"")));
@@ -125,6 +125,31 @@ pub fn build(
         .collect();
     let choke_r = cfg.choke.as_ref().map_or(0.0, |c| c.radius * u);
     let mut placer = Placer::new(2.0 * shapes.iter().map(|s| s.1).fold(choke_r, f64::max).max(1e-6));
+    // A random centre for a bounding sphere of radius b between heights z0 and z1, clear of the
+    // mantle, the concave, the section walls and everything placed so far; it is then placed.
+    let mut place_in_wedge = |rng: &mut R, z0: f64, z1: f64, b: f64| -> Option<Vec3> {
+        for _ in 0..20000 {
+            let z = rng.random_range(z0 + b..(z1 - b).max(z0 + b + 1e-12));
+            let th = if a >= 360.0 { rng.random_range(-std::f64::consts::PI..std::f64::consts::PI) } else { rng.random_range(-half..half) };
+            let (r0, r1) = (inner(th, z - b, z + b) + b, outer(z - b, z + b) - b);
+            if r1 <= r0 {
+                continue;
+            }
+            let rho = rng.random_range(r0..r1);
+            // Distance to the nearer section half-plane: ρ sin φ within 90° of it, ρ beyond.
+            let phi = half - th.abs();
+            let clearance = if phi >= std::f64::consts::FRAC_PI_2 { rho } else { rho * phi.sin() };
+            if a < 360.0 && clearance < b {
+                continue;
+            }
+            let p = Vec3::new(rho * th.cos(), rho * th.sin(), z);
+            if placer.fits(&p, b) {
+                placer.add(p, b);
+                return Some(p);
+            }
+        }
+        None
+    };
     let mut feed_sizes = Vec::new();
     let mut feed_mass = 0.0;
     for (k, fr) in feed.rocks.iter().enumerate() {
@@ -144,25 +169,7 @@ pub fn build(
             ));
         }
         for placed in 0..fr.count {
-            let mut at = None;
-            for _ in 0..20000 {
-                let z = rng.random_range(gate + bound..(gate + fill - bound).max(gate + bound + 1e-12));
-                let th = if a >= 360.0 { rng.random_range(-std::f64::consts::PI..std::f64::consts::PI) } else { rng.random_range(-half..half) };
-                let (r0, r1) = (inner(th, z - bound, z + bound) + bound, outer(z - bound, z + bound) - bound);
-                if r1 <= r0 {
-                    continue;
-                }
-                let rho = rng.random_range(r0..r1);
-                if a < 360.0 && (half - th.abs() >= std::f64::consts::FRAC_PI_2 || rho * (half - th.abs()).sin() < bound) {
-                    continue;
-                }
-                let p = Vec3::new(rho * th.cos(), rho * th.sin(), z);
-                if placer.fits(&p, bound) {
-                    placer.add(p, bound);
-                    at = Some(p);
-                    break;
-                }
-            }
+            let at = place_in_wedge(rng, gate, gate + fill, bound);
             let Some(at) = at else {
                 return Err(err(file, &format!("crusher.feed.rocks[{k}].count"), format!("only {placed} of {} rocks (bounding radius {:.2} mm) fit above the gate in the section; raise fill_height or lower the count", fr.count, bound * 1e3)));
             };
@@ -195,27 +202,11 @@ pub fn build(
         }
         let (z0, z1) = (gate + fill, (gate + 2.0 * fill).min(c_top));
         for placed in 0..ch.count {
-            let mut done = false;
-            for _ in 0..20000 {
-                let z = rng.random_range(z0 + r..(z1 - r).max(z0 + r + 1e-12));
-                let th = if a >= 360.0 { rng.random_range(-std::f64::consts::PI..std::f64::consts::PI) } else { rng.random_range(-half..half) };
-                let (r0, r1) = (inner(th, z - r, z + r) + r, outer(z - r, z + r) - r);
-                if r1 <= r0 {
-                    continue;
-                }
-                let rho = rng.random_range(r0..r1);
-                if a < 360.0 && rho * (half - th.abs()).sin() < r {
-                    continue;
-                }
-                let p = Vec3::new(rho * th.cos(), rho * th.sin(), z);
-                if placer.fits(&p, r) {
-                    placer.add(p, r);
-                    particles.push(p, Vec3::zeros(), r, densities[m as usize], m, NO_CLUSTER);
-                    done = true;
-                    break;
-                }
+            let at = place_in_wedge(rng, z0, z1, r);
+            if let Some(p) = at {
+                particles.push(p, Vec3::zeros(), r, densities[m as usize], m, NO_CLUSTER);
             }
-            if !done {
+            if at.is_none() {
                 return Err(err(file, "crusher.choke.count", format!("only {placed} of {} choke spheres fit above the feed (up to {:.1} mm)", ch.count, z1 * 1e3)));
             }
         }

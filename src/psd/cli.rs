@@ -67,6 +67,32 @@ pub struct PsdOptions {
     pub cluster_column: String,
 }
 
+impl PsdOptions {
+    /// Seed 004's procedure (and the command's defaults): both methods and modes, 20 px/mm looking
+    /// down −z, σ = 1 px, Otsu, solid ellipsoids, √2 sieves through 1 mm, cut at 0.5 mm.
+    pub fn seed004(input: PathBuf, out: PathBuf, density: f64) -> PsdOptions {
+        PsdOptions {
+            input,
+            method: Method::Both,
+            mode: Mode::Both,
+            out,
+            px_per_mm: 20.0,
+            direction: [0.0, 0.0, -1.0],
+            density,
+            packing_density: 1.0,
+            sigma_px: 1.0,
+            threshold: None,
+            lower_cut_mm: 0.5,
+            compensation_mm: 0.0,
+            view_mm: None,
+            cluster_column: "cluster".into(),
+            frame_interval: None,
+            sieve_base_mm: 1.0,
+            sieve_ratio: std::f64::consts::SQRT_2,
+        }
+    }
+}
+
 /// One sized particle of a method.
 #[derive(Clone, Debug, Serialize)]
 pub struct Sized {
@@ -99,6 +125,9 @@ pub struct PsdSummary {
     pub options: PsdOptions,
 }
 
+/// The spheres (centre, radius) of one cluster.
+pub type SphereCluster = Vec<(Vec3, f64)>;
+
 /// Reads a clustered particle CSV: spheres grouped by cluster id (a sphere without one is its
 /// own cluster).
 pub fn read_clusters(path: &Path, column: &str) -> Result<Vec<Vec<(Vec3, f64)>>> {
@@ -120,7 +149,7 @@ fn optional_column(path: &Path, name: &str) -> Result<Option<Vec<f64>>> {
 
 /// Like [`read_clusters`], with each cluster's time (its first sphere's `time`) when the
 /// file has that column.
-pub fn read_clusters_timed(path: &Path, column: &str) -> Result<(Vec<Vec<(Vec3, f64)>>, Option<Vec<f64>>)> {
+pub fn read_clusters_timed(path: &Path, column: &str) -> Result<(Vec<SphereCluster>, Option<Vec<f64>>)> {
     let text_head = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
     let header = text_head.lines().next().unwrap_or("");
     if !header.split(',').any(|h| h.trim().eq_ignore_ascii_case(column)) {
