@@ -117,10 +117,11 @@ pub fn run(loaded: &LoadedScenario, opts: &RunOptions) -> Result<Summary> {
 
 fn run_in_pool(loaded: &LoadedScenario, opts: &RunOptions, threads: usize) -> Result<Summary> {
     // Everything that can fail on bad input fails here, before any output exists.
-    let Built { mut scene, mut inlets, critical_time_step, crusher, brazilian } = config::build(loaded)?;
-    let mut machine: Option<Box<dyn Machine>> = match (crusher, brazilian) {
-        (Some(c), _) => Some(Box::new(c)),
-        (_, Some(b)) => Some(Box::new(b)),
+    let Built { mut scene, mut inlets, critical_time_step, crusher, brazilian, ucs } = config::build(loaded)?;
+    let mut machine: Option<Box<dyn Machine>> = match (crusher, brazilian, ucs) {
+        (Some(c), _, _) => Some(Box::new(c)),
+        (_, Some(b), _) => Some(Box::new(b)),
+        (_, _, Some(u)) => Some(Box::new(u)),
         _ => None,
     };
     let out = &opts.out;

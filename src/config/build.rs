@@ -25,6 +25,8 @@ pub struct Built {
     pub crusher: Option<crate::crusher::Crusher>,
     /// The Brazilian test machine, for a scenario with a `[brazilian]` table.
     pub brazilian: Option<crate::lab::Brazilian>,
+    /// The UCS test machine, for a scenario with a `[ucs]` table.
+    pub ucs: Option<crate::lab::Ucs>,
 }
 
 /// Inlets create spheres over time; their progress and RNG are part of a checkpoint.
@@ -337,8 +339,21 @@ pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
         }
         None => None,
     };
-    if s.crusher.is_some() && s.brazilian.is_some() {
-        return Err(ConfigError::invalid(file, "brazilian", "a scenario runs one machine: [crusher] or [brazilian], not both"));
+    let ucs = match &s.ucs {
+        Some(uc) => {
+            let m = names.iter().position(|n| *n == uc.platen_material).ok_or_else(|| {
+                ConfigError::invalid(file, "ucs.platen_material", format!("unknown material \"{}\"; defined materials: {names:?}", uc.platen_material))
+            })?;
+            let (mut t, w) = crate::lab::Ucs::build(uc, file, &particles, m as u16)?;
+            t.place_walls(walls.len());
+            walls.extend(w);
+            Some(t)
+        }
+        None => None,
+    };
+    let machines = [s.crusher.is_some(), s.brazilian.is_some(), s.ucs.is_some()].iter().filter(|m| **m).count();
+    if machines > 1 {
+        return Err(ConfigError::invalid(file, "ucs", "a scenario runs one machine: [crusher], [brazilian] or [ucs], not several"));
     }
     if walls.len() > u16::MAX as usize {
         return Err(ConfigError::invalid(file, "wall", format!("at most {} walls", u16::MAX)));
@@ -415,5 +430,5 @@ pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
     if !bonds.is_empty() {
         scene.set_bonds(bonds);
     }
-    Ok(Built { scene, inlets: InletRunner { inlets, rng }, critical_time_step: critical, crusher, brazilian })
+    Ok(Built { scene, inlets: InletRunner { inlets, rng }, critical_time_step: critical, crusher, brazilian, ucs })
 }

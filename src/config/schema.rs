@@ -34,6 +34,8 @@ pub struct Scenario {
     pub crusher: Option<crate::crusher::CrusherCfg>,
     /// A Brazilian test of the specimen given by [[particles_csv]] (DESIGN §4.5).
     pub brazilian: Option<crate::lab::BrazilianCfg>,
+    /// A uniaxial compression test of the specimen given by [[particles_csv]] (DESIGN §4.5).
+    pub ucs: Option<crate::lab::UcsCfg>,
 }
 
 #[derive(Clone, Debug, Deserialize, Serialize)]

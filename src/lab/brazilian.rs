@@ -6,7 +6,9 @@
 //! kinetic energy against the platens' work say whether the loading was quasi-static.
 
 use crate::config::{ConfigError, LengthUnit};
+use super::loading::{read_columns, specimen_bounds, LoadingState, StopRule};
 use crate::machine::{Control, Machine};
+use crate::geometry::TriMesh;
 use crate::math::Vec3;
 use crate::output::plot::{line_plot, Axes, Series};
 use crate::particles::Particles;
@@ -33,32 +35,32 @@ pub struct BrazilianCfg {
     /// as a fraction of D (default 0.01): a local failure under a platen, after which the
     /// force recovers, does not end the test.
     pub recovery_window: Option<f64>,
+    /// `flat` platens or `curved` jaws (ISRM suggested method: arcs of radius 1.5 × the disc
+    /// radius, which spread the load over several fractions instead of crushing the one in
+    /// contact). Default `curved`.
+    #[serde(default)]
+    pub jaws: Jaws,
+    /// Radius of the curved jaws in `length_unit` (default 1.5 × D/2, ISRM).
+    pub jaw_radius: Option<f64>,
 }
 
-#[derive(Clone, Debug, Default, Serialize, Deserialize)]
-pub struct BrazilianState {
-    pub peak_force: f64,
-    pub closure_at_peak: f64,
-    pub imbalance_at_peak: f64,
-    pub failures_at_peak: u64,
-    pub kinetic_over_work_at_peak: f64,
-    pub failures: u64,
-    pub stop: Option<String>,
-    /// Closure at which the force last fell below the stop fraction (None while above).
-    pub below_since: Option<f64>,
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq)]
+#[serde(rename_all = "snake_case")]
+pub enum Jaws {
+    Flat,
+    #[default]
+    Curved,
 }
 
 pub struct Brazilian {
     pub diameter: f64,
     pub thickness: f64,
     pub speed: f64,
-    pub stop_fraction: f64,
-    pub max_closure: f64,
-    pub recovery_window: f64,
+    pub rule: StopRule,
     /// Wall indices of the platens at −x and +x.
     pub left: usize,
     pub right: usize,
-    pub state: BrazilianState,
+    pub state: LoadingState,
 }
 
 #[derive(Serialize)]
@@ -109,12 +111,7 @@ impl Brazilian {
         if particles.is_empty() {
             return Err(bad("diameter", "no specimen: add its spheres with [[particles_csv]]".into()));
         }
-        let (mut lo, mut hi) = (Vec3::repeat(f64::INFINITY), Vec3::repeat(f64::NEG_INFINITY));
-        for k in 0..particles.len() {
-            let r = Vec3::repeat(particles.radius[k]);
-            lo = lo.inf(&(particles.pos[k] - r));
-            hi = hi.sup(&(particles.pos[k] + r));
-        }
+        let (lo, hi) = specimen_bounds(particles);
         let ext = hi - lo;
         if (ext.x - d).abs() > 0.1 * d || (ext.y - d).abs() > 0.1 * d || (ext.z - t).abs() > 0.15 * t {
             return Err(bad(
@@ -123,11 +120,33 @@ impl Brazilian {
             ));
         }
         let v = 0.5 * cfg.platen_speed;
-        let walls = vec![
-            Wall::plane("platen.left", Vec3::new(lo.x, 0.0, 0.0), Vec3::x(), platen_material, Motion::Translate { velocity: Vec3::new(v, 0.0, 0.0) }),
-            Wall::plane("platen.right", Vec3::new(hi.x, 0.0, 0.0), -Vec3::x(), platen_material, Motion::Translate { velocity: Vec3::new(-v, 0.0, 0.0) }),
-        ];
-        let m = Brazilian { diameter: d, thickness: t, speed: cfg.platen_speed, stop_fraction, max_closure, recovery_window, left: 0, right: 1, state: BrazilianState::default() };
+        let left = Motion::Translate { velocity: Vec3::new(v, 0.0, 0.0) };
+        let right = Motion::Translate { velocity: Vec3::new(-v, 0.0, 0.0) };
+        let walls = match cfg.jaws {
+            Jaws::Flat => vec![
+                Wall::plane("platen.left", Vec3::new(lo.x, 0.0, 0.0), Vec3::x(), platen_material, left),
+                Wall::plane("platen.right", Vec3::new(hi.x, 0.0, 0.0), -Vec3::x(), platen_material, right),
+            ],
+            Jaws::Curved => {
+                let rj = cfg.jaw_radius.map(|r| r * u).unwrap_or(0.75 * d);
+                if !(rj >= 0.5 * d && rj.is_finite()) {
+                    return Err(bad("jaw_radius", format!("must be at least the disc radius {:.3} mm (got {:.3} mm)", 0.5 * d * 1e3, rj * 1e3)));
+                }
+                let (yc, z0, z1) = (0.5 * (lo.y + hi.y), lo.z - 0.25 * t, hi.z + 0.25 * t);
+                let reach = particles.max_radius();
+                let width = 0.8 * d;
+                // The facets' mid-chords lie inside the arc by its sag; clear against them.
+                let inner = rj * ((0.5 * width / rj).min(1.0).asin() / JAW_FACETS as f64).cos();
+                let cl = clear_jaw_centre(particles, lo.x + rj, yc, inner, -1.0, width);
+                let cr = clear_jaw_centre(particles, hi.x - rj, yc, inner, 1.0, width);
+                vec![
+                    Wall::mesh("jaw.left", curved_jaw(cl, yc, rj, -1.0, width, z0, z1), reach, platen_material, left),
+                    Wall::mesh("jaw.right", curved_jaw(cr, yc, rj, 1.0, width, z0, z1), reach, platen_material, right),
+                ]
+            }
+        };
+        let rule = StopRule { fraction: stop_fraction, window: recovery_window * d, max_closure: max_closure * d };
+        let m = Brazilian { diameter: d, thickness: t, speed: cfg.platen_speed, rule, left: 0, right: 1, state: LoadingState::default() };
         Ok((m, walls))
     }
 
@@ -150,6 +169,50 @@ impl Brazilian {
     }
 }
 
+const JAW_FACETS: u32 = 32;
+
+/// An open cylindrical arc of radius `r` about the z-parallel axis through (cx, yc), on the
+/// side `side` (−1: towards −x), spanning `width` in y and z0..z1: a loading jaw whose
+/// concave face holds the disc.
+fn curved_jaw(cx: f64, yc: f64, r: f64, side: f64, width: f64, z0: f64, z1: f64) -> TriMesh {
+    let half = (0.5 * width / r).min(1.0).asin();
+    let n = JAW_FACETS;
+    let mut m = TriMesh::default();
+    for k in 0..=n {
+        let a = -half + 2.0 * half * k as f64 / n as f64;
+        let (x, y) = (cx + side * r * a.cos(), yc + r * a.sin());
+        m.vertices.push(Vec3::new(x, y, z0));
+        m.vertices.push(Vec3::new(x, y, z1));
+    }
+    for k in 0..n {
+        let (a, b, c, e) = (2 * k, 2 * k + 1, 2 * k + 2, 2 * k + 3);
+        m.triangles.push([a, c, e]);
+        m.triangles.push([a, e, b]);
+    }
+    m
+}
+
+/// Moves a jaw's axis (x = `cx`) outwards along x until no sphere under its arc reaches
+/// through it: a specimen must start unloaded, or the initial overlap is a load that does not
+/// scale with the bond strengths.
+fn clear_jaw_centre(p: &Particles, mut cx: f64, yc: f64, r: f64, side: f64, width: f64) -> f64 {
+    for _ in 0..50 {
+        let mut worst: f64 = 0.0;
+        for k in 0..p.len() {
+            let (x, y) = (p.pos[k].x, p.pos[k].y);
+            if (y - yc).abs() > 0.5 * width || side * (x - cx) < 0.0 {
+                continue;
+            }
+            worst = worst.max(((x - cx).powi(2) + (y - yc).powi(2)).sqrt() + p.radius[k] - r);
+        }
+        if worst <= 0.0 {
+            break;
+        }
+        cx += side * (worst + 1e-9);
+    }
+    cx
+}
+
 impl Machine for Brazilian {
     fn name(&self) -> &'static str {
         "brazilian"
@@ -161,33 +224,8 @@ impl Machine for Brazilian {
 
     fn after_step(&mut self, scene: &mut Scene) -> Control {
         let (fl, fr) = self.forces(scene);
-        let f = 0.5 * (fl + fr);
-        let st = &mut self.state;
-        st.failures = (scene.failure_counts.0 + scene.failure_counts.1) as u64;
-        if f > st.peak_force {
-            st.peak_force = f;
-            st.closure_at_peak = self.speed * scene.time;
-            st.imbalance_at_peak = if f > 0.0 { (fl - fr).abs() / f } else { 0.0 };
-            st.failures_at_peak = st.failures;
-            let work = scene.wall_work();
-            let e = scene.energy_report();
-            st.kinetic_over_work_at_peak = if work > 0.0 { (e.kinetic_translational + e.kinetic_rotational) / work } else { 0.0 };
-        }
-        let closure = self.speed * scene.time;
-        if st.failures > 0 && st.peak_force > 0.0 && f < self.stop_fraction * st.peak_force {
-            let since = *st.below_since.get_or_insert(closure);
-            if closure - since >= self.recovery_window * self.diameter {
-                st.stop = Some(format!("force fell below {} of its peak and stayed there", self.stop_fraction));
-                return Control::Stop;
-            }
-        } else {
-            st.below_since = None;
-        }
-        if self.speed * scene.time >= self.max_closure * self.diameter {
-            st.stop = Some(format!("closure reached {} × D", self.max_closure));
-            return Control::Stop;
-        }
-        Control::Continue
+        let closure = self.closure(scene);
+        self.state.update(&self.rule, scene, fl, fr, closure)
     }
 
     fn row(&mut self, scene: &Scene) -> Vec<f64> {
@@ -208,13 +246,8 @@ impl Machine for Brazilian {
 
     fn finish(&self, _scene: &Scene, out: &Path) -> anyhow::Result<serde_json::Value> {
         let st = &self.state;
-        let mut rd = csv::Reader::from_path(out.join("brazilian.csv"))?;
-        let mut curve = Vec::new();
-        for r in rd.records() {
-            let r = r?;
-            let get = |k: usize| r.get(k).and_then(|x| x.parse::<f64>().ok()).unwrap_or(f64::NAN);
-            curve.push((get(1) * 1e3, get(4)));
-        }
+        let (_, cols) = read_columns(&out.join("brazilian.csv"))?;
+        let curve: Vec<(f64, f64)> = cols[1].iter().zip(&cols[4]).map(|(c, f)| (c * 1e3, *f)).collect();
         line_plot(
             &out.join("brazilian.png"),
             &Axes { title: "Brazilian test: platen force vs closure", x_label: "platen closure [mm]", y_label: "force [N]", log_x: false },
@@ -231,7 +264,7 @@ impl Machine for Brazilian {
             kinetic_over_work_at_peak: st.kinetic_over_work_at_peak,
             bond_failures_at_peak: st.failures_at_peak,
             bond_failures: st.failures,
-            end: st.stop.clone().unwrap_or_else(|| "simulation.duration reached".into()),
+            end: st.end(),
         };
         Ok(serde_json::to_value(s)?)
     }

@@ -1,0 +1,106 @@
+//! What the Brazilian and the UCS test share: two platens closing at constant speed, the
+//! peak force, the end of the test once the specimen has failed, and the quasi-static checks
+//! (the two platens carry the same force; the specimen's kinetic energy is a small part of
+//! the platens' work).
+
+use crate::machine::Control;
+use crate::scene::Scene;
+use serde::{Deserialize, Serialize};
+
+/// When a test ends (lengths in m of platen closure).
+#[derive(Clone, Copy, Debug)]
+pub struct StopRule {
+    /// End once the force has fallen below this fraction of its peak …
+    pub fraction: f64,
+    /// … and stayed there over this much further closure (a local failure after which the
+    /// force recovers does not end the test).
+    pub window: f64,
+    /// End without failure at this closure.
+    pub max_closure: f64,
+}
+
+/// The test's running record (checkpointed).
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct LoadingState {
+    pub peak_force: f64,
+    pub closure_at_peak: f64,
+    pub imbalance_at_peak: f64,
+    pub failures_at_peak: u64,
+    pub kinetic_over_work_at_peak: f64,
+    pub failures: u64,
+    pub stop: Option<String>,
+    /// Closure at which the force last fell below the stop fraction (None while above).
+    pub below_since: Option<f64>,
+}
+
+impl LoadingState {
+    /// Books the platen forces `fa`, `fb` (compressive, N) at `closure`; says whether to stop.
+    pub fn update(&mut self, rule: &StopRule, scene: &Scene, fa: f64, fb: f64, closure: f64) -> Control {
+        let f = 0.5 * (fa + fb);
+        self.failures = (scene.failure_counts.0 + scene.failure_counts.1) as u64;
+        if f > self.peak_force {
+            self.peak_force = f;
+            self.closure_at_peak = closure;
+            self.imbalance_at_peak = if f > 0.0 { (fa - fb).abs() / f } else { 0.0 };
+            self.failures_at_peak = self.failures;
+            let work = scene.wall_work();
+            let e = scene.energy_report();
+            self.kinetic_over_work_at_peak = if work > 0.0 { (e.kinetic_translational + e.kinetic_rotational) / work } else { 0.0 };
+        }
+        if self.failures > 0 && self.peak_force > 0.0 && f < rule.fraction * self.peak_force {
+            let since = *self.below_since.get_or_insert(closure);
+            if closure - since >= rule.window {
+                self.stop = Some(format!("force fell below {} of its peak and stayed there", rule.fraction));
+                return Control::Stop;
+            }
+        } else {
+            self.below_since = None;
+        }
+        if closure >= rule.max_closure {
+            self.stop = Some(format!("closure reached {:.4e} m without failure", rule.max_closure));
+            return Control::Stop;
+        }
+        Control::Continue
+    }
+
+    pub fn end(&self) -> String {
+        self.stop.clone().unwrap_or_else(|| "simulation.duration reached".into())
+    }
+}
+
+/// Column `k` of a machine's time series as numbers (for the plots and secants at the end).
+pub fn read_columns(path: &std::path::Path) -> anyhow::Result<(Vec<String>, Vec<Vec<f64>>)> {
+    let mut rd = csv::Reader::from_path(path)?;
+    let header: Vec<String> = rd.headers()?.iter().map(str::to_string).collect();
+    let mut cols = vec![Vec::new(); header.len()];
+    for r in rd.records() {
+        let r = r?;
+        for (k, c) in cols.iter_mut().enumerate() {
+            c.push(r.get(k).and_then(|x| x.parse::<f64>().ok()).unwrap_or(f64::NAN));
+        }
+    }
+    Ok((header, cols))
+}
+
+/// Axis-aligned bounds of the spheres (their surfaces, not centres).
+pub fn specimen_bounds(p: &crate::particles::Particles) -> (crate::math::Vec3, crate::math::Vec3) {
+    use crate::math::Vec3;
+    let (mut lo, mut hi) = (Vec3::repeat(f64::INFINITY), Vec3::repeat(f64::NEG_INFINITY));
+    for k in 0..p.len() {
+        let r = Vec3::repeat(p.radius[k]);
+        lo = lo.inf(&(p.pos[k] - r));
+        hi = hi.sup(&(p.pos[k] + r));
+    }
+    (lo, hi)
+}
+
+/// Linear interpolation of `x` where `y` first reaches `level` in `y[..end]` (rising branch).
+pub fn first_crossing(x: &[f64], y: &[f64], level: f64, end: usize) -> Option<f64> {
+    for k in 1..end.min(y.len()) {
+        if y[k] >= level && y[k - 1] < level {
+            let s = (level - y[k - 1]) / (y[k] - y[k - 1]);
+            return Some(x[k - 1] + s * (x[k] - x[k - 1]));
+        }
+    }
+    None
+}
