@@ -21,6 +21,7 @@
 
 pub mod bench;
 pub mod bond;
+pub mod calibrate;
 pub mod clusters;
 pub mod config;
 pub mod contact;

@@ -159,6 +159,20 @@ enum Command {
         #[arg(long, default_value_t = std::f64::consts::SQRT_2)]
         sieve_ratio: f64,
     },
+    /// Calibrate bond micro-parameters on simulated Brazilian / UCS tests (calibration/NAME.toml).
+    ///
+    /// Writes OUT/calibrated.toml, history.csv, objective.png, targets.png, curves_*.png,
+    /// report.md and summary.json (last). Every simulation is cached in OUT/cache: rerunning an
+    /// interrupted calibration redoes nothing that finished.
+    Calibrate {
+        file: PathBuf,
+        /// Output folder (default: calibration/out/<calibration.name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// No progress messages.
+        #[arg(long)]
+        quiet: bool,
+    },
     /// Benchmarks; each prints `particle-steps/s: <number>`.
     #[command(subcommand)]
     Bench(BenchCommand),
@@ -230,6 +244,21 @@ fn dispatch(cli: Cli) -> Result<()> {
             println!("  wall time {:.2} s, particle-steps/s: {:.4e}, threads {}", s.wall_time_s, s.particle_steps_per_s, s.threads);
             println!("  energy balance residual {:.3e} J (relative {:.2e})", s.energy.residual, s.energy.relative_residual);
             println!("  open {}/particles.pvd in ParaView", out.display());
+        }
+        Command::Calibrate { file, out, quiet } => {
+            let cal = bpm::calibrate::load(&file)?;
+            let out = out.unwrap_or_else(|| file.parent().unwrap_or(std::path::Path::new(".")).join("out").join(&cal.name));
+            let o = bpm::calibrate::run(&cal, &out, !quiet)?;
+            println!("calibration {}: χ² = {:.4} at evaluation {} ({})", cal.name, o.best.objective, o.best.index, o.best.stage);
+            for t in &cal.targets {
+                let s = o.best.props[&t.property];
+                println!("  {}: {:.6e} ± {:.2e} (target {:.6e} ± {:.2e}, {} replicate(s))", t.property.name(), s.mean, s.sd, t.value, t.uncertainty, s.n);
+            }
+            for (p, v) in cal.parameters.iter().zip(&o.best.params) {
+                println!("  {} = {:.6e}", p.name, v);
+            }
+            println!("  {} parameter sets, {} simulations run, {} from the cache, {:.1} s", o.evaluations, o.simulations_run, o.simulations_cached, o.wall_time_s);
+            println!("  wrote {}/calibrated.toml and report.md", out.display());
         }
         Command::Check { scenario } => {
             let loaded = config::load(&scenario)?;

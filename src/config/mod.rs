@@ -44,10 +44,41 @@ impl LoadedScenario {
 
 /// Parses and validates scenario text; `file` labels errors and anchors relative paths.
 pub fn parse(text: &str, file: &Path) -> Result<LoadedScenario, ConfigError> {
-    let scenario: Scenario = toml::from_str(text)
-        .map_err(|e| ConfigError::Parse { file: file.to_path_buf(), message: e.to_string().trim_end().to_string() })?;
+    let parse_err = |e: &dyn std::fmt::Display| ConfigError::Parse { file: file.to_path_buf(), message: e.to_string().trim_end().to_string() };
+    // Only a scenario that includes files takes the two-step route (plain parsing keeps the
+    // line numbers in its error messages).
+    let scenario: Scenario = if text.contains("include") {
+        let mut doc: toml::Table = text.parse().map_err(|e| parse_err(&e))?;
+        resolve_bond_includes(&mut doc, file)?;
+        doc.try_into().map_err(|e| parse_err(&e))?
+    } else {
+        toml::from_str(text).map_err(|e| parse_err(&e))?
+    };
     validate::validate(&scenario, file)?;
     Ok(LoadedScenario { scenario, text: text.to_string(), file: file.to_path_buf() })
+}
+
+/// `[[bond]] include = "calibrated.toml"`: the keys of that file's `[bond]` table (a
+/// `bpm calibrate` result) fill the keys this `[[bond]]` does not set itself.
+fn resolve_bond_includes(doc: &mut toml::Table, file: &Path) -> Result<(), ConfigError> {
+    let base = file.parent().map(Path::to_path_buf).unwrap_or_default();
+    let Some(toml::Value::Array(bonds)) = doc.get_mut("bond") else { return Ok(()) };
+    for (k, b) in bonds.iter_mut().enumerate() {
+        let toml::Value::Table(b) = b else { continue };
+        let Some(inc) = b.remove("include") else { continue };
+        let key = format!("bond[{k}].include");
+        let toml::Value::String(rel) = inc else { return Err(ConfigError::invalid(file, key, "must be a path (string) to a calibrated.toml")) };
+        let path = base.join(&rel);
+        let text = std::fs::read_to_string(&path).map_err(|e| ConfigError::invalid(file, &key, format!("cannot read {}: {e}", path.display())))?;
+        let inc: toml::Table = text.parse().map_err(|e| ConfigError::invalid(file, &key, format!("{}: {e}", path.display())))?;
+        let Some(toml::Value::Table(values)) = inc.get("bond") else {
+            return Err(ConfigError::invalid(file, key, format!("{} has no [bond] table (a bpm calibrate result has one)", path.display())));
+        };
+        for (name, v) in values {
+            b.entry(name.clone()).or_insert_with(|| v.clone());
+        }
+    }
+    Ok(())
 }
 
 pub fn load(file: &Path) -> Result<LoadedScenario, ConfigError> {

@@ -1,0 +1,370 @@
+//! The calibration file (`calibration/NAME.toml`): the specimen tests, the targets with their
+//! uncertainties, the free micro-parameters with bounds, and the driver. Every error names the
+//! file, the key and what is allowed.
+
+use crate::config::ConfigError;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CalibrationFile {
+    pub calibration: Meta,
+    #[serde(rename = "test", default)]
+    pub tests: Vec<TestCfg>,
+    #[serde(rename = "target", default)]
+    pub targets: Vec<TargetCfg>,
+    #[serde(rename = "parameter", default)]
+    pub parameters: Vec<ParameterCfg>,
+    /// Fixed values of micro-parameters (same names as [[parameter]]) applied to every test,
+    /// e.g. a published set to evaluate as it is.
+    #[serde(default)]
+    pub set: std::collections::BTreeMap<String, f64>,
+    #[serde(default)]
+    pub driver: DriverCfg,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Meta {
+    pub name: String,
+    /// Seeds the design of experiments and the particle swarm.
+    #[serde(default = "one")]
+    pub seed: u64,
+    /// Simulations run at once (default: all cores); each runs on one thread.
+    pub parallel: Option<usize>,
+    /// Where the source of the targets is cited (free text, copied into the report).
+    pub source: Option<String>,
+}
+
+fn one() -> u64 {
+    1
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TestCfg {
+    /// A `bpm run` scenario with a `[brazilian]` or `[ucs]` table.
+    pub scenario: String,
+    /// Replicate packings of the same specimen (different packing seeds), replacing the
+    /// scenario's first `[[particles_csv]]` file; default: the scenario's own packing.
+    pub packings: Option<Vec<String>>,
+}
+
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq, PartialOrd, Ord, Hash)]
+#[serde(rename_all = "snake_case")]
+pub enum Property {
+    /// σt from the Brazilian test, Pa.
+    TensileStrength,
+    /// σc from the UCS test, Pa.
+    Ucs,
+    /// E from the UCS test (25–50 % secant), Pa.
+    YoungsModulus,
+    /// ν from the UCS test.
+    PoissonRatio,
+}
+
+impl Property {
+    pub const ALL: [Property; 4] = [Property::TensileStrength, Property::Ucs, Property::YoungsModulus, Property::PoissonRatio];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Property::TensileStrength => "tensile_strength",
+            Property::Ucs => "ucs",
+            Property::YoungsModulus => "youngs_modulus",
+            Property::PoissonRatio => "poisson_ratio",
+        }
+    }
+
+    /// The machine that measures it and the key of its summary section.
+    pub fn source(self) -> (&'static str, &'static str) {
+        match self {
+            Property::TensileStrength => ("brazilian", "tensile_strength_pa"),
+            Property::Ucs => ("ucs", "ucs_pa"),
+            Property::YoungsModulus => ("ucs", "youngs_modulus_pa"),
+            Property::PoissonRatio => ("ucs", "poisson_ratio"),
+        }
+    }
+
+    pub fn unit(self) -> (&'static str, f64) {
+        match self {
+            Property::PoissonRatio => ("", 1.0),
+            Property::YoungsModulus => ("GPa", 1e-9),
+            _ => ("MPa", 1e-6),
+        }
+    }
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TargetCfg {
+    pub property: Property,
+    pub value: f64,
+    /// One standard uncertainty in the unit of `value` (required: it weights the objective).
+    pub uncertainty: Option<f64>,
+}
+
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Scale {
+    #[default]
+    Log,
+    Linear,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParameterCfg {
+    pub name: String,
+    pub lower: f64,
+    pub upper: f64,
+    /// `log` (default; bounds must be positive) or `linear`.
+    #[serde(default)]
+    pub scale: Scale,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DriverCfg {
+    pub doe: Option<DoeCfg>,
+    pub optimiser: Option<OptimiserCfg>,
+}
+
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(rename_all = "snake_case")]
+pub enum Design {
+    LatinHypercube,
+    Factorial,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DoeCfg {
+    pub design: Design,
+    /// Latin hypercube: number of samples.
+    pub samples: Option<usize>,
+    /// Factorial: levels per parameter (≥ 2).
+    pub levels: Option<usize>,
+}
+
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    NelderMead,
+    ParticleSwarm,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OptimiserCfg {
+    pub method: Method,
+    /// Budget of parameter-set evaluations for this stage.
+    pub max_evaluations: usize,
+    /// Particle swarm: swarm size (default 2 × parameters + 2).
+    pub particles: Option<usize>,
+}
+
+/// The micro-parameters a calibration may free (DESIGN §4.2 names).
+pub const PARAMETERS: [(&str, &str); 7] = [
+    ("bond.normal_stiffness", "k̄n, N/m³ (k̄s follows at the scenario's k̄s/k̄n unless bond.stiffness_ratio is free)"),
+    ("bond.stiffness_ratio", "k̄s/k̄n"),
+    ("bond.tensile_strength", "σ̄c, Pa (τ̄c follows at the scenario's τ̄c/σ̄c unless bond.shear_strength or bond.strength_ratio is free)"),
+    ("bond.shear_strength", "τ̄c, Pa"),
+    ("bond.strength_ratio", "τ̄c/σ̄c"),
+    ("bond.radius_multiplier", "λ̄"),
+    ("contact.friction", "friction coefficient of the bonded material's own unbonded contacts"),
+];
+
+/// A checked calibration: paths resolved, targets and bounds valid.
+#[derive(Debug)]
+pub struct Calibration {
+    pub file: PathBuf,
+    pub name: String,
+    pub seed: u64,
+    pub parallel: usize,
+    pub source: Option<String>,
+    pub tests: Vec<Test>,
+    pub targets: Vec<Target>,
+    pub parameters: Vec<Parameter>,
+    pub fixed: Vec<(String, f64)>,
+    pub doe: Option<DoeCfg>,
+    pub optimiser: Option<OptimiserCfg>,
+}
+
+#[derive(Debug)]
+pub struct Test {
+    pub scenario: PathBuf,
+    pub machine: &'static str,
+    pub packings: Vec<Option<PathBuf>>,
+}
+
+#[derive(Clone, Copy, Debug)]
+pub struct Target {
+    pub property: Property,
+    pub value: f64,
+    pub uncertainty: f64,
+}
+
+#[derive(Clone, Debug)]
+pub struct Parameter {
+    pub name: String,
+    pub lower: f64,
+    pub upper: f64,
+    pub scale: Scale,
+}
+
+impl Parameter {
+    /// Physical value at the normalised coordinate u ∈ [0, 1].
+    pub fn value(&self, u: f64) -> f64 {
+        let u = u.clamp(0.0, 1.0);
+        match self.scale {
+            Scale::Log => self.lower * (self.upper / self.lower).powf(u),
+            Scale::Linear => self.lower + u * (self.upper - self.lower),
+        }
+    }
+
+    /// d ln(value) / du: turns sensitivities in u into elasticities.
+    pub fn dln_du(&self, u: f64) -> f64 {
+        match self.scale {
+            Scale::Log => (self.upper / self.lower).ln(),
+            Scale::Linear => (self.upper - self.lower) / self.value(u),
+        }
+    }
+}
+
+pub fn load(file: &Path) -> Result<Calibration, ConfigError> {
+    let text = std::fs::read_to_string(file).map_err(|e| ConfigError::Io { file: file.to_path_buf(), message: e.to_string() })?;
+    let raw: CalibrationFile = toml::from_str(&text).map_err(|e| ConfigError::Parse { file: file.to_path_buf(), message: e.to_string().trim_end().to_string() })?;
+    let bad = |key: String, msg: String| ConfigError::invalid(file, key, msg);
+    let dir = file.parent().map(Path::to_path_buf).unwrap_or_default();
+    let mut tests = Vec::new();
+    for (k, t) in raw.tests.iter().enumerate() {
+        let scenario = dir.join(&t.scenario);
+        let loaded = crate::config::load(&scenario).map_err(|e| bad(format!("test[{k}].scenario"), e.to_string()))?;
+        let machine = match (&loaded.scenario.brazilian, &loaded.scenario.ucs) {
+            (Some(_), _) => "brazilian",
+            (_, Some(_)) => "ucs",
+            _ => return Err(bad(format!("test[{k}].scenario"), format!("{} has neither a [brazilian] nor a [ucs] table", scenario.display()))),
+        };
+        if loaded.scenario.bonds.is_empty() {
+            return Err(bad(format!("test[{k}].scenario"), format!("{} has no [[bond]] to calibrate", scenario.display())));
+        }
+        let packings = match &t.packings {
+            None => vec![None],
+            Some(list) if list.is_empty() => return Err(bad(format!("test[{k}].packings"), "give at least one packing file, or leave the key out".into())),
+            Some(list) => {
+                if loaded.scenario.csv.is_empty() {
+                    return Err(bad(format!("test[{k}].packings"), "the scenario has no [[particles_csv]] to replace".into()));
+                }
+                let mut v = Vec::new();
+                for (j, p) in list.iter().enumerate() {
+                    let path = dir.join(p);
+                    if !path.is_file() {
+                        return Err(bad(format!("test[{k}].packings[{j}]"), format!("{} does not exist", path.display())));
+                    }
+                    v.push(Some(std::path::absolute(&path).unwrap_or(path)));
+                }
+                v
+            }
+        };
+        tests.push(Test { scenario: std::path::absolute(&scenario).unwrap_or(scenario), machine, packings });
+    }
+    if tests.is_empty() {
+        return Err(bad("test".into(), "at least one [[test]] (a Brazilian or UCS scenario) is needed".into()));
+    }
+    let mut targets = Vec::new();
+    for (k, t) in raw.targets.iter().enumerate() {
+        let unc = t.uncertainty.ok_or_else(|| bad(format!("target[{k}].uncertainty"), format!("missing: each target needs its standard uncertainty (same unit as value) to weight the objective; {} has none", t.property.name())))?;
+        if !(unc > 0.0 && unc.is_finite()) {
+            return Err(bad(format!("target[{k}].uncertainty"), format!("must be positive (got {unc})")));
+        }
+        if !t.value.is_finite() || (t.property != Property::PoissonRatio && t.value <= 0.0) {
+            return Err(bad(format!("target[{k}].value"), format!("must be a positive number (got {})", t.value)));
+        }
+        let (machine, _) = t.property.source();
+        if !tests.iter().any(|x| x.machine == machine) {
+            return Err(bad(format!("target[{k}].property"), format!("{} is measured by a {machine} test, and no [[test]] is one", t.property.name())));
+        }
+        if targets.iter().any(|x: &Target| x.property == t.property) {
+            return Err(bad(format!("target[{k}].property"), format!("{} is targeted twice", t.property.name())));
+        }
+        targets.push(Target { property: t.property, value: t.value, uncertainty: unc });
+    }
+    if targets.is_empty() {
+        return Err(bad("target".into(), "at least one [[target]] is needed".into()));
+    }
+    let mut parameters = Vec::new();
+    for (k, p) in raw.parameters.iter().enumerate() {
+        if !PARAMETERS.iter().any(|(n, _)| *n == p.name) {
+            let names: Vec<&str> = PARAMETERS.iter().map(|(n, _)| *n).collect();
+            return Err(bad(format!("parameter[{k}].name"), format!("unknown parameter \"{}\"; allowed: {}", p.name, names.join(", "))));
+        }
+        if parameters.iter().any(|x: &Parameter| x.name == p.name) {
+            return Err(bad(format!("parameter[{k}].name"), format!("\"{}\" is freed twice", p.name)));
+        }
+        if !(p.lower.is_finite() && p.upper.is_finite() && p.lower < p.upper) {
+            return Err(bad(format!("parameter[{k}].lower"), format!("bounds of {} must satisfy lower < upper (got lower = {}, upper = {})", p.name, p.lower, p.upper)));
+        }
+        if p.scale == Scale::Log && p.lower <= 0.0 {
+            return Err(bad(format!("parameter[{k}].lower"), format!("a log-scaled parameter needs positive bounds (got {}); use scale = \"linear\"", p.lower)));
+        }
+        parameters.push(Parameter { name: p.name.clone(), lower: p.lower, upper: p.upper, scale: p.scale });
+    }
+    let mut fixed = Vec::new();
+    for (name, v) in &raw.set {
+        if !PARAMETERS.iter().any(|(n, _)| n == name) {
+            let names: Vec<&str> = PARAMETERS.iter().map(|(n, _)| *n).collect();
+            return Err(bad(format!("set.\"{name}\""), format!("unknown parameter; allowed: {}", names.join(", "))));
+        }
+        if parameters.iter().any(|p| &p.name == name) {
+            return Err(bad(format!("set.\"{name}\""), "is also a free [[parameter]]".into()));
+        }
+        if !(v.is_finite() && *v > 0.0) {
+            return Err(bad(format!("set.\"{name}\""), format!("must be positive (got {v})")));
+        }
+        fixed.push((name.clone(), *v));
+    }
+    let free = |n: &str| parameters.iter().any(|p| p.name == n) || fixed.iter().any(|(f, _)| f == n);
+    if free("bond.shear_strength") && free("bond.strength_ratio") {
+        return Err(bad("parameter".into(), "free either bond.shear_strength or bond.strength_ratio, not both".into()));
+    }
+    if parameters.is_empty() && (raw.driver.doe.is_some() || raw.driver.optimiser.is_some()) {
+        return Err(bad("parameter".into(), "a driver needs at least one [[parameter]]".into()));
+    }
+    if let Some(d) = &raw.driver.doe {
+        match d.design {
+            Design::LatinHypercube => match d.samples {
+                Some(s) if s >= parameters.len() + 2 => {}
+                other => return Err(bad("driver.doe.samples".into(), format!("a Latin hypercube needs samples ≥ parameters + 2 = {} (got {other:?})", parameters.len() + 2))),
+            },
+            Design::Factorial => match d.levels {
+                Some(l) if (2..=9).contains(&l) => {}
+                other => return Err(bad("driver.doe.levels".into(), format!("a factorial design needs 2 to 9 levels (got {other:?})"))),
+            },
+        }
+    }
+    if let Some(o) = &raw.driver.optimiser {
+        if o.max_evaluations < parameters.len() + 2 {
+            return Err(bad("driver.optimiser.max_evaluations".into(), format!("must be at least parameters + 2 = {} (got {})", parameters.len() + 2, o.max_evaluations)));
+        }
+        if let Some(p) = o.particles
+            && p < 2
+        {
+            return Err(bad("driver.optimiser.particles".into(), format!("a swarm needs at least 2 particles (got {p})")));
+        }
+    }
+    let parallel = raw.calibration.parallel.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)).max(1);
+    Ok(Calibration {
+        file: file.to_path_buf(),
+        name: raw.calibration.name,
+        seed: raw.calibration.seed,
+        parallel,
+        source: raw.calibration.source,
+        tests,
+        targets,
+        parameters,
+        fixed,
+        doe: raw.driver.doe,
+        optimiser: raw.driver.optimiser,
+    })
+}

@@ -1,0 +1,239 @@
+//! One evaluation = one micro-parameter set run through every test and replicate packing.
+//! Each simulation is cached on disk under the hash of its scenario text, written atomically
+//! once it has finished, so an interrupted calibration resumes without redoing any run.
+
+use super::config::{Calibration, Property, Test};
+use crate::runner::{self, RunOptions};
+use anyhow::{anyhow, Context, Result};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// Mean, standard deviation and count of a property over the replicates.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
+pub struct Stat {
+    pub mean: f64,
+    pub sd: f64,
+    pub n: usize,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Evaluation {
+    pub index: usize,
+    pub stage: String,
+    /// Normalised coordinates and physical values of the free parameters.
+    pub u: Vec<f64>,
+    pub params: Vec<f64>,
+    pub props: BTreeMap<Property, Stat>,
+    pub objective: f64,
+    /// Simulations run now and taken from the cache.
+    pub fresh: usize,
+    pub cached: usize,
+    /// Run folders of this set (test, replicate) for its curves.
+    pub runs: Vec<PathBuf>,
+}
+
+/// What the cache keeps of one simulation: the machine's summary section.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+struct Cached {
+    machine: String,
+    section: serde_json::Value,
+    wall_time_s: f64,
+}
+
+pub struct Evaluator<'a> {
+    pub cal: &'a Calibration,
+    pub out: PathBuf,
+    pool: rayon::ThreadPool,
+    pub history: Mutex<Vec<Evaluation>>,
+    pub fresh_runs: AtomicUsize,
+    pub cached_runs: AtomicUsize,
+}
+
+/// Sets `key` of a TOML table, keeping integers out of float keys.
+fn set(t: &mut toml::Table, key: &str, v: f64) {
+    t.insert(key.to_string(), toml::Value::Float(v));
+}
+
+fn get(t: &toml::Table, key: &str) -> Option<f64> {
+    match t.get(key) {
+        Some(toml::Value::Float(f)) => Some(*f),
+        Some(toml::Value::Integer(i)) => Some(*i as f64),
+        _ => None,
+    }
+}
+
+/// The scenario text of one simulation: the test's scenario with the parameter set applied
+/// to every `[[bond]]` (and the bonded material's own contact law), the replicate packing in
+/// place of the first `[[particles_csv]]`, and no VTK frames.
+pub fn scenario_text(cal: &Calibration, test: &Test, packing: Option<&Path>, params: &[f64]) -> Result<String> {
+    let text = std::fs::read_to_string(&test.scenario).with_context(|| format!("cannot read {}", test.scenario.display()))?;
+    let mut doc: toml::Table = text.parse().with_context(|| format!("{}: not TOML", test.scenario.display()))?;
+    let free = |n: &str| cal.parameters.iter().position(|p| p.name == n).map(|k| params[k]).or_else(|| cal.fixed.iter().find(|(f, _)| f == n).map(|(_, v)| *v));
+    let mut materials = Vec::new();
+    if let Some(toml::Value::Array(bonds)) = doc.get_mut("bond") {
+        for b in bonds.iter_mut() {
+            let toml::Value::Table(b) = b else { continue };
+            if let Some(toml::Value::String(m)) = b.get("material") {
+                materials.push(m.clone());
+            }
+            let (kn0, ks0) = (get(b, "normal_stiffness").unwrap_or(1.0), get(b, "shear_stiffness").unwrap_or(1.0));
+            let (s0, t0) = (get(b, "tensile_strength").unwrap_or(1.0), get(b, "shear_strength").unwrap_or(1.0));
+            let kn = free("bond.normal_stiffness").unwrap_or(kn0);
+            let ks = match free("bond.stiffness_ratio") {
+                Some(r) => r * kn,
+                None => ks0 * kn / kn0,
+            };
+            let sc = free("bond.tensile_strength").unwrap_or(s0);
+            let tc = match (free("bond.shear_strength"), free("bond.strength_ratio")) {
+                (Some(t), _) => t,
+                (_, Some(r)) => r * sc,
+                _ => t0 * sc / s0,
+            };
+            set(b, "normal_stiffness", kn);
+            set(b, "shear_stiffness", ks);
+            set(b, "tensile_strength", sc);
+            set(b, "shear_strength", tc);
+            if let Some(l) = free("bond.radius_multiplier") {
+                set(b, "radius_multiplier", l);
+            }
+        }
+    }
+    if let (Some(mu), Some(toml::Value::Array(laws))) = (free("contact.friction"), doc.get_mut("interaction")) {
+        for l in laws.iter_mut() {
+            let toml::Value::Table(l) = l else { continue };
+            let own = match l.get("materials") {
+                Some(toml::Value::Array(m)) if m.len() == 2 => m[0] == m[1] && materials.iter().any(|x| Some(x.as_str()) == m[0].as_str()),
+                _ => false,
+            };
+            if own {
+                set(l, "friction", mu);
+            }
+        }
+    }
+    if let Some(p) = packing
+        && let Some(toml::Value::Array(csvs)) = doc.get_mut("particles_csv")
+        && let Some(toml::Value::Table(first)) = csvs.first_mut()
+    {
+        first.insert("file".into(), toml::Value::String(p.display().to_string()));
+    }
+    if let Some(toml::Value::Table(o)) = doc.get_mut("output") {
+        o.remove("vtk_interval");
+        o.remove("checkpoint_interval");
+    }
+    Ok(toml::to_string(&doc)?)
+}
+
+impl<'a> Evaluator<'a> {
+    pub fn new(cal: &'a Calibration, out: &Path) -> Result<Evaluator<'a>> {
+        std::fs::create_dir_all(out.join("cache"))?;
+        std::fs::create_dir_all(out.join("runs"))?;
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(cal.parallel).build()?;
+        Ok(Evaluator { cal, out: out.to_path_buf(), pool, history: Mutex::new(Vec::new()), fresh_runs: AtomicUsize::new(0), cached_runs: AtomicUsize::new(0) })
+    }
+
+    /// One simulation, from the cache when it has run before. Returns (section, fresh).
+    fn simulate(&self, test: &Test, text: &str) -> Result<(serde_json::Value, bool)> {
+        let key = format!("{:016x}", crate::output::fnv1a(text));
+        let cache = self.out.join("cache").join(format!("{key}.json"));
+        if let Ok(s) = std::fs::read_to_string(&cache)
+            && let Ok(c) = serde_json::from_str::<Cached>(&s)
+        {
+            return Ok((c.section, false));
+        }
+        let run_dir = self.out.join("runs").join(&key);
+        let loaded = crate::config::parse(text, &test.scenario).map_err(|e| anyhow!("{e}"))?;
+        let opts = RunOptions { out: run_dir.clone(), threads: Some(1), resume: false, progress: false, halt_at_step: None };
+        let summary = runner::run(&loaded, &opts).with_context(|| format!("simulation {key} of {}", test.scenario.display()))?;
+        let section = summary.machine.get(test.machine).cloned().ok_or_else(|| anyhow!("{}: no {} section in the summary", run_dir.display(), test.machine))?;
+        std::fs::write(run_dir.join("scenario.toml"), text)?;
+        let c = Cached { machine: test.machine.into(), section: section.clone(), wall_time_s: summary.wall_time_s };
+        let tmp = cache.with_extension("json.tmp");
+        std::fs::write(&tmp, serde_json::to_string_pretty(&c)?)?;
+        std::fs::rename(&tmp, &cache)?;
+        // One line per simulation actually run: a resumed calibration adds none twice.
+        use std::io::Write;
+        let mut log = std::fs::OpenOptions::new().create(true).append(true).open(self.out.join("simulations.log"))?;
+        writeln!(log, "{key}")?;
+        Ok((section, true))
+    }
+
+    /// Evaluates parameter sets (normalised coordinates) with their simulations in parallel;
+    /// books them in the history under `stage`.
+    pub fn evaluate(&self, stage: &str, us: &[Vec<f64>]) -> Result<Vec<Evaluation>> {
+        let cal = self.cal;
+        let mut jobs = Vec::new(); // (set, test, replicate, text, run folder)
+        for (s, u) in us.iter().enumerate() {
+            let params: Vec<f64> = cal.parameters.iter().zip(u).map(|(p, x)| p.value(*x)).collect();
+            for (t, test) in cal.tests.iter().enumerate() {
+                for packing in &test.packings {
+                    let text = scenario_text(cal, test, packing.as_deref(), &params)?;
+                    jobs.push((s, t, text));
+                }
+            }
+        }
+        let results: Vec<Result<(serde_json::Value, bool)>> = self.pool.install(|| jobs.par_iter().map(|(_, t, text)| self.simulate(&cal.tests[*t], text)).collect());
+        let mut per_set: Vec<(BTreeMap<Property, Vec<f64>>, usize, usize, Vec<PathBuf>, bool)> = (0..us.len()).map(|_| (BTreeMap::new(), 0, 0, Vec::new(), false)).collect();
+        for ((s, t, text), r) in jobs.iter().zip(results) {
+            let (section, fresh) = r?;
+            let entry = &mut per_set[*s];
+            if fresh {
+                entry.1 += 1;
+            } else {
+                entry.2 += 1;
+            }
+            entry.3.push(self.out.join("runs").join(format!("{:016x}", crate::output::fnv1a(text))));
+            for prop in Property::ALL {
+                let (machine, key) = prop.source();
+                if machine != cal.tests[*t].machine {
+                    continue;
+                }
+                match section.get(key).and_then(|v| v.as_f64()) {
+                    Some(v) => entry.0.entry(prop).or_default().push(v),
+                    None => entry.4 = true, // e.g. no modulus: the curve never reached 50 % of its peak
+                }
+            }
+        }
+        self.fresh_runs.fetch_add(per_set.iter().map(|e| e.1).sum(), Ordering::Relaxed);
+        self.cached_runs.fetch_add(per_set.iter().map(|e| e.2).sum(), Ordering::Relaxed);
+        let mut history = self.history.lock().unwrap();
+        let mut out = Vec::new();
+        for (u, (values, fresh, cached, runs, missing)) in us.iter().zip(per_set) {
+            let props: BTreeMap<Property, Stat> = values.iter().map(|(p, v)| (*p, stat(v))).collect();
+            let objective = if missing { f64::INFINITY } else { objective(cal, &props) };
+            let e = Evaluation {
+                index: history.len(),
+                stage: stage.to_string(),
+                u: u.clone(),
+                params: cal.parameters.iter().zip(u).map(|(p, x)| p.value(*x)).collect(),
+                props,
+                objective,
+                fresh,
+                cached,
+                runs,
+            };
+            history.push(e.clone());
+            out.push(e);
+        }
+        Ok(out)
+    }
+
+    pub fn best(&self) -> Option<Evaluation> {
+        self.history.lock().unwrap().iter().filter(|e| e.objective.is_finite()).min_by(|a, b| a.objective.total_cmp(&b.objective)).cloned()
+    }
+}
+
+pub fn stat(v: &[f64]) -> Stat {
+    let n = v.len();
+    let mean = v.iter().sum::<f64>() / n as f64;
+    let sd = if n > 1 { (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt() } else { 0.0 };
+    Stat { mean, sd, n }
+}
+
+/// χ² of the replicate means against the targets: Σ ((mean − target) / uncertainty)².
+pub fn objective(cal: &Calibration, props: &BTreeMap<Property, Stat>) -> f64 {
+    cal.targets.iter().map(|t| props.get(&t.property).map_or(f64::INFINITY, |s| ((s.mean - t.value) / t.uncertainty).powi(2))).sum()
+}

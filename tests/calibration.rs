@@ -1,0 +1,149 @@
+//! `bpm calibrate` (issue 4): a twin calibration recovers a hidden parameter set (the targets
+//! of calibration/twin-ucs.toml are what scenarios/ucs-small.toml gives with k̄n = 2.0e13 N/m³
+//! and σ̄c = 25 MPa) by the design of experiments and by argmin's Nelder–Mead; a killed
+//! calibration resumes without running any simulation twice and ends with the same result;
+//! bad calibration files get errors that name the key.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+const HIDDEN_KN: f64 = 2.0e13;
+const HIDDEN_SIGMA: f64 = 25.0e6;
+
+/// calibration/twin-ucs.toml with its driver replaced, written into a fresh folder.
+fn twin_file(name: &str, driver: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("bpm-cal-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    let text = std::fs::read_to_string(repo().join("calibration/twin-ucs.toml")).unwrap();
+    let head = &text[..text.find("[driver]").unwrap()];
+    let text = format!("{head}[driver]\n{driver}\n").replace("\"../scenarios/", &format!("\"{}/scenarios/", repo().display()));
+    let f = d.join("twin.toml");
+    std::fs::write(&f, text).unwrap();
+    f
+}
+
+fn calibrate(file: &Path, out: &Path) -> serde_json::Value {
+    let o = Command::new(env!("CARGO_BIN_EXE_bpm")).args(["calibrate", file.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
+}
+
+const DOE: &str = "doe = { design = \"latin_hypercube\", samples = 8 }";
+
+fn doe_run() -> &'static (PathBuf, serde_json::Value) {
+    static RUN: std::sync::OnceLock<(PathBuf, serde_json::Value)> = std::sync::OnceLock::new();
+    RUN.get_or_init(|| {
+        let f = twin_file("doe", DOE);
+        let out = f.parent().unwrap().join("out");
+        let s = calibrate(&f, &out);
+        (out, s)
+    })
+}
+
+/// Macro-properties within 3 % of the targets and both parameters within 10 % of the hidden set.
+fn assert_recovered(s: &serde_json::Value, label: &str) {
+    let best = &s["best"];
+    let (kn, sigma) = (best["params"][0].as_f64().unwrap(), best["params"][1].as_f64().unwrap());
+    let e = best["props"]["youngs_modulus"]["mean"].as_f64().unwrap();
+    let ucs = best["props"]["ucs"]["mean"].as_f64().unwrap();
+    eprintln!(
+        "{label}: k̄n {kn:.4e} ({:+.2} %), σ̄c {sigma:.4e} ({:+.2} %), E {e:.4e} ({:+.2} %), σc {ucs:.4e} ({:+.2} %), {} sets, {} simulations",
+        100.0 * (kn / HIDDEN_KN - 1.0),
+        100.0 * (sigma / HIDDEN_SIGMA - 1.0),
+        100.0 * (e / 12.1546e9 - 1.0),
+        100.0 * (ucs / 66.322e6 - 1.0),
+        s["evaluations"],
+        s["simulations_run"]
+    );
+    assert!((e / 12.1546e9 - 1.0).abs() < 0.03, "{label}: E {e}");
+    assert!((ucs / 66.322e6 - 1.0).abs() < 0.03, "{label}: σc {ucs}");
+    assert!((kn / HIDDEN_KN - 1.0).abs() < 0.10, "{label}: k̄n {kn}");
+    assert!((sigma / HIDDEN_SIGMA - 1.0).abs() < 0.10, "{label}: σ̄c {sigma}");
+}
+
+#[test]
+fn design_of_experiments_recovers_the_hidden_set() {
+    let (out, s) = doe_run();
+    assert_recovered(s, "DOE");
+    for f in ["calibrated.toml", "history.csv", "report.md", "objective.png", "targets.png", "curves_test1_ucs.png", "response_surfaces.csv"] {
+        assert!(out.join(f).exists(), "{f} missing");
+    }
+    // The elasticities say which parameter moves which target.
+    let el = &s["elasticities"];
+    assert!(el["youngs_modulus"][0].as_f64().unwrap() > 0.8 && el["youngs_modulus"][1].as_f64().unwrap().abs() < 0.2);
+    assert!(el["ucs"][1].as_f64().unwrap() > 0.8 && el["ucs"][0].as_f64().unwrap().abs() < 0.2);
+    // calibrated.toml is a bond set a scenario includes by path, and it reproduces the result.
+    let d = out.join("check");
+    std::fs::create_dir_all(&d).unwrap();
+    let scn = std::fs::read_to_string(repo().join("scenarios/ucs-small.toml")).unwrap().replace("\"../rocks", &format!("\"{}/rocks", repo().display()));
+    let start = scn.find("[[bond]]").unwrap();
+    let end = scn.find("[ucs]").unwrap();
+    let included = format!("{}[[bond]]\nmaterial = \"rock\"\nrule = \"contact_radius\"\ncontact_radius_factor = 1.15\ninclude = \"../calibrated.toml\"\n\n{}", &scn[..start], &scn[end..]);
+    std::fs::write(d.join("scenario.toml"), included).unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_bpm")).args(["run", d.join("scenario.toml").to_str().unwrap(), "--out", d.join("run").to_str().unwrap(), "--quiet", "--threads", "1"]).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let run: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join("run/summary.json")).unwrap()).unwrap();
+    let ucs = run["ucs"]["ucs_pa"].as_f64().unwrap();
+    assert_eq!(ucs, s["best"]["props"]["ucs"]["mean"].as_f64().unwrap(), "the included set must give the calibrated σc");
+}
+
+#[test]
+fn nelder_mead_recovers_the_hidden_set() {
+    let f = twin_file("nm", "optimiser = { method = \"nelder_mead\", max_evaluations = 30 }");
+    let s = calibrate(&f, &f.parent().unwrap().join("out"));
+    assert_recovered(&s, "Nelder–Mead");
+    assert!(s["evaluations"].as_u64().unwrap() <= 32);
+}
+
+#[test]
+fn a_killed_calibration_resumes_without_running_anything_twice() {
+    let f = twin_file("resume", DOE);
+    let out = f.parent().unwrap().join("out");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_bpm")).args(["calibrate", f.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]).spawn().unwrap();
+    let cached = |out: &Path| std::fs::read_dir(out.join("cache")).map(|d| d.filter(|e| e.as_ref().unwrap().path().extension().is_some_and(|x| x == "json")).count()).unwrap_or(0);
+    let t0 = std::time::Instant::now();
+    while cached(&out) < 3 && t0.elapsed().as_secs() < 300 {
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let done_before = cached(&out);
+    assert!(done_before >= 3 && !out.join("summary.json").exists(), "killed before the end: {done_before} simulations cached");
+    let s = calibrate(&f, &out);
+    let log = std::fs::read_to_string(out.join("simulations.log")).unwrap();
+    let mut keys: Vec<&str> = log.lines().collect();
+    let n = keys.len();
+    keys.sort();
+    keys.dedup();
+    assert_eq!(keys.len(), n, "a simulation ran twice");
+    assert_eq!(s["simulations_cached"].as_u64().unwrap() as usize, done_before);
+    let (_, reference) = doe_run();
+    assert_eq!(s["best"]["params"], reference["best"]["params"], "resumed result differs from an uninterrupted one");
+    assert_eq!(s["best"]["objective"], reference["best"]["objective"]);
+    assert_eq!(s["simulations_run"].as_u64().unwrap() as usize + done_before, reference["simulations_run"].as_u64().unwrap() as usize);
+}
+
+fn load_error(edit: impl Fn(String) -> String) -> String {
+    let f = twin_file("bad", DOE);
+    std::fs::write(&f, edit(std::fs::read_to_string(&f).unwrap())).unwrap();
+    format!("{}", bpm::calibrate::load(&f).unwrap_err())
+}
+
+#[test]
+fn bad_calibration_files_name_the_key() {
+    let e = load_error(|t| t.replacen("uncertainty = 0.12e9\n", "", 1));
+    assert!(e.contains("target[0].uncertainty") && e.contains("missing"), "{e}");
+    let e = load_error(|t| t.replacen("lower = 5.0e12\nupper = 8.0e13", "lower = 8.0e13\nupper = 5.0e12", 1));
+    assert!(e.contains("parameter[0].lower") && e.contains("lower < upper"), "{e}");
+    let e = load_error(|t| t.replacen("name = \"bond.tensile_strength\"", "name = \"bond.tensile_strenght\"", 1));
+    assert!(e.contains("parameter[1].name") && e.contains("unknown parameter") && e.contains("bond.tensile_strength"), "{e}");
+    let e = load_error(|t| t.replacen("property = \"ucs\"", "property = \"tensile_strength\"", 1));
+    assert!(e.contains("target[1].property") && e.contains("brazilian"), "{e}");
+    let e = load_error(|t| t.replacen("samples = 8", "samples = 2", 1));
+    assert!(e.contains("driver.doe.samples"), "{e}");
+}
