@@ -21,6 +21,7 @@
 
 pub mod bench;
 pub mod bond;
+pub mod breakage;
 pub mod calibrate;
 pub mod clusters;
 pub mod config;

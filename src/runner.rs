@@ -40,6 +40,9 @@ struct Checkpoint {
     machine: Option<serde_json::Value>,
     #[serde(default)]
     machine_rows: usize,
+    /// Replacement breakage state (strengths, damage, events).
+    #[serde(default)]
+    breakage: Option<serde_json::Value>,
 }
 
 #[derive(Serialize)]
@@ -117,7 +120,7 @@ pub fn run(loaded: &LoadedScenario, opts: &RunOptions) -> Result<Summary> {
 
 fn run_in_pool(loaded: &LoadedScenario, opts: &RunOptions, threads: usize) -> Result<Summary> {
     // Everything that can fail on bad input fails here, before any output exists.
-    let Built { mut scene, mut inlets, critical_time_step, crusher, brazilian, ucs } = config::build(loaded)?;
+    let Built { mut scene, mut inlets, critical_time_step, crusher, brazilian, ucs, mut breakage } = config::build(loaded)?;
     let mut machine: Option<Box<dyn Machine>> = match (crusher, brazilian, ucs) {
         (Some(c), _, _) => Some(Box::new(c)),
         (_, Some(b), _) => Some(Box::new(b)),
@@ -144,7 +147,7 @@ fn run_in_pool(loaded: &LoadedScenario, opts: &RunOptions, threads: usize) -> Re
     std::fs::write(out.join("scenario.toml"), &loaded.text)?;
 
     let ctx = DriveCtx { loaded, opts, threads, critical_time_step, hash };
-    let result = drive(&mut scene, &mut inlets, &mut machine, &ctx, ck, &mut resumed_from);
+    let result = drive(&mut scene, &mut inlets, &mut machine, &mut breakage, &ctx, ck, &mut resumed_from);
     match result {
         Ok(summary) => {
             let json = serde_json::to_string_pretty(&summary)?;
@@ -192,6 +195,7 @@ fn drive(
     scene: &mut Scene,
     inlets: &mut InletRunner,
     machine: &mut Option<Box<dyn Machine>>,
+    breakage: &mut Option<crate::breakage::replace::Replacement>,
     ctx: &DriveCtx,
     ck: Option<Checkpoint>,
     resumed_from: &mut Option<u64>,
@@ -211,6 +215,9 @@ fn drive(
         // The head spin must be back before the walls take their pose.
         if let (Some(m), Some(state)) = (machine.as_mut(), c.machine) {
             m.restore(state).context("checkpoint: machine state")?;
+        }
+        if let (Some(b), Some(state)) = (breakage.as_mut(), c.breakage.clone()) {
+            b.state = serde_json::from_value(state).context("checkpoint: breakage state")?;
         }
         scene.restore_state(c.state)?;
         if let Some(m) = machine.as_ref() {
@@ -268,6 +275,9 @@ fn drive(
         if let Some(m) = machine.as_mut() {
             stop = m.after_step(scene) == Control::Stop;
         }
+        if let Some(b) = breakage.as_mut() {
+            b.after_step(scene);
+        }
         inlets.apply(scene);
         particle_steps += scene.particles.len() as f64;
         let k = scene.steps;
@@ -302,6 +312,7 @@ fn drive(
                 failure_rows: wr.fl.rows,
                 machine: machine.as_ref().map(|m| m.save()),
                 machine_rows: wr.cr.as_ref().map_or(0, |c| c.rows),
+                breakage: breakage.as_ref().map(|b| serde_json::to_value(&b.state).expect("state serialises")),
                 vtk_frames: frames.particles.clone(),
                 wall_frames: frames.walls.clone(),
                 bond_frames: frames.bonds.clone(),
@@ -324,6 +335,11 @@ fn drive(
     let mut machine_summary = std::collections::BTreeMap::new();
     if let Some(m) = machine.as_ref() {
         machine_summary.insert(m.name().to_string(), m.finish(scene, out)?);
+    }
+    if let Some(b) = breakage.as_ref() {
+        b.write_events(&out.join("breakage.csv"))?;
+        let names: Vec<String> = scene.interactions.materials.iter().map(|m| m.name.clone()).collect();
+        machine_summary.insert("breakage".into(), serde_json::to_value(b.summary(&names))?);
     }
     if vtk_every.is_none_or(|v| !scene.steps.is_multiple_of(v)) {
         snapshot(scene, out, plane_size, &mut frames)?;

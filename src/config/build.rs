@@ -27,6 +27,8 @@ pub struct Built {
     pub brazilian: Option<crate::lab::Brazilian>,
     /// The UCS test machine, for a scenario with a `[ucs]` table.
     pub ucs: Option<crate::lab::Ucs>,
+    /// Replacement breakage, for a scenario with `[[breakage]]` tables.
+    pub breakage: Option<crate::breakage::replace::Replacement>,
 }
 
 /// Inlets create spheres over time; their progress and RNG are part of a checkpoint.
@@ -410,6 +412,17 @@ pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
         bonds.append(&created);
     }
 
+    // Progeny down to a model's min_size must be stable with the run's fixed step.
+    let breakage = replacement_models(s, file, &names, &particles)?;
+    let mut min_radius = min_radius;
+    if let Some(b) = &breakage {
+        for (m, model) in b.models.iter().enumerate() {
+            if let Some(model) = model {
+                let r = 0.5 * model.min_size;
+                min_radius[m] = Some(min_radius[m].map_or(r, |x: f64| x.min(r)));
+            }
+        }
+    }
     let mut critical = time_step_estimate(&table, &min_radius);
     if !bonds.is_empty() {
         critical = critical.min(bonds.time_scale(&particles.mass));
@@ -430,5 +443,41 @@ pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
     if !bonds.is_empty() {
         scene.set_bonds(bonds);
     }
-    Ok(Built { scene, inlets: InletRunner { inlets, rng }, critical_time_step: critical, crusher, brazilian, ucs })
+    Ok(Built { scene, inlets: InletRunner { inlets, rng }, critical_time_step: critical, crusher, brazilian, ucs, breakage })
+}
+
+/// The `[[breakage]]` models by material; a bonded material cannot also be replaced, and the
+/// smallest progeny must be finer than the material's largest sphere.
+fn replacement_models(s: &Scenario, file: &std::path::Path, names: &[String], particles: &crate::particles::Particles) -> Result<Option<crate::breakage::replace::Replacement>, ConfigError> {
+    if s.breakage.is_empty() {
+        return Ok(None);
+    }
+    let mut models = vec![None; names.len()];
+    for (k, b) in s.breakage.iter().enumerate() {
+        let key = format!("breakage[{k}].material");
+        let m = names.iter().position(|n| *n == b.material).ok_or_else(|| ConfigError::invalid(file, &key, format!("unknown material \"{}\"; defined materials: {names:?}", b.material)))?;
+        if models[m].is_some() {
+            return Err(ConfigError::invalid(file, key, format!("material \"{}\" has two breakage models", b.material)));
+        }
+        if s.bonds.iter().any(|bond| bond.material == b.material) {
+            return Err(ConfigError::invalid(file, key, format!("material \"{}\" is bonded ([[bond]]); bonded clusters break by their bonds, so give it no replacement model", b.material)));
+        }
+        let model = crate::breakage::config::parse(b, k, file)?;
+        let mut largest: f64 = 0.0;
+        for i in 0..particles.len() {
+            if particles.material[i] as usize == m {
+                largest = largest.max(2.0 * particles.radius[i]);
+            }
+        }
+        for inlet in &s.inlets {
+            if inlet.material == b.material {
+                largest = largest.max(2.0 * inlet.radius.or(inlet.radius_max).unwrap_or(0.0));
+            }
+        }
+        if largest > 0.0 && model.min_size >= largest {
+            return Err(ConfigError::invalid(file, format!("breakage[{k}].min_size"), format!("{:.4e} m is not below the largest feed sphere of \"{}\" ({largest:.4e} m): no progeny could ever be made", model.min_size, b.material)));
+        }
+        models[m] = Some(model);
+    }
+    Ok(Some(crate::breakage::replace::Replacement::new(models, s.simulation.seed)))
 }

@@ -36,6 +36,9 @@ pub struct Scenario {
     pub brazilian: Option<crate::lab::BrazilianCfg>,
     /// A uniaxial compression test of the specimen given by [[particles_csv]] (DESIGN §4.5).
     pub ucs: Option<crate::lab::UcsCfg>,
+    /// Particle-replacement breakage models, one per material (DESIGN §4.9).
+    #[serde(rename = "breakage", default)]
+    pub breakage: Vec<crate::breakage::config::BreakageCfg>,
 }
 
 #[derive(Clone, Debug, Deserialize, Serialize)]

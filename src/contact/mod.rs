@@ -48,6 +48,11 @@ pub struct ContactState {
     /// Previous overlap, m (hysteretic law); previous tangential stiffness St, N/m
     /// (Hertz–Mindlin, for the stiffness-work term).
     pub overlap: f64,
+    /// Overlap the pair was born with (progeny of one replaced sphere, placed overlapping):
+    /// the law sees only the overlap beyond it; it shrinks to the current overlap as the pair
+    /// separates, so siblings push apart with no energy injected. 0 for every other pair.
+    #[serde(default)]
+    pub offset: f64,
 }
 
 impl ContactState {

@@ -76,13 +76,16 @@ impl Scene {
         let n = p.len();
         let mut force = std::mem::take(&mut self.particles.force);
         let mut torque = std::mem::take(&mut self.particles.torque);
+        let mut held = std::mem::take(&mut self.contact_energy);
+        held.resize(n, 0.0);
         let p = &self.particles;
         let sums: Vec<ChunkSums> = force
             .par_chunks_mut(REDUCE_CHUNK)
             .zip(torque.par_chunks_mut(REDUCE_CHUNK))
             .zip(self.wall_contacts.par_chunks_mut(REDUCE_CHUNK))
+            .zip(held.par_chunks_mut(REDUCE_CHUNK))
             .enumerate()
-            .map(|(c, ((fs, ts), wcs))| {
+            .map(|(c, (((fs, ts), wcs), hs))| {
                 let mut s = ChunkSums {
                     dissipated_wall: vec![0.0; nw],
                     loads: vec![WallLoad::default(); nw],
@@ -96,11 +99,13 @@ impl Scene {
                     let k = c * REDUCE_CHUNK + local;
                     let mut f = gravity * p.mass[k];
                     let mut t = Vec3::zeros();
+                    let mut energy_held = 0.0;
                     for &e in &adj[offsets[k] as usize..offsets[k + 1] as usize] {
                         let r = &results[(e >> 1) as usize];
                         if !r.active {
                             continue;
                         }
+                        energy_held += 0.5 * r.elastic;
                         if e & 1 == 0 {
                             f += r.force;
                             t += r.torque_i;
@@ -138,7 +143,9 @@ impl Scene {
                         }
                         if !hits.is_empty() || !wcs[local].is_empty() {
                             let ctx = WallPass { walls, models, n_mat, dt };
+                            let before = s.elastic_wall;
                             ctx.particle(p, k, &hits, &hit_walls, &mut wcs[local], &mut new_contacts, &mut f, &mut t, &mut s);
+                            energy_held += s.elastic_wall - before;
                         }
                     }
                     if alpha > 0.0 {
@@ -153,10 +160,12 @@ impl Scene {
                     }
                     fs[local] = f;
                     ts[local] = t;
+                    hs[local] = energy_held;
                 }
                 s
             })
             .collect();
+        self.contact_energy = held;
         self.particles.force = force;
         self.particles.torque = torque;
         debug_assert_eq!(self.particles.force.len(), n);
@@ -222,7 +231,18 @@ fn pair_contact(
     }
     let dist = dist2.sqrt();
     let n = d / dist;
-    let overlap = sum - dist;
+    let mut overlap = sum - dist;
+    let fresh = dt > 0.0 && *state == ContactState::default();
+    if fresh && crate::particles::are_siblings(p.cluster[i], p.cluster[j]) {
+        state.offset = overlap;
+    }
+    if state.offset > 0.0 {
+        state.offset = state.offset.min(overlap);
+        overlap -= state.offset;
+        if overlap <= 0.0 {
+            return PairResult::default();
+        }
+    }
     // Contact point arms: the contact point sits mid-overlap.
     let ai = ri - 0.5 * overlap;
     let aj = rj - 0.5 * overlap;
@@ -241,7 +261,6 @@ fn pair_contact(
         radius_i: ri,
         radius_j: rj,
     };
-    let fresh = dt > 0.0 && *state == ContactState::default();
     state.rotate_into_plane(&n);
     state.twist_with(&n, &((p.omega[i] + p.omega[j]) * 0.5), dt);
     let model = &models[p.material[i] as usize * n_mat + p.material[j] as usize];

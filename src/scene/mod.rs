@@ -105,6 +105,10 @@ pub struct Scene {
     pub particle_contacts: usize,
     /// Impact energies of all collisions so far.
     pub collisions: CollisionSpectrum,
+    /// Contact elastic energy held by each particle at the last force evaluation, J: half of
+    /// every particle–particle contact's, all of every wall contact's (what the replacement
+    /// breakage models read as the energy a particle absorbs).
+    pub contact_energy: Vec<f64>,
     forces_valid: bool,
     energy_initialised: bool,
     pair_results: Vec<PairResult>,
@@ -137,6 +141,7 @@ impl Scene {
             energy: EnergyLedger { dissipated_wall: vec![0.0; nw], ..Default::default() },
             particle_contacts: 0,
             collisions: CollisionSpectrum::default(),
+            contact_energy: Vec::new(),
             forces_valid: false,
             energy_initialised: false,
             pair_results: Vec::new(),
@@ -201,6 +206,9 @@ impl Scene {
         let density = self.interactions.materials[material as usize].density;
         let k = self.particles.push(pos, vel, radius, density, material, cluster);
         self.wall_contacts.push(Vec::new());
+        if self.contact_energy.len() == k {
+            self.contact_energy.push(0.0);
+        }
         if self.particles.material[..k].iter().all(|&m| m != material)
             && let Err(e) = self.check_materials() {
                 self.remove_last();
@@ -254,6 +262,9 @@ impl Scene {
         self.bonds.retain_between(&keep, &new_index);
         self.particles.retain(&keep);
         crate::particles::retain_flagged(&mut self.wall_contacts, &keep);
+        if self.contact_energy.len() == keep.len() {
+            crate::particles::retain_flagged(&mut self.contact_energy, &keep);
+        }
         let n = self.particles.len();
         self.bonds.build_adjacency(n);
         self.pairs = PairList::new(self.settings.skin);

@@ -1,0 +1,36 @@
+//! Ab–t10 breakage (JKMRC; seed 000 runs it in Rocky): `t10 = A (1 − exp(−b · Ecs))` with Ecs
+//! the specific impact energy in kWh/t, a selection function `P = 1 − exp(−s · Ecs)` with the
+//! coefficient s in kg/J (seed 000 table 4: 0.002 kg/J) and Ecs in J/kg, and a minimum
+//! fragment size below which progeny mass is kept as fines (seed 000: 0.3 mm).
+
+use super::Outcome;
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct AbT10 {
+    /// A, percent (0, 100].
+    pub a: f64,
+    /// b, t/kWh.
+    pub b: f64,
+    /// Selection-function coefficient s, kg/J.
+    pub selection: f64,
+}
+
+/// J/kg per kWh/t.
+pub const J_PER_KG_PER_KWH_PER_T: f64 = 3600.0;
+
+impl AbT10 {
+    /// t10 in percent for a specific energy in J/kg.
+    pub fn t10(&self, ecs: f64) -> f64 {
+        self.a * (1.0 - (-self.b * ecs / J_PER_KG_PER_KWH_PER_T).exp())
+    }
+
+    /// Probability that an impact of specific energy `ecs` (J/kg) breaks the particle.
+    pub fn probability(&self, ecs: f64) -> f64 {
+        1.0 - (-self.selection * ecs.max(0.0)).exp()
+    }
+
+    /// One impact with a uniform random number u ∈ [0, 1).
+    pub fn impact(&self, ecs: f64, u: f64) -> Outcome {
+        if u < self.probability(ecs) { Outcome::Breaks { t10: self.t10(ecs) } } else { Outcome::Survives }
+    }
+}

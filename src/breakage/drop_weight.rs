@@ -1,0 +1,54 @@
+//! Drop-weight breakage probability (Bwalya & Chimwani; seed 002 eq. 2–3): a threshold energy
+//! `Ex0 = a · m^b` (m in grams, Ex0 in J, seed 002 table 3) below which an impact never damages
+//! a particle, and above it a probability that grows with the number n of such impacts and with
+//! the excess energy: `P = 1 − exp(−c · n^d · (E − Ex0)/Ex0)`. (Eq. 2 in the seed's text lost
+//! its layout; this is its reading with c and d the deterioration parameters the text names.)
+
+use super::Outcome;
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct DropWeight {
+    /// a, J/g^b; b.
+    pub a: f64,
+    pub b: f64,
+    /// c, d: deterioration with the impact count.
+    pub c: f64,
+    pub d: f64,
+}
+
+/// Seed 002 table 3: silica (SG 2.65) and dolomite (SG 2.85), Ex0 = a m^b with m in g.
+pub const SILICA: (f64, f64) = (0.3, 0.99);
+pub const DOLOMITE: (f64, f64) = (0.33, 0.37);
+
+impl DropWeight {
+    /// Threshold energy (J) of a particle of mass `mass` (kg).
+    pub fn threshold(&self, mass: f64) -> f64 {
+        self.a * (mass * 1e3).powf(self.b)
+    }
+
+    /// Probability of breaking at the n-th impact above the threshold, impact energy `e` (J).
+    pub fn probability(&self, mass: f64, e: f64, n: u32) -> f64 {
+        let x0 = self.threshold(mass);
+        if e <= x0 {
+            return 0.0;
+        }
+        1.0 - (-self.c * (n as f64).powf(self.d) * (e - x0) / x0).exp()
+    }
+
+    /// One impact of energy `e` (J); `count` is the particle's number of impacts above the
+    /// threshold so far, incremented here. The progeny's t10 comes from the Ab–t10 form with
+    /// the specific energy (the drop-weight model itself says only whether it breaks).
+    pub fn impact(&self, mass: f64, e: f64, count: &mut u32, u: f64) -> bool {
+        if e <= self.threshold(mass) {
+            return false;
+        }
+        *count += 1;
+        u < self.probability(mass, e, *count)
+    }
+}
+
+impl DropWeight {
+    pub fn outcome(&self, mass: f64, e: f64, count: &mut u32, u: f64, t10: f64) -> Outcome {
+        if self.impact(mass, e, count, u) { Outcome::Breaks { t10 } } else { Outcome::Survives }
+    }
+}

@@ -1,0 +1,198 @@
+//! The replacement step: after every time step, each sphere of a material with a
+//! `[[breakage]]` model reads the contact energy it holds (`Scene::contact_energy`: half of
+//! each particle contact's elastic energy, normal and tangential, all of each wall
+//! contact's). A loading episode lasts while that energy rises; it ends when the energy has
+//! fallen below half its peak, and its peak specific energy is the "impact" the model judges
+//! (an impact's kinetic energy turns into this contact energy at maximum compression; a slow
+//! squeeze between liners builds it up too). Tavares also breaks a particle the moment the
+//! held energy reaches its current fracture energy. A broken sphere is replaced by its
+//! progeny ([`super::progeny`]); fines are booked, not simulated.
+
+use super::config::{MaterialBreakage, Model};
+use super::progeny::{fragment, place};
+use super::tavares::Strength;
+use super::tfamily::TFamily;
+use super::Outcome;
+use crate::math::Vec3;
+use crate::particles::{NO_CLUSTER, PROGENY_CLUSTER_BASE};
+use crate::scene::Scene;
+use rand::{RngExt, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+struct Tracked {
+    strength: Option<Strength>,
+    /// Peak specific energy of the current loading episode, J/kg.
+    peak: f64,
+    /// Episodes above the drop-weight threshold.
+    count: u32,
+}
+
+/// One replacement, as written to breakage.csv.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Event {
+    pub time: f64,
+    pub particle: u64,
+    pub material: u16,
+    pub diameter: f64,
+    pub mass: f64,
+    /// Specific energy of the breaking episode, J/kg.
+    pub specific_energy: f64,
+    pub t10: f64,
+    pub progeny: usize,
+    pub progeny_mass: f64,
+    pub fines_mass: f64,
+    pub smallest_progeny: Option<f64>,
+    pub max_overlap: f64,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct ReplacementState {
+    tracked: BTreeMap<u64, Tracked>,
+    rng: Xoshiro256PlusPlus,
+    pub events: Vec<Event>,
+    /// Mass kept as fines per material, kg.
+    pub fines_mass: BTreeMap<u16, f64>,
+}
+
+pub struct Replacement {
+    /// By material index.
+    pub models: Vec<Option<MaterialBreakage>>,
+    pub state: ReplacementState,
+}
+
+#[derive(Serialize)]
+pub struct ReplacementSummary {
+    pub models: BTreeMap<String, String>,
+    pub breakage_events: usize,
+    pub progeny_created: usize,
+    pub parent_mass_kg: f64,
+    pub progeny_mass_kg: f64,
+    pub fines_mass_kg: f64,
+    pub smallest_progeny_m: Option<f64>,
+    pub largest_placement_overlap: f64,
+}
+
+impl Replacement {
+    pub fn new(models: Vec<Option<MaterialBreakage>>, seed: u64) -> Replacement {
+        Replacement {
+            models,
+            state: ReplacementState { tracked: BTreeMap::new(), rng: Xoshiro256PlusPlus::seed_from_u64(seed ^ 0xB4EA_4A6E), events: Vec::new(), fines_mass: BTreeMap::new() },
+        }
+    }
+
+    fn decide(model: &MaterialBreakage, t: &mut Tracked, spec: f64, mass: f64, d: f64, rng: &mut Xoshiro256PlusPlus) -> Option<(f64, f64)> {
+        if spec > t.peak {
+            t.peak = spec;
+        }
+        if let Model::Tavares(m) = &model.model {
+            let s = t.strength.get_or_insert_with(|| m.sample(d, rng.random::<f64>()));
+            if spec >= s.current {
+                return Some((spec, m.t10(spec, d)));
+            }
+        }
+        // The episode ends when the held energy has fallen below half its peak.
+        if t.peak <= 0.0 || spec >= 0.5 * t.peak {
+            return None;
+        }
+        let peak = std::mem::take(&mut t.peak);
+        match &model.model {
+            Model::Tavares(m) => {
+                let s = t.strength.as_mut().expect("sampled above");
+                match m.impact(s, peak, d) {
+                    Outcome::Breaks { t10 } => Some((peak, t10)),
+                    Outcome::Survives => None,
+                }
+            }
+            Model::AbT10(m) => match m.impact(peak, rng.random::<f64>()) {
+                Outcome::Breaks { t10 } => Some((peak, t10)),
+                Outcome::Survives => None,
+            },
+            Model::DropWeight(m, sizes) => {
+                let u = rng.random::<f64>();
+                m.impact(mass, peak * mass, &mut t.count, u).then(|| (peak, sizes.t10(peak)))
+            }
+        }
+    }
+
+    /// Judges every modelled sphere and replaces the broken ones.
+    pub fn after_step(&mut self, scene: &mut Scene) {
+        let p = &scene.particles;
+        let mut broken: Vec<(usize, f64, f64)> = Vec::new();
+        for k in 0..p.len() {
+            let Some(model) = self.models.get(p.material[k] as usize).and_then(|m| m.as_ref()) else { continue };
+            let spec = scene.contact_energy.get(k).copied().unwrap_or(0.0) / p.mass[k];
+            let t = self.state.tracked.entry(p.id[k]).or_default();
+            if let Some((e, t10)) = Self::decide(model, t, spec, p.mass[k], 2.0 * p.radius[k], &mut self.state.rng) {
+                broken.push((k, e, t10));
+            }
+        }
+        if broken.is_empty() {
+            return;
+        }
+        let mut remove = vec![false; p.len()];
+        let mut births: Vec<(Vec3, Vec3, f64, u16, u32)> = Vec::new();
+        for &(k, e, t10) in &broken {
+            let p = &scene.particles;
+            let model = self.models[p.material[k] as usize].as_ref().expect("modelled");
+            let density = scene.interactions.materials[p.material[k] as usize].density;
+            let d = 2.0 * p.radius[k];
+            let curve = model.t_family.curve(t10);
+            let frag = fragment(d, p.mass[k], density, model.min_size, |x| TFamily::passing(&curve, x));
+            let pl = place(p.pos[k], p.radius[k], p.vel[k], p.omega[k], &frag.diameters, model.max_overlap, &mut self.state.rng);
+            // A sibling id per event (wrapping within the progeny range).
+            let family = PROGENY_CLUSTER_BASE + (self.state.events.len() as u32 % (NO_CLUSTER - PROGENY_CLUSTER_BASE));
+            for ((x, v), dd) in pl.positions.iter().zip(&pl.velocities).zip(&frag.diameters) {
+                births.push((*x, *v, 0.5 * dd, p.material[k], family));
+            }
+            *self.state.fines_mass.entry(p.material[k]).or_default() += frag.fines_mass;
+            self.state.tracked.remove(&p.id[k]);
+            self.state.events.push(Event {
+                time: scene.time,
+                particle: p.id[k],
+                material: p.material[k],
+                diameter: d,
+                mass: p.mass[k],
+                specific_energy: e,
+                t10,
+                progeny: frag.diameters.len(),
+                progeny_mass: frag.progeny_mass,
+                fines_mass: frag.fines_mass,
+                smallest_progeny: frag.diameters.last().copied(),
+                max_overlap: pl.max_overlap,
+            });
+            remove[k] = true;
+        }
+        // The fines leave with their kinetic energy: removing the parent books all of it,
+        // adding the progeny books theirs back as inserted.
+        scene.remove_particles(&remove);
+        for (x, v, r, m, family) in births {
+            scene.add_particle(x, v, r, m, family).expect("the parent's material has its contact laws");
+        }
+    }
+
+    pub fn summary(&self, names: &[String]) -> ReplacementSummary {
+        let ev = &self.state.events;
+        ReplacementSummary {
+            models: self.models.iter().enumerate().filter_map(|(k, m)| m.as_ref().map(|m| (names[k].clone(), m.name().to_string()))).collect(),
+            breakage_events: ev.len(),
+            progeny_created: ev.iter().map(|e| e.progeny).sum(),
+            parent_mass_kg: ev.iter().map(|e| e.mass).sum(),
+            progeny_mass_kg: ev.iter().map(|e| e.progeny_mass).sum(),
+            fines_mass_kg: self.state.fines_mass.values().sum(),
+            smallest_progeny_m: ev.iter().filter_map(|e| e.smallest_progeny).reduce(f64::min),
+            largest_placement_overlap: ev.iter().map(|e| e.max_overlap).fold(0.0, f64::max),
+        }
+    }
+
+    pub fn write_events(&self, path: &std::path::Path) -> anyhow::Result<()> {
+        let mut w = csv::Writer::from_path(path)?;
+        for e in &self.state.events {
+            w.serialize(e)?;
+        }
+        w.flush()?;
+        Ok(())
+    }
+}
