@@ -24,6 +24,7 @@ pub mod bond;
 pub mod breakage;
 pub mod calibrate;
 pub mod clusters;
+pub mod compare;
 pub mod config;
 pub mod contact;
 pub mod crusher;

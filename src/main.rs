@@ -173,6 +173,14 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Compare finished crusher runs side by side (BPM vs replacement models, or settings):
+    /// writes OUT/compare.csv, compare.md, psd.png, power.png, spectrum.png, particles.png.
+    Compare {
+        runs: Vec<PathBuf>,
+        /// Output folder (default: compare/).
+        #[arg(long, default_value = "compare")]
+        out: PathBuf,
+    },
     /// Benchmarks; each prints `particle-steps/s: <number>`.
     #[command(subcommand)]
     Bench(BenchCommand),
@@ -260,6 +268,7 @@ fn dispatch(cli: Cli) -> Result<()> {
             println!("  {} parameter sets, {} simulations run, {} from the cache, {:.1} s", o.evaluations, o.simulations_run, o.simulations_cached, o.wall_time_s);
             println!("  wrote {}/calibrated.toml and report.md", out.display());
         }
+        Command::Compare { runs, out } => bpm::compare::run(&runs, &out)?,
         Command::Check { scenario } => {
             let loaded = config::load(&scenario)?;
             let built = config::build(&loaded)?;

@@ -198,8 +198,7 @@ fn progeny_conserve_mass_and_momentum_and_respect_the_minimum_size() {
         let total: f64 = masses.iter().sum();
         let p: Vec3 = pl.velocities.iter().zip(&masses).fold(Vec3::zeros(), |a, (u, m)| a + u * *m);
         assert!((p - v * total).norm() < 1e-12 * (v.norm() * total), "momentum");
-        let com: Vec3 = pl.positions.iter().zip(&masses).fold(Vec3::zeros(), |a, (q, m)| a + q * *m) / total;
-        assert!((com - x).norm() < 1e-12, "centre of mass stays");
+        assert!(pl.positions.iter().zip(&f.diameters).all(|(q, s)| (q - x).norm() + 0.5 * s <= 0.5 * d * (1.0 + 1e-12)), "inside the parent");
     }
 }
 
@@ -280,4 +279,67 @@ fn bad_breakage_parameters_name_the_key() {
     assert!(e.contains("breakage[0].model") && e.contains("ab_t10, tavares, drop_weight"), "{e}");
     let e = scenario_error(|t| t.replace("e_max_ratio = 10.0", "e_max_ratio = 0.5"));
     assert!(e.contains("breakage[0].e_max_ratio"), "{e}");
+}
+
+#[test]
+fn loading_thresholds_are_the_models_probabilities() {
+    let ab = AbT10 { a: 60.0, b: 1.0, selection: 0.002 };
+    for e in [10.0, 300.0, 2000.0] {
+        assert!((ab.threshold(ab.probability(e)) - e).abs() < 1e-9 * e);
+    }
+    let dw = DropWeight { a: 0.33, b: 0.37, c: 0.5, d: 1.2 };
+    let m = 2.1e-3;
+    for n in [1, 2, 5] {
+        for e in [0.5, 1.0, 3.0] {
+            let p = dw.probability(m, e, n);
+            if p > 0.0 {
+                assert!((dw.breaking_energy(m, n, p) - e).abs() < 1e-9 * e, "n {n} e {e}");
+            }
+        }
+    }
+    assert!(dw.breaking_energy(m, 1, 0.0) >= dw.threshold(m), "never below Ex0");
+}
+
+fn run_scenario(name: &str, extra: &[&str]) -> (PathBuf, serde_json::Value) {
+    let out = std::env::temp_dir().join(format!("bpm-prm-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let mut args = vec!["run".to_string(), repo().join(format!("scenarios/{name}.toml")).display().to_string(), "--out".into(), out.display().to_string(), "--quiet".into()];
+    args.extend(extra.iter().map(|s| s.to_string()));
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_bpm")).args(&args).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    (out, s)
+}
+
+#[test]
+fn double_plate_compression_breaks_the_sphere_at_its_strength() {
+    let (out, s) = run_scenario("double-plate-tavares", &[]);
+    let m = Tavares::copper_ore();
+    let text = std::fs::read_to_string(out.join("breakage.csv")).unwrap();
+    let first = text.lines().nth(1).expect("the sphere breaks");
+    let f: Vec<&str> = first.split(',').collect();
+    let (id, e) = (f[1].parse::<u64>().unwrap(), f[5].parse::<f64>().unwrap());
+    eprintln!("parent breaks at {e:.1} J/kg (E50 {:.1}, Emax {:.1}); {}", m.e50(0.02), m.e_max(0.02), s["breakage"]);
+    assert_eq!(id, 0, "the original sphere breaks first");
+    assert!(e > 0.0 && e < m.e_max(0.02), "a sampled strength lies below Emax");
+    assert!(s["energy"]["relative_residual"].as_f64().unwrap().abs() < 0.01);
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn an_interrupted_replacement_run_resumes_identically() {
+    let (full, _) = run_scenario("drop-weight-tavares", &["--threads", "1"]);
+    let out = std::env::temp_dir().join(format!("bpm-prm-resume-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let scn = repo().join("scenarios/drop-weight-tavares.toml");
+    let base = ["run", scn.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet", "--threads", "1"];
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_bpm")).args(base).args(["--halt-at-step", "1500"]).output().unwrap();
+    assert!(!o.status.success() && out.join("checkpoint.json").exists());
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_bpm")).args(base).arg("--resume").output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in ["breakage.csv", "particles.csv"] {
+        assert_eq!(std::fs::read_to_string(out.join(f)).unwrap(), std::fs::read_to_string(full.join(f)).unwrap(), "{f} differs after resume");
+    }
+    let _ = std::fs::remove_dir_all(&out);
+    let _ = std::fs::remove_dir_all(&full);
 }

@@ -29,6 +29,13 @@ impl AbT10 {
         1.0 - (-self.selection * ecs.max(0.0)).exp()
     }
 
+    /// The specific energy at which a particle breaks in its current loading, for a uniform
+    /// u ∈ [0, 1): P(threshold ≤ E) = 1 − exp(−s E), the selection function, so breaking when
+    /// the held energy reaches it is the same as breaking with probability P(E_peak).
+    pub fn threshold(&self, u: f64) -> f64 {
+        -(1.0 - u).ln() / self.selection
+    }
+
     /// One impact with a uniform random number u ∈ [0, 1).
     pub fn impact(&self, ecs: f64, u: f64) -> Outcome {
         if u < self.probability(ecs) { Outcome::Breaks { t10: self.t10(ecs) } } else { Outcome::Survives }

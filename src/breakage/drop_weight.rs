@@ -35,6 +35,13 @@ impl DropWeight {
         1.0 - (-self.c * (n as f64).powf(self.d) * (e - x0) / x0).exp()
     }
 
+    /// The impact energy (J) at which the n-th impact above the threshold breaks the particle,
+    /// for a uniform u ∈ [0, 1): the inverse of P(n, E) (eq. 2).
+    pub fn breaking_energy(&self, mass: f64, n: u32, u: f64) -> f64 {
+        let x0 = self.threshold(mass);
+        x0 * (1.0 - (1.0 - u).ln() / (self.c * (n as f64).powf(self.d)))
+    }
+
     /// One impact of energy `e` (J); `count` is the particle's number of impacts above the
     /// threshold so far, incremented here. The progeny's t10 comes from the Ab–t10 form with
     /// the specific energy (the drop-weight model itself says only whether it breaks).

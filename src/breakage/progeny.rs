@@ -58,8 +58,8 @@ pub struct Placement {
 /// Places the fragments (diameters, largest first) inside the parent sphere (centre `x`,
 /// radius `r`): each at the first of up to 200 random positions whose overlap with those
 /// placed is at most `max_overlap` of the smaller radius, else at the least overlapping one.
-/// The progeny's centre of mass is then moved onto the parent's centre and every fragment
-/// gets the parent's rigid velocity v + ω × (x_i − x), so Σ m_i v_i = (Σ m_i) v.
+/// Every fragment gets the parent's rigid velocity about the progeny's centre of mass c,
+/// v + ω × (x_i − c), so Σ m_i v_i = (Σ m_i) v.
 pub fn place(x: Vec3, r: f64, v: Vec3, omega: Vec3, diameters: &[f64], max_overlap: f64, rng: &mut impl Rng) -> Placement {
     let mut pos: Vec<Vec3> = Vec::with_capacity(diameters.len());
     let mut worst: f64 = 0.0;
@@ -88,14 +88,12 @@ pub fn place(x: Vec3, r: f64, v: Vec3, omega: Vec3, diameters: &[f64], max_overl
         worst = worst.max(best.0);
         pos.push(best.1);
     }
+    // Rigid-body velocities about the progeny's own centre of mass: Σ m_i v_i = (Σ m_i) v
+    // exactly, and every fragment stays inside the parent (none is pushed into a neighbour
+    // or a wall the parent touched).
     let masses: Vec<f64> = diameters.iter().map(|d| d * d * d).collect();
     let total: f64 = masses.iter().sum();
-    if total > 0.0 {
-        let com = pos.iter().zip(&masses).fold(Vec3::zeros(), |a, (p, m)| a + p * *m) / total;
-        for p in &mut pos {
-            *p += x - com;
-        }
-    }
-    let velocities = pos.iter().map(|p| v + omega.cross(&(p - x))).collect();
+    let com = if total > 0.0 { pos.iter().zip(&masses).fold(Vec3::zeros(), |a, (p, m)| a + p * *m) / total } else { x };
+    let velocities = pos.iter().map(|p| v + omega.cross(&(p - com))).collect();
     Placement { positions: pos, velocities, max_overlap: worst }
 }

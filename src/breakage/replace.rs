@@ -28,6 +28,9 @@ struct Tracked {
     peak: f64,
     /// Episodes above the drop-weight threshold.
     count: u32,
+    /// Ab–t10 and drop-weight: the specific energy at which this loading breaks the particle,
+    /// drawn from the model's probability when the loading starts (J/kg).
+    threshold: Option<f64>,
 }
 
 /// One replacement, as written to breakage.csv.
@@ -93,11 +96,31 @@ impl Replacement {
                 return Some((spec, m.t10(spec, d)));
             }
         }
+        // Ab–t10 and drop-weight break the moment the held energy reaches the loading's
+        // threshold: for one impact that is their probability at the peak energy, and a slow
+        // squeeze between liners breaks the particle too instead of jamming it.
+        match &model.model {
+            Model::AbT10(m) => {
+                let thr = *t.threshold.get_or_insert_with(|| m.threshold(rng.random::<f64>()));
+                if spec >= thr {
+                    return Some((spec, m.t10(spec)));
+                }
+            }
+            Model::DropWeight(m, sizes) => {
+                let n = t.count + 1;
+                let thr = *t.threshold.get_or_insert_with(|| m.breaking_energy(mass, n, rng.random::<f64>()) / mass);
+                if spec >= thr {
+                    return Some((spec, sizes.t10(spec)));
+                }
+            }
+            Model::Tavares(_) => {}
+        }
         // The episode ends when the held energy has fallen below half its peak.
         if t.peak <= 0.0 || spec >= 0.5 * t.peak {
             return None;
         }
         let peak = std::mem::take(&mut t.peak);
+        t.threshold = None; // the next loading is a new trial
         match &model.model {
             Model::Tavares(m) => {
                 let s = t.strength.as_mut().expect("sampled above");
@@ -106,13 +129,12 @@ impl Replacement {
                     Outcome::Survives => None,
                 }
             }
-            Model::AbT10(m) => match m.impact(peak, rng.random::<f64>()) {
-                Outcome::Breaks { t10 } => Some((peak, t10)),
-                Outcome::Survives => None,
-            },
-            Model::DropWeight(m, sizes) => {
-                let u = rng.random::<f64>();
-                m.impact(mass, peak * mass, &mut t.count, u).then(|| (peak, sizes.t10(peak)))
+            Model::AbT10(_) => None,
+            Model::DropWeight(m, _) => {
+                if peak * mass > m.threshold(mass) {
+                    t.count += 1;
+                }
+                None
             }
         }
     }
@@ -148,6 +170,7 @@ impl Replacement {
                 births.push((*x, *v, 0.5 * dd, p.material[k], family));
             }
             *self.state.fines_mass.entry(p.material[k]).or_default() += frag.fines_mass;
+            scene.accounted_fines += frag.fines_mass;
             self.state.tracked.remove(&p.id[k]);
             self.state.events.push(Event {
                 time: scene.time,
@@ -165,9 +188,12 @@ impl Replacement {
             });
             remove[k] = true;
         }
-        // The fines leave with their kinetic energy: removing the parent books all of it,
-        // adding the progeny books theirs back as inserted.
+        // The parents' contact strain energy is released (their progeny start unloaded); the
+        // fines leave with their kinetic energy: removing the parent books all of it, adding
+        // the progeny books theirs back as inserted.
+        scene.energy.released_breakage += scene.contact_energy_of(&remove);
         scene.remove_particles(&remove);
+        scene.newborn_from = scene.particles.len();
         for (x, v, r, m, family) in births {
             scene.add_particle(x, v, r, m, family).expect("the parent's material has its contact laws");
         }

@@ -443,6 +443,10 @@ pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
     if !bonds.is_empty() {
         scene.set_bonds(bonds);
     }
+    let mut crusher = crusher;
+    if let (Some(c), Some(b)) = (crusher.as_mut(), breakage.as_ref()) {
+        c.replaced = b.models.get(c.feed_material as usize).is_some_and(|m| m.is_some());
+    }
     Ok(Built { scene, inlets: InletRunner { inlets, rng }, critical_time_step: critical, crusher, brazilian, ucs, breakage })
 }
 

@@ -77,6 +77,10 @@ pub struct Crusher {
     pub feed_mass: f64,
     /// Feed clusters' sieve sizes (intermediate extent, m) and masses, for F80.
     pub feed_sizes: Vec<(f64, f64)>,
+    /// The feed material breaks by a replacement model: a lone sphere is a product particle
+    /// of its own diameter (not a liberated fraction sphere), and the model's accounted fines
+    /// count as discharged product the moment they form.
+    pub replaced: bool,
     /// Mantle surface inside the section (for pressure), m².
     pub mantle_area: f64,
     pub height_bin: f64,
@@ -161,7 +165,7 @@ impl Crusher {
                 time: scene.time,
                 mass: c.mass,
                 fractions: c.fractions(),
-                rock: p.cluster[first],
+                rock: if p.cluster[first] >= crate::particles::PROGENY_CLUSTER_BASE { u32::MAX } else { p.cluster[first] },
                 material: p.material[first],
                 extents: c.extents,
                 centroid: c.centroid.into(),
@@ -194,7 +198,7 @@ impl Crusher {
     pub fn row_values(&mut self, scene: &Scene) -> [f64; 13] {
         let w = &scene.walls[self.mantle];
         let [t0, work0, radial0, mass0] = self.state.last_row;
-        let discharged = self.discharged_mass();
+        let discharged = self.discharged_mass() + scene.accounted_fines;
         let dt = scene.time - t0;
         let rate = |now: f64, before: f64| if dt > 0.0 { (now - before) / dt } else { 0.0 };
         let row = [

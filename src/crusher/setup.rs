@@ -291,6 +291,7 @@ pub fn build<R: rand::Rng>(
         feed_material,
         feed_mass,
         feed_sizes,
+        replaced: false,
         mantle_area,
         height_bin,
     };

@@ -20,6 +20,10 @@ pub struct EnergyLedger {
     /// Strain energy released by bond failures (it leaves the elastic store at failure).
     #[serde(default)]
     pub released_bond_failure: f64,
+    /// Contact strain energy of spheres replaced by a breakage model (it leaves the elastic
+    /// store when the parent does; its progeny start unloaded).
+    #[serde(default)]
+    pub released_breakage: f64,
     /// Elastic energy stored in intact bonds at the last force evaluation.
     #[serde(default)]
     pub elastic_bond: f64,
@@ -50,6 +54,8 @@ pub struct EnergyReport {
     pub dissipated: f64,
     /// Of `dissipated`: released by bond failures.
     pub released_bond_failure: f64,
+    /// Of `dissipated`: contact strain energy of replaced spheres.
+    pub released_breakage: f64,
     pub wall_work: f64,
     pub inserted: f64,
     pub removed: f64,
@@ -63,7 +69,7 @@ pub struct EnergyReport {
 
 impl EnergyLedger {
     pub fn total_dissipated(&self) -> f64 {
-        self.dissipated_particle + self.dissipated_wall.iter().sum::<f64>() + self.dissipated_local_damping + self.released_bond_failure
+        self.dissipated_particle + self.dissipated_wall.iter().sum::<f64>() + self.dissipated_local_damping + self.released_bond_failure + self.released_breakage
     }
 }
 
@@ -100,6 +106,7 @@ pub fn report(p: &Particles, gravity: &Vec3, ledger: &EnergyLedger, wall_work: f
         elastic_bond: ledger.elastic_bond,
         dissipated,
         released_bond_failure: ledger.released_bond_failure,
+        released_breakage: ledger.released_breakage,
         wall_work,
         inserted: ledger.inserted,
         removed: ledger.removed,

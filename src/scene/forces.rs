@@ -36,6 +36,7 @@ impl Scene {
         let p = &self.particles;
         let models = &self.models;
         let (pi, pj) = (&self.pairs.i, &self.pairs.j);
+        let newborn = self.newborn_from;
 
         // (A) pair pass.
         self.pair_results
@@ -46,7 +47,7 @@ impl Scene {
                 let base = c * PAIR_CHUNK;
                 let ids = pi[base..base + results.len()].iter().zip(&pj[base..base + results.len()]);
                 for ((result, state), (&i, &j)) in results.iter_mut().zip(states.iter_mut()).zip(ids) {
-                    *result = pair_contact(p, models, n_mat, i as usize, j as usize, state, dt);
+                    *result = pair_contact(p, models, n_mat, i as usize, j as usize, state, dt, newborn);
                 }
             });
 
@@ -78,14 +79,17 @@ impl Scene {
         let mut torque = std::mem::take(&mut self.particles.torque);
         let mut held = std::mem::take(&mut self.contact_energy);
         held.resize(n, 0.0);
+        let mut on_walls = std::mem::take(&mut self.wall_energy);
+        on_walls.resize(n, 0.0);
         let p = &self.particles;
         let sums: Vec<ChunkSums> = force
             .par_chunks_mut(REDUCE_CHUNK)
             .zip(torque.par_chunks_mut(REDUCE_CHUNK))
             .zip(self.wall_contacts.par_chunks_mut(REDUCE_CHUNK))
             .zip(held.par_chunks_mut(REDUCE_CHUNK))
+            .zip(on_walls.par_chunks_mut(REDUCE_CHUNK))
             .enumerate()
-            .map(|(c, (((fs, ts), wcs), hs))| {
+            .map(|(c, ((((fs, ts), wcs), hs), ws))| {
                 let mut s = ChunkSums {
                     dissipated_wall: vec![0.0; nw],
                     loads: vec![WallLoad::default(); nw],
@@ -100,6 +104,7 @@ impl Scene {
                     let mut f = gravity * p.mass[k];
                     let mut t = Vec3::zeros();
                     let mut energy_held = 0.0;
+                    let mut energy_walls = 0.0;
                     for &e in &adj[offsets[k] as usize..offsets[k + 1] as usize] {
                         let r = &results[(e >> 1) as usize];
                         if !r.active {
@@ -144,8 +149,9 @@ impl Scene {
                         if !hits.is_empty() || !wcs[local].is_empty() {
                             let ctx = WallPass { walls, models, n_mat, dt };
                             let before = s.elastic_wall;
-                            ctx.particle(p, k, &hits, &hit_walls, &mut wcs[local], &mut new_contacts, &mut f, &mut t, &mut s);
-                            energy_held += s.elastic_wall - before;
+                            ctx.particle(p, k, &hits, &hit_walls, &mut wcs[local], &mut new_contacts, &mut f, &mut t, &mut s, k >= newborn);
+                            energy_walls = s.elastic_wall - before;
+                            energy_held += energy_walls;
                         }
                     }
                     if alpha > 0.0 {
@@ -161,11 +167,16 @@ impl Scene {
                     fs[local] = f;
                     ts[local] = t;
                     hs[local] = energy_held;
+                    ws[local] = energy_walls;
                 }
                 s
             })
             .collect();
         self.contact_energy = held;
+        self.wall_energy = on_walls;
+        if dt > 0.0 {
+            self.newborn_from = usize::MAX;
+        }
         self.particles.force = force;
         self.particles.torque = torque;
         debug_assert_eq!(self.particles.force.len(), n);
@@ -220,6 +231,7 @@ fn pair_contact(
     j: usize,
     state: &mut ContactState,
     dt: f64,
+    newborn: usize,
 ) -> PairResult {
     let d = p.pos[j] - p.pos[i];
     let (ri, rj) = (p.radius[i], p.radius[j]);
@@ -232,8 +244,10 @@ fn pair_contact(
     let dist = dist2.sqrt();
     let n = d / dist;
     let mut overlap = sum - dist;
-    let fresh = dt > 0.0 && *state == ContactState::default();
-    if fresh && crate::particles::are_siblings(p.cluster[i], p.cluster[j]) {
+    let untouched = *state == ContactState::default();
+    let fresh = dt > 0.0 && untouched;
+    // A force refresh (dt = 0) may come first after a birth: the offset is set either way.
+    if untouched && (i.max(j) >= newborn || (fresh && crate::particles::are_siblings(p.cluster[i], p.cluster[j]))) {
         state.offset = overlap;
     }
     if state.offset > 0.0 {
@@ -305,6 +319,7 @@ impl WallPass<'_> {
         f: &mut Vec3,
         t: &mut Vec3,
         s: &mut ChunkSums,
+        newborn: bool,
     ) {
         let dt = self.dt;
         new_contacts.clear();
@@ -324,6 +339,7 @@ impl WallPass<'_> {
                     .map(|(o, _)| o)
             });
             let mut new_wall_contact = false;
+            let born_here = newborn && found.is_none();
             let mut state = match found {
                 Some(o) => {
                     if o < 128 {
@@ -343,12 +359,23 @@ impl WallPass<'_> {
             let vw = wall.velocity_at(&hit.point);
             let vrel = vc - vw;
             let vn = vrel.dot(&n);
-            if new_wall_contact {
+            if born_here {
+                state.offset = hit.overlap; // progeny start unloaded (see ContactState::offset)
+            } else if new_wall_contact {
                 s.impacts_wall.push(0.5 * m * vn * vn);
+            }
+            let mut overlap = hit.overlap;
+            if state.offset > 0.0 {
+                state.offset = state.offset.min(overlap);
+                overlap -= state.offset;
+                if overlap <= 0.0 {
+                    new_contacts.push(WallContact { wall: wi, triangle: hit.triangle, normal: n, state });
+                    continue;
+                }
             }
             let g = ContactGeometry {
                 normal: n,
-                overlap: hit.overlap,
+                overlap,
                 eff_radius: r,
                 eff_mass: m,
                 normal_speed: vn,

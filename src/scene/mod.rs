@@ -58,6 +58,19 @@ pub struct SceneState {
     pub failure_counts: (usize, usize),
     #[serde(default)]
     pub collisions: CollisionSpectrum,
+    /// What a replacement model reads after the step (see the Scene fields of these names).
+    #[serde(default)]
+    pub contact_energy: Vec<f64>,
+    #[serde(default)]
+    pub wall_energy: Vec<f64>,
+    #[serde(default = "no_newborn")]
+    pub newborn_from: usize,
+    #[serde(default)]
+    pub accounted_fines: f64,
+}
+
+fn no_newborn() -> usize {
+    usize::MAX
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -109,6 +122,14 @@ pub struct Scene {
     /// every particle–particle contact's, all of every wall contact's (what the replacement
     /// breakage models read as the energy a particle absorbs).
     pub contact_energy: Vec<f64>,
+    /// Mass a replacement model keeps as fines instead of particles, kg (restored from the
+    /// breakage state on resume).
+    pub accounted_fines: f64,
+    /// Wall-contact part of `contact_energy`, J.
+    pub wall_energy: Vec<f64>,
+    /// Particles from this index on were born this step (replacement progeny): their first
+    /// contacts start from the overlap they were placed with (no force, no energy).
+    pub newborn_from: usize,
     forces_valid: bool,
     energy_initialised: bool,
     pair_results: Vec<PairResult>,
@@ -142,6 +163,9 @@ impl Scene {
             particle_contacts: 0,
             collisions: CollisionSpectrum::default(),
             contact_energy: Vec::new(),
+            accounted_fines: 0.0,
+            wall_energy: Vec::new(),
+            newborn_from: usize::MAX,
             forces_valid: false,
             energy_initialised: false,
             pair_results: Vec::new(),
@@ -209,6 +233,9 @@ impl Scene {
         if self.contact_energy.len() == k {
             self.contact_energy.push(0.0);
         }
+        if self.wall_energy.len() == k {
+            self.wall_energy.push(0.0);
+        }
         if self.particles.material[..k].iter().all(|&m| m != material)
             && let Err(e) = self.check_materials() {
                 self.remove_last();
@@ -218,6 +245,30 @@ impl Scene {
         self.energy.inserted += 0.5 * m * vel.norm_squared() - m * self.settings.gravity.dot(&pos);
         self.forces_valid = false;
         Ok(k)
+    }
+
+    /// Elastic energy of every contact (particle–particle, counted once, and wall) that
+    /// involves a flagged particle, at the last force evaluation, J.
+    pub fn contact_energy_of(&self, flagged: &[bool]) -> f64 {
+        let (offsets, adj) = (&self.pairs.offsets, &self.pairs.adj);
+        let mut e = 0.0;
+        for (k, &f) in flagged.iter().enumerate() {
+            if !f || k + 1 >= offsets.len() {
+                continue;
+            }
+            e += self.wall_energy.get(k).copied().unwrap_or(0.0);
+            for &edge in &adj[offsets[k] as usize..offsets[k + 1] as usize] {
+                let pair = (edge >> 1) as usize;
+                let other = if edge & 1 == 0 { self.pairs.j[pair] } else { self.pairs.i[pair] } as usize;
+                if (!flagged[other] || k < other)
+                    && let Some(r) = self.pair_results.get(pair)
+                    && r.active
+                {
+                    e += r.elastic;
+                }
+            }
+        }
+        e
     }
 
     /// Removes the flagged particles (discharge), keeping the others in their order. Bonds and
@@ -264,6 +315,9 @@ impl Scene {
         crate::particles::retain_flagged(&mut self.wall_contacts, &keep);
         if self.contact_energy.len() == keep.len() {
             crate::particles::retain_flagged(&mut self.contact_energy, &keep);
+        }
+        if self.wall_energy.len() == keep.len() {
+            crate::particles::retain_flagged(&mut self.wall_energy, &keep);
         }
         let n = self.particles.len();
         self.bonds.build_adjacency(n);
@@ -400,6 +454,10 @@ impl Scene {
             bonds: self.bonds.clone(),
             failure_counts: self.failure_counts,
             collisions: self.collisions.clone(),
+            contact_energy: self.contact_energy.clone(),
+            wall_energy: self.wall_energy.clone(),
+            newborn_from: self.newborn_from,
+            accounted_fines: self.accounted_fines,
         }
     }
 
@@ -426,6 +484,10 @@ impl Scene {
         self.bonds = s.bonds;
         self.failure_counts = s.failure_counts;
         self.collisions = s.collisions;
+        self.contact_energy = s.contact_energy;
+        self.wall_energy = s.wall_energy;
+        self.newborn_from = s.newborn_from;
+        self.accounted_fines = s.accounted_fines;
         self.bonds.build_adjacency(self.particles.len());
         self.pairs = PairList::new(self.settings.skin);
         self.pairs.restore(&self.particles.pos, &self.particles.radius, &s.pair_states);
