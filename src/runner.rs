@@ -338,6 +338,7 @@ fn drive(
     }
     if let Some(b) = breakage.as_ref() {
         b.write_events(&out.join("breakage.csv"))?;
+        b.write_plot(&out.join("breakage.png"))?;
         let names: Vec<String> = scene.interactions.materials.iter().map(|m| m.name.clone()).collect();
         machine_summary.insert("breakage".into(), serde_json::to_value(b.summary(&names))?);
     }

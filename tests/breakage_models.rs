@@ -102,10 +102,16 @@ fn incomplete_beta_t_family_matches_quadrature() {
 
 #[test]
 fn tavares_impact_series_reproduces_p0_and_t10() {
-    // 20 000 fresh Ø 20 mm particles, each hit once at 300 J/kg: the broken fraction is P0(300)
-    // within 4 binomial standard deviations, and every break has t10 = A10(300).
+    for e in [100.0, 300.0, 1000.0] {
+        impact_series(e);
+    }
+}
+
+/// 20 000 fresh Ø 20 mm particles, each hit once at `e` J/kg: the broken fraction is P0(e)
+/// within 4 binomial standard deviations, and every break has t10 = A10(e).
+fn impact_series(e: f64) {
     let m = Tavares::copper_ore();
-    let (d, e, n) = (0.02, 300.0, 20_000);
+    let (d, n) = (0.02, 20_000);
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
     let mut broken = 0;
     for _ in 0..n {
@@ -192,6 +198,11 @@ fn progeny_conserve_mass_and_momentum_and_respect_the_minimum_size() {
         // t10 of the progeny (with fines counted as finer than d/10) is close to the model's.
         let below: f64 = f.diameters.iter().filter(|s| **s < 0.1 * d).map(|s| sphere_mass(*s, density)).sum::<f64>() + f.fines_mass;
         eprintln!("d {d} t10 {t10}: {} progeny, fines {:.1} %, progeny t10 {:.1} %", f.diameters.len(), 100.0 * f.fines_mass / mass, 100.0 * below / mass);
+        if min < 0.05 * d {
+            // Resolved well below d/10: the progeny's own t10 is the model's within the √2
+            // classes' quantisation (3 percentage points).
+            assert!((100.0 * below / mass - t10).abs() < 3.0, "progeny t10 {} vs {t10}", 100.0 * below / mass);
+        }
         let (x, v, w) = (Vec3::new(0.1, 0.2, 0.3), Vec3::new(3.0, -1.0, 2.0), Vec3::new(50.0, 0.0, -20.0));
         let pl = place(x, 0.5 * d, v, w, &f.diameters, 0.5, &mut rng);
         let masses: Vec<f64> = f.diameters.iter().map(|s| sphere_mass(*s, density)).collect();

@@ -213,6 +213,30 @@ impl Replacement {
         }
     }
 
+    /// t10 against the specific energy of the events of the first parent's size, with the
+    /// model's own t10 law at that size (breakage.png): the single-particle test's curve.
+    pub fn write_plot(&self, path: &std::path::Path) -> anyhow::Result<()> {
+        use crate::output::plot::{line_plot, Axes, Series};
+        // Events of the first parent's size only: t10 depends on the size through E50.
+        let Some(first) = self.state.events.first() else { return Ok(()) };
+        let (d, material) = (first.diameter, first.material);
+        let mut events: Vec<&Event> = self.state.events.iter().filter(|e| e.material == material && (e.diameter - d).abs() <= 1e-9 * d).collect();
+        events.sort_by(|a, b| a.specific_energy.total_cmp(&b.specific_energy));
+        let emax = events.last().map_or(1.0, |e| e.specific_energy).max(1.0);
+        let mut series = vec![(format!("events, d = {:.2} mm", d * 1e3), events.iter().map(|e| (e.specific_energy, e.t10)).collect::<Vec<_>>())];
+        if let Some(model) = self.models.get(material as usize).and_then(|m| m.as_ref()) {
+            let law = |e: f64| match &model.model {
+                Model::Tavares(t) => t.t10(e, d),
+                Model::AbT10(a) => a.t10(e),
+                Model::DropWeight(_, a) => a.t10(e),
+            };
+            let pts = (1..=100).map(|k| emax * k as f64 / 100.0).map(|e| (e, law(e))).collect();
+            series.push((format!("{} law", model.name()), pts));
+        }
+        let s: Vec<Series> = series.iter().map(|(l, p)| Series { label: l, points: p.clone() }).collect();
+        line_plot(path, &Axes { title: "breakage events: t10 vs specific energy", x_label: "specific energy [J/kg]", y_label: "t10 [%]", log_x: false }, &s)
+    }
+
     pub fn write_events(&self, path: &std::path::Path) -> anyhow::Result<()> {
         let mut w = csv::Writer::from_path(path)?;
         for e in &self.state.events {
