@@ -31,12 +31,8 @@ pub struct Particles {
 pub const NO_CLUSTER: u32 = u32::MAX;
 
 /// Cluster ids from here up (below NO_CLUSTER) mark the progeny of one replaced sphere
-/// (replacement breakage): siblings, whose initial overlaps exert no force.
+/// (replacement breakage): one id per breakage event, so a product particle can be traced.
 pub const PROGENY_CLUSTER_BASE: u32 = 0xC000_0000;
-
-pub fn are_siblings(a: u32, b: u32) -> bool {
-    a == b && (PROGENY_CLUSTER_BASE..NO_CLUSTER).contains(&a)
-}
 
 /// Keeps the elements `k` of `v` with `keep[k]`, in order (particle and bond removal).
 pub fn retain_flagged<T>(v: &mut Vec<T>, keep: &[bool]) {

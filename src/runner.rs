@@ -271,12 +271,14 @@ fn drive(
     let t0 = Instant::now();
     while scene.steps < total_steps {
         scene.step();
+        // Replacement first: it reads this step's contact results, which a machine's
+        // discharge (a particle removal) would make stale.
+        if let Some(b) = breakage.as_mut() {
+            b.after_step(scene);
+        }
         let mut stop = false;
         if let Some(m) = machine.as_mut() {
             stop = m.after_step(scene) == Control::Stop;
-        }
-        if let Some(b) = breakage.as_mut() {
-            b.after_step(scene);
         }
         inlets.apply(scene);
         particle_steps += scene.particles.len() as f64;

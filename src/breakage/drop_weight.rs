@@ -4,8 +4,6 @@
 //! the excess energy: `P = 1 − exp(−c · n^d · (E − Ex0)/Ex0)`. (Eq. 2 in the seed's text lost
 //! its layout; this is its reading with c and d the deterioration parameters the text names.)
 
-use super::Outcome;
-
 #[derive(Clone, Debug, PartialEq)]
 pub struct DropWeight {
     /// a, J/g^b; b.
@@ -51,11 +49,5 @@ impl DropWeight {
         }
         *count += 1;
         u < self.probability(mass, e, *count)
-    }
-}
-
-impl DropWeight {
-    pub fn outcome(&self, mass: f64, e: f64, count: &mut u32, u: f64, t10: f64) -> Outcome {
-        if self.impact(mass, e, count, u) { Outcome::Breaks { t10 } } else { Outcome::Survives }
     }
 }

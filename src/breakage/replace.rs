@@ -151,6 +151,11 @@ impl Replacement {
                 broken.push((k, e, t10));
             }
         }
+        // Forget particles that have left (discharged or replaced) so the state stays small.
+        if self.state.tracked.len() > 2 * p.len() + 64 {
+            let alive: std::collections::BTreeSet<u64> = p.id.iter().copied().collect();
+            self.state.tracked.retain(|id, _| alive.contains(id));
+        }
         if broken.is_empty() {
             return;
         }
@@ -193,10 +198,11 @@ impl Replacement {
         // the progeny books theirs back as inserted.
         scene.energy.released_breakage += scene.contact_energy_of(&remove);
         scene.remove_particles(&remove);
-        scene.newborn_from = scene.particles.len();
+        let first = scene.particles.len();
         for (x, v, r, m, family) in births {
             scene.add_particle(x, v, r, m, family).expect("the parent's material has its contact laws");
         }
+        scene.newborn = first..scene.particles.len();
     }
 
     pub fn summary(&self, names: &[String]) -> ReplacementSummary {

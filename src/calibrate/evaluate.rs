@@ -72,6 +72,8 @@ fn get(t: &toml::Table, key: &str) -> Option<f64> {
 pub fn scenario_text(cal: &Calibration, test: &Test, packing: Option<&Path>, params: &[f64]) -> Result<String> {
     let text = std::fs::read_to_string(&test.scenario).with_context(|| format!("cannot read {}", test.scenario.display()))?;
     let mut doc: toml::Table = text.parse().with_context(|| format!("{}: not TOML", test.scenario.display()))?;
+    // A [[bond]] that includes a calibrated.toml: its values are the ones to start from.
+    crate::config::resolve_bond_includes(&mut doc, &test.scenario).map_err(|e| anyhow!("{e}"))?;
     let free = |n: &str| cal.parameters.iter().position(|p| p.name == n).map(|k| params[k]).or_else(|| cal.fixed.iter().find(|(f, _)| f == n).map(|(_, v)| *v));
     let mut materials = Vec::new();
     if let Some(toml::Value::Array(bonds)) = doc.get_mut("bond") {
@@ -136,20 +138,18 @@ impl<'a> Evaluator<'a> {
     }
 
     /// One simulation, from the cache when it has run before. Returns (section, fresh).
-    fn simulate(&self, test: &Test, text: &str) -> Result<(serde_json::Value, bool)> {
-        let key = format!("{:016x}", crate::output::fnv1a(text));
+    fn simulate(&self, test: &Test, text: &str, key: &str) -> Result<(serde_json::Value, bool)> {
         let cache = self.out.join("cache").join(format!("{key}.json"));
         if let Ok(s) = std::fs::read_to_string(&cache)
             && let Ok(c) = serde_json::from_str::<Cached>(&s)
         {
             return Ok((c.section, false));
         }
-        let run_dir = self.out.join("runs").join(&key);
+        let run_dir = self.out.join("runs").join(key);
         let loaded = crate::config::parse(text, &test.scenario).map_err(|e| anyhow!("{e}"))?;
         let opts = RunOptions { out: run_dir.clone(), threads: Some(1), resume: false, progress: false, halt_at_step: None };
         let summary = runner::run(&loaded, &opts).with_context(|| format!("simulation {key} of {}", test.scenario.display()))?;
         let section = summary.machine.get(test.machine).cloned().ok_or_else(|| anyhow!("{}: no {} section in the summary", run_dir.display(), test.machine))?;
-        std::fs::write(run_dir.join("scenario.toml"), text)?;
         let c = Cached { machine: test.machine.into(), section: section.clone(), wall_time_s: summary.wall_time_s };
         let tmp = cache.with_extension("json.tmp");
         std::fs::write(&tmp, serde_json::to_string_pretty(&c)?)?;
@@ -171,13 +171,33 @@ impl<'a> Evaluator<'a> {
             for (t, test) in cal.tests.iter().enumerate() {
                 for packing in &test.packings {
                     let text = scenario_text(cal, test, packing.as_deref(), &params)?;
-                    jobs.push((s, t, text));
+                    let key = cache_key(&text, packing.as_deref().unwrap_or(&test.scenario));
+                    jobs.push((s, t, text, key));
                 }
             }
         }
-        let results: Vec<Result<(serde_json::Value, bool)>> = self.pool.install(|| jobs.par_iter().map(|(_, t, text)| self.simulate(&cal.tests[*t], text)).collect());
+        // Each distinct simulation once (a swarm clamped to a corner repeats sets).
+        let mut unique: Vec<usize> = Vec::new();
+        for (k, job) in jobs.iter().enumerate() {
+            if !unique.iter().any(|&u| jobs[u].3 == job.3) {
+                unique.push(k);
+            }
+        }
+        let ran: Vec<Result<(serde_json::Value, bool)>> = self.pool.install(|| unique.par_iter().map(|&k| self.simulate(&cal.tests[jobs[k].1], &jobs[k].2, &jobs[k].3)).collect());
+        let mut done: std::collections::HashMap<String, (serde_json::Value, bool)> = std::collections::HashMap::new();
+        for (&k, r) in unique.iter().zip(ran) {
+            done.insert(jobs[k].3.clone(), r?);
+        }
+        let mut first_use = std::collections::HashSet::new();
+        let results: Vec<Result<(serde_json::Value, bool)>> = jobs
+            .iter()
+            .map(|j| {
+                let (section, fresh) = done[&j.3].clone();
+                Ok((section, fresh && first_use.insert(j.3.clone())))
+            })
+            .collect();
         let mut per_set: Vec<(BTreeMap<Property, Vec<f64>>, usize, usize, Vec<PathBuf>, bool)> = (0..us.len()).map(|_| (BTreeMap::new(), 0, 0, Vec::new(), false)).collect();
-        for ((s, t, text), r) in jobs.iter().zip(results) {
+        for ((s, t, _, key), r) in jobs.iter().zip(results) {
             let (section, fresh) = r?;
             let entry = &mut per_set[*s];
             if fresh {
@@ -185,7 +205,7 @@ impl<'a> Evaluator<'a> {
             } else {
                 entry.2 += 1;
             }
-            entry.3.push(self.out.join("runs").join(format!("{:016x}", crate::output::fnv1a(text))));
+            entry.3.push(self.out.join("runs").join(key));
             for prop in Property::ALL {
                 let (machine, key) = prop.source();
                 if machine != cal.tests[*t].machine {
@@ -193,7 +213,9 @@ impl<'a> Evaluator<'a> {
                 }
                 match section.get(key).and_then(|v| v.as_f64()) {
                     Some(v) => entry.0.entry(prop).or_default().push(v),
-                    None => entry.4 = true, // e.g. no modulus: the curve never reached 50 % of its peak
+                    // e.g. no modulus: the curve never reached 50 % of its peak
+                    None if cal.targets.iter().any(|t| t.property == prop) => entry.4 = true,
+                    None => {}
                 }
             }
         }
@@ -224,6 +246,12 @@ impl<'a> Evaluator<'a> {
     pub fn best(&self) -> Option<Evaluation> {
         self.history.lock().unwrap().iter().filter(|e| e.objective.is_finite()).min_by(|a, b| a.objective.total_cmp(&b.objective)).cloned()
     }
+}
+
+/// The cache key of a simulation: its scenario text and the specimen packing it reads.
+fn cache_key(text: &str, packing: &Path) -> String {
+    let contents = std::fs::read_to_string(packing).unwrap_or_default();
+    format!("{:016x}", crate::output::fnv1a(&format!("{text}\n{contents}")))
 }
 
 pub fn stat(v: &[f64]) -> Stat {

@@ -60,7 +60,7 @@ pub fn parse(text: &str, file: &Path) -> Result<LoadedScenario, ConfigError> {
 
 /// `[[bond]] include = "calibrated.toml"`: the keys of that file's `[bond]` table (a
 /// `bpm calibrate` result) fill the keys this `[[bond]]` does not set itself.
-fn resolve_bond_includes(doc: &mut toml::Table, file: &Path) -> Result<(), ConfigError> {
+pub(crate) fn resolve_bond_includes(doc: &mut toml::Table, file: &Path) -> Result<(), ConfigError> {
     let base = file.parent().map(Path::to_path_buf).unwrap_or_default();
     let Some(toml::Value::Array(bonds)) = doc.get_mut("bond") else { return Ok(()) };
     for (k, b) in bonds.iter_mut().enumerate() {

@@ -48,9 +48,9 @@ pub struct ContactState {
     /// Previous overlap, m (hysteretic law); previous tangential stiffness St, N/m
     /// (Hertz–Mindlin, for the stiffness-work term).
     pub overlap: f64,
-    /// Overlap the pair was born with (progeny of one replaced sphere, placed overlapping):
-    /// the law sees only the overlap beyond it; it shrinks to the current overlap as the pair
-    /// separates, so siblings push apart with no energy injected. 0 for every other pair.
+    /// Overlap a contact of a newborn sphere (replacement progeny, placed inside its parent)
+    /// started with: the law sees only the overlap beyond it; it shrinks to the current
+    /// overlap as the pair separates, so progeny start unloaded. 0 for every other contact.
     #[serde(default)]
     pub offset: f64,
 }

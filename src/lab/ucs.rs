@@ -48,7 +48,6 @@ pub struct Ucs {
     /// Initial positions by particle id, and which ids are gauges.
     reference: Vec<Vec3>,
     gauge: Vec<bool>,
-    centre: Vec3,
     pub state: LoadingState,
 }
 
@@ -64,7 +63,8 @@ pub struct UcsSummary {
     pub youngs_modulus_pa: Option<f64>,
     /// The same secant on the platen strain (closure / H): includes the platen contacts.
     pub youngs_modulus_platen_pa: Option<f64>,
-    /// −Δε_lateral / Δε_axial over the same secant.
+    /// Δε_lateral / Δε_axial over the same secant (lateral expansion and axial shortening
+    /// both counted positive, so ν > 0).
     pub poisson_ratio: Option<f64>,
     pub axial_strain_at_peak: f64,
     pub platen_force_imbalance_at_peak: f64,
@@ -133,7 +133,7 @@ impl Ucs {
             Wall::plane("platen.top", Vec3::new(0.0, 0.0, hi.z), -Vec3::z(), platen_material, Motion::Translate { velocity: Vec3::new(0.0, 0.0, -v) }),
         ];
         let rule = StopRule { fraction, window: window * h, max_closure: max_strain * h };
-        let m = Ucs { diameter: d, height: h, speed: cfg.platen_speed, rule, bottom: 0, top: 1, reference, gauge, centre, state: LoadingState::default() };
+        let m = Ucs { diameter: d, height: h, speed: cfg.platen_speed, rule, bottom: 0, top: 1, reference, gauge, state: LoadingState::default() };
         Ok((m, walls))
     }
 
@@ -151,32 +151,33 @@ impl Ucs {
     }
 
     /// Gauge strains (axial compressive positive, lateral expansion positive) from the
-    /// least-squares fits u_z = a + ε_z·(z − z̄), u_r = ε_r·r over the gauge spheres.
+    /// least-squares fits u_z = a + ε_z·(z − z̄) and u_r = ε_r·r about the gauge spheres'
+    /// centroid with their mean displacement removed (a sideways drift is not a strain).
     pub fn gauge_strains(&self, p: &Particles) -> (f64, f64) {
-        let (mut n, mut sz, mut suz) = (0.0, 0.0, 0.0);
-        let (mut szz, mut szu) = (0.0, 0.0);
-        let (mut srr, mut sur) = (0.0, 0.0);
-        for k in 0..p.len() {
+        let gauges: Vec<usize> = (0..p.len()).filter(|&k| (p.id[k] as usize) < self.gauge.len() && self.gauge[p.id[k] as usize]).collect();
+        let n = gauges.len() as f64;
+        if n < 2.0 {
+            return (f64::NAN, f64::NAN);
+        }
+        let (mut x_mean, mut u_mean) = (Vec3::zeros(), Vec3::zeros());
+        for &k in &gauges {
             let id = p.id[k] as usize;
-            if id >= self.gauge.len() || !self.gauge[id] {
-                continue;
-            }
-            let x0 = self.reference[id] - self.centre;
-            let u = p.pos[k] - self.reference[id];
-            n += 1.0;
-            sz += x0.z;
-            suz += u.z;
+            x_mean += self.reference[id];
+            u_mean += p.pos[k] - self.reference[id];
+        }
+        x_mean /= n;
+        u_mean /= n;
+        let (mut szz, mut szu, mut srr, mut sur) = (0.0, 0.0, 0.0, 0.0);
+        for &k in &gauges {
+            let id = p.id[k] as usize;
+            let x0 = self.reference[id] - x_mean;
+            let u = p.pos[k] - self.reference[id] - u_mean;
             szz += x0.z * x0.z;
             szu += x0.z * u.z;
             srr += x0.x * x0.x + x0.y * x0.y;
             sur += x0.x * u.x + x0.y * u.y;
         }
-        if n < 2.0 {
-            return (f64::NAN, f64::NAN);
-        }
-        let var = szz - sz * sz / n;
-        let axial = -(szu - sz * suz / n) / var;
-        (axial, sur / srr)
+        (-szu / szz, sur / srr)
     }
 }
 

@@ -36,7 +36,7 @@ impl Scene {
         let p = &self.particles;
         let models = &self.models;
         let (pi, pj) = (&self.pairs.i, &self.pairs.j);
-        let newborn = self.newborn_from;
+        let newborn = self.newborn.clone();
 
         // (A) pair pass.
         self.pair_results
@@ -47,7 +47,7 @@ impl Scene {
                 let base = c * PAIR_CHUNK;
                 let ids = pi[base..base + results.len()].iter().zip(&pj[base..base + results.len()]);
                 for ((result, state), (&i, &j)) in results.iter_mut().zip(states.iter_mut()).zip(ids) {
-                    *result = pair_contact(p, models, n_mat, i as usize, j as usize, state, dt, newborn);
+                    *result = pair_contact(p, models, n_mat, i as usize, j as usize, state, dt, &newborn);
                 }
             });
 
@@ -149,7 +149,7 @@ impl Scene {
                         if !hits.is_empty() || !wcs[local].is_empty() {
                             let ctx = WallPass { walls, models, n_mat, dt };
                             let before = s.elastic_wall;
-                            ctx.particle(p, k, &hits, &hit_walls, &mut wcs[local], &mut new_contacts, &mut f, &mut t, &mut s, k >= newborn);
+                            ctx.particle(p, k, &hits, &hit_walls, &mut wcs[local], &mut new_contacts, &mut f, &mut t, &mut s, newborn.contains(&k));
                             energy_walls = s.elastic_wall - before;
                             energy_held += energy_walls;
                         }
@@ -175,7 +175,7 @@ impl Scene {
         self.contact_energy = held;
         self.wall_energy = on_walls;
         if dt > 0.0 {
-            self.newborn_from = usize::MAX;
+            self.newborn = 0..0;
         }
         self.particles.force = force;
         self.particles.torque = torque;
@@ -231,7 +231,7 @@ fn pair_contact(
     j: usize,
     state: &mut ContactState,
     dt: f64,
-    newborn: usize,
+    newborn: &std::ops::Range<usize>,
 ) -> PairResult {
     let d = p.pos[j] - p.pos[i];
     let (ri, rj) = (p.radius[i], p.radius[j]);
@@ -247,7 +247,7 @@ fn pair_contact(
     let untouched = *state == ContactState::default();
     let fresh = dt > 0.0 && untouched;
     // A force refresh (dt = 0) may come first after a birth: the offset is set either way.
-    if untouched && (i.max(j) >= newborn || (fresh && crate::particles::are_siblings(p.cluster[i], p.cluster[j]))) {
+    if untouched && (newborn.contains(&i) || newborn.contains(&j)) {
         state.offset = overlap;
     }
     if state.offset > 0.0 {

@@ -63,15 +63,12 @@ pub struct SceneState {
     pub contact_energy: Vec<f64>,
     #[serde(default)]
     pub wall_energy: Vec<f64>,
-    #[serde(default = "no_newborn")]
-    pub newborn_from: usize,
+    #[serde(default)]
+    pub newborn: std::ops::Range<usize>,
     #[serde(default)]
     pub accounted_fines: f64,
 }
 
-fn no_newborn() -> usize {
-    usize::MAX
-}
 
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
@@ -127,9 +124,9 @@ pub struct Scene {
     pub accounted_fines: f64,
     /// Wall-contact part of `contact_energy`, J.
     pub wall_energy: Vec<f64>,
-    /// Particles from this index on were born this step (replacement progeny): their first
-    /// contacts start from the overlap they were placed with (no force, no energy).
-    pub newborn_from: usize,
+    /// Particles born this step (replacement progeny): their first contacts start from the
+    /// overlap they were placed with (no force, no energy).
+    pub newborn: std::ops::Range<usize>,
     forces_valid: bool,
     energy_initialised: bool,
     pair_results: Vec<PairResult>,
@@ -165,7 +162,7 @@ impl Scene {
             contact_energy: Vec::new(),
             accounted_fines: 0.0,
             wall_energy: Vec::new(),
-            newborn_from: usize::MAX,
+            newborn: 0..0,
             forces_valid: false,
             energy_initialised: false,
             pair_results: Vec::new(),
@@ -343,6 +340,8 @@ impl Scene {
         p.torque.truncate(n);
         p.fixed.truncate(n);
         self.wall_contacts.truncate(n);
+        self.contact_energy.truncate(n);
+        self.wall_energy.truncate(n);
     }
 
     /// Makes forces current (without advancing any contact history) and, on first use, fixes
@@ -456,7 +455,7 @@ impl Scene {
             collisions: self.collisions.clone(),
             contact_energy: self.contact_energy.clone(),
             wall_energy: self.wall_energy.clone(),
-            newborn_from: self.newborn_from,
+            newborn: self.newborn.clone(),
             accounted_fines: self.accounted_fines,
         }
     }
@@ -486,7 +485,7 @@ impl Scene {
         self.collisions = s.collisions;
         self.contact_energy = s.contact_energy;
         self.wall_energy = s.wall_energy;
-        self.newborn_from = s.newborn_from;
+        self.newborn = s.newborn;
         self.accounted_fines = s.accounted_fines;
         self.bonds.build_adjacency(self.particles.len());
         self.pairs = PairList::new(self.settings.skin);
