@@ -175,7 +175,7 @@ impl Replacement {
                 births.push((*x, *v, 0.5 * dd, p.material[k], family));
             }
             *self.state.fines_mass.entry(p.material[k]).or_default() += frag.fines_mass;
-            scene.accounted_fines += frag.fines_mass;
+            *scene.accounted_fines.entry(p.material[k]).or_default() += frag.fines_mass;
             self.state.tracked.remove(&p.id[k]);
             self.state.events.push(Event {
                 time: scene.time,

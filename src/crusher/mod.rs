@@ -198,7 +198,7 @@ impl Crusher {
     pub fn row_values(&mut self, scene: &Scene) -> [f64; 13] {
         let w = &scene.walls[self.mantle];
         let [t0, work0, radial0, mass0] = self.state.last_row;
-        let discharged = self.discharged_mass() + scene.accounted_fines;
+        let discharged = self.discharged_mass() + scene.fines_of(self.feed_material);
         let dt = scene.time - t0;
         let rate = |now: f64, before: f64| if dt > 0.0 { (now - before) / dt } else { 0.0 };
         let row = [

@@ -97,9 +97,10 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
     let product: Vec<_> = st.discharged.iter().filter(|d| d.material == c.feed_material).collect();
     let mut items: Vec<(f64, f64)> = product.iter().map(|d| (if d.fractions > 1 || c.replaced { d.extents[1] } else { 0.0 }, d.mass)).collect();
     // A replacement model's accounted fines pass every sieve.
-    items.push((0.0, scene.accounted_fines));
-    let liberated: f64 = if c.replaced { scene.accounted_fines } else { product.iter().filter(|d| d.fractions == 1).map(|d| d.mass).sum() };
-    let total: f64 = product.iter().map(|d| d.mass).sum::<f64>() + scene.accounted_fines;
+    let fines = scene.fines_of(c.feed_material);
+    items.push((0.0, fines));
+    let liberated: f64 = if c.replaced { fines } else { product.iter().filter(|d| d.fractions == 1).map(|d| d.mass).sum() };
+    let total: f64 = product.iter().map(|d| d.mass).sum::<f64>() + fines;
     // Surviving clusters (≥ 2 spheres) only, as seed 004 measured them, exact and from images.
     let mut groups: Vec<Vec<(crate::math::Vec3, f64)>> = vec![Vec::new(); st.discharged.len()];
     for sp in &st.spheres {

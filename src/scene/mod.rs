@@ -66,7 +66,7 @@ pub struct SceneState {
     #[serde(default)]
     pub newborn: std::ops::Range<usize>,
     #[serde(default)]
-    pub accounted_fines: f64,
+    pub accounted_fines: std::collections::BTreeMap<u16, f64>,
 }
 
 
@@ -119,9 +119,8 @@ pub struct Scene {
     /// every particle–particle contact's, all of every wall contact's (what the replacement
     /// breakage models read as the energy a particle absorbs).
     pub contact_energy: Vec<f64>,
-    /// Mass a replacement model keeps as fines instead of particles, kg (restored from the
-    /// breakage state on resume).
-    pub accounted_fines: f64,
+    /// Mass a replacement model keeps as fines instead of particles, by material, kg.
+    pub accounted_fines: std::collections::BTreeMap<u16, f64>,
     /// Wall-contact part of `contact_energy`, J.
     pub wall_energy: Vec<f64>,
     /// Particles born this step (replacement progeny): their first contacts start from the
@@ -160,7 +159,7 @@ impl Scene {
             particle_contacts: 0,
             collisions: CollisionSpectrum::default(),
             contact_energy: Vec::new(),
-            accounted_fines: 0.0,
+            accounted_fines: Default::default(),
             wall_energy: Vec::new(),
             newborn: 0..0,
             forces_valid: false,
@@ -266,6 +265,11 @@ impl Scene {
             }
         }
         e
+    }
+
+    /// Accounted fines of one material, kg.
+    pub fn fines_of(&self, material: u16) -> f64 {
+        self.accounted_fines.get(&material).copied().unwrap_or(0.0)
     }
 
     /// Removes the flagged particles (discharge), keeping the others in their order. Bonds and
@@ -456,7 +460,7 @@ impl Scene {
             contact_energy: self.contact_energy.clone(),
             wall_energy: self.wall_energy.clone(),
             newborn: self.newborn.clone(),
-            accounted_fines: self.accounted_fines,
+            accounted_fines: self.accounted_fines.clone(),
         }
     }
 
