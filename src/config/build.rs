@@ -329,12 +329,13 @@ pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
         walls.extend(b.walls);
         c
     });
+    // A lab test's platen material, by name.
+    let platen = |table: &str, name: &str| -> Result<u16, ConfigError> {
+        names.iter().position(|n| n == name).map(|m| m as u16).ok_or_else(|| ConfigError::invalid(file, format!("{table}.platen_material"), format!("unknown material \"{name}\"; defined materials: {names:?}")))
+    };
     let brazilian = match &s.brazilian {
         Some(bc) => {
-            let m = names.iter().position(|n| *n == bc.platen_material).ok_or_else(|| {
-                ConfigError::invalid(file, "brazilian.platen_material", format!("unknown material \"{}\"; defined materials: {names:?}", bc.platen_material))
-            })?;
-            let (mut b, w) = crate::lab::Brazilian::build(bc, file, &particles, m as u16)?;
+            let (mut b, w) = crate::lab::Brazilian::build(bc, file, &particles, platen("brazilian", &bc.platen_material)?)?;
             b.place_walls(walls.len());
             walls.extend(w);
             Some(b)
@@ -343,10 +344,7 @@ pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
     };
     let ucs = match &s.ucs {
         Some(uc) => {
-            let m = names.iter().position(|n| *n == uc.platen_material).ok_or_else(|| {
-                ConfigError::invalid(file, "ucs.platen_material", format!("unknown material \"{}\"; defined materials: {names:?}", uc.platen_material))
-            })?;
-            let (mut t, w) = crate::lab::Ucs::build(uc, file, &particles, m as u16)?;
+            let (mut t, w) = crate::lab::Ucs::build(uc, file, &particles, platen("ucs", &uc.platen_material)?)?;
             t.place_walls(walls.len());
             walls.extend(w);
             Some(t)

@@ -6,7 +6,7 @@
 //! kinetic energy against the platens' work say whether the loading was quasi-static.
 
 use crate::config::{ConfigError, LengthUnit};
-use super::loading::{read_columns, specimen_bounds, LoadingState, StopRule};
+use super::loading::{read_columns, require_positive, specimen_bounds, LoadingState, StopRule};
 use crate::machine::{Control, Machine};
 use crate::geometry::TriMesh;
 use crate::math::Vec3;
@@ -91,23 +91,9 @@ impl Brazilian {
         let u = cfg.length_unit.metres();
         let (d, t) = (cfg.diameter * u, cfg.thickness * u);
         let bad = |key: &str, msg: String| ConfigError::invalid(file, format!("brazilian.{key}"), msg);
-        for (key, v) in [("diameter", d), ("thickness", t), ("platen_speed", cfg.platen_speed)] {
-            if !(v > 0.0 && v.is_finite()) {
-                return Err(bad(key, format!("must be positive (got {v})")));
-            }
-        }
-        let stop_fraction = cfg.stop_fraction.unwrap_or(0.5);
-        if !(stop_fraction > 0.0 && stop_fraction < 1.0) {
-            return Err(bad("stop_fraction", format!("must be in (0, 1) (got {stop_fraction})")));
-        }
-        let max_closure = cfg.max_closure.unwrap_or(0.1);
-        if !(max_closure > 0.0 && max_closure < 0.5) {
-            return Err(bad("max_closure", format!("must be in (0, 0.5) × D (got {max_closure})")));
-        }
-        let recovery_window = cfg.recovery_window.unwrap_or(0.01);
-        if !(recovery_window >= 0.0 && recovery_window < max_closure) {
-            return Err(bad("recovery_window", format!("must be in [0, max_closure) × D (got {recovery_window})")));
-        }
+        require_positive(bad, &[("diameter", d), ("thickness", t), ("platen_speed", cfg.platen_speed)])?;
+        // Closure limits as fractions of D.
+        let rule = StopRule::checked(bad, cfg.stop_fraction.unwrap_or(0.5), ("max_closure", cfg.max_closure.unwrap_or(0.1)), cfg.recovery_window.unwrap_or(0.01), d)?;
         if particles.is_empty() {
             return Err(bad("diameter", "no specimen: add its spheres with [[particles_csv]]".into()));
         }
@@ -145,7 +131,6 @@ impl Brazilian {
                 ]
             }
         };
-        let rule = StopRule { fraction: stop_fraction, window: recovery_window * d, max_closure: max_closure * d };
         let m = Brazilian { diameter: d, thickness: t, speed: cfg.platen_speed, rule, left: 0, right: 1, state: LoadingState::default() };
         Ok((m, walls))
     }

@@ -19,6 +19,40 @@ pub struct StopRule {
     pub max_closure: f64,
 }
 
+impl StopRule {
+    /// The rule from a test table's keys: `stop_fraction` in (0, 1), the `max_key` limit in
+    /// (0, 0.5) and `recovery_window` in [0, limit), both as fractions of `scale` (the length
+    /// the closure is measured against). `bad` names the table's key in the error.
+    pub fn checked(
+        bad: impl Fn(&str, String) -> crate::config::ConfigError,
+        fraction: f64,
+        (max_key, max): (&str, f64),
+        window: f64,
+        scale: f64,
+    ) -> Result<StopRule, crate::config::ConfigError> {
+        if !(fraction > 0.0 && fraction < 1.0) {
+            return Err(bad("stop_fraction", format!("must be in (0, 1) (got {fraction})")));
+        }
+        if !(max > 0.0 && max < 0.5) {
+            return Err(bad(max_key, format!("must be in (0, 0.5) (got {max})")));
+        }
+        if !(window >= 0.0 && window < max) {
+            return Err(bad("recovery_window", format!("must be in [0, {max_key}) (got {window})")));
+        }
+        Ok(StopRule { fraction, window: window * scale, max_closure: max * scale })
+    }
+}
+
+/// Each (key, value) must be positive and finite.
+pub fn require_positive(bad: impl Fn(&str, String) -> crate::config::ConfigError, values: &[(&str, f64)]) -> Result<(), crate::config::ConfigError> {
+    for (key, v) in values {
+        if !(*v > 0.0 && v.is_finite()) {
+            return Err(bad(key, format!("must be positive (got {v})")));
+        }
+    }
+    Ok(())
+}
+
 /// The test's running record (checkpointed).
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct LoadingState {

@@ -7,7 +7,7 @@
 //! displacements in the middle part of the height, u_z = ε_z (z − z̄) and u_r = ε_r r, so
 //! the compliance of the platen contacts does not enter E (the platen strain is reported too).
 
-use super::loading::{first_crossing, read_columns, specimen_bounds, LoadingState, StopRule};
+use super::loading::{first_crossing, read_columns, require_positive, specimen_bounds, LoadingState, StopRule};
 use crate::config::{ConfigError, LengthUnit};
 use crate::machine::{Control, Machine};
 use crate::math::Vec3;
@@ -84,23 +84,9 @@ impl Ucs {
         let u = cfg.length_unit.metres();
         let (d, h) = (cfg.diameter * u, cfg.height * u);
         let bad = |key: &str, msg: String| ConfigError::invalid(file, format!("ucs.{key}"), msg);
-        for (key, v) in [("diameter", d), ("height", h), ("platen_speed", cfg.platen_speed)] {
-            if !(v > 0.0 && v.is_finite()) {
-                return Err(bad(key, format!("must be positive (got {v})")));
-            }
-        }
-        let fraction = cfg.stop_fraction.unwrap_or(0.7);
-        if !(fraction > 0.0 && fraction < 1.0) {
-            return Err(bad("stop_fraction", format!("must be in (0, 1) (got {fraction})")));
-        }
-        let max_strain = cfg.max_strain.unwrap_or(0.05);
-        if !(max_strain > 0.0 && max_strain < 0.5) {
-            return Err(bad("max_strain", format!("must be in (0, 0.5) (got {max_strain})")));
-        }
-        let window = cfg.recovery_window.unwrap_or(0.002);
-        if !(window >= 0.0 && window < max_strain) {
-            return Err(bad("recovery_window", format!("must be in [0, max_strain) (got {window})")));
-        }
+        require_positive(bad, &[("diameter", d), ("height", h), ("platen_speed", cfg.platen_speed)])?;
+        // Strain limits: closure as a fraction of H.
+        let rule = StopRule::checked(bad, cfg.stop_fraction.unwrap_or(0.7), ("max_strain", cfg.max_strain.unwrap_or(0.05)), cfg.recovery_window.unwrap_or(0.002), h)?;
         let gauge_length = cfg.gauge_length.unwrap_or(0.5);
         if !(gauge_length > 0.0 && gauge_length <= 1.0) {
             return Err(bad("gauge_length", format!("must be in (0, 1] (got {gauge_length})")));
@@ -132,7 +118,6 @@ impl Ucs {
             Wall::plane("platen.bottom", Vec3::new(0.0, 0.0, lo.z), Vec3::z(), platen_material, Motion::Translate { velocity: Vec3::new(0.0, 0.0, v) }),
             Wall::plane("platen.top", Vec3::new(0.0, 0.0, hi.z), -Vec3::z(), platen_material, Motion::Translate { velocity: Vec3::new(0.0, 0.0, -v) }),
         ];
-        let rule = StopRule { fraction, window: window * h, max_closure: max_strain * h };
         let m = Ucs { diameter: d, height: h, speed: cfg.platen_speed, rule, bottom: 0, top: 1, reference, gauge, state: LoadingState::default() };
         Ok((m, walls))
     }
