@@ -40,7 +40,7 @@ const ROWS: [(&str, &str, &[&str]); 18] = [
     ("mass flow peak (full machine)", "kg/s", &["crusher", "mass_flow_peak_kg_s", "full_machine"]),
     ("discharged / feed", "", &[]),
     ("unresolved fines (liberated spheres or accounted fines)", "% of product", &["crusher", "liberated_mass_percent"]),
-    ("bond failures", "", &["bonds", "failed_tension"]),
+    ("bond failures", "", &[]),
     ("replacement events", "", &["breakage", "breakage_events"]),
     ("particles at the end", "", &["particles"]),
     ("time step", "s", &["time_step"]),

@@ -3,8 +3,6 @@
 //! coefficient s in kg/J (seed 000 table 4: 0.002 kg/J) and Ecs in J/kg, and a minimum
 //! fragment size below which progeny mass is kept as fines (seed 000: 0.3 mm).
 
-use super::Outcome;
-
 #[derive(Clone, Debug, PartialEq)]
 pub struct AbT10 {
     /// A, percent (0, 100].
@@ -34,10 +32,5 @@ impl AbT10 {
     /// the held energy reaches it is the same as breaking with probability P(E_peak).
     pub fn threshold(&self, u: f64) -> f64 {
         -(1.0 - u).ln() / self.selection
-    }
-
-    /// One impact with a uniform random number u ∈ [0, 1).
-    pub fn impact(&self, ecs: f64, u: f64) -> Outcome {
-        if u < self.probability(ecs) { Outcome::Breaks { t10: self.t10(ecs) } } else { Outcome::Survives }
     }
 }

@@ -171,7 +171,7 @@ impl<'a> Evaluator<'a> {
             for (t, test) in cal.tests.iter().enumerate() {
                 for packing in &test.packings {
                     let text = scenario_text(cal, test, packing.as_deref(), &params)?;
-                    let key = cache_key(&text, packing.as_deref().unwrap_or(&test.scenario));
+                    let key = cache_key(&text, packing.as_deref());
                     jobs.push((s, t, text, key));
                 }
             }
@@ -248,9 +248,9 @@ impl<'a> Evaluator<'a> {
     }
 }
 
-/// The cache key of a simulation: its scenario text and the specimen packing it reads.
-fn cache_key(text: &str, packing: &Path) -> String {
-    let contents = std::fs::read_to_string(packing).unwrap_or_default();
+/// The cache key of a simulation: its scenario text and the replicate packing it reads.
+fn cache_key(text: &str, packing: Option<&Path>) -> String {
+    let contents = packing.and_then(|p| std::fs::read_to_string(p).ok()).unwrap_or_default();
     format!("{:016x}", crate::output::fnv1a(&format!("{text}\n{contents}")))
 }
 
