@@ -97,9 +97,16 @@ pub struct BondSummary {
     pub released_energy: f64,
     /// Clusters of intact bonds among the bonded spheres (a lone sphere counts as one).
     pub clusters: usize,
+    /// Energy dissipated by bond dashpots (families with `damping_ratio` > 0), J.
+    pub damping_energy: f64,
+    /// Median filtered strain rate of the failed bonds, 1/s (only with a `rate_strength` law).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub failure_strain_rate_median: Option<f64>,
 }
 
-const FAILURE_HEADER: [&str; 11] = ["time", "bond", "particle_i", "particle_j", "x", "y", "z", "mode", "energy", "sigma_max", "tau_max"];
+/// `strain_rate`: the bond's filtered strain rate at failure, 1/s (families with a rate law;
+/// 0 for the others).
+const FAILURE_HEADER: [&str; 12] = ["time", "bond", "particle_i", "particle_j", "x", "y", "z", "mode", "energy", "sigma_max", "tau_max", "strain_rate"];
 const TS_HEADER: [&str; 15] = [
     "time", "particles", "particle_contacts", "wall_contacts", "kinetic_translational", "kinetic_rotational",
     "gravitational", "elastic", "dissipated", "wall_work", "inserted", "energy_residual", "relative_residual", "max_speed",
@@ -366,7 +373,7 @@ fn drive(
             contacts: w.load.contacts,
         })
         .collect();
-    let bonds = bond_summary(scene);
+    let bonds = bond_summary(scene, &out.join("bond_failures.csv"))?;
     Ok(Summary {
         status: "complete",
         bpm_version: env!("CARGO_PKG_VERSION"),
@@ -463,6 +470,7 @@ fn write_failures(scene: &mut Scene, machine: &mut Option<Box<dyn Machine>>, fl:
             f.energy.to_string(),
             f.sigma_max.to_string(),
             f.tau_max.to_string(),
+            f.strain_rate.to_string(),
         ])?;
     }
     Ok(())
@@ -491,10 +499,10 @@ fn write_clusters(scene: &Scene, path: &Path) -> Result<()> {
     Ok(())
 }
 
-fn bond_summary(scene: &Scene) -> BondSummary {
+fn bond_summary(scene: &Scene, failures_csv: &Path) -> Result<BondSummary> {
     let b = &scene.bonds;
     if b.is_empty() {
-        return BondSummary::default();
+        return Ok(BondSummary::default());
     }
     let mut bonded = vec![false; scene.particles.len()];
     for k in 0..b.len() {
@@ -503,14 +511,30 @@ fn bond_summary(scene: &Scene) -> BondSummary {
     }
     let labels = crate::clusters::labels(scene.particles.len(), b);
     let clusters: std::collections::HashSet<usize> = labels.iter().zip(&bonded).filter(|(_, on)| **on).map(|(l, _)| *l).collect();
-    BondSummary {
+    Ok(BondSummary {
         created: b.len(),
         intact: b.intact_count(),
         failed_tension: scene.failure_counts.0,
         failed_shear: scene.failure_counts.1,
         released_energy: scene.energy.released_bond_failure,
         clusters: clusters.len(),
+        damping_energy: scene.energy.dissipated_bond_damping,
+        failure_strain_rate_median: if b.laws.iter().any(|l| l.rate.is_some()) { median_failure_rate(failures_csv)? } else { None },
+    })
+}
+
+/// Median strain rate of the failures in bond_failures.csv (complete after a resume too).
+fn median_failure_rate(path: &Path) -> Result<Option<f64>> {
+    let mut r = csv::Reader::from_path(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let col = FAILURE_HEADER.len() - 1;
+    let mut rates: Vec<f64> = Vec::new();
+    for rec in r.records() {
+        if let Some(v) = rec?.get(col).and_then(|x| x.parse::<f64>().ok()) {
+            rates.push(v);
+        }
     }
+    rates.sort_by(f64::total_cmp);
+    Ok((!rates.is_empty()).then(|| rates[rates.len() / 2]))
 }
 
 #[derive(Default)]

@@ -1,6 +1,7 @@
 //! Bond creation after packing (DESIGN §4.2): every pair of spheres of the same cluster whose
 //! centres are close enough by the chosen rule gets a stress-free bond.
 
+use super::laws::{equivalent_diameter, BondLaw, SizeStrength};
 use super::{BondParams, Bonds};
 use crate::neighbours::grid::pairs_within;
 use crate::particles::{Particles, NO_CLUSTER};
@@ -103,13 +104,47 @@ pub fn create_bonds_where(
     scatter: StrengthScatter,
     rng: &mut impl rand::Rng,
 ) -> Bonds {
+    let family = BondFamily { rule, radius, params: params.clone(), scatter, law: BondLaw::default(), size: None };
+    create_family(p, include, &family, rng)
+}
+
+/// Everything a `[[bond]]` table says about the bonds it creates.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BondFamily {
+    pub rule: BondRule,
+    pub radius: RadiusRule,
+    pub params: BondParams,
+    pub scatter: StrengthScatter,
+    pub law: BondLaw,
+    /// Strengths scaled by the size of the cluster each bond belongs to (see [`super::laws`]).
+    pub size: Option<SizeStrength>,
+}
+
+/// Equivalent diameter `(6V/π)^⅓` of each cluster's spheres among the included ones, by
+/// cluster id (what the size-dependent strength reads).
+pub fn cluster_diameters(p: &Particles, include: impl Fn(usize) -> bool) -> std::collections::BTreeMap<u32, f64> {
+    let mut volume = std::collections::BTreeMap::new();
+    for k in 0..p.len() {
+        if p.cluster[k] != NO_CLUSTER && include(k) {
+            *volume.entry(p.cluster[k]).or_insert(0.0) += 4.0 / 3.0 * std::f64::consts::PI * p.radius[k].powi(3);
+        }
+    }
+    volume.into_iter().map(|(c, v)| (c, equivalent_diameter(v))).collect()
+}
+
+/// Bonds one family: all pairs of spheres in the same cluster among the included ones,
+/// selected by the family's rule, in (i, j) order; strengths drawn from `rng` in that order
+/// (reproducible), then scaled by the cluster's size factor when the family has one.
+pub fn create_family(p: &Particles, include: impl Fn(usize) -> bool, family: &BondFamily, rng: &mut impl rand::Rng) -> Bonds {
     let rmax = p.max_radius();
-    let reach = match rule {
+    let reach = match family.rule {
         BondRule::ContactRadius(f) => (f - 1.0).max(0.0) * 2.0 * rmax,
         BondRule::Gap(g) => g.max(0.0),
     };
+    let diameters = family.size.map(|_| cluster_diameters(p, &include));
     let (pi, pj) = pairs_within(&p.pos, &p.radius, reach * 1.000_001 + 1e-12);
     let mut bonds = Bonds::default();
+    bonds.laws.push(family.law);
     for (&i, &j) in pi.iter().zip(&pj) {
         let (a, b) = (i as usize, j as usize);
         if p.cluster[a] == NO_CLUSTER || p.cluster[a] != p.cluster[b] || !include(a) || !include(b) {
@@ -117,20 +152,25 @@ pub fn create_bonds_where(
         }
         let d = (p.pos[b] - p.pos[a]).norm();
         let sum = p.radius[a] + p.radius[b];
-        let ok = match rule {
+        let ok = match family.rule {
             BondRule::ContactRadius(f) => d <= f * sum,
             BondRule::Gap(g) => d - sum <= g,
         };
         if !ok {
             continue;
         }
-        let rb = match radius {
+        let rb = match family.radius {
             RadiusRule::Multiplier(l) => l * p.radius[a].min(p.radius[b]),
             RadiusRule::Fixed(r) => r,
         };
-        let sc = draw(params.tensile_strength, scatter, rng);
-        let tc = draw(params.shear_strength, scatter, rng);
-        bonds.push(i, j, (p.pos[b] - p.pos[a]) / d, rb, params, sc, tc);
+        let mut sc = draw(family.params.tensile_strength, family.scatter, rng);
+        let mut tc = draw(family.params.shear_strength, family.scatter, rng);
+        if let (Some(size), Some(dia)) = (&family.size, &diameters) {
+            let f = size.factor(dia[&p.cluster[a]]);
+            sc *= f;
+            tc *= f;
+        }
+        bonds.push(i, j, (p.pos[b] - p.pos[a]) / d, rb, &family.params, sc, tc);
     }
     bonds.build_adjacency(p.len());
     bonds

@@ -26,6 +26,10 @@ pub struct BondFailure {
     pub energy: f64,
     pub sigma_max: f64,
     pub tau_max: f64,
+    /// Filtered bond strain rate at failure, 1/s (tracked only for families with a rate law;
+    /// 0 otherwise).
+    #[serde(default)]
+    pub strain_rate: f64,
 }
 
 #[derive(Clone, Copy, Debug, Default)]
@@ -59,14 +63,23 @@ fn carry(v: Vec3, old: &Vec3, new: &Vec3, twist: f64) -> Vec3 {
 }
 
 impl Bonds {
-    /// Updates every intact bond over Δt and returns the per-bond loads, the stored energy and
-    /// the failures of this step. `dt = 0` refreshes loads without changing any state.
-    pub(crate) fn compute(&mut self, p: &Particles, dt: f64, time: f64, results: &mut Vec<BondResult>) -> (f64, Vec<BondFailure>) {
+    /// Updates every intact bond over Δt and returns the per-bond loads, the stored energy, the
+    /// energy its dashpots dissipated over the step and the failures of this step. `dt = 0`
+    /// refreshes loads without changing any state.
+    pub(crate) fn compute(&mut self, p: &Particles, dt: f64, time: f64, results: &mut Vec<BondResult>) -> BondPass {
         const CHUNK: usize = 1024;
         let n = self.len();
         results.resize(n, BondResult::default());
-        let (bi, bj, radius, kn, ks, sigma_c, tau_c) = (&self.i, &self.j, &self.radius, &self.kn, &self.ks, &self.sigma_c, &self.tau_c);
-        let chunks: Vec<(f64, Vec<BondFailure>)> = results
+        let (bi, bj, radius, kn, ks, sigma_c, tau_c, family) = (&self.i, &self.j, &self.radius, &self.kn, &self.ks, &self.sigma_c, &self.tau_c, &self.family);
+        if self.damper.len() != n && self.laws.iter().any(|l| l.damping_ratio > 0.0) {
+            self.damper.resize(n, [Vec3::zeros(); 2]);
+        }
+        let nchunks = n.div_ceil(CHUNK);
+        let dampers: Vec<&mut [[Vec3; 2]]> = if self.damper.is_empty() { (0..nchunks).map(|_| Default::default()).collect() } else { self.damper.chunks_mut(CHUNK).collect() };
+        let laws = &self.laws;
+        // Strain-rate filter weight per family for this step (first-order low pass).
+        let filter: Vec<f64> = laws.iter().map(|l| l.rate.map_or(0.0, |r| -(-dt / r.filter_time).exp_m1())).collect();
+        let chunks: Vec<(f64, f64, Vec<BondFailure>)> = results
             .par_chunks_mut(CHUNK)
             .zip(self.force_n.par_chunks_mut(CHUNK))
             .zip(self.force_s.par_chunks_mut(CHUNK))
@@ -74,9 +87,12 @@ impl Bonds {
             .zip(self.moment_s.par_chunks_mut(CHUNK))
             .zip(self.normal.par_chunks_mut(CHUNK))
             .zip(self.intact.par_chunks_mut(CHUNK))
+            .zip(self.strain_rate.par_chunks_mut(CHUNK))
+            .zip(dampers.into_par_iter())
             .enumerate()
-            .map(|(c, ((((((res, fnv), fsv), mnv), msv), nv), alive))| {
+            .map(|(c, ((((((((res, fnv), fsv), mnv), msv), nv), alive), rate), prev))| {
                 let mut energy = 0.0;
+                let mut damped = 0.0;
                 let mut failures = Vec::new();
                 for k in 0..res.len() {
                     let b = c * CHUNK + k;
@@ -115,12 +131,46 @@ impl Bonds {
                     fsv[k] += vs * (ks[b] * area * dt); // eq. 10b, force on i
                     mnv[k] += ks[b] * polar * wn * dt; // eq. 10c, moment on i
                     msv[k] += ws * (kn[b] * inertia * dt); // eq. 10d
+                    let law = &laws[family[b] as usize];
+                    let dashpots = (law.damping_ratio > 0.0).then(|| {
+                        // c = 2ζ̄√(m* k) beside each of the four springs (laws.rs).
+                        let (mi, mj) = (p.mass[i], p.mass[j]);
+                        let (ii, ij) = (p.inertia[i], p.inertia[j]);
+                        let (m_red, i_red) = (mi * mj / (mi + mj), ii * ij / (ii + ij));
+                        let z2 = 2.0 * law.damping_ratio;
+                        [z2 * (m_red * kn[b] * area).sqrt(), z2 * (m_red * ks[b] * area).sqrt(), z2 * (i_red * ks[b] * polar).sqrt(), z2 * (i_red * kn[b] * inertia).sqrt()]
+                    });
+                    if dashpots.is_some() && dt == 0.0 {
+                        // A refreshed force acts in the next first half kick only: the next
+                        // step books that half (below) from these velocities.
+                        prev[k] = [vrel, wrel];
+                    } else if let Some([cn, cs, ct, cb]) = dashpots {
+                        // Velocity Verlet applies the last step's dashpot force in this step's
+                        // first half kick too: book that half of its work now, with the last
+                        // step's relative velocities (frame `old_n`) against this step's
+                        // (second order; see the test of the ring-down at bpm's step).
+                        let [pv, pw] = prev[k];
+                        let (pvn, pwn) = (pv.dot(&old_n), pw.dot(&old_n));
+                        let (pvs, pws) = (pv - old_n * pvn, pw - old_n * pwn);
+                        damped += 0.5 * dt * (cn * pvn * vrel.dot(&old_n) + cs * pvs.dot(&vrel) + ct * pwn * wrel.dot(&old_n) + cb * pws.dot(&wrel));
+                        prev[k] = [vrel, wrel];
+                    }
+                    // Strength factor of a rate-dependent family at its filtered strain rate.
+                    let strength = match &law.rate {
+                        Some(r) => {
+                            if dt > 0.0 {
+                                rate[k] += filter[family[b] as usize] * (vrel.norm() / dist - rate[k]);
+                            }
+                            r.factor(rate[k])
+                        }
+                        None => 1.0,
+                    };
                     let sigma_max = fnv[k] / area + msv[k].norm() * rb / inertia; // eq. 11
                     let tau_max = fsv[k].norm() / area + mnv[k].abs() * rb / polar;
                     let stored = sec.strain_energy(kn[b], ks[b], fnv[k], &fsv[k], mnv[k], &msv[k]);
-                    let mode = if sigma_max >= sigma_c[b] {
+                    let mode = if sigma_max >= strength * sigma_c[b] {
                         Some(FailureMode::Tension)
-                    } else if tau_max >= tau_c[b] {
+                    } else if tau_max >= strength * tau_c[b] {
                         Some(FailureMode::Shear)
                     } else {
                         None
@@ -138,13 +188,22 @@ impl Bonds {
                             energy: stored,
                             sigma_max,
                             tau_max,
+                            strain_rate: rate[k],
                         });
                         continue;
                     }
                     energy += stored;
                     // Loads on i: tension pulls i towards j; shear drags i along with j.
-                    let f_i = nrm * fnv[k] + fsv[k];
-                    let m_i = nrm * mnv[k] + msv[k];
+                    let mut f_i = nrm * fnv[k] + fsv[k];
+                    let mut m_i = nrm * mnv[k] + msv[k];
+                    if let Some([cn, cs, ct, cb]) = dashpots {
+                        f_i += nrm * (cn * vn) + vs * cs;
+                        m_i += nrm * (ct * wn) + ws * cb;
+                        // The first half of this force's work (the second comes next step).
+                        damped += 0.5 * dt * (cn * vn * vn + cs * vs.norm_squared() + ct * wn * wn + cb * ws.norm_squared());
+                    } else if !prev.is_empty() {
+                        prev[k] = [Vec3::zeros(); 2];
+                    }
                     res[k] = BondResult {
                         force: f_i,
                         torque_i: (nrm * li).cross(&f_i) + m_i,
@@ -152,17 +211,27 @@ impl Bonds {
                         active: true,
                     };
                 }
-                (energy, failures)
+                (energy, damped, failures)
             })
             .collect();
-        let mut energy = 0.0;
-        let mut failures = Vec::new();
-        for (e, f) in chunks {
-            energy += e;
-            failures.extend(f);
+        let mut pass = BondPass::default();
+        for (e, d, f) in chunks {
+            pass.stored += e;
+            pass.damped += d;
+            pass.failures.extend(f);
         }
-        (energy, failures)
+        pass
     }
+}
+
+/// What one bond pass returns besides the per-bond loads.
+#[derive(Default)]
+pub(crate) struct BondPass {
+    /// Strain energy in intact bonds, J.
+    pub stored: f64,
+    /// Energy the bond dashpots dissipated over the step, J.
+    pub damped: f64,
+    pub failures: Vec<BondFailure>,
 }
 
 #[cfg(test)]

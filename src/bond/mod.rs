@@ -12,11 +12,16 @@
 //! shear force and bending moment turn with the bond frame every step. It fails in tension
 //! when `σ̄max = F̄n/A + |M̄s| R̄/I ≥ σ̄c` and in shear when `τ̄max = |F̄s|/A + |M̄n| R̄/J ≥ τ̄c`
 //! (eq. 11); pure compression never breaks it.
+//!
+//! A family of bonds may add bond damping, a rate-dependent and a size-dependent strength
+//! ([`laws`]); without them it is exactly the elastic-brittle bond above.
 
 mod create;
 pub(crate) mod force;
+pub mod laws;
 
-pub use create::{create_bonds, create_bonds_where, BondRule, RadiusRule as BondRadius, StrengthScatter};
+pub use create::{cluster_diameters, create_bonds, create_bonds_where, create_family, BondFamily, BondRule, RadiusRule as BondRadius, StrengthScatter};
+pub use laws::{BondLaw, RateForm, RateStrength, SizeStrength};
 pub use force::{BondFailure, FailureMode};
 
 use crate::math::Vec3;
@@ -83,6 +88,18 @@ pub struct Bonds {
     /// Bond normal (i → j) at the last step, for the frame rotation.
     pub normal: Vec<Vec3>,
     pub intact: Vec<bool>,
+    /// Family of each bond (index into `laws`).
+    #[serde(default)]
+    pub family: Vec<u16>,
+    #[serde(default)]
+    pub laws: Vec<BondLaw>,
+    /// Filtered strain rate ε̇ of each bond, 1/s (tracked for families with a rate law).
+    #[serde(default)]
+    pub strain_rate: Vec<f64>,
+    /// Relative velocity and spin at the last step, for the second half of the dashpots' work
+    /// (empty unless a family is damped; see `force.rs`).
+    #[serde(default)]
+    pub damper: Vec<[Vec3; 2]>,
     /// Gather adjacency (CSR) like the pair list's: `2·bond + role`.
     #[serde(skip)]
     offsets: Vec<u32>,
@@ -107,9 +124,14 @@ impl Bonds {
         Section::of(self.radius[b])
     }
 
-    /// Adds a stress-free bond between i and j with normal n (i → j).
+    /// Adds a stress-free bond of family 0 between i and j with normal n (i → j).
     #[allow(clippy::too_many_arguments)]
     pub fn push(&mut self, i: u32, j: u32, n: Vec3, radius: f64, params: &BondParams, sigma_c: f64, tau_c: f64) {
+        if self.laws.is_empty() {
+            self.laws.push(BondLaw::default());
+        }
+        self.family.push(0);
+        self.strain_rate.push(0.0);
         self.i.push(i);
         self.j.push(j);
         self.radius.push(radius);
@@ -125,8 +147,17 @@ impl Bonds {
         self.intact.push(true);
     }
 
-    /// Appends another set of bonds (indices refer to the same particles).
+    /// Appends another set of bonds (indices refer to the same particles); its families follow
+    /// this set's.
     pub fn append(&mut self, other: &Bonds) {
+        let offset = self.laws.len() as u16;
+        if !self.damper.is_empty() || !other.damper.is_empty() {
+            self.damper.resize(self.len(), [Vec3::zeros(); 2]);
+            self.damper.extend(other.damper.iter().copied().chain(std::iter::repeat([Vec3::zeros(); 2])).take(other.len()));
+        }
+        self.laws.extend_from_slice(&other.laws);
+        self.family.extend(other.family.iter().map(|f| f + offset));
+        self.strain_rate.extend_from_slice(&other.strain_rate);
         self.i.extend_from_slice(&other.i);
         self.j.extend_from_slice(&other.j);
         self.radius.extend_from_slice(&other.radius);
@@ -163,6 +194,17 @@ impl Bonds {
         filter(&mut self.moment_s, &keep);
         filter(&mut self.normal, &keep);
         filter(&mut self.intact, &keep);
+        filter(&mut self.family, &keep);
+        filter(&mut self.strain_rate, &keep);
+        if !self.damper.is_empty() {
+            filter(&mut self.damper, &keep);
+        }
+    }
+
+    /// The family law of bond b.
+    #[inline]
+    pub fn law(&self, b: usize) -> &BondLaw {
+        &self.laws[self.family[b] as usize]
     }
 
     /// Elastic energy stored in bond b ([`Section::strain_energy`]).
@@ -170,13 +212,14 @@ impl Bonds {
         self.section(b).strain_energy(self.kn[b], self.ks[b], self.force_n[b], &self.force_s[b], self.moment_n[b], &self.moment_s[b])
     }
 
-    /// `√(m/k)` of the stiffest bond spring for the lighter of its spheres (time-step rule).
+    /// `√(m/k)` of the stiffest bond spring for the lighter of its spheres (time-step rule),
+    /// shortened where bond damping needs it ([`BondLaw::time_step_factor`]).
     pub fn time_scale(&self, mass: &[f64]) -> f64 {
         (0..self.len())
             .map(|b| {
                 let m = mass[self.i[b] as usize].min(mass[self.j[b] as usize]);
                 let k = self.kn[b].max(self.ks[b]) * self.section(b).area;
-                (m / k).sqrt()
+                (m / k).sqrt() * self.law(b).time_step_factor()
             })
             .fold(f64::INFINITY, f64::min)
     }
@@ -194,6 +237,6 @@ impl Bonds {
     }
 
     pub fn heap_bytes(&self) -> usize {
-        self.len() * (4 + 4 + 5 * 8 + 8 + 24 + 8 + 24 + 24 + 1) + self.adj.capacity() * 4 + self.offsets.capacity() * 4
+        self.len() * (4 + 4 + 5 * 8 + 8 + 24 + 8 + 24 + 24 + 1 + 2 + 8) + self.adj.capacity() * 4 + self.offsets.capacity() * 4
     }
 }

@@ -44,7 +44,10 @@ fn one() -> u64 {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TestCfg {
-    /// A `bpm run` scenario with a `[brazilian]` or `[ucs]` table.
+    /// What a discrepancy study calls this test (default: its machine, `brazilian` or `ucs`).
+    pub name: Option<String>,
+    /// A `bpm run` scenario with a `[brazilian]` or `[ucs]` table (a discrepancy study's base
+    /// model may also name a `[crusher]` scenario).
     pub scenario: String,
     /// Replicate packings of the same specimen (different packing seeds), replacing the
     /// scenario's first `[[particles_csv]]` file; default: the scenario's own packing.
@@ -164,7 +167,11 @@ pub struct OptimiserCfg {
     pub particles: Option<usize>,
 }
 
-/// The micro-parameters a calibration may free (DESIGN §4.2 names).
+/// Prefix of a parameter that is any numeric key of the tests' scenarios, by its dotted path
+/// (`scenario:breakage.granite.e_inf`; see `config::edit`): set wherever the key exists.
+pub const SCENARIO_KEY: &str = "scenario:";
+
+/// The micro-parameters a calibration may free (DESIGN §4.2 names), besides `scenario:` keys.
 pub const PARAMETERS: [(&str, &str); 7] = [
     ("bond.normal_stiffness", "k̄n, N/m³ (k̄s follows at the scenario's k̄s/k̄n unless bond.stiffness_ratio is free)"),
     ("bond.stiffness_ratio", "k̄s/k̄n"),
@@ -193,6 +200,7 @@ pub struct Calibration {
 
 #[derive(Debug)]
 pub struct Test {
+    pub name: String,
     pub scenario: PathBuf,
     pub machine: &'static str,
     pub packings: Vec<Option<PathBuf>>,
@@ -233,45 +241,9 @@ impl Parameter {
 }
 
 pub fn load(file: &Path) -> Result<Calibration, ConfigError> {
-    let text = std::fs::read_to_string(file).map_err(|e| ConfigError::Io { file: file.to_path_buf(), message: e.to_string() })?;
-    let raw: CalibrationFile = toml::from_str(&text).map_err(|e| ConfigError::Parse { file: file.to_path_buf(), message: e.to_string().trim_end().to_string() })?;
+    let (raw, base) = load_base(file, Machines::LabOnly)?;
+    let BaseModel { tests, parameters, fixed, .. } = base;
     let bad = |key: String, msg: String| ConfigError::invalid(file, key, msg);
-    let dir = file.parent().map(Path::to_path_buf).unwrap_or_default();
-    let mut tests = Vec::new();
-    for (k, t) in raw.tests.iter().enumerate() {
-        let scenario = dir.join(&t.scenario);
-        let loaded = crate::config::load(&scenario).map_err(|e| bad(format!("test[{k}].scenario"), e.to_string()))?;
-        let machine = match (&loaded.scenario.brazilian, &loaded.scenario.ucs) {
-            (Some(_), _) => "brazilian",
-            (_, Some(_)) => "ucs",
-            _ => return Err(bad(format!("test[{k}].scenario"), format!("{} has neither a [brazilian] nor a [ucs] table", scenario.display()))),
-        };
-        if loaded.scenario.bonds.is_empty() {
-            return Err(bad(format!("test[{k}].scenario"), format!("{} has no [[bond]] to calibrate", scenario.display())));
-        }
-        let packings = match &t.packings {
-            None => vec![None],
-            Some(list) if list.is_empty() => return Err(bad(format!("test[{k}].packings"), "give at least one packing file, or leave the key out".into())),
-            Some(list) => {
-                if loaded.scenario.csv.is_empty() {
-                    return Err(bad(format!("test[{k}].packings"), "the scenario has no [[particles_csv]] to replace".into()));
-                }
-                let mut v = Vec::new();
-                for (j, p) in list.iter().enumerate() {
-                    let path = dir.join(p);
-                    if !path.is_file() {
-                        return Err(bad(format!("test[{k}].packings[{j}]"), format!("{} does not exist", path.display())));
-                    }
-                    v.push(Some(std::path::absolute(&path).unwrap_or(path)));
-                }
-                v
-            }
-        };
-        tests.push(Test { scenario: std::path::absolute(&scenario).unwrap_or(scenario), machine, packings });
-    }
-    if tests.is_empty() {
-        return Err(bad("test".into(), "at least one [[test]] (a Brazilian or UCS scenario) is needed".into()));
-    }
     let mut targets = Vec::new();
     for (k, t) in raw.targets.iter().enumerate() {
         let unc = t.uncertainty.ok_or_else(|| bad(format!("target[{k}].uncertainty"), format!("missing: each target needs its standard uncertainty (same unit as value) to weight the objective; {} has none", t.property.name())))?;
@@ -292,41 +264,6 @@ pub fn load(file: &Path) -> Result<Calibration, ConfigError> {
     }
     if targets.is_empty() {
         return Err(bad("target".into(), "at least one [[target]] is needed".into()));
-    }
-    let mut parameters = Vec::new();
-    for (k, p) in raw.parameters.iter().enumerate() {
-        if !PARAMETERS.iter().any(|(n, _)| *n == p.name) {
-            let names: Vec<&str> = PARAMETERS.iter().map(|(n, _)| *n).collect();
-            return Err(bad(format!("parameter[{k}].name"), format!("unknown parameter \"{}\"; allowed: {}", p.name, names.join(", "))));
-        }
-        if parameters.iter().any(|x: &Parameter| x.name == p.name) {
-            return Err(bad(format!("parameter[{k}].name"), format!("\"{}\" is freed twice", p.name)));
-        }
-        if !(p.lower.is_finite() && p.upper.is_finite() && p.lower < p.upper) {
-            return Err(bad(format!("parameter[{k}].lower"), format!("bounds of {} must satisfy lower < upper (got lower = {}, upper = {})", p.name, p.lower, p.upper)));
-        }
-        if p.scale == Scale::Log && p.lower <= 0.0 {
-            return Err(bad(format!("parameter[{k}].lower"), format!("a log-scaled parameter needs positive bounds (got {}); use scale = \"linear\"", p.lower)));
-        }
-        parameters.push(Parameter { name: p.name.clone(), lower: p.lower, upper: p.upper, scale: p.scale });
-    }
-    let mut fixed = Vec::new();
-    for (name, v) in &raw.set {
-        if !PARAMETERS.iter().any(|(n, _)| n == name) {
-            let names: Vec<&str> = PARAMETERS.iter().map(|(n, _)| *n).collect();
-            return Err(bad(format!("set.\"{name}\""), format!("unknown parameter; allowed: {}", names.join(", "))));
-        }
-        if parameters.iter().any(|p| &p.name == name) {
-            return Err(bad(format!("set.\"{name}\""), "is also a free [[parameter]]".into()));
-        }
-        if !(v.is_finite() && *v > 0.0) {
-            return Err(bad(format!("set.\"{name}\""), format!("must be positive (got {v})")));
-        }
-        fixed.push((name.clone(), *v));
-    }
-    let free = |n: &str| parameters.iter().any(|p| p.name == n) || fixed.iter().any(|(f, _)| f == n);
-    if free("bond.shear_strength") && free("bond.strength_ratio") {
-        return Err(bad("parameter".into(), "free either bond.shear_strength or bond.strength_ratio, not both".into()));
     }
     if parameters.is_empty() && (raw.driver.doe.is_some() || raw.driver.optimiser.is_some()) {
         return Err(bad("parameter".into(), "a driver needs at least one [[parameter]]".into()));
@@ -353,13 +290,12 @@ pub fn load(file: &Path) -> Result<Calibration, ConfigError> {
             return Err(bad("driver.optimiser.particles".into(), format!("a swarm needs at least 2 particles (got {p})")));
         }
     }
-    let parallel = raw.calibration.parallel.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)).max(1);
     Ok(Calibration {
         file: file.to_path_buf(),
-        name: raw.calibration.name,
-        seed: raw.calibration.seed,
-        parallel,
-        source: raw.calibration.source,
+        name: base.name,
+        seed: base.seed,
+        parallel: base.parallel,
+        source: base.source,
         tests,
         targets,
         parameters,
@@ -367,4 +303,126 @@ pub fn load(file: &Path) -> Result<Calibration, ConfigError> {
         doe: raw.driver.doe,
         optimiser: raw.driver.optimiser,
     })
+}
+
+/// Which machines a file's tests may use.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Machines {
+    /// `bpm calibrate`: Brazilian and UCS tests of bonded specimens.
+    LabOnly,
+    /// A discrepancy study's base model: any machine that reports observables.
+    Any,
+}
+
+/// What a calibration file says about the model, apart from targets and driver: the tests
+/// and the free and fixed parameters (a discrepancy study's base model).
+#[derive(Debug)]
+pub struct BaseModel {
+    pub name: String,
+    pub seed: u64,
+    pub parallel: usize,
+    pub source: Option<String>,
+    pub tests: Vec<Test>,
+    pub parameters: Vec<Parameter>,
+    pub fixed: Vec<(String, f64)>,
+}
+
+/// Reads the file and checks its tests and parameters.
+pub fn load_base(file: &Path, machines: Machines) -> Result<(CalibrationFile, BaseModel), ConfigError> {
+    let text = std::fs::read_to_string(file).map_err(|e| ConfigError::Io { file: file.to_path_buf(), message: e.to_string() })?;
+    let raw: CalibrationFile = toml::from_str(&text).map_err(|e| ConfigError::Parse { file: file.to_path_buf(), message: e.to_string().trim_end().to_string() })?;
+    let bad = |key: String, msg: String| ConfigError::invalid(file, key, msg);
+    let dir = file.parent().map(Path::to_path_buf).unwrap_or_default();
+    let mut tests: Vec<Test> = Vec::new();
+    let mut docs = Vec::new();
+    for (k, t) in raw.tests.iter().enumerate() {
+        let scenario = dir.join(&t.scenario);
+        let loaded = crate::config::load(&scenario).map_err(|e| bad(format!("test[{k}].scenario"), e.to_string()))?;
+        let machine = match (&loaded.scenario.brazilian, &loaded.scenario.ucs, &loaded.scenario.crusher) {
+            (Some(_), _, _) => "brazilian",
+            (_, Some(_), _) => "ucs",
+            (_, _, Some(_)) if machines == Machines::Any => "crusher",
+            _ => {
+                let allowed = if machines == Machines::Any { "a [brazilian], [ucs] or [crusher] table" } else { "a [brazilian] or a [ucs] table" };
+                return Err(bad(format!("test[{k}].scenario"), format!("{} has neither {allowed}", scenario.display())));
+            }
+        };
+        if machines == Machines::LabOnly && loaded.scenario.bonds.is_empty() {
+            return Err(bad(format!("test[{k}].scenario"), format!("{} has no [[bond]] to calibrate", scenario.display())));
+        }
+        let packings = match &t.packings {
+            None => vec![None],
+            Some(list) if list.is_empty() => return Err(bad(format!("test[{k}].packings"), "give at least one packing file, or leave the key out".into())),
+            Some(list) => {
+                if loaded.scenario.csv.is_empty() {
+                    return Err(bad(format!("test[{k}].packings"), "the scenario has no [[particles_csv]] to replace".into()));
+                }
+                let mut v = Vec::new();
+                for (j, p) in list.iter().enumerate() {
+                    let path = dir.join(p);
+                    if !path.is_file() {
+                        return Err(bad(format!("test[{k}].packings[{j}]"), format!("{} does not exist", path.display())));
+                    }
+                    v.push(Some(std::path::absolute(&path).unwrap_or(path)));
+                }
+                v
+            }
+        };
+        let name = t.name.clone().unwrap_or_else(|| machine.to_string());
+        if tests.iter().any(|x| x.name == name) {
+            return Err(bad(format!("test[{k}].name"), format!("two tests are called \"{name}\"; give each a `name`")));
+        }
+        let mut doc: toml::Table = loaded.text.parse().map_err(|e| bad(format!("test[{k}].scenario"), format!("{e}")))?;
+        crate::config::resolve_bond_includes(&mut doc, &scenario)?;
+        docs.push(doc);
+        tests.push(Test { name, scenario: std::path::absolute(&scenario).unwrap_or(scenario), machine, packings });
+    }
+    if tests.is_empty() {
+        return Err(bad("test".into(), "at least one [[test]] (a Brazilian or UCS scenario) is needed".into()));
+    }
+    let known = |name: &str, docs: &mut Vec<toml::Table>| -> Result<(), String> {
+        if let Some(path) = name.strip_prefix(SCENARIO_KEY) {
+            if docs.iter_mut().any(|d| crate::config::edit::get_number(d, path).is_some()) {
+                return Ok(());
+            }
+            return Err(format!("no test's scenario has a numeric key `{path}`"));
+        }
+        if PARAMETERS.iter().any(|(n, _)| *n == name) {
+            return Ok(());
+        }
+        let names: Vec<&str> = PARAMETERS.iter().map(|(n, _)| *n).collect();
+        Err(format!("unknown parameter \"{name}\"; allowed: {}, or {SCENARIO_KEY}<dotted key of a test scenario>", names.join(", ")))
+    };
+    let mut parameters = Vec::new();
+    for (k, p) in raw.parameters.iter().enumerate() {
+        known(&p.name, &mut docs).map_err(|m| bad(format!("parameter[{k}].name"), m))?;
+        if parameters.iter().any(|x: &Parameter| x.name == p.name) {
+            return Err(bad(format!("parameter[{k}].name"), format!("\"{}\" is freed twice", p.name)));
+        }
+        if !(p.lower.is_finite() && p.upper.is_finite() && p.lower < p.upper) {
+            return Err(bad(format!("parameter[{k}].lower"), format!("bounds of {} must satisfy lower < upper (got lower = {}, upper = {})", p.name, p.lower, p.upper)));
+        }
+        if p.scale == Scale::Log && p.lower <= 0.0 {
+            return Err(bad(format!("parameter[{k}].lower"), format!("a log-scaled parameter needs positive bounds (got {}); use scale = \"linear\"", p.lower)));
+        }
+        parameters.push(Parameter { name: p.name.clone(), lower: p.lower, upper: p.upper, scale: p.scale });
+    }
+    let mut fixed = Vec::new();
+    for (name, v) in &raw.set {
+        known(name, &mut docs).map_err(|m| bad(format!("set.\"{name}\""), m))?;
+        if parameters.iter().any(|p| &p.name == name) {
+            return Err(bad(format!("set.\"{name}\""), "is also a free [[parameter]]".into()));
+        }
+        if !(v.is_finite() && *v > 0.0) {
+            return Err(bad(format!("set.\"{name}\""), format!("must be positive (got {v})")));
+        }
+        fixed.push((name.clone(), *v));
+    }
+    let free = |n: &str| parameters.iter().any(|p| p.name == n) || fixed.iter().any(|(f, _)| f == n);
+    if free("bond.shear_strength") && free("bond.strength_ratio") {
+        return Err(bad("parameter".into(), "free either bond.shear_strength or bond.strength_ratio, not both".into()));
+    }
+    let parallel = raw.calibration.parallel.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)).max(1);
+    let base = BaseModel { name: raw.calibration.name.clone(), seed: raw.calibration.seed, parallel, source: raw.calibration.source.clone(), tests, parameters, fixed };
+    Ok((raw, base))
 }

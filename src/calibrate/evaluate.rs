@@ -116,6 +116,15 @@ pub fn scenario_text(cal: &Calibration, test: &Test, packing: Option<&Path>, par
             }
         }
     }
+    // `scenario:` parameters: the key wherever this test's scenario has it.
+    let keyed = cal.parameters.iter().zip(params).map(|(p, v)| (p.name.as_str(), *v)).chain(cal.fixed.iter().map(|(n, v)| (n.as_str(), *v)));
+    for (name, v) in keyed {
+        if let Some(path) = name.strip_prefix(super::config::SCENARIO_KEY)
+            && crate::config::edit::get_number(&mut doc, path).is_some()
+        {
+            crate::config::edit::set_number(&mut doc, path, v).map_err(|e| anyhow!("{}: {e}", test.scenario.display()))?;
+        }
+    }
     if let Some(p) = packing
         && let Some(toml::Value::Array(csvs)) = doc.get_mut("particles_csv")
         && let Some(toml::Value::Table(first)) = csvs.first_mut()

@@ -405,8 +405,16 @@ pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
             tensile_strength: b.tensile_strength,
             shear_strength: b.shear_strength,
         };
+        let family = crate::bond::BondFamily {
+            rule,
+            radius,
+            params,
+            scatter,
+            law: crate::bond::BondLaw { damping_ratio: b.damping_ratio, rate: b.rate_strength },
+            size: b.size_strength,
+        };
         // Only spheres of this material take part.
-        let created = crate::bond::create_bonds_where(&particles, |k| particles.material[k] == m, rule, radius, &params, scatter, &mut rng);
+        let created = crate::bond::create_family(&particles, |k| particles.material[k] == m, &family, &mut rng);
         bonds.append(&created);
     }
 

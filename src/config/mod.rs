@@ -3,6 +3,7 @@
 //! otherwise (`frequency_hz`, `unit = "mm"`), converted once at load.
 
 mod build;
+pub mod edit;
 mod schema;
 mod validate;
 

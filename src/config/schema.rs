@@ -98,6 +98,15 @@ pub struct BondCfg {
     pub strength_cov: Option<f64>,
     /// Weibull modulus for `strength_scatter = "weibull"`.
     pub weibull_modulus: Option<f64>,
+    /// ζ̄: bond dashpots at this fraction of critical damping (default 0; bond/laws.rs).
+    #[serde(default)]
+    pub damping_ratio: f64,
+    /// Strain-rate-dependent σ̄c and τ̄c (bond/laws.rs), e.g.
+    /// `{ form = "log_linear", coefficient = 0.05, reference_rate = 10.0 }`.
+    pub rate_strength: Option<crate::bond::RateStrength>,
+    /// Strengths scaled by the size of the bonded cluster (bond/laws.rs), e.g.
+    /// `{ form = "power", exponent = 0.2, reference_size = 0.005 }`.
+    pub size_strength: Option<crate::bond::SizeStrength>,
 }
 
 #[derive(Clone, Debug, Deserialize, Serialize)]

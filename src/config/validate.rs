@@ -223,6 +223,15 @@ pub(super) fn validate(s: &Scenario, file: &Path) -> Result<(), ConfigError> {
                 None => return Err(c.err(&key("weibull_modulus"), "required for strength_scatter = \"weibull\"".into())),
             },
         }
+        if !(b.damping_ratio.is_finite() && (0.0..=10.0).contains(&b.damping_ratio)) {
+            return Err(c.err(&key("damping_ratio"), format!("must be in [0, 10] (fraction of critical damping; got {})", b.damping_ratio)));
+        }
+        if let Some(r) = &b.rate_strength {
+            r.check().map_err(|(k2, m)| c.err(&key(&format!("rate_strength.{k2}")), m))?;
+        }
+        if let Some(z) = &b.size_strength {
+            z.check().map_err(|(k2, m)| c.err(&key(&format!("size_strength.{k2}")), m))?;
+        }
     }
     if s.inserts.is_empty() && s.inlets.is_empty() && s.csv.is_empty() && s.rocks.is_empty() && s.crusher.is_none() {
         return Err(c.err("insert", "the scenario creates no particles: add an [[insert]], [[inlet]], [[particles_csv]] or [[rock]]".into()));

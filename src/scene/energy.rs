@@ -24,6 +24,9 @@ pub struct EnergyLedger {
     /// store when the parent does; its progeny start unloaded).
     #[serde(default)]
     pub released_breakage: f64,
+    /// Dissipated by the dashpots of damped bonds (`[[bond]] damping_ratio`).
+    #[serde(default)]
+    pub dissipated_bond_damping: f64,
     /// Elastic energy stored in intact bonds at the last force evaluation.
     #[serde(default)]
     pub elastic_bond: f64,
@@ -54,6 +57,8 @@ pub struct EnergyReport {
     pub dissipated: f64,
     /// Of `dissipated`: released by bond failures.
     pub released_bond_failure: f64,
+    /// Of `dissipated`: by bond dashpots.
+    pub dissipated_bond_damping: f64,
     /// Of `dissipated`: contact strain energy of replaced spheres.
     pub released_breakage: f64,
     pub wall_work: f64,
@@ -69,7 +74,7 @@ pub struct EnergyReport {
 
 impl EnergyLedger {
     pub fn total_dissipated(&self) -> f64 {
-        self.dissipated_particle + self.dissipated_wall.iter().sum::<f64>() + self.dissipated_local_damping + self.released_bond_failure + self.released_breakage
+        self.dissipated_particle + self.dissipated_wall.iter().sum::<f64>() + self.dissipated_local_damping + self.dissipated_bond_damping + self.released_bond_failure + self.released_breakage
     }
 }
 
@@ -106,6 +111,7 @@ pub fn report(p: &Particles, gravity: &Vec3, ledger: &EnergyLedger, wall_work: f
         elastic_bond: ledger.elastic_bond,
         dissipated,
         released_bond_failure: ledger.released_bond_failure,
+        dissipated_bond_damping: ledger.dissipated_bond_damping,
         released_breakage: ledger.released_breakage,
         wall_work,
         inserted: ledger.inserted,

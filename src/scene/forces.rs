@@ -53,8 +53,9 @@ impl Scene {
 
         // Bond pass (same scheme: per-bond results, gathered below).
         if !self.bonds.is_empty() {
-            let (energy, failures) = self.bonds.compute(&self.particles, dt, self.time, &mut self.bond_results);
-            self.energy.elastic_bond = energy;
+            let crate::bond::force::BondPass { stored, damped, failures } = self.bonds.compute(&self.particles, dt, self.time, &mut self.bond_results);
+            self.energy.elastic_bond = stored;
+            self.energy.dissipated_bond_damping += damped;
             for f in &failures {
                 self.energy.released_bond_failure += f.energy;
                 match f.mode {
