@@ -201,7 +201,7 @@ pub fn bonded(opts: &BondedOptions) -> Result<BondedReport> {
             Wall::plane("floor", Vec3::zeros(), Vec3::z(), 0, Motion::Fixed),
             Wall::plane("platen", Vec3::new(0.0, 0.0, top), -Vec3::z(), 0, Motion::Translate { velocity: Vec3::new(0.0, 0.0, -1.0) }),
         ];
-        let dt = 0.2 * bonds.time_scale(&p.mass);
+        let dt = 0.2 * bonds.time_scale(&p);
         let settings = Settings { dt, gravity: Vec3::zeros(), local_damping: 0.0, skin: 0.1 * r };
         let mut scene = Scene::new(p, walls, table, settings)?;
         scene.set_bonds(bonds);

@@ -12,7 +12,10 @@
 //! - [`output`]: CSV, VTK (ParaView), summary.json, checkpoints;
 //! - [`crusher`]: the sectioned cone crusher machine (geometry, nutation, feed, discharge,
 //!   measurements), hooked into `bpm run`;
-//! - [`lab`]: laboratory tests on bonded specimens (Brazilian);
+//! - [`lab`]: laboratory tests on bonded specimens (Brazilian, UCS);
+//! - [`calibrate`]: bond micro-parameters fitted to measured σt, σc, E, ν;
+//! - [`breakage`]: particle-replacement breakage models (Ab–t10, Tavares, drop-weight);
+//! - [`discrepancy`]: simulation against measurement — which physical effect is missing;
 //! - [`machine`]: the trait machines implement to plug into `bpm run`;
 //! - [`runner`], [`bench`]: the `bpm run` and `bpm bench` drivers.
 
@@ -28,6 +31,7 @@ pub mod compare;
 pub mod config;
 pub mod contact;
 pub mod crusher;
+pub mod discrepancy;
 pub mod geometry;
 pub mod insertion;
 pub mod lab;

@@ -181,9 +181,75 @@ enum Command {
         #[arg(long, default_value = "compare")]
         out: PathBuf,
     },
+    /// Compare simulation with measured data: locate the misfit, name the missing physical
+    /// effect from a library (or say that none does), add it and show on held-out conditions
+    /// that the gap shrank (../shared/DESIGN.md §4.10).
+    #[command(subcommand)]
+    Discrepancy(DiscrepancyCommand),
     /// Benchmarks; each prints `particle-steps/s: <number>`.
     #[command(subcommand)]
     Bench(BenchCommand),
+}
+
+#[derive(Subcommand)]
+enum DiscrepancyCommand {
+    /// The workflow on a study: base fit, detection, screen, naming, refit and held-out check.
+    /// Writes OUT/summary.json (last), report.md, effects.toml, residuals.csv, residuals_*.png;
+    /// every simulation is cached (OUT/cache), so a rerun or another data file of the same
+    /// conditions reuses them.
+    Run {
+        study: PathBuf,
+        /// Measured data to use instead of the study's (same conditions, other values).
+        #[arg(long)]
+        data: Option<PathBuf>,
+        /// Output folder (default: next to the study, out/<study name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Simulations at once (default: the study's `parallel`, else all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Simulation cache folder (default OUT/cache); share it between studies and twins.
+        #[arg(long)]
+        cache: Option<PathBuf>,
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Data with hidden effects: writes OUT/measured.csv (the study's rows, new values) and
+    /// OUT/truth.json (the hidden effects, their library equivalents, the noise-free truth).
+    Twin {
+        study: PathBuf,
+        /// EFFECT=VALUE[,VALUE…] hidden in the truth, in the effect's twin form (repeatable).
+        #[arg(long)]
+        hide: Vec<String>,
+        /// NAME=FACTOR: multiply the truth's base parameter (a base shift; repeatable).
+        #[arg(long)]
+        shift: Vec<String>,
+        /// Seed of the lab-like noise.
+        #[arg(long)]
+        seed: u64,
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long)]
+        cache: Option<PathBuf>,
+        #[arg(long)]
+        threads: Option<usize>,
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Many twins, each run and scored against its truth: OUT/suite.csv, report.md,
+    /// summary.json.
+    Suite {
+        suite: PathBuf,
+        /// Output folder (default: next to the suite file, out/).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        #[arg(long)]
+        threads: Option<usize>,
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// The effect library: parameters, units, bounds, what each touches, its paper.
+    Effects,
 }
 
 #[derive(Subcommand)]
@@ -269,6 +335,7 @@ fn dispatch(cli: Cli) -> Result<()> {
             println!("  wrote {}/calibrated.toml and report.md", out.display());
         }
         Command::Compare { runs, out } => bpm::compare::run(&runs, &out)?,
+        Command::Discrepancy(cmd) => discrepancy(cmd)?,
         Command::Check { scenario } => {
             let loaded = config::load(&scenario)?;
             let built = config::build(&loaded)?;
@@ -371,6 +438,42 @@ fn dispatch(cli: Cli) -> Result<()> {
                 println!("peak memory: {:.1} MB", m as f64 / 1e6);
             }
         }
+    }
+    Ok(())
+}
+
+fn discrepancy(cmd: DiscrepancyCommand) -> Result<()> {
+    use bpm::discrepancy as d;
+    let progress = |quiet: bool| !quiet && std::io::stderr().is_terminal();
+    match cmd {
+        DiscrepancyCommand::Run { study, data, out, threads, cache, quiet } => {
+            let out = match out {
+                Some(o) => o,
+                None => {
+                    let s = d::study::load(&study)?;
+                    study.parent().unwrap_or(std::path::Path::new(".")).join("out").join(&s.name)
+                }
+            };
+            let s = d::run(&d::RunArgs { study, data, out: out.clone(), threads, cache, progress: progress(quiet) })?;
+            println!("verdict: {} {}", s["verdict"].as_str().unwrap_or(""), s["effects"]);
+            println!("  {}", s["sentence"].as_str().unwrap_or(""));
+            let h = &s["heldout"];
+            println!("  held-out misfit before {} after {} shrink {}", h["misfit_before"], h["misfit_after"], h["shrink"]);
+            println!("  simulations: {} run, {} cached; {:.1} s", s["simulations"]["run"], s["simulations"]["cached"], s["wall_time_s"].as_f64().unwrap_or(0.0));
+            println!("  wrote {}/summary.json, report.md, effects.toml", out.display());
+        }
+        DiscrepancyCommand::Twin { study, hide, shift, seed, out, cache, threads, quiet } => {
+            let t = d::twin::twin(&d::twin::TwinArgs { study, hide, shift, seed, out: out.clone(), cache, threads, progress: progress(quiet) })?;
+            println!("twin: {} data, hidden {}", t["data"].as_array().map_or(0, |a| a.len()), t["hidden"]);
+            println!("  wrote {}/measured.csv and truth.json", out.display());
+        }
+        DiscrepancyCommand::Suite { suite, out, threads, quiet } => {
+            let out = out.unwrap_or_else(|| suite.parent().unwrap_or(std::path::Path::new(".")).join("out"));
+            let s = d::suite::run(&suite, &out, threads, !quiet)?;
+            println!("suite {}: correct names {}/{}, controls {}/{} (false names {}), shrink ≥ 80 % {}/{}, parameters within 15 % {}/{}, {:.0} s", s["suite"].as_str().unwrap_or(""), s["correct_names"]["correct"], s["correct_names"]["of"], s["controls"]["correct"], s["controls"]["of"], s["controls"]["false_names"], s["shrink_at_least_80_percent"]["count"], s["shrink_at_least_80_percent"]["of"], s["parameters_within_15_percent"]["count"], s["parameters_within_15_percent"]["of"], s["wall_time_s"].as_f64().unwrap_or(0.0));
+            println!("  wrote {}/report.md, suite.csv, summary.json", out.display());
+        }
+        DiscrepancyCommand::Effects => print!("{}", d::effects::describe()),
     }
     Ok(())
 }

@@ -107,11 +107,12 @@ fn production_step_run(zeta: f64) -> (Scene, f64) {
     let mut s = pair(2650.0, &params, 1.0);
     let law = BondLaw { damping_ratio: zeta, rate: None };
     s.bonds.laws[0] = law;
-    // The time step bpm would choose: 0.2 × √(m/k) × (√(1+ζ²) − ζ).
-    let dt = 0.2 * s.bonds.time_scale(&s.particles.mass);
+    // The time step bpm would choose: 0.2 × √(m/k) × (√(1+ζ²) − ζ) of the worse mode of
+    // either sphere (here the translation of one sphere on one bond: ζ_node = ζ/√2).
+    let dt = 0.2 * s.bonds.time_scale(&s.particles);
     let (k, _) = axial_oscillator(&s);
     let plain = (s.particles.mass[0] / k).sqrt();
-    assert!(rel_err(dt, 0.2 * plain * law.time_step_factor()) < 1e-12);
+    assert!(dt < 0.2 * plain && dt > 0.2 * plain * ((1.0 + zeta * zeta).sqrt() - zeta) * 0.5, "{dt}");
     s.settings.dt = dt;
     s.particles.vel[0] = Vec3::new(-0.5, 0.2, 0.0);
     s.particles.vel[1] = Vec3::new(0.5, -0.2, 0.0);

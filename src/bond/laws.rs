@@ -16,14 +16,14 @@
 //!   `log_linear`: 1 + C ln(ε̇/ε̇₀), the strain-rate term of Johnson & Cook (1983), *Proc. 7th
 //!   Int. Symp. Ballistics*, 541–547, eq. 1, the form rock DIF data are usually fitted with
 //!   (Zhang & Zhao 2014, *Rock Mech. Rock Eng.* 47, 1411–1478, §5);
-//!   `power`: (ε̇/ε̇₀)ⁿ, the CEB-FIP Model Code 1990 form (§2.1.6.4). Below `static_rate` the
+//!   `power`: (ε̇/ε̇₀)ⁿ, the CEB-FIP Model Code 1990 form. Below `static_rate` the
 //!   factor stays at its static value; it never falls below 0.05.
 //! - **Size-dependent strength** (`size_strength`): σ̄c and τ̄c of every bond of a cluster scaled
 //!   by the cluster's size D (equivalent diameter of its spheres' volume, `(6V/π)^⅓`) when the
 //!   bonds are created: `power`: (D/D_ref)^−α, Weibull's weakest-link size effect (Weibull
 //!   1939, *Ing. Vetensk. Akad. Handl.* 151; α = 3/m for modulus m); `bazant`:
 //!   √((1 + D_ref/D₀)/(1 + D/D₀)), Bažant's size effect law (Bažant 1984, *J. Eng. Mech.* 110,
-//!   518–535, eq. 11), normalised to 1 at D_ref.
+//!   518–535), normalised to 1 at D_ref.
 
 use serde::{Deserialize, Serialize};
 
@@ -142,15 +142,6 @@ pub struct BondLaw {
     /// ζ̄, fraction of critical damping of each bond spring (0: none).
     pub damping_ratio: f64,
     pub rate: Option<RateStrength>,
-}
-
-impl BondLaw {
-    /// Factor on the critical step √(m/k) that keeps the dashpot stable: the undamped
-    /// oscillator's limit ω Δt < 2 shrinks to 2(√(1+ζ²) − ζ) with viscous damping.
-    pub fn time_step_factor(&self) -> f64 {
-        let z = self.damping_ratio;
-        (1.0 + z * z).sqrt() - z
-    }
 }
 
 /// Equivalent diameter `(6V/π)^⅓` of the spheres' total volume.

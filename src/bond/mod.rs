@@ -213,15 +213,55 @@ impl Bonds {
     }
 
     /// `√(m/k)` of the stiffest bond spring for the lighter of its spheres (time-step rule),
-    /// shortened where bond damping needs it ([`BondLaw::time_step_factor`]).
-    pub fn time_scale(&self, mass: &[f64]) -> f64 {
-        (0..self.len())
+    /// shortened where bond damping needs it ([`Bonds::damping_step_factor`]).
+    pub fn time_scale(&self, p: &crate::particles::Particles) -> f64 {
+        let plain = (0..self.len())
             .map(|b| {
-                let m = mass[self.i[b] as usize].min(mass[self.j[b] as usize]);
+                let m = p.mass[self.i[b] as usize].min(p.mass[self.j[b] as usize]);
                 let k = self.kn[b].max(self.ks[b]) * self.section(b).area;
-                (m / k).sqrt() * self.law(b).time_step_factor()
+                (m / k).sqrt()
             })
-            .fold(f64::INFINITY, f64::min)
+            .fold(f64::INFINITY, f64::min);
+        plain * self.damping_step_factor(p)
+    }
+
+    /// Factor (≤ 1) on the step that keeps the bond dashpots stable. Velocity Verlet with a
+    /// viscous force is stable for ωΔt < 2(√(1+ζ²) − ζ); a sphere held by several damped bonds
+    /// has the stiffness and the damping of all of them, so ω and ζ are taken per sphere, for
+    /// translation (k̄A, c) and rotation (k̄sA l² + k̄nI, c_s l² + c_b, l the lever arm), and
+    /// the worst shortening applies. Exactly 1 without damping.
+    pub fn damping_step_factor(&self, p: &crate::particles::Particles) -> f64 {
+        if !self.laws.iter().any(|l| l.damping_ratio > 0.0) {
+            return 1.0;
+        }
+        let n = p.len();
+        let (mut kt, mut ct, mut kr, mut cr) = (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        for b in 0..self.len() {
+            let zeta = self.law(b).damping_ratio;
+            let (i, j) = (self.i[b] as usize, self.j[b] as usize);
+            let sec = self.section(b);
+            let m_red = p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j]);
+            let i_red = p.inertia[i] * p.inertia[j] / (p.inertia[i] + p.inertia[j]);
+            let (kna, ksa) = (self.kn[b] * sec.area, self.ks[b] * sec.area);
+            let (cn, cs) = (2.0 * zeta * (m_red * kna).sqrt(), 2.0 * zeta * (m_red * ksa).sqrt());
+            let cb = 2.0 * zeta * (i_red * self.kn[b] * sec.inertia).sqrt();
+            for k in [i, j] {
+                let l = p.radius[k];
+                kt[k] += kna.max(ksa);
+                ct[k] += cn.max(cs);
+                kr[k] += ksa * l * l + self.kn[b] * sec.inertia;
+                cr[k] += cs * l * l + cb;
+            }
+        }
+        let f = |z: f64| (1.0 + z * z).sqrt() - z;
+        (0..n)
+            .filter(|&k| kt[k] > 0.0)
+            .map(|k| {
+                let zt = ct[k] / (2.0 * (kt[k] * p.mass[k]).sqrt());
+                let zr = cr[k] / (2.0 * (kr[k] * p.inertia[k]).sqrt());
+                f(zt).min(f(zr))
+            })
+            .fold(1.0, f64::min)
     }
 
     /// (Re)builds the gather adjacency for n particles.

@@ -431,7 +431,7 @@ pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
     }
     let mut critical = time_step_estimate(&table, &min_radius);
     if !bonds.is_empty() {
-        critical = critical.min(bonds.time_scale(&particles.mass));
+        critical = critical.min(bonds.time_scale(&particles));
     }
     let dt = match s.simulation.time_step {
         Some(dt) => dt,

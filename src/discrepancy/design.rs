@@ -1,0 +1,372 @@
+//! The simulation design and the surrogate built on it. The design depends on the points of
+//! the fit data and the base point only — not on the measured values — so every data set of
+//! the same conditions (`--data`, the twins of a suite) reuses its cached simulations:
+//!
+//! - the base: a Latin hypercube over the base parameters in a box of ±`span` (ln θ) about
+//!   the base point, plus the centre; the centre also on every replicate packing;
+//! - each physics candidate that touches an observable of the data, at two levels (typical
+//!   and twice typical, or ± typical for a two-sided effect) at the base point.
+//!
+//! Per datum the surrogate is a regression of the transformed observable on the base design
+//! (linear or with diagonal quadratic terms, whichever predicts its left-out points better),
+//! plus each effect's signature through its levels (common random numbers: the same packing
+//! everywhere, so a signature is a difference on one specimen), plus the replicate offset.
+//! Its variance (DESIGN §4.10): lab sd² + replicate spread² / n + surrogate LOO error².
+
+use super::data::{Datum, Point};
+use super::effects::{Kind, PointInfo};
+use super::observable::Transform;
+use super::simulator::{Job, Record, Simulator};
+use super::study::Study;
+use anyhow::{bail, Result};
+use nalgebra::{DMatrix, DVector};
+use rand::{RngExt, SeedableRng};
+use std::collections::BTreeMap;
+
+/// Where each design run sits.
+#[derive(Clone, Debug)]
+pub struct Plan {
+    pub points: Vec<Point>,
+    /// Base coordinates ξ of the base design (index 0: the centre).
+    pub base_xi: Vec<Vec<f64>>,
+    /// Replicates at the centre (including replicate 0).
+    pub replicates: Vec<usize>,
+    /// Physics candidates simulated and their levels.
+    pub levels: Vec<(usize, Vec<f64>)>,
+}
+
+impl Plan {
+    pub fn new(study: &Study, sim: &dyn Simulator, fit: &[Datum]) -> Plan {
+        let points = super::data::points(fit);
+        let p = study.params.len();
+        let n_b = study.design.base_samples.unwrap_or(2 * p + 3);
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(study.seed);
+        let boxes: Vec<(f64, f64)> = study.params.iter().map(|b| b.box_xi(study.design.span)).collect();
+        // Latin hypercube: one sample per stratum of every axis.
+        let mut base_xi = vec![vec![0.0; p]];
+        let mut lhs = vec![vec![0.0; p]; n_b];
+        for (d, (lo, hi)) in boxes.iter().enumerate() {
+            let mut perm: Vec<usize> = (0..n_b).collect();
+            for k in (1..n_b).rev() {
+                perm.swap(k, rng.random_range(0..=k));
+            }
+            for (s, q) in perm.iter().enumerate() {
+                let u = (*q as f64 + rng.random::<f64>()) / n_b as f64;
+                lhs[s][d] = lo + u * (hi - lo);
+            }
+        }
+        base_xi.extend(lhs);
+        let reps = points.iter().map(|q| sim.replicates(q.test, false)).max().unwrap_or(1);
+        let r = study.design.replicates.unwrap_or(reps).min(reps).max(1);
+        let observed: Vec<_> = fit.iter().map(|d| d.observable).collect();
+        let mut levels = Vec::new();
+        for (k, c) in study.candidates.iter().enumerate() {
+            if c.effect.kind() != Kind::Physics || !c.effect.touches().iter().any(|o| observed.contains(o)) {
+                continue;
+            }
+            let (null, typ) = (c.null()[0], c.typical[0]);
+            let two_sided = c.lower[0] < null && c.upper[0] > null;
+            let l = if two_sided { vec![(null + (typ - null)).clamp(c.lower[0], c.upper[0]), (null - (typ - null)).clamp(c.lower[0], c.upper[0])] } else { vec![typ, (null + 2.0 * (typ - null)).clamp(c.lower[0], c.upper[0])] };
+            let mut l: Vec<f64> = l.into_iter().filter(|v| *v != null).collect();
+            l.dedup();
+            levels.push((k, l));
+        }
+        Plan { points, base_xi, replicates: (0..r).collect(), levels }
+    }
+
+    fn base_values(study: &Study, xi: &[f64]) -> Vec<f64> {
+        study.params.iter().zip(xi).map(|(p, x)| p.at(*x)).collect()
+    }
+
+    /// Every job of the design, in a fixed order: base design, centre replicates, effects.
+    pub fn jobs(&self, study: &Study) -> Vec<Job> {
+        let mut jobs = Vec::new();
+        for pt in &self.points {
+            for xi in &self.base_xi {
+                jobs.push(Job { point: pt.clone(), base: Self::base_values(study, xi), effects: vec![], replicate: 0, truth: false });
+            }
+            for &r in &self.replicates[1..] {
+                jobs.push(Job { point: pt.clone(), base: Self::base_values(study, &self.base_xi[0]), effects: vec![], replicate: r, truth: false });
+            }
+            for (k, ls) in &self.levels {
+                for l in ls {
+                    jobs.push(Job { point: pt.clone(), base: Self::base_values(study, &self.base_xi[0]), effects: vec![(study.candidates[*k].clone(), vec![*l])], replicate: 0, truth: false });
+                }
+            }
+        }
+        jobs
+    }
+}
+
+/// An effect's signature on one datum: Δy through its levels.
+#[derive(Clone, Debug)]
+pub struct Curve {
+    /// (φ, Δy), sorted by φ, including (null, 0).
+    pub pts: Vec<(f64, f64)>,
+}
+
+impl Curve {
+    /// Quadratic through the three points (linear through two), linear beyond the ends with
+    /// the end slope.
+    pub fn at(&self, phi: f64) -> f64 {
+        let p = &self.pts;
+        match p.len() {
+            0 => 0.0,
+            1 => p[0].1,
+            2 => p[0].1 + (phi - p[0].0) * (p[1].1 - p[0].1) / (p[1].0 - p[0].0),
+            _ => {
+                let (a, b, c) = (p[0], p[1], p[2]);
+                let quad = |x: f64| {
+                    a.1 * (x - b.0) * (x - c.0) / ((a.0 - b.0) * (a.0 - c.0)) + b.1 * (x - a.0) * (x - c.0) / ((b.0 - a.0) * (b.0 - c.0)) + c.1 * (x - a.0) * (x - b.0) / ((c.0 - a.0) * (c.0 - b.0))
+                };
+                let slope = |x: f64| {
+                    a.1 * (2.0 * x - b.0 - c.0) / ((a.0 - b.0) * (a.0 - c.0)) + b.1 * (2.0 * x - a.0 - c.0) / ((b.0 - a.0) * (b.0 - c.0)) + c.1 * (2.0 * x - a.0 - b.0) / ((c.0 - a.0) * (c.0 - b.0))
+                };
+                if phi < a.0 {
+                    a.1 + (phi - a.0) * slope(a.0)
+                } else if phi > c.0 {
+                    c.1 + (phi - c.0) * slope(c.0)
+                } else {
+                    quad(phi)
+                }
+            }
+        }
+    }
+}
+
+/// The surrogate of one datum.
+#[derive(Clone, Debug)]
+pub struct DatumModel {
+    pub transform: Transform,
+    /// Regression coefficients in ξ: [1, ξ…, (ξ²…)].
+    pub coef: Vec<f64>,
+    pub quadratic: bool,
+    /// Mean over the centre replicates minus replicate 0.
+    pub offset: f64,
+    /// Per candidate: its signature (physics effects simulated), else None.
+    pub curves: Vec<Option<Curve>>,
+    /// d(passing)/d ln x at the centre (curve data).
+    pub slope: f64,
+    pub info: PointInfo,
+    /// Variance parts, transformed units: lab, replicate spread (of one packing), LOO error.
+    pub sd_lab: f64,
+    pub sd_rep: f64,
+    pub sd_surr: f64,
+    pub n_rep: usize,
+    /// The datum's point index in the plan.
+    pub point: usize,
+}
+
+impl DatumModel {
+    /// Independent part of the variance: lab and surrogate (the packing part is a shared
+    /// offset, model.rs).
+    pub fn sd_independent(&self) -> f64 {
+        (self.sd_lab.powi(2) + self.sd_surr.powi(2)).sqrt()
+    }
+
+    /// All of it, for a datum judged on its own (held-out): lab, replicate mean, surrogate.
+    pub fn sd(&self) -> f64 {
+        (self.sd_lab.powi(2) + self.sd_rep.powi(2) / self.n_rep as f64 + self.sd_surr.powi(2)).sqrt()
+    }
+
+    pub fn base(&self, xi: &[f64]) -> f64 {
+        features(xi, self.quadratic).iter().zip(&self.coef).map(|(f, c)| f * c).sum::<f64>() + self.offset
+    }
+}
+
+fn features(xi: &[f64], quadratic: bool) -> Vec<f64> {
+    let mut f = vec![1.0];
+    f.extend_from_slice(xi);
+    if quadratic {
+        f.extend(xi.iter().map(|x| x * x));
+    }
+    f
+}
+
+/// Regression with leave-one-out residuals e_i/(1 − h_ii): (coef, LOO residuals).
+fn regress(rows: &[(Vec<f64>, f64)], quadratic: bool) -> Option<(Vec<f64>, Vec<f64>)> {
+    let nf = features(&rows.first()?.0, quadratic).len();
+    if rows.len() < nf + 1 {
+        return None;
+    }
+    let a = DMatrix::from_fn(rows.len(), nf, |r, c| features(&rows[r].0, quadratic)[c]);
+    let y = DVector::from_iterator(rows.len(), rows.iter().map(|r| r.1));
+    let ata = a.transpose() * &a;
+    let inv = ata.try_inverse()?;
+    let coef = &inv * a.transpose() * &y;
+    let fitted = &a * &coef;
+    let mut loo = Vec::new();
+    for r in 0..rows.len() {
+        let h = (a.row(r) * &inv * a.row(r).transpose())[(0, 0)];
+        if h >= 1.0 - 1e-9 {
+            return None;
+        }
+        loo.push((y[r] - fitted[r]) / (1.0 - h));
+    }
+    Some((coef.iter().copied().collect(), loo))
+}
+
+/// Design records in the plan's job order, sorted back into their places.
+pub struct Records {
+    /// [point][base design run]
+    pub base: Vec<Vec<Record>>,
+    /// [point][replicate]
+    pub reps: Vec<Vec<Record>>,
+    /// [point][level list index][level]
+    pub effects: Vec<Vec<Vec<Record>>>,
+}
+
+impl Records {
+    pub fn sort(plan: &Plan, recs: Vec<Record>) -> Records {
+        let mut it = recs.into_iter();
+        let mut out = Records { base: Vec::new(), reps: Vec::new(), effects: Vec::new() };
+        for _ in &plan.points {
+            let base: Vec<Record> = (0..plan.base_xi.len()).map(|_| it.next().expect("record")).collect();
+            let mut reps = vec![base[0].clone()];
+            reps.extend((1..plan.replicates.len()).map(|_| it.next().expect("record")));
+            let eff = plan.levels.iter().map(|(_, ls)| ls.iter().map(|_| it.next().expect("record")).collect()).collect();
+            out.base.push(base);
+            out.reps.push(reps);
+            out.effects.push(eff);
+        }
+        out
+    }
+}
+
+/// Transformed value of a datum's observable in a record.
+pub fn observe(rec: &Record, d: &Datum, t: Transform) -> Option<f64> {
+    rec.value(d.observable, d.x).filter(|v| t == Transform::Identity || *v > 0.0).map(|v| t.apply(v))
+}
+
+/// Builds the surrogate of every datum (fit data; their points must be in the plan).
+pub fn surrogates(study: &Study, plan: &Plan, recs: &Records, data: &[Datum]) -> Result<Vec<DatumModel>> {
+    // Per datum first, then pool the spreads per (test, observable).
+    let mut out = Vec::new();
+    let mut loo_pool: BTreeMap<(usize, String), Vec<f64>> = BTreeMap::new();
+    let mut rep_pool: BTreeMap<(usize, String), Vec<f64>> = BTreeMap::new();
+    for d in data {
+        let t = study.transform(d.observable);
+        let Some(pi) = plan.points.iter().position(|p| p.same(&Point::of(d))) else { bail!("datum of row {} has no design point", d.row) };
+        let rows: Vec<(Vec<f64>, f64)> = plan.base_xi.iter().zip(&recs.base[pi]).filter_map(|(xi, r)| observe(r, d, t).map(|y| (xi.clone(), y))).collect();
+        let centre = match observe(&recs.base[pi][0], d, t) {
+            Some(y) => y,
+            None => bail!("the simulation at the base point does not report {} for row {} (test {}): check the scenario's machine", d.observable.name(), d.row, study.tests[d.test].name),
+        };
+        let fits: Vec<(bool, Vec<f64>, Vec<f64>)> = [false, true].iter().filter_map(|&q| regress(&rows, q).map(|(c, l)| (q, c, l))).collect();
+        let rms = |l: &[f64]| (l.iter().map(|e| e * e).sum::<f64>() / l.len() as f64).sqrt();
+        let (quadratic, coef, loo) = match fits.into_iter().min_by(|a, b| rms(&a.2).total_cmp(&rms(&b.2))) {
+            Some(f) => f,
+            None => bail!("too few base design runs report {} for row {} ({} of {}): raise design.base_samples", d.observable.name(), d.row, rows.len(), plan.base_xi.len()),
+        };
+        let key = part_key(d);
+        loo_pool.entry(key.clone()).or_default().extend(loo);
+        let reps: Vec<f64> = recs.reps[pi].iter().filter_map(|r| observe(r, d, t)).collect();
+        let mean = reps.iter().sum::<f64>() / reps.len() as f64;
+        if reps.len() > 1 {
+            let var = reps.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (reps.len() - 1) as f64;
+            rep_pool.entry(key).or_default().push(var);
+        }
+        let curves = study
+            .candidates
+            .iter()
+            .enumerate()
+            .map(|(k, c)| {
+                let li = plan.levels.iter().position(|(kk, _)| *kk == k)?;
+                let mut pts = vec![(c.null()[0], 0.0)];
+                for (l, r) in plan.levels[li].1.iter().zip(&recs.effects[pi][li]) {
+                    pts.push((*l, observe(r, d, t)? - centre));
+                }
+                pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+                Some(Curve { pts })
+            })
+            .collect();
+        let slope = d.x.map_or(0.0, |x| recs.base[pi][0].passing_slope(x));
+        let info = PointInfo { conditions: super::data::named_conditions(study, &plan.points[pi]), keys: recs.base[pi][0].keys.clone() };
+        out.push(DatumModel {
+            transform: t,
+            coef,
+            quadratic,
+            offset: mean - centre,
+            curves,
+            slope,
+            info,
+            sd_lab: t.sd(d.value, d.sd_of_value()),
+            sd_rep: 0.0,
+            sd_surr: 0.0,
+            n_rep: reps.len().max(1),
+            point: pi,
+        });
+    }
+    for (d, m) in data.iter().zip(out.iter_mut()) {
+        let key = part_key(d);
+        let loo = &loo_pool[&key];
+        m.sd_surr = (loo.iter().map(|e| e * e).sum::<f64>() / loo.len() as f64).sqrt();
+        m.sd_rep = rep_pool.get(&key).map_or(0.0, |v| (v.iter().sum::<f64>() / v.len() as f64).sqrt());
+    }
+    Ok(out)
+}
+
+/// Pooled variance parts by (test, observable, x) for data without a surrogate (held-out).
+pub fn pooled_parts(data: &[Datum], models: &[DatumModel]) -> BTreeMap<(usize, String), (f64, f64, usize)> {
+    let mut m = BTreeMap::new();
+    for (d, dm) in data.iter().zip(models) {
+        m.insert(part_key(d), (dm.sd_rep, dm.sd_surr, dm.n_rep));
+    }
+    m
+}
+
+/// (test, observable@x): the data that share a packing offset and pool their spreads.
+pub fn part_key(d: &Datum) -> (usize, String) {
+    (d.test, format!("{}@{:?}", d.observable.name(), d.x.map(|x| (x * 1e6).round())))
+}
+
+/// design.csv: every design simulation with its point, base parameters, effect level and
+/// what it reported (for a look at the surrogate's raw material).
+pub fn write_csv(out: &std::path::Path, study: &Study, plan: &Plan, recs: &Records) -> Result<()> {
+    use std::fmt::Write as _;
+    let obs: Vec<super::observable::Observable> = super::observable::Observable::ALL.iter().copied().filter(|o| recs.base.iter().flatten().any(|r| r.values.contains_key(o.name()))).collect();
+    let mut t = String::from("point,test");
+    for c in &study.conditions {
+        write!(t, ",{}", c.name)?;
+    }
+    t.push_str(",run,replicate");
+    for p in &study.params {
+        write!(t, ",{}", p.name)?;
+    }
+    t.push_str(",effect,level");
+    for o in &obs {
+        write!(t, ",{}", o.name())?;
+    }
+    t.push_str(",wall_time_s\n");
+    for (pi, pt) in plan.points.iter().enumerate() {
+        let mut rows: Vec<(String, usize, &Vec<f64>, String, String, &Record)> = Vec::new();
+        for (k, (xi, r)) in plan.base_xi.iter().zip(&recs.base[pi]).enumerate() {
+            rows.push((if k == 0 { "centre".into() } else { format!("base{k}") }, 0, xi, String::new(), String::new(), r));
+        }
+        for (r, rec) in recs.reps[pi].iter().enumerate().skip(1) {
+            rows.push(("centre".into(), r, &plan.base_xi[0], String::new(), String::new(), rec));
+        }
+        for (li, (k, levels)) in plan.levels.iter().enumerate() {
+            for (l, rec) in levels.iter().zip(&recs.effects[pi][li]) {
+                rows.push(("effect".into(), 0, &plan.base_xi[0], study.candidates[*k].name().into(), l.to_string(), rec));
+            }
+        }
+        for (run, rep, xi, eff, level, rec) in rows {
+            write!(t, "{pi},{}", study.tests[pt.test].name)?;
+            for c in &pt.conditions {
+                write!(t, ",{}", c.map_or(String::new(), |v| v.to_string()))?;
+            }
+            write!(t, ",{run},{rep}")?;
+            for (p, x) in study.params.iter().zip(xi) {
+                write!(t, ",{:e}", p.at(*x))?;
+            }
+            write!(t, ",{eff},{level}")?;
+            for o in &obs {
+                write!(t, ",{}", rec.values.get(o.name()).map_or(String::new(), |v| v.to_string()))?;
+            }
+            writeln!(t, ",{:.3}", rec.wall_time_s)?;
+        }
+    }
+    std::fs::write(out.join("design.csv"), t)?;
+    Ok(())
+}

@@ -1,0 +1,291 @@
+//! A model of the data: the base parameters, some candidate effects and, optionally, the
+//! generic trend term, evaluated on the surrogate. Parameters are laid out as
+//! [ξ (base, design coordinates) | φ of each effect | trend | δ packing offsets].
+//!
+//! Packing offsets: every prediction of one (test, observable) comes from the same replicate
+//! packings (common random numbers), so their packing error is one shared offset, not an
+//! independent error per datum. It enters as a parameter δ with the prior N(0, τ²), τ² the
+//! replicate spread over the number of replicates — the generalised least squares of a
+//! block covariance, written so that leave-one-condition-out folds learn it from their
+//! training data. Each datum keeps its independent variance lab² + surrogate².
+//!
+//! The trend term is the catch-all that keeps "something is missing that is not in the
+//! library" a real verdict: per observable a free level and, for every condition variable
+//! with at least two levels in the fit data, a slope on the condition's trend scale (Dakota's
+//! residual-on-condition discrepancy model; Brynjarsdóttir & O'Hagan 2014 on why it cannot
+//! name an effect).
+
+use super::data::Datum;
+use super::design::DatumModel;
+use super::effects::Kind;
+use super::observable::Observable;
+use super::stats::{self, Fit};
+use super::study::Study;
+
+/// Which terms a model has.
+#[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub struct Spec {
+    /// Indices into the study's candidates.
+    pub effects: Vec<usize>,
+    pub trend: bool,
+}
+
+impl Spec {
+    pub fn base() -> Spec {
+        Spec { effects: vec![], trend: false }
+    }
+    pub fn name(&self, study: &Study) -> String {
+        let mut parts: Vec<String> = self.effects.iter().map(|&k| study.candidates[k].name().to_string()).collect();
+        if self.trend {
+            parts.push("trend".into());
+        }
+        if parts.is_empty() { "base".into() } else { parts.join(" + ") }
+    }
+}
+
+/// A trend term: a level of an observable (`condition` None) or its slope on a condition
+/// (index, the condition's mean on its trend scale).
+#[derive(Clone, Debug)]
+pub struct TrendTerm {
+    pub observable: Observable,
+    pub condition: Option<usize>,
+    pub centre: f64,
+}
+
+/// A shared packing offset: the data of one (test, observable, x) and the prior sd τ.
+#[derive(Clone, Debug)]
+pub struct OffsetGroup {
+    pub key: (usize, String),
+    pub tau: f64,
+}
+
+/// The fit data with their surrogates and standardisation.
+pub struct Surrogate<'a> {
+    pub study: &'a Study,
+    pub data: Vec<Datum>,
+    pub models: Vec<DatumModel>,
+    /// Transformed measured values and their total sd.
+    pub y: Vec<f64>,
+    pub s: Vec<f64>,
+    pub trend: Vec<TrendTerm>,
+    /// Data in the likelihood (derived observables excluded).
+    pub used: Vec<usize>,
+    pub offsets: Vec<OffsetGroup>,
+    /// Offset group of each datum.
+    pub group: Vec<Option<usize>>,
+}
+
+/// Parameter names, bounds, null point and prior widths of a spec.
+pub struct Layout {
+    pub names: Vec<String>,
+    pub lower: Vec<f64>,
+    pub upper: Vec<f64>,
+    pub null: Vec<f64>,
+    /// Where each effect's parameters start (parallel to `Spec::effects`); the trend's and the
+    /// packing offsets' starts.
+    pub effect_at: Vec<usize>,
+    pub trend_at: usize,
+    pub offset_at: usize,
+    /// Uniform-prior widths of the parameters with a bounded flat prior (all but offsets).
+    pub flat: usize,
+}
+
+impl<'a> Surrogate<'a> {
+    pub fn new(study: &'a Study, data: Vec<Datum>, models: Vec<DatumModel>) -> Surrogate<'a> {
+        let y: Vec<f64> = data.iter().zip(&models).map(|(d, m)| m.transform.apply(d.value)).collect();
+        let s: Vec<f64> = models.iter().map(|m| m.sd_independent()).collect();
+        let used: Vec<usize> = (0..data.len()).filter(|&i| !data[i].observable.derived()).collect();
+        let mut trend = Vec::new();
+        let mut obs: Vec<Observable> = used.iter().map(|&i| data[i].observable).collect();
+        obs.sort();
+        obs.dedup();
+        for o in obs {
+            trend.push(TrendTerm { observable: o, condition: None, centre: 0.0 });
+            for (c, cond) in study.conditions.iter().enumerate() {
+                let mut levels: Vec<f64> = used.iter().filter(|&&i| data[i].observable == o).filter_map(|&i| data[i].conditions[c]).map(|v| cond.t(v)).collect();
+                levels.sort_by(f64::total_cmp);
+                levels.dedup_by(|a, b| (*a - *b).abs() < 1e-12);
+                if levels.len() >= 2 {
+                    let centre = levels.iter().sum::<f64>() / levels.len() as f64;
+                    trend.push(TrendTerm { observable: o, condition: Some(c), centre });
+                }
+            }
+        }
+        let mut offsets: Vec<OffsetGroup> = Vec::new();
+        let mut group = vec![None; data.len()];
+        for &i in &used {
+            let m = &models[i];
+            let tau = m.sd_rep / (m.n_rep as f64).sqrt();
+            if !(tau > 0.0) {
+                continue;
+            }
+            let key = super::design::part_key(&data[i]);
+            let g = match offsets.iter().position(|o| o.key == key) {
+                Some(g) => g,
+                None => {
+                    offsets.push(OffsetGroup { key, tau });
+                    offsets.len() - 1
+                }
+            };
+            group[i] = Some(g);
+        }
+        Surrogate { study, data, models, y, s, trend, used, offsets, group }
+    }
+
+    /// The offset group a datum (e.g. a held-out one) shares with the fit data, if any.
+    pub fn group_of(&self, d: &Datum) -> Option<usize> {
+        let key = super::design::part_key(d);
+        self.offsets.iter().position(|o| o.key == key)
+    }
+
+    pub fn layout(&self, spec: &Spec) -> Layout {
+        let mut l = Layout { names: vec![], lower: vec![], upper: vec![], null: vec![], effect_at: vec![], trend_at: 0, offset_at: 0, flat: 0 };
+        for p in &self.study.params {
+            let (lo, hi) = p.box_xi(self.study.design.span);
+            l.names.push(p.name.clone());
+            l.lower.push(lo);
+            l.upper.push(hi);
+            l.null.push(0.0f64.clamp(lo, hi));
+        }
+        for &k in &spec.effects {
+            let c = &self.study.candidates[k];
+            l.effect_at.push(l.names.len());
+            for (j, p) in c.effect.parameters().iter().enumerate() {
+                l.names.push(format!("{}.{}", c.name(), p.name));
+                l.lower.push(c.lower[j]);
+                l.upper.push(c.upper[j]);
+                l.null.push(p.null);
+            }
+        }
+        l.trend_at = l.names.len();
+        if spec.trend {
+            for t in &self.trend {
+                l.names.push(match t.condition {
+                    Some(c) => format!("trend.{}.{}", t.observable.name(), self.study.conditions[c].name),
+                    None => format!("trend.{}.level", t.observable.name()),
+                });
+                l.lower.push(-5.0);
+                l.upper.push(5.0);
+                l.null.push(0.0);
+            }
+        }
+        l.flat = l.names.len();
+        l.offset_at = l.names.len();
+        for o in &self.offsets {
+            l.names.push(format!("offset.{}.{}", self.study.tests[o.key.0].name, o.key.1));
+            l.lower.push(-5.0 * o.tau);
+            l.upper.push(5.0 * o.tau);
+            l.null.push(0.0);
+        }
+        l
+    }
+
+    /// Prediction (transformed) of datum i by the surrogate.
+    pub fn predict(&self, spec: &Spec, lay: &Layout, x: &[f64], i: usize) -> f64 {
+        let p = self.study.params.len();
+        let m = &self.models[i];
+        let mut y = m.base(&x[..p]);
+        for (e, &k) in spec.effects.iter().enumerate() {
+            if let Some(c) = &m.curves[k] {
+                y += c.at(x[lay.effect_at[e]]);
+            }
+        }
+        self.finish(spec, lay, x, i, y)
+    }
+
+    /// Applies the packing offset, the measurement effects and the trend to a physical
+    /// prediction `y` of datum i.
+    pub fn finish(&self, spec: &Spec, lay: &Layout, x: &[f64], i: usize, y: f64) -> f64 {
+        finish_datum(self.study, &self.data[i], &self.models[i], spec, lay, x, y, &self.trend, self.group[i])
+    }
+
+    /// Standardised residuals of the subset, then the offsets' prior residuals δ/τ.
+    pub fn residuals(&self, spec: &Spec, lay: &Layout, x: &[f64], subset: &[usize]) -> Vec<f64> {
+        self.residuals_with(spec, lay, x, subset, None)
+    }
+
+    /// As `residuals`, with a correction added to each datum's prediction (a surrogate
+    /// corrected by real simulations).
+    pub fn residuals_with(&self, spec: &Spec, lay: &Layout, x: &[f64], subset: &[usize], correction: Option<&[f64]>) -> Vec<f64> {
+        let mut r: Vec<f64> = subset
+            .iter()
+            .map(|&i| {
+                let v = (self.y[i] - self.predict(spec, lay, x, i) - correction.map_or(0.0, |c| c[i])) / self.s[i];
+                if v.is_finite() { v } else { 1e3 }
+            })
+            .collect();
+        r.extend(self.offsets.iter().enumerate().map(|(g, o)| x[lay.offset_at + g] / o.tau));
+        r
+    }
+
+    /// Data part of a residual vector over `used`.
+    pub fn data_part<'r>(&self, r: &'r [f64]) -> &'r [f64] {
+        &r[..self.used.len()]
+    }
+
+    /// Fits a spec on a subset of the data (starts: the null point, and each effect at its
+    /// typical value).
+    pub fn fit(&self, spec: &Spec, subset: &[usize]) -> Fit {
+        let lay = self.layout(spec);
+        let mut starts = vec![lay.null.clone()];
+        for (e, &k) in spec.effects.iter().enumerate() {
+            let mut s = lay.null.clone();
+            for (j, t) in self.study.candidates[k].typical.iter().enumerate() {
+                s[lay.effect_at[e] + j] = *t;
+            }
+            starts.push(s);
+            let mut s2 = lay.null.clone();
+            for (j, t) in self.study.candidates[k].typical.iter().enumerate() {
+                let n = self.study.candidates[k].null()[j];
+                s2[lay.effect_at[e] + j] = (n - (t - n)).clamp(lay.lower[lay.effect_at[e] + j], lay.upper[lay.effect_at[e] + j]);
+            }
+            starts.push(s2);
+        }
+        let res = |x: &[f64]| self.residuals(spec, &lay, x, subset);
+        stats::least_squares(&res, &starts, &lay.lower, &lay.upper)
+    }
+
+    /// The likelihood's and the offsets' priors' normalisation over a subset.
+    pub fn log_norm(&self, subset: &[usize]) -> f64 {
+        let root = (2.0 * std::f64::consts::PI).sqrt();
+        subset.iter().map(|&i| -(self.s[i] * root).ln()).sum::<f64>() + self.offsets.iter().map(|o| -(o.tau * root).ln()).sum::<f64>()
+    }
+}
+
+/// The packing offset (transformed), the measurement effects (raw scale) and the trend
+/// (transformed) on a physical prediction.
+#[allow(clippy::too_many_arguments)]
+pub fn finish_datum(study: &Study, d: &Datum, m: &DatumModel, spec: &Spec, lay: &Layout, x: &[f64], y: f64, trend: &[TrendTerm], group: Option<usize>) -> f64 {
+    let mut y = y;
+    if let Some(g) = group {
+        y += x[lay.offset_at + g];
+    }
+    let measurement: Vec<(usize, usize)> = spec.effects.iter().enumerate().filter(|(_, k)| study.candidates[**k].effect.kind() == Kind::Measurement).map(|(e, k)| (e, *k)).collect();
+    if !measurement.is_empty() {
+        let mut raw = m.transform.invert(y);
+        for (e, k) in measurement {
+            let c = &study.candidates[k];
+            let n = c.effect.parameters().len();
+            let phi = &x[lay.effect_at[e]..lay.effect_at[e] + n];
+            let settings = |key: &str| c.setting(key);
+            raw = c.effect.measure(d.observable, raw, m.slope, &m.info, phi, &settings, false);
+        }
+        y = if m.transform == super::observable::Transform::Log && raw <= 0.0 { f64::NAN } else { m.transform.apply(raw) };
+    }
+    if spec.trend {
+        for (j, t) in trend.iter().enumerate() {
+            if t.observable != d.observable {
+                continue;
+            }
+            match t.condition {
+                None => y += x[lay.trend_at + j],
+                Some(c) => {
+                    if let Some(v) = d.conditions[c] {
+                        y += x[lay.trend_at + j] * (study.conditions[c].t(v) - t.centre);
+                    }
+                }
+            }
+        }
+    }
+    y
+}

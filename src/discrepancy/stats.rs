@@ -1,0 +1,218 @@
+//! The statistics the workflow needs, small and deterministic: bounded Levenberg–Marquardt
+//! least squares with the Laplace covariance, distribution tails (statrs), Holm's step-down
+//! correction, weighted linear regression, least squares by SVD.
+
+use nalgebra::{DMatrix, DVector};
+use statrs::distribution::{ChiSquared, ContinuousCDF, Normal};
+
+/// A standard normal draw (Box–Muller), reproducible from the generator's seed.
+pub fn gauss(rng: &mut impl rand::Rng) -> f64 {
+    use rand::RngExt;
+    let u1: f64 = rng.random_range(f64::MIN_POSITIVE..1.0);
+    let u2: f64 = rng.random_range(0.0..1.0);
+    (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+}
+
+/// Upper tail P(χ²_k ≥ x).
+pub fn chi2_sf(x: f64, k: f64) -> f64 {
+    if k <= 0.0 {
+        return if x > 0.0 { 0.0 } else { 1.0 };
+    }
+    ChiSquared::new(k).map_or(f64::NAN, |d| 1.0 - d.cdf(x.max(0.0)))
+}
+
+/// The χ²_k quantile at probability p.
+pub fn chi2_quantile(p: f64, k: f64) -> f64 {
+    ChiSquared::new(k).map_or(f64::NAN, |d| d.inverse_cdf(p))
+}
+
+/// Two-sided normal tail P(|Z| ≥ |z|).
+pub fn normal_two_sided(z: f64) -> f64 {
+    let n = Normal::standard();
+    2.0 * (1.0 - n.cdf(z.abs()))
+}
+
+pub fn normal_quantile(p: f64) -> f64 {
+    Normal::standard().inverse_cdf(p)
+}
+
+/// P(at least two of n independent |Z| exceed t): the tail of the second-largest |z|
+/// (history matching's implausibility I₂).
+pub fn second_largest_tail(t: f64, n: usize) -> f64 {
+    if n < 2 {
+        return 1.0;
+    }
+    let q = normal_two_sided(t);
+    let n = n as f64;
+    (1.0 - (1.0 - q).powf(n) - n * q * (1.0 - q).powf(n - 1.0)).clamp(0.0, 1.0)
+}
+
+/// Holm's step-down adjusted p-values (same order as given).
+pub fn holm(p: &[f64]) -> Vec<f64> {
+    let m = p.len();
+    let mut order: Vec<usize> = (0..m).collect();
+    order.sort_by(|&a, &b| p[a].total_cmp(&p[b]));
+    let mut adj = vec![1.0; m];
+    let mut running: f64 = 0.0;
+    for (rank, &k) in order.iter().enumerate() {
+        let v = ((m - rank) as f64 * p[k]).min(1.0);
+        running = running.max(v);
+        adj[k] = running;
+    }
+    adj
+}
+
+/// Weighted regression y = a + b x (+ c x²), weights 1/σ² with σ = 1 (standardised
+/// residuals): coefficients and their standard errors.
+pub fn regression(x: &[f64], y: &[f64], quadratic: bool) -> Option<(Vec<f64>, Vec<f64>)> {
+    let nf = if quadratic { 3 } else { 2 };
+    if x.len() <= nf {
+        return None;
+    }
+    let a = DMatrix::from_fn(x.len(), nf, |r, c| x[r].powi(c as i32));
+    let ata = a.transpose() * &a;
+    let inv = ata.clone().try_inverse()?;
+    let coef = &inv * a.transpose() * DVector::from_column_slice(y);
+    let se = (0..nf).map(|k| inv[(k, k)].max(0.0).sqrt()).collect();
+    Some((coef.iter().copied().collect(), se))
+}
+
+/// Least squares by SVD: coefficients of `a · c ≈ y`.
+pub fn lstsq(a: &DMatrix<f64>, y: &DVector<f64>) -> Option<DVector<f64>> {
+    a.clone().svd(true, true).solve(y, 1e-12).ok()
+}
+
+/// Moore–Penrose pseudo-inverse of a symmetric matrix (eigenvalues below `tol` × the largest
+/// dropped).
+pub fn pinv_sym(m: &DMatrix<f64>, tol: f64) -> DMatrix<f64> {
+    let e = m.clone().symmetric_eigen();
+    let max = e.eigenvalues.iter().fold(0.0f64, |a, b| a.max(b.abs()));
+    let mut d = DMatrix::zeros(m.nrows(), m.ncols());
+    for k in 0..m.nrows() {
+        let l = e.eigenvalues[k];
+        if l.abs() > tol * max && l.abs() > 0.0 {
+            d[(k, k)] = 1.0 / l;
+        }
+    }
+    &e.eigenvectors * d * e.eigenvectors.transpose()
+}
+
+/// A bounded least-squares fit: the optimum, its χ², and the Laplace covariance.
+#[derive(Clone, Debug)]
+pub struct Fit {
+    pub x: Vec<f64>,
+    pub chi2: f64,
+    /// (JᵀWJ)⁻¹ at the optimum (pseudo-inverse where a parameter is not identified).
+    pub cov: DMatrix<f64>,
+    /// ln det(2π cov) over the identified directions.
+    pub log_det_2pi_cov: f64,
+    /// Standardised Jacobian at the optimum (rows: residuals).
+    pub jac: DMatrix<f64>,
+}
+
+/// Minimises Σ r_i(x)² with `residuals` returning standardised residuals, x within
+/// [lower, upper], from each start; Levenberg–Marquardt with a numeric Jacobian and a
+/// projected step. Deterministic.
+pub fn least_squares(residuals: &dyn Fn(&[f64]) -> Vec<f64>, starts: &[Vec<f64>], lower: &[f64], upper: &[f64]) -> Fit {
+    let clamp = |x: &mut Vec<f64>| {
+        for (k, v) in x.iter_mut().enumerate() {
+            *v = v.clamp(lower[k], upper[k]);
+        }
+    };
+    let cost = |x: &[f64]| residuals(x).iter().map(|r| r * r).sum::<f64>();
+    let mut best: Option<(Vec<f64>, f64)> = None;
+    for s in starts {
+        let mut x = s.clone();
+        clamp(&mut x);
+        let mut c = cost(&x);
+        let mut lambda = 1e-3;
+        for _ in 0..200 {
+            let r = residuals(&x);
+            let j = jacobian(residuals, &x, &r, lower, upper);
+            let g = j.transpose() * DVector::from_column_slice(&r);
+            let h = j.transpose() * &j;
+            let mut improved = false;
+            for _ in 0..12 {
+                let mut hd = h.clone();
+                for k in 0..x.len() {
+                    hd[(k, k)] += lambda * (h[(k, k)].abs() + 1e-12);
+                }
+                let Some(step) = hd.lu().solve(&(-&g)) else { break };
+                let mut t: Vec<f64> = x.iter().zip(step.iter()).map(|(a, b)| a + b).collect();
+                clamp(&mut t);
+                let ct = cost(&t);
+                if ct < c - 1e-14 * (1.0 + c) {
+                    let moved: f64 = t.iter().zip(&x).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+                    x = t;
+                    c = ct;
+                    lambda = (lambda * 0.3).max(1e-9);
+                    improved = moved > 1e-12;
+                    break;
+                }
+                lambda *= 10.0;
+            }
+            if !improved {
+                break;
+            }
+        }
+        if best.as_ref().is_none_or(|b| c < b.1) {
+            best = Some((x, c));
+        }
+    }
+    let (x, chi2) = best.expect("at least one start");
+    let r = residuals(&x);
+    let jac = jacobian(residuals, &x, &r, lower, upper);
+    let h = jac.transpose() * &jac;
+    let cov = pinv_sym(&h, 1e-12);
+    let e = cov.clone().symmetric_eigen();
+    let log_det_2pi_cov = e.eigenvalues.iter().filter(|l| **l > 0.0).map(|l| (2.0 * std::f64::consts::PI * l).ln()).sum();
+    Fit { x, chi2, cov, log_det_2pi_cov, jac }
+}
+
+/// Forward/backward differences that stay inside the bounds.
+fn jacobian(residuals: &dyn Fn(&[f64]) -> Vec<f64>, x: &[f64], r: &[f64], lower: &[f64], upper: &[f64]) -> DMatrix<f64> {
+    let mut j = DMatrix::zeros(r.len(), x.len());
+    for k in 0..x.len() {
+        let span = (upper[k] - lower[k]).abs().max(1e-12);
+        let mut h = 1e-6 * span.min(1.0).max(1e-9);
+        if x[k] + h > upper[k] {
+            h = -h;
+        }
+        let mut t = x.to_vec();
+        t[k] += h;
+        let rt = residuals(&t);
+        for i in 0..r.len() {
+            j[(i, k)] = (rt[i] - r[i]) / h;
+        }
+    }
+    j
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn least_squares_recovers_a_line_and_its_covariance() {
+        // y = 2 + 3x with unit noise-free data: χ² = 0, cov = (XᵀX)⁻¹.
+        let xs = [0.0, 1.0, 2.0, 3.0];
+        let res = |p: &[f64]| xs.iter().map(|x| 2.0 + 3.0 * x - (p[0] + p[1] * x)).collect::<Vec<_>>();
+        let f = least_squares(&res, &[vec![0.0, 0.0]], &[-10.0, -10.0], &[10.0, 10.0]);
+        assert!((f.x[0] - 2.0).abs() < 1e-8 && (f.x[1] - 3.0).abs() < 1e-8 && f.chi2 < 1e-14);
+        // (XᵀX)⁻¹ for x = 0..3: [[0.7, −0.3], [−0.3, 0.2]].
+        assert!((f.cov[(0, 0)] - 0.7).abs() < 1e-6 && (f.cov[(1, 1)] - 0.2).abs() < 1e-6 && (f.cov[(0, 1)] + 0.3).abs() < 1e-6);
+        // A bound holds.
+        let g = least_squares(&res, &[vec![0.0, 0.0]], &[-10.0, -10.0], &[10.0, 2.5]);
+        assert!((g.x[1] - 2.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn holm_and_tails() {
+        let a = holm(&[0.01, 0.04, 0.03]);
+        assert!((a[0] - 0.03).abs() < 1e-12 && (a[2] - 0.06).abs() < 1e-12 && (a[1] - 0.06).abs() < 1e-12);
+        assert!((chi2_sf(3.841, 1.0) - 0.05).abs() < 1e-3);
+        assert!((normal_two_sided(1.96) - 0.05).abs() < 1e-3);
+        // Two of 10 beyond 3σ: rare.
+        assert!(second_largest_tail(3.0, 10) < 0.001);
+    }
+}

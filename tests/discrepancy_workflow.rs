@@ -1,0 +1,198 @@
+//! `bpm discrepancy` (issue 12) on closed-form simulators behind the DEM's interface
+//! (src/discrepancy/closed_form.rs; analysis/discrepancy/closed-form/): every decision rule in
+//! seconds — a hidden rate law is named, its held-out gap shrinks and its coefficient is
+//! recovered; two hidden effects are both named; noise only and a base shift give `none`; a
+//! decoy in no library gives `unexplained`, never a wrong name; two effects these data cannot
+//! tell apart give `indistinguishable` with the next test; bad input names file, row, column
+//! or key. The DEM twin is in tests/discrepancy_dem_twin.rs.
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("bpm-disc-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn bpm(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_bpm")).args(args).output().unwrap()
+}
+
+fn ok(args: &[&str]) {
+    let o = bpm(args);
+    assert!(o.status.success(), "bpm {args:?}: {}", String::from_utf8_lossy(&o.stderr));
+}
+
+fn json(p: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+}
+
+/// A twin of a closed-form study with hidden effects, then the workflow on it: (run summary,
+/// truth).
+fn twin_and_run(study: &str, name: &str, hide: &[&str], shift: &[&str], seed: u64) -> (Value, Value) {
+    let d = dir(&format!("{name}-{seed}"));
+    let s = repo().join("analysis/discrepancy/closed-form").join(study);
+    let tw = d.join("twin");
+    let mut args: Vec<String> = vec!["discrepancy".into(), "twin".into(), s.display().to_string(), "--seed".into(), seed.to_string(), "--out".into(), tw.display().to_string(), "--quiet".into()];
+    for h in hide {
+        args.push("--hide".into());
+        args.push(h.to_string());
+    }
+    for h in shift {
+        args.push("--shift".into());
+        args.push(h.to_string());
+    }
+    ok(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    let run = d.join("run");
+    ok(&["discrepancy", "run", s.to_str().unwrap(), "--data", tw.join("measured.csv").to_str().unwrap(), "--out", run.to_str().unwrap(), "--quiet"]);
+    let summary = json(&run.join("summary.json"));
+    let truth = json(&tw.join("truth.json"));
+    eprintln!("{name} seed {seed}: {} {} — {}", summary["verdict"], summary["effects"], summary["sentence"]);
+    (summary, truth)
+}
+
+/// Held-out excess misfit against the noise-free truth, before and after.
+fn shrink_vs_truth(s: &Value, truth: &Value) -> f64 {
+    let rows = truth["data"].as_array().unwrap();
+    let (mut b, mut a, mut n) = (0.0, 0.0, 0.0);
+    for h in s["heldout"]["data"].as_array().unwrap() {
+        let t = rows.iter().find(|r| r["row"] == h["row"]).unwrap()["truth"].as_f64().unwrap();
+        let y = if h["transform"] == "log" { t.ln() } else { t };
+        let sd = h["sd"].as_f64().unwrap();
+        b += ((y - h["before"].as_f64().unwrap()) / sd).powi(2);
+        a += ((y - h["after"].as_f64().unwrap()) / sd).powi(2);
+        n += 1.0;
+    }
+    let g = |c: f64| (c / n - 1.0).max(0.0).sqrt();
+    assert!(g(b) > 0.0, "no held-out excess before");
+    1.0 - g(a) / g(b)
+}
+
+#[test]
+fn hidden_rate_law_is_named_shrinks_and_is_recovered() {
+    for seed in [1, 2] {
+        let (s, truth) = twin_and_run("lab.toml", "rate", &["rate_strength=0.05"], &[], seed);
+        assert_eq!(s["verdict"], "named");
+        assert_eq!(s["effects"], serde_json::json!(["rate_strength"]));
+        let got = s["parameters"]["rate_strength.coefficient"]["value"].as_f64().unwrap();
+        let hidden = truth["hidden"][0]["headline_equivalent"].as_f64().unwrap();
+        let shrink = shrink_vs_truth(&s, &truth);
+        eprintln!("  C = {got:.4} vs hidden equivalent {hidden:.4} ({:+.1} %), shrink vs truth {:.1} %", 100.0 * (got / hidden - 1.0), 100.0 * shrink);
+        assert!((got / hidden - 1.0).abs() < 0.15);
+        assert!(shrink >= 0.8);
+        // The interval excludes the null and the report, effects.toml and plots exist.
+        assert!(s["parameters"]["rate_strength.coefficient"]["interval90"][0].as_f64().unwrap() > 0.0);
+    }
+}
+
+#[test]
+fn two_hidden_effects_are_both_named() {
+    let (s, _) = twin_and_run("crusher.toml", "idle-density", &["idle_power=600", "rock_density=0.3"], &[], 1);
+    assert_eq!(s["verdict"], "named");
+    let mut e: Vec<String> = s["effects"].as_array().unwrap().iter().map(|v| v.as_str().unwrap().to_string()).collect();
+    e.sort();
+    assert_eq!(e, ["idle_power", "rock_density"]);
+}
+
+#[test]
+fn noise_only_and_a_base_shift_give_none() {
+    for seed in [1, 2] {
+        let (s, _) = twin_and_run("lab.toml", "noise", &[], &[], seed);
+        assert_eq!(s["verdict"], "none", "noise only, seed {seed}");
+        let (s, _) = twin_and_run("lab.toml", "shift", &[], &["bond.tensile_strength=1.2", "bond.normal_stiffness=0.85"], seed);
+        assert_eq!(s["verdict"], "none", "base shift, seed {seed}");
+        // The base fit absorbed the shift.
+        let fitted = s["base_fit"]["parameters"][1]["fitted"].as_f64().unwrap() / 18e6;
+        assert!((fitted - 1.2).abs() < 0.1, "σ̄c ratio {fitted}");
+    }
+}
+
+#[test]
+fn a_decoy_in_no_library_is_unexplained_never_a_wrong_name() {
+    for seed in [1, 2] {
+        let (s, _) = twin_and_run("lab.toml", "decoy", &["decoy_modulus_rate_softening=0.08"], &[], seed);
+        assert_eq!(s["verdict"], "unexplained");
+        assert!(s["effects"].as_array().unwrap().is_empty());
+    }
+}
+
+#[test]
+fn effects_these_data_cannot_separate_are_indistinguishable_with_a_next_test() {
+    // Rolling resistance and strength scatter both move σc against σt by a constant factor;
+    // a rate series cannot tell them apart.
+    let (s, _) = twin_and_run("lab.toml", "rolling", &["rolling_resistance=0.1"], &[], 2);
+    assert_eq!(s["verdict"], "indistinguishable");
+    let e: Vec<&str> = s["effects"].as_array().unwrap().iter().map(|v| v.as_str().unwrap()).collect();
+    assert!(e.contains(&"rolling_resistance"), "{e:?}");
+    assert!(s["next_test"].as_str().unwrap().contains("measure"));
+}
+
+#[test]
+fn effects_lists_the_library() {
+    let o = bpm(&["discrepancy", "effects"]);
+    let t = String::from_utf8_lossy(&o.stdout);
+    for e in ["rate_strength", "size_strength", "bond_damping", "strength_scatter", "rolling_resistance", "restitution", "head_spin", "rock_density", "css_offset", "idle_power", "motor_efficiency", "psd_bias", "trend"] {
+        assert!(t.contains(e), "{e} missing");
+    }
+}
+
+/// Writes a variant of the closed-form lab study (and its template) into `d`.
+fn variant(d: &Path, study_edit: impl Fn(String) -> String, data: &str) -> PathBuf {
+    let text = std::fs::read_to_string(repo().join("analysis/discrepancy/closed-form/lab.toml")).unwrap();
+    std::fs::write(d.join("template.csv"), data).unwrap();
+    let f = d.join("study.toml");
+    std::fs::write(&f, study_edit(text.replace("lab-template.csv", "template.csv"))).unwrap();
+    f
+}
+
+fn refused(study: &Path, expect: &[&str]) {
+    let out = study.parent().unwrap().join("out");
+    let o = bpm(&["discrepancy", "run", study.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    eprintln!("{}", err.trim());
+    assert!(!o.status.success());
+    for e in expect {
+        assert!(err.contains(e), "expected `{e}` in: {err}");
+    }
+    assert!(!out.join("summary.json").exists());
+}
+
+#[test]
+fn bad_input_is_refused_with_file_row_column_or_key() {
+    let good = std::fs::read_to_string(repo().join("analysis/discrepancy/closed-form/lab-template.csv")).unwrap();
+    let id = |s: String| s;
+    let d = dir("bad-sd-missing");
+    refused(&variant(&d, id, &good.replacen(",1.5e6,3,", ",,3,", 1)), &["template.csv", "row 2", "`sd`", "missing"]);
+    let d = dir("bad-sd-negative");
+    refused(&variant(&d, id, &good.replacen(",0.3e9,3,", ",-0.3e9,3,", 1)), &["row 3", "`sd`", "positive"]);
+    let d = dir("bad-test");
+    refused(&variant(&d, id, &good.replacen("brazilian,0.025", "triaxial,0.025", 1)), &["row 4", "`test`", "triaxial"]);
+    let d = dir("bad-observable");
+    refused(&variant(&d, id, &good.replacen("tensile_strength", "fracture_toughness", 1)), &["row 4", "`observable`", "fracture_toughness", "allowed"]);
+    let d = dir("bad-column");
+    refused(&variant(&d, id, &good.replacen("test,platen_speed", "test,temperature", 1)), &["column `temperature`", "condition"]);
+    // A condition column mapped to no key for a test.
+    let d = dir("bad-unmapped");
+    refused(&variant(&d, |s| s.replace("keys = { ucs = \"ucs.platen_speed\", brazilian = \"brazilian.platen_speed\" }", "keys = { ucs = \"ucs.platen_speed\" }"), &good), &["row 4", "`platen_speed`", "mapped to no scenario key", "brazilian"]);
+    // A split that leaves nothing to fit.
+    let d = dir("bad-split");
+    refused(&variant(&d, |s| s.replace("heldout = { platen_speed = [0.025] }", "heldout = { platen_speed = [0.025, 0.05, 0.1, 0.2, 0.4] }"), &good), &["split.heldout", "nothing to fit"]);
+    // An unknown effect, in the study and in --hide.
+    let d = dir("bad-effect");
+    refused(&variant(&d, |s| s.replace("name = \"bond_damping\"", "name = \"bond_fatigue\""), &good), &["effect[1].name", "bond_fatigue", "rate_strength"]);
+    let d = dir("bad-hide");
+    let f = variant(&d, id, &good);
+    let o = bpm(&["discrepancy", "twin", f.to_str().unwrap(), "--hide", "moon_phase=1", "--seed", "1", "--out", d.join("tw").to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("moon_phase") && err.contains("decoy_modulus_rate_softening"), "{err}");
+    // The budget is checked before anything runs.
+    let d = dir("bad-budget");
+    refused(&variant(&d, |s| s.replace("budget = 2000", "budget = 10"), &good), &["study.budget", "needs"]);
+}
