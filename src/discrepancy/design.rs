@@ -33,6 +33,20 @@ pub struct Plan {
     pub replicates: Vec<usize>,
     /// Physics candidates simulated and their levels.
     pub levels: Vec<(usize, Vec<f64>)>,
+    /// Small shifts of the base coordinates (the first is zero): each effect level runs at
+    /// all of them and its signature is their mean against the surface, so that one run's
+    /// chaotic scatter is averaged down.
+    pub jitter: Vec<Vec<f64>>,
+}
+
+/// Jitter of the base coordinates that decorrelates a DEM's chaotic response (a 1 % change of
+/// σ̄c moves σc by ~2 % on the small UCS cylinder) without moving the mean response.
+pub const JITTER: f64 = 0.01;
+
+/// `n` deterministic jitter vectors of dimension p (the first zero).
+pub fn jitters(n: usize, p: usize, seed: u64) -> Vec<Vec<f64>> {
+    let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(seed ^ 0x1177);
+    (0..n).map(|k| (0..p).map(|_| if k == 0 { 0.0 } else { JITTER * super::stats::gauss(&mut rng) }).collect()).collect()
 }
 
 impl Plan {
@@ -67,11 +81,11 @@ impl Plan {
             let (null, typ) = (c.null()[0], c.typical[0]);
             let two_sided = c.lower[0] < null && c.upper[0] > null;
             let l = if two_sided { vec![(null + (typ - null)).clamp(c.lower[0], c.upper[0]), (null - (typ - null)).clamp(c.lower[0], c.upper[0])] } else { vec![typ, (null + 2.0 * (typ - null)).clamp(c.lower[0], c.upper[0])] };
-            let mut l: Vec<f64> = l.into_iter().filter(|v| *v != null).collect();
+            let mut l: Vec<f64> = l.into_iter().filter(|v| *v != null).take(study.design.effect_levels).collect();
             l.dedup();
             levels.push((k, l));
         }
-        Plan { points, base_xi, replicates: (0..r).collect(), levels }
+        Plan { points, base_xi, replicates: (0..r).collect(), levels, jitter: jitters(study.design.effect_runs.max(1), p, study.seed) }
     }
 
     fn base_values(study: &Study, xi: &[f64]) -> Vec<f64> {
@@ -90,7 +104,9 @@ impl Plan {
             }
             for (k, ls) in &self.levels {
                 for l in ls {
-                    jobs.push(Job { point: pt.clone(), base: Self::base_values(study, &self.base_xi[0]), effects: vec![(study.candidates[*k].clone(), vec![*l])], replicate: 0, truth: false });
+                    for j in &self.jitter {
+                        jobs.push(Job { point: pt.clone(), base: Self::base_values(study, j), effects: vec![(study.candidates[*k].clone(), vec![*l])], replicate: 0, truth: false });
+                    }
                 }
             }
         }
@@ -148,25 +164,44 @@ pub struct DatumModel {
     /// d(passing)/d ln x at the centre (curve data).
     pub slope: f64,
     pub info: PointInfo,
-    /// Variance parts, transformed units: lab, replicate spread (of one packing), LOO error.
+    /// Variance parts, transformed units: lab, replicate spread (of one packing), and the
+    /// scatter of one simulation about the response surface (its leave-one-out error: the
+    /// DEM's response to a small parameter change is chaotic at the few-% level).
     pub sd_lab: f64,
     pub sd_rep: f64,
     pub sd_surr: f64,
+    /// Leverage of the surface's prediction at the base point: the surface, fitted to all the
+    /// base runs, predicts the chaos-averaged response with variance sd_surr² × h0.
+    pub h0: f64,
+    /// Jittered runs averaged into each signature level.
+    pub signature_runs: usize,
     pub n_rep: usize,
     /// The datum's point index in the plan.
     pub point: usize,
 }
 
 impl DatumModel {
-    /// Independent part of the variance: lab and surrogate (the packing part is a shared
-    /// offset, model.rs).
+    /// Independent part of the variance of a surrogate prediction: lab and the surface's
+    /// estimation error (the packing part is a shared offset, model.rs).
     pub fn sd_independent(&self) -> f64 {
+        (self.sd_lab.powi(2) + self.sd_surr.powi(2) * self.h0).sqrt()
+    }
+
+    /// The scatter of one effect signature: the mean of `runs` jittered runs against the
+    /// surface.
+    pub fn sd_signature(&self) -> f64 {
+        self.sd_surr * (1.0 / self.signature_runs as f64 + self.h0).sqrt()
+    }
+
+    /// Lab and one simulation's scatter: a real single-run prediction.
+    pub fn sd_single(&self) -> f64 {
         (self.sd_lab.powi(2) + self.sd_surr.powi(2)).sqrt()
     }
 
-    /// All of it, for a datum judged on its own (held-out): lab, replicate mean, surrogate.
+    /// All of it, for a prediction judged on its own (held-out): lab, replicate mean, the
+    /// scatter of the mean of `signature_runs` runs.
     pub fn sd(&self) -> f64 {
-        (self.sd_lab.powi(2) + self.sd_rep.powi(2) / self.n_rep as f64 + self.sd_surr.powi(2)).sqrt()
+        (self.sd_lab.powi(2) + self.sd_rep.powi(2) / self.n_rep as f64 + self.sd_surr.powi(2) / self.signature_runs as f64).sqrt()
     }
 
     pub fn base(&self, xi: &[f64]) -> f64 {
@@ -183,8 +218,9 @@ fn features(xi: &[f64], quadratic: bool) -> Vec<f64> {
     f
 }
 
-/// Regression with leave-one-out residuals e_i/(1 − h_ii): (coef, LOO residuals).
-fn regress(rows: &[(Vec<f64>, f64)], quadratic: bool) -> Option<(Vec<f64>, Vec<f64>)> {
+/// Regression with leave-one-out residuals e_i/(1 − h_ii): (coef, LOO residuals, leverage of
+/// the prediction at ξ = 0).
+fn regress(rows: &[(Vec<f64>, f64)], quadratic: bool) -> Option<(Vec<f64>, Vec<f64>, f64)> {
     let nf = features(&rows.first()?.0, quadratic).len();
     if rows.len() < nf + 1 {
         return None;
@@ -203,7 +239,8 @@ fn regress(rows: &[(Vec<f64>, f64)], quadratic: bool) -> Option<(Vec<f64>, Vec<f
         }
         loo.push((y[r] - fitted[r]) / (1.0 - h));
     }
-    Some((coef.iter().copied().collect(), loo))
+    let h0 = inv[(0, 0)];
+    Some((coef.iter().copied().collect(), loo, h0))
 }
 
 /// Design records in the plan's job order, sorted back into their places.
@@ -212,8 +249,8 @@ pub struct Records {
     pub base: Vec<Vec<Record>>,
     /// [point][replicate]
     pub reps: Vec<Vec<Record>>,
-    /// [point][level list index][level]
-    pub effects: Vec<Vec<Vec<Record>>>,
+    /// [point][level list index][level][jitter]
+    pub effects: Vec<Vec<Vec<Vec<Record>>>>,
 }
 
 impl Records {
@@ -224,7 +261,7 @@ impl Records {
             let base: Vec<Record> = (0..plan.base_xi.len()).map(|_| it.next().expect("record")).collect();
             let mut reps = vec![base[0].clone()];
             reps.extend((1..plan.replicates.len()).map(|_| it.next().expect("record")));
-            let eff = plan.levels.iter().map(|(_, ls)| ls.iter().map(|_| it.next().expect("record")).collect()).collect();
+            let eff = plan.levels.iter().map(|(_, ls)| ls.iter().map(|_| plan.jitter.iter().map(|_| it.next().expect("record")).collect()).collect()).collect();
             out.base.push(base);
             out.reps.push(reps);
             out.effects.push(eff);
@@ -252,9 +289,9 @@ pub fn surrogates(study: &Study, plan: &Plan, recs: &Records, data: &[Datum]) ->
             Some(y) => y,
             None => bail!("the simulation at the base point does not report {} for row {} (test {}): check the scenario's machine", d.observable.name(), d.row, study.tests[d.test].name),
         };
-        let fits: Vec<(bool, Vec<f64>, Vec<f64>)> = [false, true].iter().filter_map(|&q| regress(&rows, q).map(|(c, l)| (q, c, l))).collect();
+        let fits: Vec<(bool, Vec<f64>, Vec<f64>, f64)> = [false, true].iter().filter_map(|&q| regress(&rows, q).map(|(c, l, h)| (q, c, l, h))).collect();
         let rms = |l: &[f64]| (l.iter().map(|e| e * e).sum::<f64>() / l.len() as f64).sqrt();
-        let (quadratic, coef, loo) = match fits.into_iter().min_by(|a, b| rms(&a.2).total_cmp(&rms(&b.2))) {
+        let (quadratic, coef, loo, h0) = match fits.into_iter().min_by(|a, b| rms(&a.2).total_cmp(&rms(&b.2))) {
             Some(f) => f,
             None => bail!("too few base design runs report {} for row {} ({} of {}): raise design.base_samples", d.observable.name(), d.row, rows.len(), plan.base_xi.len()),
         };
@@ -266,6 +303,8 @@ pub fn surrogates(study: &Study, plan: &Plan, recs: &Records, data: &[Datum]) ->
             let var = reps.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (reps.len() - 1) as f64;
             rep_pool.entry(key).or_default().push(var);
         }
+        // Signatures against the surface (not the single centre run), averaged over the
+        // jittered runs, so that a signature carries a fraction of one run's scatter.
         let curves = study
             .candidates
             .iter()
@@ -273,8 +312,12 @@ pub fn surrogates(study: &Study, plan: &Plan, recs: &Records, data: &[Datum]) ->
             .map(|(k, c)| {
                 let li = plan.levels.iter().position(|(kk, _)| *kk == k)?;
                 let mut pts = vec![(c.null()[0], 0.0)];
-                for (l, r) in plan.levels[li].1.iter().zip(&recs.effects[pi][li]) {
-                    pts.push((*l, observe(r, d, t)? - centre));
+                for (l, runs) in plan.levels[li].1.iter().zip(&recs.effects[pi][li]) {
+                    let dev: Vec<f64> = runs.iter().zip(&plan.jitter).filter_map(|(r, j)| Some(observe(r, d, t)? - features(j, quadratic).iter().zip(&coef).map(|(f, c)| f * c).sum::<f64>())).collect();
+                    if dev.is_empty() {
+                        return None;
+                    }
+                    pts.push((*l, dev.iter().sum::<f64>() / dev.len() as f64));
                 }
                 pts.sort_by(|a, b| a.0.total_cmp(&b.0));
                 Some(Curve { pts })
@@ -293,6 +336,8 @@ pub fn surrogates(study: &Study, plan: &Plan, recs: &Records, data: &[Datum]) ->
             sd_lab: t.sd(d.value, d.sd_of_value()),
             sd_rep: 0.0,
             sd_surr: 0.0,
+            h0,
+            signature_runs: plan.jitter.len(),
             n_rep: reps.len().max(1),
             point: pi,
         });
@@ -347,8 +392,10 @@ pub fn write_csv(out: &std::path::Path, study: &Study, plan: &Plan, recs: &Recor
             rows.push(("centre".into(), r, &plan.base_xi[0], String::new(), String::new(), rec));
         }
         for (li, (k, levels)) in plan.levels.iter().enumerate() {
-            for (l, rec) in levels.iter().zip(&recs.effects[pi][li]) {
-                rows.push(("effect".into(), 0, &plan.base_xi[0], study.candidates[*k].name().into(), l.to_string(), rec));
+            for (l, runs) in levels.iter().zip(&recs.effects[pi][li]) {
+                for (rec, j) in runs.iter().zip(&plan.jitter) {
+                    rows.push(("effect".into(), 0, j, study.candidates[*k].name().into(), l.to_string(), rec));
+                }
             }
         }
         for (run, rep, xi, eff, level, rec) in rows {

@@ -82,16 +82,16 @@ pub fn run(args: &RunArgs) -> Result<serde_json::Value> {
     let jobs = plan.jobs(&study);
     let distinct = distinct_jobs(sim.as_ref(), &jobs)?;
     let held_points = data::points(&held).len();
-    let show_sims = show::planned_simulations(&plan, held_points, study.design.refits, 2);
+    let show_sims = show::planned_simulations(&plan, held_points, study.design.refits, study.design.heldout_runs, 2);
     if distinct + show_sims > study.budget {
         bail!(
-            "{}: key `study.budget`: this study needs {} simulations ({distinct} for the design: {} fit points × ({} base runs + {} replicates + {} effect levels); up to {show_sims} to refit and re-simulate the held-out conditions), more than the budget of {}",
+            "{}: key `study.budget`: this study needs {} simulations ({distinct} for the design: {} fit points × ({} base runs + {} replicates + {} effect runs); up to {show_sims} to refit and re-simulate the held-out conditions), more than the budget of {}",
             study.file.display(),
             distinct + show_sims,
             plan.points.len(),
             plan.base_xi.len(),
             plan.replicates.len() - 1,
-            plan.levels.iter().map(|l| l.1.len()).sum::<usize>(),
+            plan.levels.iter().map(|l| l.1.len()).sum::<usize>() * plan.jitter.len(),
             study.budget
         );
     }

@@ -4,10 +4,11 @@
 //!
 //! Packing offsets: every prediction of one (test, observable) comes from the same replicate
 //! packings (common random numbers), so their packing error is one shared offset, not an
-//! independent error per datum. It enters as a parameter δ with the prior N(0, τ²), τ² the
-//! replicate spread over the number of replicates — the generalised least squares of a
-//! block covariance, written so that leave-one-condition-out folds learn it from their
-//! training data. Each datum keeps its independent variance lab² + surrogate².
+//! independent error per datum; the lab's specimens may share one too (a series cut from one
+//! block). It enters as a parameter δ with the prior N(0, τ²), τ² = replicate spread² ×
+//! (1/replicates + 1/specimens per datum) — the generalised least squares of a block
+//! covariance, written so that leave-one-condition-out folds learn it from their training
+//! data. Each datum keeps its independent variance (lab², the surface's error).
 //!
 //! The trend term is the catch-all that keeps "something is missing that is not in the
 //! library" a real verdict: per observable a free level and, for every condition variable
@@ -115,7 +116,9 @@ impl<'a> Surrogate<'a> {
         let mut group = vec![None; data.len()];
         for &i in &used {
             let m = &models[i];
-            let tau = m.sd_rep / (m.n_rep as f64).sqrt();
+            // The model's packings are shared by every prediction of the group; the lab's
+            // specimens may be too (one block, one batch): allow both.
+            let tau = m.sd_rep * (1.0 / m.n_rep as f64 + 1.0 / data[i].n).sqrt();
             if !(tau > 0.0) {
                 continue;
             }
@@ -199,6 +202,14 @@ impl<'a> Surrogate<'a> {
         finish_datum(self.study, &self.data[i], &self.models[i], spec, lay, x, y, &self.trend, self.group[i])
     }
 
+    /// The sd of datum i under a spec: the base surrogate's, plus one signature's scatter for
+    /// every physics effect of the spec that moves this datum.
+    pub fn s_of(&self, spec: &Spec, i: usize) -> f64 {
+        let m = &self.models[i];
+        let n = spec.effects.iter().filter(|&&k| m.curves.get(k).is_some_and(|c| c.as_ref().is_some_and(|c| c.pts.iter().any(|p| p.1 != 0.0)))).count();
+        (self.s[i].powi(2) + n as f64 * m.sd_signature().powi(2)).sqrt()
+    }
+
     /// Standardised residuals of the subset, then the offsets' prior residuals δ/τ.
     pub fn residuals(&self, spec: &Spec, lay: &Layout, x: &[f64], subset: &[usize]) -> Vec<f64> {
         self.residuals_with(spec, lay, x, subset, None)
@@ -210,7 +221,7 @@ impl<'a> Surrogate<'a> {
         let mut r: Vec<f64> = subset
             .iter()
             .map(|&i| {
-                let v = (self.y[i] - self.predict(spec, lay, x, i) - correction.map_or(0.0, |c| c[i])) / self.s[i];
+                let v = (self.y[i] - self.predict(spec, lay, x, i) - correction.map_or(0.0, |c| c[i])) / self.s_of(spec, i);
                 if v.is_finite() { v } else { 1e3 }
             })
             .collect();
@@ -246,9 +257,9 @@ impl<'a> Surrogate<'a> {
     }
 
     /// The likelihood's and the offsets' priors' normalisation over a subset.
-    pub fn log_norm(&self, subset: &[usize]) -> f64 {
+    pub fn log_norm(&self, spec: &Spec, subset: &[usize]) -> f64 {
         let root = (2.0 * std::f64::consts::PI).sqrt();
-        subset.iter().map(|&i| -(self.s[i] * root).ln()).sum::<f64>() + self.offsets.iter().map(|o| -(o.tau * root).ln()).sum::<f64>()
+        subset.iter().map(|&i| -(self.s_of(spec, i) * root).ln()).sum::<f64>() + self.offsets.iter().map(|o| -(o.tau * root).ln()).sum::<f64>()
     }
 }
 

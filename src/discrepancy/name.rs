@@ -58,8 +58,15 @@ pub struct Naming {
     pub chosen: Option<Spec>,
 }
 
-/// Condition groups of the used data: indices into `s.used` grouped by their levels.
+/// The held-out folds: the used data grouped by their condition levels (leave one condition
+/// out); with fewer than three levels there is nothing to hold out that way, and each datum is
+/// its own fold.
 fn groups(s: &Surrogate) -> Vec<Vec<usize>> {
+    let by_condition = condition_groups(s);
+    if by_condition.len() >= 3 { by_condition } else { s.used.iter().map(|&i| vec![i]).collect() }
+}
+
+fn condition_groups(s: &Surrogate) -> Vec<Vec<usize>> {
     let mut keys: Vec<Vec<Option<f64>>> = Vec::new();
     let mut out: Vec<Vec<usize>> = Vec::new();
     for &i in &s.used {
@@ -112,7 +119,7 @@ pub fn evaluate(s: &Surrogate, spec: &Spec, folds: &[Vec<usize>]) -> Ranked {
         let mut lpd = 0.0;
         for &i in g {
             let mu = s.predict(spec, &lay, &f.x, i);
-            let var = s.s[i].powi(2) + pred_var(s, spec, &lay, &f, i);
+            let var = s.s_of(spec, i).powi(2) + pred_var(s, spec, &lay, &f, i);
             let r = s.y[i] - mu;
             let l = if r.is_finite() { -0.5 * (2.0 * std::f64::consts::PI * var).ln() - 0.5 * r * r / var } else { -1e6 };
             lpd += l;
@@ -123,7 +130,7 @@ pub fn evaluate(s: &Surrogate, spec: &Spec, folds: &[Vec<usize>]) -> Ranked {
     // Laplace evidence with uniform priors over the bounds.
     // (The offsets' Gaussian priors are in χ² and the normalisation already.)
     let log_prior: f64 = lay.lower[..lay.flat].iter().zip(&lay.upper[..lay.flat]).map(|(a, b)| -(b - a).ln()).sum();
-    let log_evidence = -0.5 * fit.chi2 + s.log_norm(&s.used) + 0.5 * fit.log_det_2pi_cov + log_prior;
+    let log_evidence = -0.5 * fit.chi2 + s.log_norm(spec, &s.used) + 0.5 * fit.log_det_2pi_cov + log_prior;
     let p = study.params.len();
     let mut effect_parameters = Vec::new();
     for (e, &k) in spec.effects.iter().enumerate() {

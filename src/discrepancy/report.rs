@@ -64,17 +64,19 @@ pub fn write(out: &Path, i: &Inputs) -> Result<serde_json::Value> {
     for c in &study.conditions {
         write!(csv, ",{}", c.name)?;
     }
-    csv.push_str(",measured,sd_transformed,z_before,z_after,sd_lab,sd_surrogate,packing_offset_sd\n");
+    csv.push_str(",measured,sd_transformed,z_before,z_after,sd_lab,sd_one_run,packing_offset_sd\n");
     let mut plot_rows: Vec<(String, Vec<Option<f64>>, f64, Option<f64>, bool)> = Vec::new();
     for (k, d) in s.data.iter().enumerate() {
         let m = &s.models[k];
-        let zb = (s.y[k] - base_pred[k]) / s.s[k];
-        let za = named_pred.map(|p| (s.y[k] - p[k]) / s.s[k]);
+        // Real single runs: judged with one run's scatter.
+        let sd1 = m.sd_single();
+        let zb = (s.y[k] - base_pred[k]) / sd1;
+        let za = named_pred.map(|p| (s.y[k] - p[k]) / sd1);
         write!(csv, "{},fit,{},{},{}", d.row, study.tests[d.test].name, d.observable.name(), d.x.map_or(String::new(), |x| x.to_string()))?;
         for c in &d.conditions {
             write!(csv, ",{}", c.map_or(String::new(), |v| v.to_string()))?;
         }
-        writeln!(csv, ",{},{},{zb},{},{},{},{}", d.value, s.s[k], za.map_or(String::new(), |v| v.to_string()), m.sd_lab, m.sd_surr, m.sd_rep / (m.n_rep as f64).sqrt())?;
+        writeln!(csv, ",{},{},{zb},{},{},{},{}", d.value, sd1, za.map_or(String::new(), |v| v.to_string()), m.sd_lab, m.sd_surr, m.sd_rep / (m.n_rep as f64).sqrt())?;
         if !d.observable.derived() {
             plot_rows.push((d.observable.name().into(), d.conditions.clone(), zb, za, false));
         }
@@ -179,7 +181,7 @@ fn report_md(i: &Inputs, verdict: &str, plots: &[String]) -> Result<String> {
     for (p, x) in study.params.iter().zip(&i.det.fit.x) {
         writeln!(r, "| {} | {:.4e} | {:.4e} |", p.name, p.value, p.at(*x))?;
     }
-    writeln!(r, "\nχ² = {:.2} on {} degrees of freedom. Per-datum variance = lab sd² + surrogate LOO error², plus one packing offset per test and observable with prior sd = replicate spread/√n (every prediction uses the same packings); residuals.csv has each part.\n", i.det.chi2, i.det.dof)?;
+    writeln!(r, "\nχ² = {:.2} on {} degrees of freedom. Per-datum variance = lab sd² + the response surface's estimation error (one run's scatter about it, its leave-one-out error, times the leverage), plus one signature's scatter per effect, plus one packing offset per test and observable with prior sd = replicate spread/√n (every prediction uses the same packings); residuals.csv has each part.\n", i.det.chi2, i.det.dof)?;
     writeln!(r, "## Detection (Holm-corrected at α = {})\n\n| check | statistic | p | p (Holm) | fired | detail |\n|---|---|---|---|---|---|", study.rules.alpha)?;
     for c in &i.det.checks {
         writeln!(r, "| {} | {:.3} | {} | {} | {} | {} |", c.name, c.statistic, fmt_p(c.p), fmt_p(c.p_holm), if c.fired { "**yes**" } else { "no" }, c.detail)?;

@@ -114,6 +114,8 @@ fn bare_model(study: &Study, d: &Datum, rec: &Record, pool: &std::collections::B
         sd_lab: t.sd(d.value, d.sd_of_value()),
         sd_rep,
         sd_surr,
+        h0: 0.0,
+        signature_runs: 1,
         n_rep,
         point: 0,
     }
@@ -137,7 +139,8 @@ fn real_fit_predictions(s: &Surrogate, recs: &[Record], spec: &Spec, x: &[f64]) 
 
 /// χ² of real predictions, with the offsets' prior terms of x.
 fn chi2_of(s: &Surrogate, lay: &super::model::Layout, x: &[f64], pred: &[Option<f64>]) -> f64 {
-    let data: f64 = s.used.iter().map(|&i| pred[i].map_or(1e6, |p| ((s.y[i] - p) / s.s[i]).powi(2))).sum();
+    // Real runs: one simulation's scatter, not the surface's.
+    let data: f64 = s.used.iter().map(|&i| pred[i].map_or(1e6, |p| ((s.y[i] - p) / s.models[i].sd_single()).powi(2))).sum();
     data + s.offsets.iter().enumerate().map(|(g, o)| (x[lay.offset_at + g] / o.tau).powi(2)).sum::<f64>()
 }
 
@@ -190,15 +193,39 @@ pub fn refit(s: &Surrogate, sim: &dyn Simulator, plan: &Plan, models: &[(Spec, V
         .collect())
 }
 
-/// Held-out predictions of refitted models (one batch): the mean over the replicate packings.
-fn held_predictions(s: &Surrogate, sim: &dyn Simulator, plan: &Plan, refits: &[&Refit], held: &[Datum]) -> Result<(Vec<Vec<Option<f64>>>, Vec<DatumModel>)> {
+/// Mean replicate offset (mean over the replicates minus replicate 0) of the fit data that
+/// share a datum's packing group.
+fn group_offset(s: &Surrogate, d: &Datum) -> f64 {
+    let key = part_key(d);
+    let v: Vec<f64> = s.data.iter().zip(&s.models).filter(|(x, _)| part_key(x) == key).map(|(_, m)| m.offset).collect();
+    if v.is_empty() { 0.0 } else { v.iter().sum::<f64>() / v.len() as f64 }
+}
+
+/// Held-out predictions of refitted models (one batch).
+fn held_predictions(s: &Surrogate, sim: &dyn Simulator, refits: &[&Refit], held: &[Datum]) -> Result<(Vec<Vec<Option<f64>>>, Vec<DatumModel>)> {
     let study = s.study;
     let points = super::data::points(held);
-    let jobs: Vec<Job> = refits.iter().flat_map(|r| jobs_at(study, &r.spec, &r.x, &points, &plan.replicates)).collect();
+    // Replicate 0 plus the group's mean replicate offset, as the fit data are predicted; the
+    // mean of `heldout_runs` runs at jittered base parameters.
+    let jit = super::design::jitters(study.design.heldout_runs, study.params.len(), study.seed ^ 0x4e1d);
+    let p = study.params.len();
+    let jobs: Vec<Job> = refits
+        .iter()
+        .flat_map(|r| {
+            jit.iter().flat_map(|j| {
+                let mut x = r.x.clone();
+                for (k, v) in j.iter().enumerate().take(p) {
+                    x[k] += v;
+                }
+                jobs_at(study, &r.spec, &x, &points, &[0])
+            }).collect::<Vec<_>>()
+        })
+        .collect();
     let all = sim.run(&jobs)?;
     let pool = super::design::pooled_parts(&s.data, &s.models);
-    let nrep = plan.replicates.len();
-    let per_model = points.len() * nrep;
+    let nrep = 1;
+    let nj = jit.len();
+    let per_model = points.len() * nrep * nj;
     let mut out = Vec::new();
     let mut models = Vec::new();
     for (m, r) in refits.iter().enumerate() {
@@ -207,10 +234,12 @@ fn held_predictions(s: &Surrogate, sim: &dyn Simulator, plan: &Plan, refits: &[&
         let mut preds = Vec::new();
         for d in held {
             let pi = points.iter().position(|p| p.same(&Point::of(d))).expect("point");
-            let reps = &recs[pi * nrep..(pi + 1) * nrep];
-            let dm = bare_model(study, d, &reps[0], &pool);
-            let ys: Vec<f64> = reps.iter().filter_map(|rec| observe(rec, d, dm.transform)).collect();
-            let y = (!ys.is_empty()).then(|| ys.iter().sum::<f64>() / ys.len() as f64);
+            let runs: Vec<&Record> = (0..nj).map(|k| &recs[k * points.len() + pi]).collect();
+            let mut dm = bare_model(study, d, runs[0], &pool);
+            dm.signature_runs = nj;
+            let offset = group_offset(s, d);
+            let ys: Vec<f64> = runs.iter().filter_map(|rec| observe(rec, d, dm.transform)).collect();
+            let y = (!ys.is_empty()).then(|| ys.iter().sum::<f64>() / ys.len() as f64 + offset);
             preds.push(y.map(|y| finish_datum(study, d, &dm, &r.spec, &lay, &r.x, y, &s.trend, s.group_of(d))).filter(|v| v.is_finite()));
             if m == 0 {
                 models.push(dm);
@@ -235,7 +264,7 @@ pub fn show(s: &Surrogate, sim: &dyn Simulator, plan: &Plan, base_x: &[f64], cho
     let held: Vec<Datum> = held.iter().filter(|d| !d.observable.derived()).cloned().collect();
     if !held.is_empty() {
         let refs: Vec<&Refit> = std::iter::once(&base).chain(named.iter()).collect();
-        let (mut preds, models) = held_predictions(s, sim, plan, &refs, &held)?;
+        let (mut preds, models) = held_predictions(s, sim, &refs, &held)?;
         let after = (preds.len() > 1).then(|| preds.remove(1));
         let before = preds.remove(0);
         let mut cb = 0.0;
@@ -282,6 +311,6 @@ pub fn show(s: &Surrogate, sim: &dyn Simulator, plan: &Plan, base_x: &[f64], cho
 }
 
 /// Jobs the show stage will need (for the budget check): refits and held-out runs.
-pub fn planned_simulations(plan: &Plan, held_points: usize, refits: usize, models: usize) -> usize {
-    models * ((refits + 1) * plan.points.len() + held_points * plan.replicates.len())
+pub fn planned_simulations(plan: &Plan, held_points: usize, refits: usize, heldout_runs: usize, models: usize) -> usize {
+    models * ((refits + 1) * plan.points.len() + held_points * heldout_runs)
 }

@@ -32,6 +32,10 @@ struct StudyFile {
     twin: TwinCfg,
     #[serde(default)]
     simulator: SimulatorCfg,
+    /// Base point θ0 per free parameter (default: the test scenarios' own values), e.g. a
+    /// calibration's result.
+    #[serde(default)]
+    base_point: BTreeMap<String, f64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -113,6 +117,17 @@ pub struct DesignCfg {
     /// stage.
     #[serde(default = "one_usize")]
     pub refits: usize,
+    /// Levels per physics candidate: 2 (typical and twice typical, or ± typical; the signature
+    /// is then quadratic) or 1 (typical only; a secant, linear beyond).
+    #[serde(default = "two_usize")]
+    pub effect_levels: usize,
+    /// Runs per effect level, at base parameters jittered by 1 % (the first not), averaged:
+    /// a chaotic simulator's signature then carries 1/√runs of one run's scatter.
+    #[serde(default = "one_usize")]
+    pub effect_runs: usize,
+    /// Runs per held-out prediction, jittered the same way and averaged.
+    #[serde(default = "one_usize")]
+    pub heldout_runs: usize,
 }
 
 fn default_span() -> f64 {
@@ -124,7 +139,7 @@ fn one_usize() -> usize {
 
 impl Default for DesignCfg {
     fn default() -> Self {
-        DesignCfg { base_samples: None, span: default_span(), replicates: None, refits: 1 }
+        DesignCfg { base_samples: None, span: default_span(), replicates: None, refits: 1, effect_levels: 2, effect_runs: 1, heldout_runs: 1 }
     }
 }
 
@@ -204,10 +219,23 @@ pub struct TwinCfg {
     pub nuisance: f64,
     /// Lab-like noise, relative sd per specimen (default: the measured file's sd / value).
     pub noise: Option<f64>,
-    /// Specimens averaged per datum. They are drawn in turn from `packings`, so different
-    /// conditions get different specimens (as in a lab) when the list is long enough.
+    /// Specimens averaged per datum.
     #[serde(default = "two_usize")]
     pub specimens: usize,
+    /// `same`: every condition tests the same specimens (the first `specimens` packings), so
+    /// their spread is one offset per test, as a series cut from one block; the written sd is
+    /// the noise. `different`: each condition gets its own specimens, drawn in turn from
+    /// `packings`; the written sd then includes the specimens' spread.
+    #[serde(default)]
+    pub specimens_across_conditions: SpecimenMode,
+}
+
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum SpecimenMode {
+    #[default]
+    Same,
+    Different,
 }
 
 fn two_usize() -> usize {
@@ -223,7 +251,7 @@ fn nuisance() -> f64 {
 
 impl Default for TwinCfg {
     fn default() -> Self {
-        TwinCfg { packings: BTreeMap::new(), time_step_factor: dt_factor(), nuisance: nuisance(), noise: None, specimens: 2 }
+        TwinCfg { packings: BTreeMap::new(), time_step_factor: dt_factor(), nuisance: nuisance(), noise: None, specimens: 2, specimens_across_conditions: SpecimenMode::Same }
     }
 }
 
@@ -473,6 +501,16 @@ pub fn load(file: &Path) -> Result<Study, ConfigError> {
     if params.is_empty() {
         return Err(bad("study.base", "the base model frees no [[parameter]]: the base fit needs at least one".into()));
     }
+    let mut params = params;
+    for (name, v) in &raw.base_point {
+        let Some(p) = params.iter_mut().find(|p| &p.name == name) else {
+            return Err(bad(&format!("base_point.\"{name}\""), format!("not a free parameter of the base model ({})", params.iter().map(|p| p.name.as_str()).collect::<Vec<_>>().join(", "))));
+        };
+        if !(v.is_finite() && *v >= p.lower && *v <= p.upper) {
+            return Err(bad(&format!("base_point.\"{name}\""), format!("must lie within the parameter's bounds [{}, {}] (got {v})", p.lower, p.upper)));
+        }
+        p.value = *v;
+    }
     let mut conditions = Vec::new();
     for (k, c) in raw.conditions.iter().enumerate() {
         if ["test", "observable", "x", "value", "sd", "n", "source"].contains(&c.name.as_str()) {
@@ -574,6 +612,12 @@ pub fn load(file: &Path) -> Result<Study, ConfigError> {
         && n < params.len() + 2
     {
         return Err(bad("design.base_samples", format!("need at least parameters + 2 = {} (got {n})", params.len() + 2)));
+    }
+    if !(1..=2).contains(&d.effect_levels) {
+        return Err(bad("design.effect_levels", format!("must be 1 or 2 (got {})", d.effect_levels)));
+    }
+    if d.effect_runs == 0 || d.heldout_runs == 0 {
+        return Err(bad(if d.effect_runs == 0 { "design.effect_runs" } else { "design.heldout_runs" }, "must be at least 1".into()));
     }
     if d.replicates == Some(0) {
         return Err(bad("design.replicates", "must be at least 1".into()));

@@ -1,7 +1,8 @@
 //! `bpm discrepancy twin`: measured data in which effects were hidden on purpose, to test the
 //! tester (DESIGN §4.10). Data made by the very model that is fitted prove little (the
 //! inverse crime), so the truth differs from the study's model in every way a lab does:
-//! - other packings than the study's (`[twin] packings`, the lab's specimens), averaged;
+//! - other packings than the study's (`[twin] packings`, the lab's specimens), averaged, the
+//!   same specimens at every condition or each condition its own;
 //! - a smaller time step (`twin.time_step_factor`);
 //! - the hidden effects in another functional form where one exists (each effect's
 //!   `truth_form`: a power law of rate where the library fits a log-linear one, Bažant's size
@@ -98,9 +99,13 @@ pub fn twin(args: &TwinArgs) -> Result<serde_json::Value> {
         if sim.replicates(p.test, true) == 0 {
             bail!("{}: key `twin.packings.{}`: the twin's truth needs other packings than the study's for this test", study.file.display(), study.tests[p.test].name);
         }
-        // Specimens in turn through the truth's packings: other conditions, other specimens.
+        // The same specimens at every condition, or each condition its own in turn.
+        let first = match study.twin.specimens_across_conditions {
+            super::study::SpecimenMode::Same => 0,
+            super::study::SpecimenMode::Different => pi * n,
+        };
         for r in 0..n {
-            jobs.push(Job { point: p.clone(), base: base.clone(), effects: physics.clone(), replicate: pi * n + r, truth: true });
+            jobs.push(Job { point: p.clone(), base: base.clone(), effects: physics.clone(), replicate: first + r, truth: true });
             slots.push(pi);
         }
     }
@@ -158,7 +163,11 @@ pub fn twin(args: &TwinArgs) -> Result<serde_json::Value> {
             })
             .collect();
         let value = noisy.iter().sum::<f64>() / noisy.len() as f64;
-        let pack = spread.get(&super::design::part_key(d)).map_or(0.0, |v| (v.iter().sum::<f64>() / v.len() as f64).sqrt());
+        // Shared specimens: their spread is one offset of the whole series, not scatter.
+        let pack = match study.twin.specimens_across_conditions {
+            super::study::SpecimenMode::Same => 0.0,
+            super::study::SpecimenMode::Different => spread.get(&super::design::part_key(d)).map_or(0.0, |v| (v.iter().sum::<f64>() / v.len() as f64).sqrt()),
+        };
         let sd = ((rel * truth.abs()).powi(2) + pack * pack).sqrt();
         write!(csv, "{}", study.tests[d.test].name)?;
         for c in &d.conditions {

@@ -9,7 +9,7 @@ use crate::discrepancy::observable::Observable;
 
 pub struct RateStrength;
 
-const PARAMS: &[EffectParam] = &[EffectParam { name: "coefficient", unit: "1 (per ln of strain rate)", lower: 0.0, upper: 0.3, null: 0.0, typical: 0.05 }];
+const PARAMS: &[EffectParam] = &[EffectParam { name: "coefficient", unit: "1 (per ln of strain rate)", lower: 0.0, upper: 0.5, null: 0.0, typical: 0.05 }];
 
 impl Effect for RateStrength {
     fn name(&self) -> &'static str {
@@ -28,7 +28,10 @@ impl Effect for RateStrength {
         PARAMS
     }
     fn settings(&self) -> &'static [(&'static str, f64, &'static str)] {
-        &[("reference_rate", 10.0, "ε̇₀, 1/s: where the base σ̄c holds")]
+        &[
+            ("reference_rate", 10.0, "ε̇₀, 1/s: where the base σ̄c holds"),
+            ("filter_time", 1e-5, "time constant of the bonds' strain-rate filter, s (a fraction of the loading time sees the loading rate, not the crack-tip transient)"),
+        ]
     }
     fn touches(&self) -> &'static [Observable] {
         &[Observable::TensileStrength, Observable::UcsStrength, Observable::T10, Observable::Power, Observable::MassFlow, Observable::P80, Observable::PsdPassing]
@@ -38,6 +41,7 @@ impl Effect for RateStrength {
         law.insert("form".into(), toml::Value::String(if truth { "power" } else { "log_linear" }.into()));
         law.insert("coefficient".into(), toml::Value::Float(phi[0]));
         law.insert("reference_rate".into(), toml::Value::Float(settings("reference_rate")));
+        law.insert("filter_time".into(), toml::Value::Float(settings("filter_time")));
         Ok(each_bond(doc, |b| {
             b.insert("rate_strength".into(), toml::Value::Table(law.clone()));
         }))
@@ -45,25 +49,10 @@ impl Effect for RateStrength {
     fn truth_form(&self) -> &'static str {
         "power law (ε̇/ε̇₀)ⁿ with n = the hidden value"
     }
-    /// The log-linear law k(1 + C ln x) closest (least squares in ln) to the truth's xⁿ over
-    /// the strain rates at which the truth's bonds failed (x = ε̇/ε̇₀): k absorbs the level (as
-    /// σ̄c does in the fit), C is the equivalent.
-    fn equivalent(&self, value: &[f64], ctx: &EquivCtx, settings: &dyn Fn(&str) -> f64) -> Vec<f64> {
-        let n = value[0];
-        let xs: Vec<f64> = ctx.failure_rates.iter().filter(|r| **r > 0.0).map(|r| r / settings("reference_rate")).collect();
-        if xs.len() < 2 || n == 0.0 {
-            return vec![n];
-        }
-        let misfit = |c: f64| {
-            let d: Vec<f64> = xs.iter().map(|x| n * x.ln() - (1.0 + c * x.ln()).max(1e-9).ln()).collect();
-            let m = d.iter().sum::<f64>() / d.len() as f64;
-            d.iter().map(|v| (v - m).powi(2)).sum::<f64>()
-        };
-        let (mut lo, mut hi) = (0.0, 2.0);
-        for _ in 0..200 {
-            let (a, b) = (lo + (hi - lo) / 3.0, hi - (hi - lo) / 3.0);
-            if misfit(a) < misfit(b) { hi = b } else { lo = a }
-        }
-        vec![0.5 * (lo + hi)]
+    /// The log-linear law tangent to the truth's xⁿ at the reference rate ε̇₀ (x = 1), where
+    /// both give the base σ̄c: C = n. (Set ε̇₀ near the bonds' loading rates; the median
+    /// failure rates are in truth.json.)
+    fn equivalent(&self, value: &[f64], _ctx: &EquivCtx, _settings: &dyn Fn(&str) -> f64) -> Vec<f64> {
+        value.to_vec()
     }
 }
