@@ -31,7 +31,7 @@ pub fn model(name: &str) -> Option<Model> {
 
 impl Model {
     pub fn tests(&self) -> Vec<TestSpec> {
-        let t = |n: &str| TestSpec { name: n.into(), machine: n.into(), scenario: None, packings: vec![None, None], truth_packings: vec![None; 20] };
+        let t = |n: &str| TestSpec { name: n.into(), machine: n.into(), scenario: None, packings: vec![None, None], truth_packings: vec![None; 20], seeds: vec![], truth_seeds: vec![] };
         match self.name {
             "lab" => vec![t("ucs"), t("brazilian")],
             _ => vec![t("crusher")],
@@ -184,8 +184,7 @@ impl Simulator for ClosedForm<'_> {
         Ok(jobs.iter().map(|j| self.simulate(j)).collect())
     }
     fn replicates(&self, test: usize, truth: bool) -> usize {
-        let t = &self.study.tests[test];
-        if truth { t.truth_packings.len() } else { t.packings.len() }
+        self.study.tests[test].replicates(truth)
     }
     fn cached(&self, _: &Job) -> bool {
         false

@@ -313,6 +313,9 @@ pub fn surrogates(study: &Study, plan: &Plan, recs: &Records, data: &[Datum]) ->
                 let li = plan.levels.iter().position(|(kk, _)| *kk == k)?;
                 let mut pts = vec![(c.null()[0], 0.0)];
                 for (l, runs) in plan.levels[li].1.iter().zip(&recs.effects[pi][li]) {
+                    if runs.iter().any(|r| r.error.is_some()) {
+                        return None;
+                    }
                     let dev: Vec<f64> = runs.iter().zip(&plan.jitter).filter_map(|(r, j)| Some(observe(r, d, t)? - features(j, quadratic).iter().zip(&coef).map(|(f, c)| f * c).sum::<f64>())).collect();
                     if dev.is_empty() {
                         return None;
@@ -416,4 +419,20 @@ pub fn write_csv(out: &std::path::Path, study: &Study, plan: &Plan, recs: &Recor
     }
     std::fs::write(out.join("design.csv"), t)?;
     Ok(())
+}
+
+/// Candidates whose effect simulations failed somewhere, with the first message.
+pub fn failed_effects(study: &Study, plan: &Plan, recs: &Records) -> Vec<(String, String)> {
+    let mut out: Vec<(String, String)> = Vec::new();
+    for per_point in &recs.effects {
+        for ((k, _), levels) in plan.levels.iter().zip(per_point) {
+            if let Some(e) = levels.iter().flatten().find_map(|r| r.error.clone()) {
+                let name = study.candidates[*k].name().to_string();
+                if !out.iter().any(|(n, _)| *n == name) {
+                    out.push((name, e));
+                }
+            }
+        }
+    }
+    out
 }

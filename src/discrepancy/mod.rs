@@ -99,12 +99,17 @@ pub fn run(args: &RunArgs) -> Result<serde_json::Value> {
     say(format!("design: {} simulations ({} cached), {} fit points, {} held-out points", jobs.len(), cached_before, plan.points.len(), held_points));
     let recs = sim.run_progress(&jobs, args.progress, "design")?;
     let records = design::Records::sort(&plan, recs);
+    // The base design must run; an effect level that fails leaves that effect out there.
+    if let Some(e) = records.base.iter().chain(&records.reps).flatten().find_map(|r| r.error.clone()) {
+        bail!("a base design simulation failed: {e}");
+    }
     design::write_csv(out, &study, &plan, &records)?;
     let models = design::surrogates(&study, &plan, &records, &fit)?;
     let s = model::Surrogate::new(&study, fit.clone(), models);
     let det = detect::detect(&s, study.rules.alpha);
     say(format!("detection: {} (χ² = {:.2} on {} dof)", if det.fired { "fired" } else { "nothing fired" }, det.chi2, det.dof));
-    let scr = screen::screen(&s, &det.fit.x);
+    let failed = design::failed_effects(&study, &plan, &records);
+    let scr = screen::screen(&s, &det.fit.x, &failed);
     let survivors: Vec<usize> = scr.iter().enumerate().filter(|(_, x)| x.survivor).map(|(k, _)| k).collect();
     let naming = if det.fired {
         name::name(&s, &survivors, study.seed)

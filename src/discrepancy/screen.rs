@@ -28,7 +28,7 @@ pub struct Screened {
     pub note: String,
 }
 
-pub fn screen(s: &Surrogate, x0: &[f64]) -> Vec<Screened> {
+pub fn screen(s: &Surrogate, x0: &[f64], failed: &[(String, String)]) -> Vec<Screened> {
     let study = s.study;
     let base = Spec::base();
     let lay0 = s.layout(&base);
@@ -86,7 +86,11 @@ pub fn screen(s: &Surrogate, x0: &[f64]) -> Vec<Screened> {
                 detectability: 0.0,
                 min_detectable: f64::INFINITY,
                 survivor: false,
-                note: if !touched { format!("touches {} — none in these data", c.effect.touches().iter().map(|o| o.name()).collect::<Vec<_>>().join(", ")) } else { "no signature on these data (not simulated, or no change)".into() },
+                note: match failed.iter().find(|(n, _)| n == c.name()) {
+                    Some((_, e)) => format!("its simulations failed ({e}); left out where they did"),
+                    None if !touched => format!("touches {} — none in these data", c.effect.touches().iter().map(|o| o.name()).collect::<Vec<_>>().join(", ")),
+                    None => "no signature on these data (not simulated, or no change)".into(),
+                },
             });
             continue;
         }

@@ -155,7 +155,7 @@ pub fn refit(s: &Surrogate, sim: &dyn Simulator, plan: &Plan, models: &[(Spec, V
     let np = plan.points.len();
     for it in 0..=iterations {
         let jobs: Vec<Job> = models.iter().zip(&xs).flat_map(|((spec, _), x)| jobs_at(study, spec, x, &plan.points, &[0])).collect();
-        let recs = sim.run(&jobs)?;
+        let recs = super::simulator::all_ok(sim.run(&jobs)?)?;
         for (m, (spec, _)) in models.iter().enumerate() {
             let x = xs[m].clone();
             let pred = real_fit_predictions(s, &recs[m * np..(m + 1) * np], spec, &x);
@@ -221,7 +221,7 @@ fn held_predictions(s: &Surrogate, sim: &dyn Simulator, refits: &[&Refit], held:
             }).collect::<Vec<_>>()
         })
         .collect();
-    let all = sim.run(&jobs)?;
+    let all = super::simulator::all_ok(sim.run(&jobs)?)?;
     let pool = super::design::pooled_parts(&s.data, &s.models);
     let nrep = 1;
     let nj = jit.len();

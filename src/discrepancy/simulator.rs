@@ -45,6 +45,17 @@ pub struct Record {
     pub cluster_diameters: Vec<f64>,
     #[serde(default)]
     pub wall_time_s: f64,
+    /// Why the simulation failed (never cached; the caller decides whether that is fatal).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
+}
+
+/// The records, or the first failure among them.
+pub fn all_ok(recs: Vec<Record>) -> Result<Vec<Record>> {
+    if let Some(e) = recs.iter().find_map(|r| r.error.clone()) {
+        return Err(anyhow!(e));
+    }
+    Ok(recs)
 }
 
 impl Record {
@@ -66,7 +77,8 @@ impl Record {
 }
 
 pub trait Simulator: Sync {
-    /// Runs the jobs (in parallel where it can) and returns their records in order.
+    /// Runs the jobs (in parallel where it can) and returns their records in order; a
+    /// simulation that fails gives a record with its `error`.
     fn run(&self, jobs: &[Job]) -> Result<Vec<Record>>;
     /// What identifies a job's simulation (two jobs with one key are one run).
     fn job_key(&self, job: &Job) -> Result<String>;
@@ -135,13 +147,16 @@ impl<'a> Dem<'a> {
         let study = self.study;
         let cal = study.base.as_ref().expect("a DEM study has a base model");
         let spec = &study.tests[job.point.test];
-        let packs = if job.truth { &spec.truth_packings } else { &spec.packings };
-        if job.truth && packs.is_empty() {
-            return Err(anyhow!("{}: key `twin.packings.{}`: the twin's truth needs other packings than the study's for this test", study.file.display(), spec.name));
+        let (packs, seeds) = if job.truth { (&spec.truth_packings, &spec.truth_seeds) } else { (&spec.packings, &spec.seeds) };
+        if job.truth && packs.is_empty() && seeds.is_empty() {
+            return Err(anyhow!("{}: key `twin.packings.{1}` or `twin.seeds.{1}`: the twin's truth needs other packings or seeds than the study's for this test", study.file.display(), spec.name));
         }
-        let packing = packs[job.replicate % packs.len()].clone();
+        let packing = if packs.is_empty() { None } else { packs[job.replicate % packs.len()].clone() };
         let text = crate::calibrate::evaluate::scenario_text(cal, &cal.tests[job.point.test], packing.as_deref(), &job.base)?;
         let mut doc: toml::Table = text.parse()?;
+        if !seeds.is_empty() {
+            crate::config::edit::set_number(&mut doc, "simulation.seed", seeds[job.replicate % seeds.len()] as f64).map_err(|e| anyhow!(e))?;
+        }
         for (c, v) in study.conditions.iter().zip(&job.point.conditions) {
             if let (Some(key), Some(v)) = (&c.keys[job.point.test], v) {
                 crate::config::edit::set_number(&mut doc, key, *v).map_err(|e| anyhow!("{}: condition {}: {e}", study.file.display(), c.name))?;
@@ -299,14 +314,13 @@ impl Simulator for Dem<'_> {
         let ran: Vec<Result<Record>> = unique.iter().map(|k| results.remove(k).expect("every job ran")).collect();
         let mut by_key: BTreeMap<String, Record> = BTreeMap::new();
         for (&k, r) in unique.iter().zip(ran) {
-            by_key.insert(keys[k].clone(), r?);
+            by_key.insert(keys[k].clone(), r.unwrap_or_else(|e| Record { error: Some(format!("{e:#}")), ..Default::default() }));
         }
         Ok(keys.iter().map(|k| by_key[k].clone()).collect())
     }
 
     fn replicates(&self, test: usize, truth: bool) -> usize {
-        let t = &self.study.tests[test];
-        if truth { t.truth_packings.len() } else { t.packings.len() }
+        self.study.tests[test].replicates(truth)
     }
 
     fn cached(&self, job: &Job) -> bool {

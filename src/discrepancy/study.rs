@@ -31,6 +31,8 @@ struct StudyFile {
     #[serde(default)]
     twin: TwinCfg,
     #[serde(default)]
+    replicates: ReplicatesCfg,
+    #[serde(default)]
     simulator: SimulatorCfg,
     /// Base point θ0 per free parameter (default: the test scenarios' own values), e.g. a
     /// calibration's result.
@@ -100,6 +102,16 @@ struct EffectCfg {
     /// The effect's fixed settings (e.g. `reference_rate` of the rate law).
     #[serde(default)]
     settings: BTreeMap<String, f64>,
+}
+
+/// Replicates by seed, for machines whose randomness is their feed (a crusher's rocks are
+/// placed at random): per test name, the `simulation.seed` of each replicate (with the base
+/// file's packings, replicate r takes packing r and seed r, each list cycling).
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ReplicatesCfg {
+    #[serde(default)]
+    seeds: BTreeMap<String, Vec<u64>>,
 }
 
 /// How the design around the base point is laid out.
@@ -211,6 +223,9 @@ pub struct TwinCfg {
     /// Other packings than the study's, per test name (the lab's specimens).
     #[serde(default)]
     pub packings: BTreeMap<String, Vec<String>>,
+    /// Other seeds than the study's, per test name (other random feeds).
+    #[serde(default)]
+    pub seeds: BTreeMap<String, Vec<u64>>,
     /// The truth's time step relative to the study's.
     #[serde(default = "dt_factor")]
     pub time_step_factor: f64,
@@ -251,7 +266,7 @@ fn nuisance() -> f64 {
 
 impl Default for TwinCfg {
     fn default() -> Self {
-        TwinCfg { packings: BTreeMap::new(), time_step_factor: dt_factor(), nuisance: nuisance(), noise: None, specimens: 2, specimens_across_conditions: SpecimenMode::Same }
+        TwinCfg { packings: BTreeMap::new(), seeds: BTreeMap::new(), time_step_factor: dt_factor(), nuisance: nuisance(), noise: None, specimens: 2, specimens_across_conditions: SpecimenMode::Same }
     }
 }
 
@@ -282,6 +297,16 @@ pub struct TestSpec {
     pub scenario: Option<PathBuf>,
     pub packings: Vec<Option<PathBuf>>,
     pub truth_packings: Vec<Option<PathBuf>>,
+    /// Replicate seeds (empty: the scenario's own), and the twin's.
+    pub seeds: Vec<u64>,
+    pub truth_seeds: Vec<u64>,
+}
+
+impl TestSpec {
+    /// Replicates of the study's model, or of the twin's truth.
+    pub fn replicates(&self, truth: bool) -> usize {
+        if truth { self.truth_packings.len().max(self.truth_seeds.len()) } else { self.packings.len().max(self.seeds.len()).max(1) }
+    }
 }
 
 /// A free base parameter around its base point θ0.
@@ -461,11 +486,21 @@ pub fn load(file: &Path) -> Result<Study, ConfigError> {
                 let mut doc: toml::Table = text.parse().map_err(|e| bad("study.base", format!("{}: {e}", t.scenario.display())))?;
                 crate::config::resolve_bond_includes(&mut doc, &t.scenario)?;
                 docs.push(doc);
-                tests.push(TestSpec { name: t.name.clone(), machine: t.machine.to_string(), scenario: Some(t.scenario.clone()), packings: t.packings.clone(), truth_packings: truth });
+                tests.push(TestSpec {
+                    name: t.name.clone(),
+                    machine: t.machine.to_string(),
+                    scenario: Some(t.scenario.clone()),
+                    packings: t.packings.clone(),
+                    truth_packings: truth,
+                    seeds: raw.replicates.seeds.get(&t.name).cloned().unwrap_or_default(),
+                    truth_seeds: raw.twin.seeds.get(&t.name).cloned().unwrap_or_default(),
+                });
             }
-            for k in raw.twin.packings.keys() {
-                if !tests.iter().any(|t| &t.name == k) {
-                    return Err(bad(&format!("twin.packings.{k}"), format!("no test is called \"{k}\"; tests: {:?}", tests.iter().map(|t| &t.name).collect::<Vec<_>>())));
+            for (table, keys) in [("twin.packings", raw.twin.packings.keys().collect::<Vec<_>>()), ("twin.seeds", raw.twin.seeds.keys().collect()), ("replicates.seeds", raw.replicates.seeds.keys().collect())] {
+                for k in keys {
+                    if !tests.iter().any(|t| &t.name == k) {
+                        return Err(bad(&format!("{table}.{k}"), format!("no test is called \"{k}\"; tests: {:?}", tests.iter().map(|t| &t.name).collect::<Vec<_>>())));
+                    }
                 }
             }
             let mut params = Vec::new();

@@ -109,7 +109,7 @@ pub fn twin(args: &TwinArgs) -> Result<serde_json::Value> {
             slots.push(pi);
         }
     }
-    let recs = sim.run_progress(&jobs, args.progress, "truth")?;
+    let recs = super::simulator::all_ok(sim.run_progress(&jobs, args.progress, "truth")?)?;
     let by_point: Vec<Vec<&Record>> = (0..points.len()).map(|pi| slots.iter().zip(&recs).filter(|(s, _)| **s == pi).map(|(_, r)| r).collect()).collect();
     // Noise: the measured file's relative sd per specimen, or the study's.
     let mut noise_rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(args.seed);

@@ -9,8 +9,9 @@ use crate::discrepancy::observable::Observable;
 /// the modulus with the loading rate (bond damping raises it).
 pub struct ModulusRateSoftening;
 
-/// Mass flow read with a dip in the middle of the speed range: m·exp(−s (ln f/f_ref)²)⁻¹…
-/// a curvature in the condition that neither a physical effect nor a linear trend gives.
+/// Mass flow read with a curvature in the eccentric speed, m·exp(s((ln f/f_ref)² − c)), c
+/// the mean of (ln f/f_ref)² over the speeds studied so that it shifts no level: a shape that
+/// neither a physical effect nor a linear trend gives.
 pub struct FlowCurvature;
 
 const S: &[EffectParam] = &[EffectParam { name: "strength", unit: "1", lower: -1.0, upper: 1.0, null: 0.0, typical: 0.1 }];
@@ -50,7 +51,7 @@ impl Effect for FlowCurvature {
         "decoy_flow_curvature"
     }
     fn summary(&self) -> &'static str {
-        "decoy: mass flow read × exp(s (ln f/f_ref)²)"
+        "decoy: mass flow read × exp(s ((ln f/f_ref)² − c))"
     }
     fn citation(&self) -> &'static str {
         "none (a negative control)"
@@ -62,7 +63,7 @@ impl Effect for FlowCurvature {
         S
     }
     fn settings(&self) -> &'static [(&'static str, f64, &'static str)] {
-        &[("reference_speed", 15.0, "f_ref, Hz")]
+        &[("reference_speed", 15.0, "f_ref, Hz"), ("centre", 0.1, "c: mean of (ln f/f_ref)² over the speeds (0.1 for 10–24 Hz)")]
     }
     fn touches(&self) -> &'static [Observable] {
         &[Observable::MassFlow]
@@ -72,7 +73,7 @@ impl Effect for FlowCurvature {
     }
     fn measure(&self, obs: Observable, value: f64, _: f64, point: &PointInfo, phi: &[f64], settings: &dyn Fn(&str) -> f64, _: bool) -> f64 {
         match (obs, point.keys.get("crusher.eccentric_speed_hz")) {
-            (Observable::MassFlow, Some(f)) => value * (phi[0] * (f / settings("reference_speed")).ln().powi(2)).exp(),
+            (Observable::MassFlow, Some(f)) => value * (phi[0] * ((f / settings("reference_speed")).ln().powi(2) - settings("centre"))).exp(),
             _ => value,
         }
     }
