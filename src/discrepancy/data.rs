@@ -109,7 +109,7 @@ pub fn read(path: &Path, study: &Study, defaults: &Defaults) -> Result<Vec<Datum
             bail!("{file}: row {row}, column `observable`: {oname} is not one of the study's [[observable]] ({})", study.observables.keys().map(|o| o.name()).collect::<Vec<_>>().join(", "));
         }
         let machine = &study.tests[test].machine;
-        if observable.machine() != machine && !(observable == Observable::T10) {
+        if observable.machine() != machine && observable != Observable::T10 {
             bail!("{file}: row {row}, column `observable`: {oname} is measured by a {} test; test \"{tname}\" is a {machine} test", observable.machine());
         }
         let value = number("value")?.ok_or_else(|| anyhow!("{file}: row {row}, column `value`: empty"))?;

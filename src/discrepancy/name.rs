@@ -13,7 +13,7 @@
 //! passes. A second effect is named only if the pair beats the single by the same rules.
 
 use super::model::{Layout, Spec, Surrogate};
-use super::stats::{self, Fit};
+use super::stats::Fit;
 use rand::{RngExt, SeedableRng};
 use serde::Serialize;
 
@@ -89,7 +89,7 @@ fn pred_var(s: &Surrogate, spec: &Spec, lay: &Layout, fit: &Fit, i: usize) -> f6
     let mut g = vec![0.0; n];
     for k in 0..n {
         let span = (lay.upper[k] - lay.lower[k]).abs().max(1e-12);
-        let mut h = 1e-6 * span.min(1.0).max(1e-9);
+        let mut h = 1e-6 * span.clamp(1e-9, 1.0);
         if fit.x[k] + h > lay.upper[k] {
             h = -h;
         }
@@ -131,7 +131,6 @@ pub fn evaluate(s: &Surrogate, spec: &Spec, folds: &[Vec<usize>]) -> Ranked {
     // (The offsets' Gaussian priors are in χ² and the normalisation already.)
     let log_prior: f64 = lay.lower[..lay.flat].iter().zip(&lay.upper[..lay.flat]).map(|(a, b)| -(b - a).ln()).sum();
     let log_evidence = -0.5 * fit.chi2 + s.log_norm(spec, &s.used) + 0.5 * fit.log_det_2pi_cov + log_prior;
-    let p = study.params.len();
     let mut effect_parameters = Vec::new();
     for (e, &k) in spec.effects.iter().enumerate() {
         let c = &study.candidates[k];
@@ -146,7 +145,6 @@ pub fn evaluate(s: &Surrogate, spec: &Spec, folds: &[Vec<usize>]) -> Ranked {
         }
     }
     let base_parameters = study.params.iter().enumerate().map(|(j, b)| (b.name.clone(), b.at(fit.x[j]))).collect();
-    let _ = p;
     Ranked {
         model: spec.name(study),
         spec: spec.clone(),
@@ -351,7 +349,6 @@ fn next_test(s: &Surrogate, a: &Ranked, b: &Ranked) -> String {
     let Some((sep, i)) = best else { return "no datum separates them".into() };
     let d = &s.data[i];
     let conds = super::data::named_conditions(s.study, &super::data::Point::of(d));
-    let _ = stats::chi2_sf(0.0, 1.0);
     format!(
         "measure {} on test {} at {} more precisely or at levels beyond: there the fitted {} and {} differ by {sep:.2} sd (the largest separation among the fitted points); a condition outside the fitted range separates them further if their forms diverge",
         d.observable.name(),

@@ -3,7 +3,6 @@
 //! held-out check), effects.toml (includable like calibrated.toml), residuals.csv and
 //! residual plots against each condition before and after.
 
-use super::data::Point;
 use super::design::Plan;
 use super::detect::Detection;
 use super::model::{Spec, Surrogate};
@@ -237,7 +236,6 @@ fn report_md(i: &Inputs, verdict: &str, plots: &[String]) -> Result<String> {
     for p in plots {
         writeln!(r, "- `{p}`")?;
     }
-    let _ = Point { test: 0, conditions: vec![] };
     Ok(r)
 }
 
@@ -253,7 +251,7 @@ fn write_effects_toml(out: &Path, i: &Inputs) -> Result<()> {
     };
     writeln!(t, "# {}\n# Include the [bond] table with `[[bond]] include = \"…/effects.toml\"`.\n", if spec.effects.is_empty() { "No effect named: the refitted base parameters." } else { "The named effects with the base refitted alongside." })?;
     let mut bond = toml::Table::new();
-    if let (Some(cal), Some(test)) = (&study.base, study.tests.first()) {
+    if let Some(cal) = &study.base {
         let p = study.params.len();
         let base: Vec<f64> = study.params.iter().zip(&refit.x[..p]).map(|(b, v)| b.at(*v)).collect();
         let text = crate::calibrate::evaluate::scenario_text(cal, &cal.tests[0], None, &base)?;
@@ -274,7 +272,6 @@ fn write_effects_toml(out: &Path, i: &Inputs) -> Result<()> {
                 }
             }
         }
-        let _ = test;
     }
     let mut doc = toml::Table::new();
     if !bond.is_empty() {

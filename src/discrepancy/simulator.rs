@@ -68,8 +68,8 @@ impl Record {
 
     /// d(passing)/d ln(x) of the product curve at x (for the image-PSD bias).
     pub fn passing_slope(&self, x: f64) -> f64 {
-        let h = 0.05;
-        match (super::observable::passing_at(&self.psd, x * (h as f64).exp()), super::observable::passing_at(&self.psd, x * (-h as f64).exp())) {
+        let h: f64 = 0.05;
+        match (super::observable::passing_at(&self.psd, x * h.exp()), super::observable::passing_at(&self.psd, x * (-h).exp())) {
             (Some(a), Some(b)) => (a - b) / (2.0 * h),
             _ => 0.0,
         }

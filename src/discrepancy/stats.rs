@@ -174,7 +174,7 @@ fn jacobian(residuals: &dyn Fn(&[f64]) -> Vec<f64>, x: &[f64], r: &[f64], lower:
     let mut j = DMatrix::zeros(r.len(), x.len());
     for k in 0..x.len() {
         let span = (upper[k] - lower[k]).abs().max(1e-12);
-        let mut h = 1e-6 * span.min(1.0).max(1e-9);
+        let mut h = 1e-6 * span.clamp(1e-9, 1.0);
         if x[k] + h > upper[k] {
             h = -h;
         }

@@ -90,7 +90,7 @@ pub fn run(file: &Path, out: &Path, threads: Option<usize>, progress: bool) -> R
         if !["named", "none", "unexplained"].contains(&c.expect.as_str()) {
             bail!("{}: key `case[{k}].expect`: must be \"named\", \"none\" or \"unexplained\" (got \"{}\")", file.display(), c.expect);
         }
-        if (c.expect == "named") != !c.effects.is_empty() {
+        if (c.expect == "named") == c.effects.is_empty() {
             bail!("{}: key `case[{k}].effects`: give the expected effects exactly when expect = \"named\"", file.display());
         }
         if !dir.join(&c.study).is_file() {

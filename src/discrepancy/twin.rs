@@ -126,17 +126,40 @@ pub fn twin(args: &TwinArgs) -> Result<serde_json::Value> {
         }
         Some(v)
     };
-    // Specimen spread of the truth, pooled per (test, observable).
-    let mut spread: std::collections::BTreeMap<(usize, String), Vec<f64>> = std::collections::BTreeMap::new();
+    // The specimens' scatter, pooled per (test, observable), in ln units: with the same
+    // specimens at every condition, what is left after removing each condition's mean and
+    // each specimen's offset (the runs' own scatter: a two-way layout); with different
+    // specimens, the spread within each condition.
+    let mut groups: std::collections::BTreeMap<(usize, String), Vec<Vec<f64>>> = std::collections::BTreeMap::new();
     for d in &template {
         let pi = points.iter().position(|p| p.same(&Point::of(d))).expect("point");
-        let vals: Vec<f64> = by_point[pi].iter().filter_map(|r| specimen(d, r, &infos[pi])).collect();
-        if vals.len() > 1 {
-            let m = vals.iter().sum::<f64>() / vals.len() as f64;
-            let var = vals.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (vals.len() - 1) as f64;
-            spread.entry(super::design::part_key(d)).or_default().push(var);
+        let vals: Vec<f64> = by_point[pi].iter().filter_map(|r| specimen(d, r, &infos[pi])).filter(|v| *v > 0.0).map(f64::ln).collect();
+        if vals.len() == n {
+            groups.entry(super::design::part_key(d)).or_default().push(vals);
         }
     }
+    let spread: std::collections::BTreeMap<(usize, String), f64> = groups
+        .into_iter()
+        .filter_map(|(k, rows)| {
+            let (pn, rn) = (rows.len(), n);
+            if rn < 2 {
+                return None;
+            }
+            let point_mean: Vec<f64> = rows.iter().map(|r| r.iter().sum::<f64>() / rn as f64).collect();
+            let var = match study.twin.specimens_across_conditions {
+                super::study::SpecimenMode::Same => {
+                    if pn < 2 {
+                        return None;
+                    }
+                    let offset: Vec<f64> = (0..rn).map(|j| rows.iter().zip(&point_mean).map(|(r, m)| r[j] - m).sum::<f64>() / pn as f64).collect();
+                    let ss: f64 = rows.iter().zip(&point_mean).map(|(r, m)| r.iter().zip(&offset).map(|(v, o)| (v - m - o).powi(2)).sum::<f64>()).sum();
+                    ss / ((pn - 1) * (rn - 1)) as f64
+                }
+                super::study::SpecimenMode::Different => rows.iter().zip(&point_mean).map(|(r, m)| r.iter().map(|v| (v - m).powi(2)).sum::<f64>()).sum::<f64>() / (pn * (rn - 1)) as f64,
+            };
+            Some((k, var.sqrt()))
+        })
+        .collect();
     let mut csv = String::from("test");
     for c in &study.conditions {
         write!(csv, ",{}", c.name)?;
@@ -163,12 +186,9 @@ pub fn twin(args: &TwinArgs) -> Result<serde_json::Value> {
             })
             .collect();
         let value = noisy.iter().sum::<f64>() / noisy.len() as f64;
-        // Shared specimens: their spread is one offset of the whole series, not scatter.
-        let pack = match study.twin.specimens_across_conditions {
-            super::study::SpecimenMode::Same => 0.0,
-            super::study::SpecimenMode::Different => spread.get(&super::design::part_key(d)).map_or(0.0, |v| (v.iter().sum::<f64>() / v.len() as f64).sqrt()),
-        };
-        let sd = ((rel * truth.abs()).powi(2) + pack * pack).sqrt();
+        // One specimen's sd: the noise and the runs' own scatter (relative, as pooled).
+        let scatter = spread.get(&super::design::part_key(d)).copied().unwrap_or(0.0);
+        let sd = (rel * rel + scatter * scatter).sqrt() * truth.abs();
         write!(csv, "{}", study.tests[d.test].name)?;
         for c in &d.conditions {
             write!(csv, ",{}", c.map_or(String::new(), |v| v.to_string()))?;
