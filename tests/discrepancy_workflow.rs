@@ -102,6 +102,18 @@ fn two_hidden_effects_are_both_named() {
 }
 
 #[test]
+fn the_library_form_missing_natures_does_not_name_a_second_effect() {
+    // The twin's idle power is P₀ (f/15 Hz)^1.5, the library's a + b f: the curvature it
+    // leaves is within the noise, and css_offset or rock_density would buy a few nats from it.
+    // With the single fitting (χ² not rejected), no pair is considered.
+    for seed in [2, 8] {
+        let (s, _) = twin_and_run("crusher.toml", "idle-form", &["idle_power=600"], &[], seed);
+        assert_eq!(s["verdict"], "named", "seed {seed}");
+        assert_eq!(s["effects"], serde_json::json!(["idle_power"]), "seed {seed}");
+    }
+}
+
+#[test]
 fn noise_only_and_a_base_shift_give_none() {
     for seed in [1, 2] {
         let (s, _) = twin_and_run("lab.toml", "noise", &[], &[], seed);

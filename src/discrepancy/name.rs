@@ -107,6 +107,23 @@ fn pred_var(s: &Surrogate, spec: &Spec, lay: &Layout, fit: &Fit, i: usize) -> f6
     v.max(0.0)
 }
 
+/// The data part of a model's misfit at its fit and its degrees of freedom (n − base and
+/// effect parameters; the packing offsets come with their own priors).
+fn data_misfit(s: &Surrogate, spec: &Spec) -> (f64, f64) {
+    let lay = s.layout(spec);
+    let fit = s.fit(spec, &s.used);
+    let full = s.residuals(spec, &lay, &fit.x, &s.used);
+    let z = s.data_part(&full);
+    let chi2: f64 = z.iter().map(|v| v * v).sum();
+    (chi2, (z.len() as f64 - lay.flat as f64).max(1.0))
+}
+
+/// Does the model fit the data to their noise (its χ² not rejected at the detection's α)?
+fn fits(s: &Surrogate, m: &Ranked) -> bool {
+    let (chi2, dof) = data_misfit(s, &m.spec);
+    super::stats::chi2_sf(chi2, dof) >= s.study.rules.alpha
+}
+
 pub fn evaluate(s: &Surrogate, spec: &Spec, folds: &[Vec<usize>]) -> Ranked {
     let study = s.study;
     let lay = s.layout(spec);
@@ -237,8 +254,10 @@ pub fn name(s: &Surrogate, survivors: &[usize], seed: u64) -> Naming {
     let separated = |a: &Ranked, b: &Ranked| clear(a, b) || a.log_evidence - b.log_evidence >= 2.0 * rules.tie_nats;
     let mut reasons = Vec::new();
     let trend = models.iter().find(|m| m.spec.trend && m.spec.effects.is_empty()).cloned();
-    // Singles that pass the rules against the base and the trend.
+    // Singles that pass the rules against the base and the trend; `clear_singles`: those
+    // clear of the base and identified, before the trend's comparison.
     let mut passing: Vec<&Ranked> = Vec::new();
+    let mut clear_singles: Vec<&Ranked> = Vec::new();
     for m in models.iter().filter(|m| m.spec.effects.len() == 1 && !m.spec.trend) {
         if !clear(m, &base) {
             reasons.push(format!("{}: held-out gain over the base {:+.2} ± {:.2} nats is not clear", m.model, m.gain, m.gain_se));
@@ -248,8 +267,13 @@ pub fn name(s: &Surrogate, survivors: &[usize], seed: u64) -> Naming {
             reasons.push(format!("{}: {e}", m.model));
             continue;
         }
+        clear_singles.push(m);
+        // The catch-all beats a single only where the single leaves a misfit: one that fits
+        // the data to their noise is not rejected for the library's form being a little off
+        // nature's at the edges of the conditions.
         if let Some(t) = &trend
             && separated(t, m)
+            && !fits(s, m)
         {
             reasons.push(format!("{}: the generic trend explains the data clearly better (elpd {:.2} vs {:.2}, ln Z {:.2} vs {:.2})", m.model, t.elpd, m.elpd, t.log_evidence, m.log_evidence));
             continue;
@@ -257,12 +281,27 @@ pub fn name(s: &Surrogate, survivors: &[usize], seed: u64) -> Naming {
         passing.push(m);
     }
     passing.sort_by(|a, b| b.elpd.total_cmp(&a.elpd));
+    clear_singles.sort_by(|a, b| b.elpd.total_cmp(&a.elpd));
     let mut naming = Naming { verdict: "unexplained".into(), effects: vec![], models: vec![], inclusion, next_test: None, reasons, chosen: None };
+    // A second effect is looked for only where the best single leaves the data misfit (its
+    // χ² rejected against χ²(n − p) at α, as detection did for the base): with a single
+    // that fits, any other effect that bends the same observables buys a few nats from the
+    // difference between the library's form and nature's, and would be named falsely.
+    // (The best single clear of the base, whether or not the trend beats it: a pair must not
+    // be named for closing the gap between the library's form and nature's.)
+    let single_fits = clear_singles.first().map(|m| {
+        let (chi2, dof) = data_misfit(s, &m.spec);
+        let p = super::stats::chi2_sf(chi2, dof);
+        if fits(s, m) {
+            naming.reasons.push(format!("pairs not considered: {} alone fits the data (χ² = {chi2:.2} on {dof} degrees of freedom, p = {p:.3} ≥ α = {})", m.model, rules.alpha));
+        }
+        fits(s, m)
+    });
     // Pairs pass the same rules, and must clearly beat each of their own singles (both
     // effects needed) and the best passing single.
     let single_of = |k: usize| models.iter().find(|m| m.spec.effects == [k] && !m.spec.trend);
     let mut pairs: Vec<&Ranked> = Vec::new();
-    for pr in models.iter().filter(|m| m.spec.effects.len() == 2) {
+    for pr in models.iter().filter(|m| m.spec.effects.len() == 2 && single_fits != Some(true)) {
         if !clear(pr, &base) {
             continue;
         }

@@ -66,6 +66,8 @@ pub struct Scored {
     pub misfit_after_vs_truth: Option<f64>,
     /// (effect, recovered headline, hidden equivalent headline, relative error).
     pub parameters: Vec<(String, f64, f64, f64)>,
+    /// Per named one-parameter effect: does its reported 90 % interval hold the hidden value?
+    pub covered: Vec<(String, bool)>,
     pub wall_time_s: f64,
     pub simulations_run: u64,
 }
@@ -74,6 +76,7 @@ fn kind_of(c: &Case) -> String {
     match c.expect.as_str() {
         "named" if c.effects.len() > 1 => "combination".into(),
         "named" => "single".into(),
+        "indistinguishable" => "look-alike".into(),
         _ => "control".into(),
     }
 }
@@ -87,11 +90,12 @@ pub fn run(file: &Path, out: &Path, threads: Option<usize>, progress: bool) -> R
         bail!("{}: key `suite.seeds`: give at least one noise seed", file.display());
     }
     for (k, c) in raw.cases.iter().enumerate() {
-        if !["named", "none", "unexplained"].contains(&c.expect.as_str()) {
-            bail!("{}: key `case[{k}].expect`: must be \"named\", \"none\" or \"unexplained\" (got \"{}\")", file.display(), c.expect);
+        if !["named", "none", "unexplained", "indistinguishable"].contains(&c.expect.as_str()) {
+            bail!("{}: key `case[{k}].expect`: must be \"named\", \"none\", \"unexplained\" or \"indistinguishable\" (got \"{}\")", file.display(), c.expect);
         }
-        if (c.expect == "named") == c.effects.is_empty() {
-            bail!("{}: key `case[{k}].effects`: give the expected effects exactly when expect = \"named\"", file.display());
+        let wants_effects = c.expect == "named" || c.expect == "indistinguishable";
+        if wants_effects == c.effects.is_empty() {
+            bail!("{}: key `case[{k}].effects`: give the expected effects exactly when expect = \"named\" (all of them) or \"indistinguishable\" (the hidden ones, which must be among the look-alikes)", file.display());
         }
         if !dir.join(&c.study).is_file() {
             bail!("{}: key `case[{k}].study`: {} does not exist", file.display(), dir.join(&c.study).display());
@@ -126,7 +130,14 @@ fn score(c: &Case, seed: u64, truth: &serde_json::Value, s: &serde_json::Value, 
     want.sort();
     let mut got = effects.clone();
     got.sort();
-    let correct = verdict == c.expect && (c.expect != "named" || got == want);
+    // A look-alike case is right when the verdict is `indistinguishable` and the hidden
+    // effects are among the candidates it could not separate.
+    let correct = verdict == c.expect
+        && match c.expect.as_str() {
+            "named" => got == want,
+            "indistinguishable" => want.iter().all(|w| got.contains(w)),
+            _ => true,
+        };
     let false_name = verdict == "named" && got.iter().any(|e| !want.contains(e));
     // Held-out misfit against the noise-free truth.
     let truth_rows = truth["data"].as_array().cloned().unwrap_or_default();
@@ -151,6 +162,7 @@ fn score(c: &Case, seed: u64, truth: &serde_json::Value, s: &serde_json::Value, 
     };
     // Recovered against hidden, as each effect's headline number.
     let mut parameters = Vec::new();
+    let mut covered = Vec::new();
     for h in truth["hidden"].as_array().into_iter().flatten() {
         let name = h["effect"].as_str().unwrap_or("");
         let (Some(hidden), Some(effect)) = (h["headline_equivalent"].as_f64(), super::effects::find(name)) else { continue };
@@ -165,6 +177,13 @@ fn score(c: &Case, seed: u64, truth: &serde_json::Value, s: &serde_json::Value, 
         };
         let defaults = |k: &str| effect.settings().iter().find(|x| x.0 == k).map_or(f64::NAN, |x| x.1);
         let got = effect.headline(&vals, &ctx, &defaults);
+        if let [p] = &effect.parameters()[..] {
+            let iv = &s["parameters"][format!("{name}.{}", p.name)]["interval90"];
+            if let (Some(lo), Some(hi)) = (iv[0].as_f64(), iv[1].as_f64()) {
+                let (a, b) = (effect.headline(&[lo], &ctx, &defaults), effect.headline(&[hi], &ctx, &defaults));
+                covered.push((name.to_string(), a.min(b) <= hidden && hidden <= a.max(b)));
+            }
+        }
         parameters.push((name.to_string(), got, hidden, if hidden != 0.0 { got / hidden - 1.0 } else { f64::NAN }));
     }
     Scored {
@@ -181,6 +200,7 @@ fn score(c: &Case, seed: u64, truth: &serde_json::Value, s: &serde_json::Value, 
         misfit_before_vs_truth: mb,
         misfit_after_vs_truth: ma,
         parameters,
+        covered,
         wall_time_s: wall,
         simulations_run: s["simulations"]["run"].as_u64().unwrap_or(0),
     }
@@ -228,10 +248,13 @@ fn write(out: &Path, name: &str, rows: &[Scored], wall: f64) -> Result<serde_jso
         let sel: Vec<&Scored> = rows.iter().filter(|r| f(r)).collect();
         (sel.iter().filter(|r| g(r)).count(), sel.len())
     };
-    let names = share(&|r| r.kind != "control", &|r| r.correct);
+    let names = share(&|r| r.kind == "single" || r.kind == "combination", &|r| r.correct);
+    let lookalikes = share(&|r| r.kind == "look-alike", &|r| r.correct);
+    let cover: Vec<bool> = rows.iter().flat_map(|r| r.covered.iter().map(|c| c.1)).collect();
+    let cover_ok = cover.iter().filter(|c| **c).count();
     let controls = share(&|r| r.kind == "control", &|r| r.correct);
     let false_names = share(&|r| r.kind == "control", &|r| r.false_name);
-    let shrinks: Vec<f64> = rows.iter().filter(|r| r.kind != "control" && r.correct).filter_map(|r| r.shrink_vs_truth).collect();
+    let shrinks: Vec<f64> = rows.iter().filter(|r| (r.kind == "single" || r.kind == "combination") && r.correct).filter_map(|r| r.shrink_vs_truth).collect();
     let shrink_ok = shrinks.iter().filter(|s| **s >= 0.8).count();
     let params: Vec<f64> = rows.iter().flat_map(|r| r.parameters.iter().map(|p| p.3.abs())).filter(|v| v.is_finite()).collect();
     let params_ok = params.iter().filter(|e| **e <= 0.15).count();
@@ -239,8 +262,43 @@ fn write(out: &Path, name: &str, rows: &[Scored], wall: f64) -> Result<serde_jso
     writeln!(md, "- correct names on singles and combinations: {}/{} ({:.0} %)", names.0, names.1, 100.0 * names.0 as f64 / names.1.max(1) as f64)?;
     writeln!(md, "- negative controls with the right verdict: {}/{}; false names on controls: {}/{}", controls.0, controls.1, false_names.0, false_names.1)?;
     writeln!(md, "- held-out shrink ≥ 80 % against the noise-free truth: {shrink_ok}/{} of the correctly named twins with a held-out excess", shrinks.len())?;
+    if lookalikes.1 > 0 {
+        writeln!(md, "- look-alikes reported `indistinguishable` with the hidden effect among them: {}/{}", lookalikes.0, lookalikes.1)?;
+    }
     writeln!(md, "- recovered parameters within 15 % of the hidden equivalent: {params_ok}/{}", params.len())?;
+    writeln!(md, "- hidden value inside the reported 90 % interval (one-parameter effects): {cover_ok}/{}", cover.len())?;
     writeln!(md, "- wall time {:.0} s in all\n", wall)?;
+    // Per case over its noise seeds.
+    writeln!(md, "| case | expected | correct | median shrink vs truth | median \\|parameter error\\| | in 90 % interval | verdicts |\n|---|---|---|---|---|---|---|")?;
+    let mut cases: Vec<&str> = rows.iter().map(|r| r.case.as_str()).collect();
+    cases.dedup();
+    let median = |mut v: Vec<f64>| -> Option<f64> {
+        v.retain(|x| x.is_finite());
+        v.sort_by(f64::total_cmp);
+        (!v.is_empty()).then(|| if v.len() % 2 == 1 { v[v.len() / 2] } else { 0.5 * (v[v.len() / 2 - 1] + v[v.len() / 2]) })
+    };
+    for case in cases {
+        let sel: Vec<&Scored> = rows.iter().filter(|r| r.case == case).collect();
+        let mut verdicts: std::collections::BTreeMap<String, usize> = std::collections::BTreeMap::new();
+        for r in &sel {
+            let v = if r.effects.is_empty() { r.verdict.clone() } else { format!("{} {}", r.verdict, r.effects.join("+")) };
+            *verdicts.entry(v).or_default() += 1;
+        }
+        let cov: Vec<bool> = sel.iter().flat_map(|r| r.covered.iter().map(|c| c.1)).collect();
+        writeln!(
+            md,
+            "| {case} | {} {} | {}/{} | {} | {} | {} | {} |",
+            sel[0].expect,
+            sel[0].expected_effects.join(" + "),
+            sel.iter().filter(|r| r.correct).count(),
+            sel.len(),
+            median(sel.iter().filter(|r| r.correct).filter_map(|r| r.shrink_vs_truth).collect()).map_or("–".into(), |v| format!("{:.0} %", 100.0 * v)),
+            median(sel.iter().flat_map(|r| r.parameters.iter().map(|p| p.3.abs())).collect()).map_or("–".into(), |v| format!("{:.1} %", 100.0 * v)),
+            if cov.is_empty() { "–".into() } else { format!("{}/{}", cov.iter().filter(|c| **c).count(), cov.len()) },
+            verdicts.iter().map(|(v, n)| format!("{v} ×{n}")).collect::<Vec<_>>().join(", ")
+        )?;
+    }
+    writeln!(md, "\nEvery twin:\n")?;
     writeln!(md, "| case | seed | kind | expected | verdict | named | correct | shrink vs truth | parameter error | wall s | simulations run |\n|---|---|---|---|---|---|---|---|---|---|---|")?;
     for r in rows {
         writeln!(
@@ -268,6 +326,8 @@ fn write(out: &Path, name: &str, rows: &[Scored], wall: f64) -> Result<serde_jso
         "controls": { "correct": controls.0, "of": controls.1, "false_names": false_names.0 },
         "shrink_at_least_80_percent": { "count": shrink_ok, "of": shrinks.len() },
         "parameters_within_15_percent": { "count": params_ok, "of": params.len() },
+        "look_alikes": { "correct": lookalikes.0, "of": lookalikes.1 },
+        "hidden_in_interval90": { "count": cover_ok, "of": cover.len() },
         "wall_time_s": wall,
         "cases": rows,
     });
