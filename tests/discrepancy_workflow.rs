@@ -139,7 +139,7 @@ fn a_decoy_in_no_library_is_unexplained_never_a_wrong_name() {
 fn effects_these_data_cannot_separate_are_indistinguishable_with_a_next_test() {
     // Rolling resistance and strength scatter both move σc against σt by a constant factor;
     // a rate series cannot tell them apart.
-    let (s, _) = twin_and_run("lab.toml", "rolling", &["rolling_resistance=0.1"], &[], 2);
+    let (s, _) = twin_and_run("lab.toml", "rolling", &["rolling_resistance=0.15"], &[], 2);
     assert_eq!(s["verdict"], "indistinguishable");
     let e: Vec<&str> = s["effects"].as_array().unwrap().iter().map(|v| v.as_str().unwrap()).collect();
     assert!(e.contains(&"rolling_resistance"), "{e:?}");
