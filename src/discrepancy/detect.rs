@@ -51,9 +51,7 @@ pub fn detect(s: &Surrogate, alpha: f64) -> Detection {
     let full = s.residuals(&base, &lay, &fit.x, &s.used);
     let z = s.data_part(&full).to_vec();
     let n = z.len();
-    let p = study.params.len();
-    let chi2: f64 = z.iter().map(|v| v * v).sum();
-    let dof = (n as f64 - p as f64).max(1.0);
+    let (chi2, dof) = s.data_misfit(&base, &fit);
     let mut checks = Vec::new();
     checks.push(Check { name: "global χ²".into(), statistic: chi2, p: stats::chi2_sf(chi2, dof), p_holm: 1.0, fired: false, detail: format!("χ² = {chi2:.2} on {dof} degrees of freedom") });
     let mut abs: Vec<f64> = z.iter().map(|v| v.abs()).collect();

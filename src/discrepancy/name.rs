@@ -107,21 +107,15 @@ fn pred_var(s: &Surrogate, spec: &Spec, lay: &Layout, fit: &Fit, i: usize) -> f6
     v.max(0.0)
 }
 
-/// The data part of a model's misfit at its fit and its degrees of freedom (n − base and
-/// effect parameters; the packing offsets come with their own priors).
-fn data_misfit(s: &Surrogate, spec: &Spec) -> (f64, f64) {
-    let lay = s.layout(spec);
-    let fit = s.fit(spec, &s.used);
-    let full = s.residuals(spec, &lay, &fit.x, &s.used);
-    let z = s.data_part(&full);
-    let chi2: f64 = z.iter().map(|v| v * v).sum();
-    (chi2, (z.len() as f64 - lay.flat as f64).max(1.0))
+/// A model's data χ² at its fit and the probability of one at least as large under its noise.
+fn misfit(s: &Surrogate, m: &Ranked) -> (f64, f64, f64) {
+    let (chi2, dof) = s.data_misfit(&m.spec, m.fit.as_ref().expect("fitted"));
+    (chi2, dof, super::stats::chi2_sf(chi2, dof))
 }
 
 /// Does the model fit the data to their noise (its χ² not rejected at the detection's α)?
 fn fits(s: &Surrogate, m: &Ranked) -> bool {
-    let (chi2, dof) = data_misfit(s, &m.spec);
-    super::stats::chi2_sf(chi2, dof) >= s.study.rules.alpha
+    misfit(s, m).2 >= s.study.rules.alpha
 }
 
 pub fn evaluate(s: &Surrogate, spec: &Spec, folds: &[Vec<usize>]) -> Ranked {
@@ -290,12 +284,12 @@ pub fn name(s: &Surrogate, survivors: &[usize], seed: u64) -> Naming {
     // (The best single clear of the base, whether or not the trend beats it: a pair must not
     // be named for closing the gap between the library's form and nature's.)
     let single_fits = clear_singles.first().map(|m| {
-        let (chi2, dof) = data_misfit(s, &m.spec);
-        let p = super::stats::chi2_sf(chi2, dof);
-        if fits(s, m) {
+        let (chi2, dof, p) = misfit(s, m);
+        let fits = p >= rules.alpha;
+        if fits {
             naming.reasons.push(format!("pairs not considered: {} alone fits the data (χ² = {chi2:.2} on {dof} degrees of freedom, p = {p:.3} ≥ α = {})", m.model, rules.alpha));
         }
-        fits(s, m)
+        fits
     });
     // Pairs pass the same rules, and must clearly beat each of their own singles (both
     // effects needed) and the best passing single.
