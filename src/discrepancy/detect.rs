@@ -1,9 +1,9 @@
 //! Detection (DESIGN §4.10): at the base fit, standardised residuals z_i = (y_i − ŷ_i)/s_i;
 //! a global χ² test; the implausibility I₂ (second-largest |z|, history matching); for every
 //! observable and condition variable the slope and curvature of z against the condition; the
-//! mean z of every observable (the sign pattern across tests: "σt over while σc under"); a
-//! drift map (one base parameter refitted per condition level, its slope against the
-//! condition). The family is Holm-corrected; detection fires when any adjusted p < α.
+//! mean z of every observable and the contrast of every two (the sign pattern across tests:
+//! "σt over while σc under"); a drift map (one base parameter refitted per condition level,
+//! its slope against the condition). The family is Holm-corrected; detection fires when any adjusted p < α.
 
 use super::model::{Spec, Surrogate};
 use super::stats::{self, Fit};
@@ -90,6 +90,21 @@ pub fn detect(s: &Surrogate, alpha: f64) -> Detection {
                 let t = coef[2] / se[2];
                 checks.push(Check { name: format!("curvature of z({}) on {}", o.name(), cond.name), statistic: t, p: stats::normal_two_sided(t), p_holm: 1.0, fired: false, detail: format!("d²z/d{}² = {:+.3} ± {:.3}", scale_name(cond), 2.0 * coef[2], 2.0 * se[2]) });
             }
+        }
+    }
+    // Across observables: the contrast of their mean z, the pattern one base parameter cannot
+    // make ("σt over while σc under" — a ratio the bonds' strengths fix moved). Each mean is
+    // also tested alone above; the contrast sees a pattern whose halves stay each below the
+    // threshold (the base fit splits a ratio change between the two).
+    let mean_z = |o: &super::observable::Observable| {
+        let idx: Vec<usize> = (0..n).filter(|&k| s.data[s.used[k]].observable == *o).collect();
+        (idx.iter().map(|&k| z[k]).sum::<f64>() / idx.len() as f64, idx.len() as f64)
+    };
+    for (a, oa) in obs.iter().enumerate() {
+        for ob in &obs[a + 1..] {
+            let ((za, na), (zb, nb)) = (mean_z(oa), mean_z(ob));
+            let stat = (za - zb) / (1.0 / na + 1.0 / nb).sqrt();
+            checks.push(Check { name: format!("contrast of {} against {}", oa.name(), ob.name()), statistic: stat, p: stats::normal_two_sided(stat), p_holm: 1.0, fired: false, detail: format!("mean z {za:+.2} against {zb:+.2}") });
         }
     }
     let drift = drift_map(s, &fit.x);
