@@ -77,16 +77,10 @@ impl<'a> ClosedForm<'a> {
     }
 }
 
-/// A deterministic pseudo-random number in [−1, 1] from a text.
+/// A deterministic pseudo-random number in [−1, 1] from a text (well mixed: the replicate
+/// packings "…-0" and "…-1" must differ as much as any two).
 fn jitter(text: &str) -> f64 {
-    // FNV-1a leaves strings that differ only in their last bytes ("…-0", "…-1") within 1e-7
-    // of each other in the high bits: the replicate packings came out identical while the
-    // truth's differed from them. A SplitMix64 finaliser mixes every bit.
-    let mut h = crate::output::fnv1a(text);
-    h = (h ^ (h >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    h = (h ^ (h >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    h ^= h >> 31;
-    (h >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    (crate::output::mixed_hash(text) >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
 }
 
 impl ClosedForm<'_> {

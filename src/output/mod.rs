@@ -38,3 +38,13 @@ pub fn fnv1a(text: &str) -> u64 {
     }
     h
 }
+
+/// A well-mixed 64-bit hash of a text, for seeding from names: FNV-1a leaves texts that differ
+/// only in their last bytes ("…-0", "…-1") within 1e-7 of each other in the high bits, so a
+/// SplitMix64 finaliser (Steele, Lea & Flood 2014) mixes every bit.
+pub fn mixed_hash(text: &str) -> u64 {
+    let mut h = fnv1a(text);
+    h = (h ^ (h >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    h = (h ^ (h >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    h ^ (h >> 31)
+}
