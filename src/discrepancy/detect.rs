@@ -3,7 +3,8 @@
 //! observable and condition variable the slope and curvature of z against the condition; the
 //! mean z of every observable and the contrast of every two (the sign pattern across tests:
 //! "σt over while σc under"); a drift map (one base parameter refitted per condition level,
-//! its slope against the condition). The family is Holm-corrected; detection fires when any adjusted p < α.
+//! its slope against the condition). The family is Holm-corrected; detection fires when any
+//! adjusted p < α.
 
 use super::model::{Spec, Surrogate};
 use super::stats::{self, Fit};
@@ -47,11 +48,8 @@ pub fn detect(s: &Surrogate, alpha: f64) -> Detection {
     let study = s.study;
     let base = Spec::base();
     let fit = s.fit(&base, &s.used);
-    let lay = s.layout(&base);
-    let full = s.residuals(&base, &lay, &fit.x, &s.used);
-    let z = s.data_part(&full).to_vec();
+    let (z, chi2, dof) = s.data_misfit(&base, &fit);
     let n = z.len();
-    let (chi2, dof) = s.data_misfit(&base, &fit);
     let mut checks = Vec::new();
     checks.push(Check { name: "global χ²".into(), statistic: chi2, p: stats::chi2_sf(chi2, dof), p_holm: 1.0, fired: false, detail: format!("χ² = {chi2:.2} on {dof} degrees of freedom") });
     let mut abs: Vec<f64> = z.iter().map(|v| v.abs()).collect();
@@ -64,9 +62,11 @@ pub fn detect(s: &Surrogate, alpha: f64) -> Detection {
     let mut obs: Vec<_> = s.used.iter().map(|&i| s.data[i].observable).collect();
     obs.sort();
     obs.dedup();
+    let mut means = Vec::with_capacity(obs.len());
     for o in &obs {
         let idx: Vec<usize> = (0..n).filter(|&k| s.data[s.used[k]].observable == *o).collect();
         let zm = idx.iter().map(|&k| z[k]).sum::<f64>() / idx.len() as f64;
+        means.push((zm, idx.len() as f64));
         let stat = zm * (idx.len() as f64).sqrt();
         checks.push(Check { name: format!("mean z of {}", o.name()), statistic: stat, p: stats::normal_two_sided(stat), p_holm: 1.0, fired: false, detail: format!("mean z = {zm:+.2} over {} data", idx.len()) });
         for (c, cond) in study.conditions.iter().enumerate() {
@@ -96,13 +96,9 @@ pub fn detect(s: &Surrogate, alpha: f64) -> Detection {
     // make ("σt over while σc under" — a ratio the bonds' strengths fix moved). Each mean is
     // also tested alone above; the contrast sees a pattern whose halves stay each below the
     // threshold (the base fit splits a ratio change between the two).
-    let mean_z = |o: &super::observable::Observable| {
-        let idx: Vec<usize> = (0..n).filter(|&k| s.data[s.used[k]].observable == *o).collect();
-        (idx.iter().map(|&k| z[k]).sum::<f64>() / idx.len() as f64, idx.len() as f64)
-    };
     for (a, oa) in obs.iter().enumerate() {
-        for ob in &obs[a + 1..] {
-            let ((za, na), (zb, nb)) = (mean_z(oa), mean_z(ob));
+        for (b, ob) in obs.iter().enumerate().skip(a + 1) {
+            let ((za, na), (zb, nb)) = (means[a], means[b]);
             let stat = (za - zb) / (1.0 / na + 1.0 / nb).sqrt();
             checks.push(Check { name: format!("contrast of {} against {}", oa.name(), ob.name()), statistic: stat, p: stats::normal_two_sided(stat), p_holm: 1.0, fired: false, detail: format!("mean z {za:+.2} against {zb:+.2}") });
         }

@@ -234,14 +234,16 @@ impl<'a> Surrogate<'a> {
         &r[..self.used.len()]
     }
 
-    /// The data part of a spec's misfit at a fit over `used`: χ² and its degrees of freedom
-    /// (n − the base and effect parameters; the packing offsets come with their own priors).
-    pub fn data_misfit(&self, spec: &Spec, fit: &Fit) -> (f64, f64) {
+    /// The data part of a spec's misfit at a fit over `used`: the standardised residuals, their
+    /// χ² and its degrees of freedom (n − the base and effect parameters; the packing offsets
+    /// come with their own priors).
+    pub fn data_misfit(&self, spec: &Spec, fit: &Fit) -> (Vec<f64>, f64, f64) {
         let lay = self.layout(spec);
-        let full = self.residuals(spec, &lay, &fit.x, &self.used);
-        let z = self.data_part(&full);
+        let mut z = self.residuals(spec, &lay, &fit.x, &self.used);
+        z.truncate(self.used.len());
         let chi2: f64 = z.iter().map(|v| v * v).sum();
-        (chi2, (z.len() as f64 - lay.flat as f64).max(1.0))
+        let dof = (z.len() as f64 - lay.flat as f64).max(1.0);
+        (z, chi2, dof)
     }
 
     /// Fits a spec on a subset of the data (starts: the null point, and each effect at its

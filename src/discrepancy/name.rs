@@ -109,7 +109,7 @@ fn pred_var(s: &Surrogate, spec: &Spec, lay: &Layout, fit: &Fit, i: usize) -> f6
 
 /// A model's data χ² at its fit and the probability of one at least as large under its noise.
 fn misfit(s: &Surrogate, m: &Ranked) -> (f64, f64, f64) {
-    let (chi2, dof) = s.data_misfit(&m.spec, m.fit.as_ref().expect("fitted"));
+    let (_, chi2, dof) = s.data_misfit(&m.spec, m.fit.as_ref().expect("fitted"));
     (chi2, dof, super::stats::chi2_sf(chi2, dof))
 }
 
