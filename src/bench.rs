@@ -8,7 +8,7 @@ use crate::material::{InteractionTable, Material};
 use crate::math::Vec3;
 use crate::output::{self, particle_csv};
 use crate::particles::{Particles, NO_CLUSTER};
-use crate::scene::{Scene, Settings};
+use crate::scene::{PhaseTimes, Scene, Settings, PHASES};
 use crate::walls::{Motion, Wall};
 use anyhow::{bail, Result};
 use rand::{RngExt, SeedableRng};
@@ -42,6 +42,7 @@ pub struct BenchReport {
     pub peak_memory_bytes: Option<u64>,
     pub scene_heap_bytes: usize,
     pub settle_steps: u64,
+    pub phases: PhaseTimes,
 }
 
 fn bed_table() -> InteractionTable {
@@ -130,10 +131,12 @@ pub fn granular(opts: &GranularOptions) -> Result<BenchReport> {
         let mut scene = bed_scene(particles, 0.0)?;
         scene.run_steps(opts.relax);
         let builds0 = scene.pairs.builds;
+        scene.profile = Some(PhaseTimes::default());
         let t0 = Instant::now();
         scene.run_steps(opts.steps);
         let seconds = t0.elapsed().as_secs_f64();
         Ok(BenchReport {
+            phases: scene.profile.clone().unwrap_or_default(),
             particles: n,
             steps: opts.steps,
             threads: opts.threads,
@@ -164,6 +167,9 @@ pub struct BondedReport {
     pub seconds: f64,
     pub particle_steps_per_s: f64,
     pub peak_memory_bytes: Option<u64>,
+    pub contacts_per_particle: f64,
+    pub scene_heap_bytes: usize,
+    pub phases: PhaseTimes,
 }
 
 /// `bpm bench bonded`: a jittered cubic block of bonded spheres (r = 1 mm, seed 003/004 table 1
@@ -206,10 +212,14 @@ pub fn bonded(opts: &BondedOptions) -> Result<BondedReport> {
         let mut scene = Scene::new(p, walls, table, settings)?;
         scene.set_bonds(bonds);
         scene.run_steps(100);
+        scene.profile = Some(PhaseTimes::default());
         let t0 = Instant::now();
         scene.run_steps(opts.steps);
         let seconds = t0.elapsed().as_secs_f64();
         Ok(BondedReport {
+            contacts_per_particle: 2.0 * scene.particle_contacts as f64 / n as f64,
+            scene_heap_bytes: scene.heap_bytes(),
+            phases: scene.profile.clone().unwrap_or_default(),
             particles: n,
             bonds: nb,
             broken: nb - scene.bonds.intact_count(),
@@ -239,6 +249,10 @@ pub struct CrusherReport {
     pub steps_per_s: f64,
     pub time_step: f64,
     pub peak_memory_bytes: Option<u64>,
+    pub contacts_per_particle: f64,
+    pub scene_heap_bytes: usize,
+    pub phases: PhaseTimes,
+    pub particle_steps: f64,
 }
 
 /// Times a crusher scenario with its chamber loaded: runs `warmup` simulated seconds with the
@@ -258,6 +272,7 @@ pub fn crusher(opts: &CrusherOptions) -> Result<CrusherReport> {
             scene.step();
             machine.step_hook(&mut scene);
         }
+        scene.profile = Some(PhaseTimes::default());
         let t0 = Instant::now();
         let mut particle_steps = 0.0;
         for _ in 0..opts.steps {
@@ -267,6 +282,10 @@ pub fn crusher(opts: &CrusherOptions) -> Result<CrusherReport> {
         }
         let seconds = t0.elapsed().as_secs_f64();
         Ok(CrusherReport {
+            contacts_per_particle: 2.0 * scene.particle_contacts as f64 / scene.particles.len().max(1) as f64,
+            scene_heap_bytes: scene.heap_bytes(),
+            phases: scene.profile.clone().unwrap_or_default(),
+            particle_steps,
             particles: scene.particles.len(),
             bonds: scene.bonds.intact_count(),
             mantle_contacts: scene.walls[machine.mantle].load.contacts,
@@ -278,4 +297,68 @@ pub fn crusher(opts: &CrusherOptions) -> Result<CrusherReport> {
             peak_memory_bytes: crate::output::peak_memory_bytes(),
         })
     })
+}
+
+/// Time per phase as a table: ns per particle-step and share of the timed steps.
+pub fn phase_table(phases: &PhaseTimes, particle_steps: f64, seconds: f64) -> String {
+    let mut out = String::from("phase                                    ns/particle-step   share\n");
+    let mut booked = 0.0;
+    for phase in PHASES {
+        let t = phases.get(phase);
+        booked += t;
+        out += &format!("  {:<38} {:>10.1} {:>9.1} %\n", phase.name(), 1e9 * t / particle_steps, 100.0 * t / seconds);
+    }
+    let rest = (seconds - booked).max(0.0);
+    out += &format!("  {:<38} {:>10.1} {:>9.1} %\n", "other (machine hooks, outside the step)", 1e9 * rest / particle_steps, 100.0 * rest / seconds);
+    out
+}
+
+/// One benchmark result as a JSON row (`--json`), for a history that can be plotted.
+#[derive(serde::Serialize)]
+pub struct JsonRow {
+    pub bench: &'static str,
+    pub commit: String,
+    pub particles: usize,
+    pub steps: u64,
+    pub threads: usize,
+    pub seconds: f64,
+    pub particle_steps_per_s: f64,
+    pub contacts_per_particle: f64,
+    pub peak_memory_bytes: Option<u64>,
+    pub scene_heap_bytes: usize,
+    /// ns per particle-step by phase.
+    pub phases_ns: std::collections::BTreeMap<&'static str, f64>,
+}
+
+impl JsonRow {
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(bench: &'static str, particles: usize, steps: u64, threads: usize, seconds: f64, particle_steps: f64, contacts_per_particle: f64, peak_memory_bytes: Option<u64>, scene_heap_bytes: usize, phases: &PhaseTimes) -> JsonRow {
+        JsonRow {
+            bench,
+            commit: source_commit(),
+            particles,
+            steps,
+            threads,
+            seconds,
+            particle_steps_per_s: particle_steps / seconds,
+            contacts_per_particle,
+            peak_memory_bytes,
+            scene_heap_bytes,
+            phases_ns: PHASES.iter().map(|&p| (p.name(), 1e9 * phases.get(p) / particle_steps)).collect(),
+        }
+    }
+}
+
+/// Commit of the source tree this binary was built from (read with git at run time from the
+/// build's source directory; `+dirty` with uncommitted changes, `unknown` without git).
+pub fn source_commit() -> String {
+    let dir = env!("CARGO_MANIFEST_DIR");
+    let git = |args: &[&str]| std::process::Command::new("git").args(args).current_dir(dir).output().ok().filter(|o| o.status.success()).map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string());
+    match git(&["rev-parse", "--short=12", "HEAD"]) {
+        Some(c) => {
+            let dirty = git(&["status", "--porcelain", "--untracked-files=no"]).is_some_and(|s| !s.is_empty());
+            if dirty { format!("{c}+dirty") } else { c }
+        }
+        None => "unknown".into(),
+    }
 }

@@ -272,6 +272,9 @@ enum BenchCommand {
         /// Untimed steps before timing.
         #[arg(long, default_value_t = 300)]
         relax: u64,
+        /// Print one JSON row (rate, threads, N, contacts, memory, phases, commit) instead of text.
+        #[arg(long)]
+        json: bool,
     },
     /// Bonded block (r = 1 mm, table 1 bonds) compressed between platens while bonds break.
     Bonded {
@@ -281,6 +284,9 @@ enum BenchCommand {
         steps: u64,
         #[arg(long, default_value_t = 1)]
         threads: usize,
+        /// Print one JSON row instead of text.
+        #[arg(long)]
+        json: bool,
     },
     /// A crusher scenario (default: the b90-quick main job) timed with a loaded chamber.
     Crusher {
@@ -292,6 +298,9 @@ enum BenchCommand {
         steps: u64,
         #[arg(long, default_value_t = 2)]
         threads: usize,
+        /// Print one JSON row instead of text.
+        #[arg(long)]
+        json: bool,
     },
 }
 
@@ -374,8 +383,14 @@ fn dispatch(cli: Cli) -> Result<()> {
             let report = pool.install(|| bpm::packing::cli::run(&opts))?;
             println!("{report}");
         }
-        Command::Bench(BenchCommand::Granular { particles, steps, threads, input, save_bed, relax }) => {
+        Command::Bench(BenchCommand::Granular { particles, steps, threads, input, save_bed, relax, json }) => {
             let r = bench::granular(&bench::GranularOptions { particles, steps, threads, input, save_bed, relax })?;
+            let particle_steps = r.particles as f64 * r.steps as f64;
+            if json {
+                let row = bench::JsonRow::new("granular", r.particles, r.steps, r.threads, r.seconds, particle_steps, r.contacts_per_particle, r.peak_memory_bytes, r.scene_heap_bytes, &r.phases);
+                println!("{}", serde_json::to_string(&row)?);
+                return Ok(());
+            }
             println!("bench granular: {} particles, {} steps, {} thread(s)", r.particles, r.steps, r.threads);
             if r.settle_steps > 0 {
                 println!("settled bed in {} steps", r.settle_steps);
@@ -389,16 +404,25 @@ fn dispatch(cli: Cli) -> Result<()> {
             if let Some(m) = r.peak_memory_bytes {
                 println!("peak memory: {:.1} MB ({:.0} B/particle)", m as f64 / 1e6, m as f64 / r.particles as f64);
             }
+            print!("{}", bench::phase_table(&r.phases, particle_steps, r.seconds));
         }
-        Command::Bench(BenchCommand::Bonded { particles, steps, threads }) => {
+        Command::Bench(BenchCommand::Bonded { particles, steps, threads, json }) => {
             let r = bench::bonded(&bench::BondedOptions { particles, steps, threads })?;
+            let particle_steps = r.particles as f64 * r.steps as f64;
+            if json {
+                let row = bench::JsonRow::new("bonded", r.particles, r.steps, threads, r.seconds, particle_steps, r.contacts_per_particle, r.peak_memory_bytes, r.scene_heap_bytes, &r.phases);
+                println!("{}", serde_json::to_string(&row)?);
+                return Ok(());
+            }
             println!("bench bonded: {} particles, {} bonds, {} steps, {} thread(s)", r.particles, r.bonds, r.steps, threads);
             println!("time: {:.3} s", r.seconds);
             println!("particle-steps/s: {:.4e}", r.particle_steps_per_s);
             println!("bonds broken while timing: {}", r.broken);
+            println!("scene heap: {:.1} MB ({:.0} B/particle)", r.scene_heap_bytes as f64 / 1e6, r.scene_heap_bytes as f64 / r.particles as f64);
             if let Some(m) = r.peak_memory_bytes {
                 println!("peak memory: {:.1} MB ({:.0} B/particle)", m as f64 / 1e6, m as f64 / r.particles as f64);
             }
+            print!("{}", bench::phase_table(&r.phases, particle_steps, r.seconds));
         }
         Command::Psd { input, method, mode, out, px_per_mm, direction, density, packing_density, sigma_px, threshold, lower_cut_mm, compensation_mm, view_mm, cluster_column, frame_interval, sieve_base_mm, sieve_ratio } => {
             let out = out.unwrap_or_else(|| input.parent().map(|p| p.join("psd")).unwrap_or_else(|| PathBuf::from("psd")));
@@ -428,15 +452,21 @@ fn dispatch(cli: Cli) -> Result<()> {
                 println!("  {name:<17} {:>6} particles  P50 {}  P80 {}", m.particles, f(m.p50_mm), f(m.p80_mm));
             }
         }
-        Command::Bench(BenchCommand::Crusher { scenario, warmup, steps, threads }) => {
+        Command::Bench(BenchCommand::Crusher { scenario, warmup, steps, threads, json }) => {
             let scenario = scenario.unwrap_or_else(config::main_job_path);
             let r = bench::crusher(&bench::CrusherOptions { scenario: scenario.clone(), warmup, steps, threads })?;
+            if json {
+                let row = bench::JsonRow::new("crusher", r.particles, steps, threads, r.seconds, r.particle_steps, r.contacts_per_particle, r.peak_memory_bytes, r.scene_heap_bytes, &r.phases);
+                println!("{}", serde_json::to_string(&row)?);
+                return Ok(());
+            }
             println!("bench crusher: {} after {warmup} s: {} particles, {} intact bonds, {} mantle contacts, {} wall contacts", scenario.display(), r.particles, r.bonds, r.mantle_contacts, r.wall_contacts);
             println!("{steps} steps of {:.3e} s in {:.3} s ({} thread(s)): {:.1} steps/s, {:.1} s wall per simulated s", r.time_step, r.seconds, threads, r.steps_per_s, 1.0 / (r.steps_per_s * r.time_step));
             println!("particle-steps/s: {:.4e}", r.particle_steps_per_s);
             if let Some(m) = r.peak_memory_bytes {
                 println!("peak memory: {:.1} MB", m as f64 / 1e6);
             }
+            print!("{}", bench::phase_table(&r.phases, r.particle_steps, r.seconds));
         }
     }
     Ok(())

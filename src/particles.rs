@@ -1,6 +1,6 @@
 //! Struct-of-arrays store of spheres.
 
-use crate::math::{Quat, Vec3};
+use crate::math::Vec3;
 use serde::{Deserialize, Serialize};
 
 /// All spheres of a scene, one array per property (cache-friendly force loops).
@@ -11,7 +11,6 @@ pub struct Particles {
     pub pos: Vec<Vec3>,
     pub vel: Vec<Vec3>,
     pub omega: Vec<Vec3>,
-    pub orientation: Vec<Quat>,
     pub radius: Vec<f64>,
     pub mass: Vec<f64>,
     /// Moment of inertia of a solid sphere, 2/5 m r².
@@ -60,7 +59,6 @@ impl Particles {
         self.pos.push(pos);
         self.vel.push(vel);
         self.omega.push(Vec3::zeros());
-        self.orientation.push(Quat::identity());
         self.radius.push(radius);
         self.mass.push(mass);
         self.inertia.push(0.4 * mass * radius * radius);
@@ -79,7 +77,6 @@ impl Particles {
         filter(&mut self.pos, keep);
         filter(&mut self.vel, keep);
         filter(&mut self.omega, keep);
-        filter(&mut self.orientation, keep);
         filter(&mut self.radius, keep);
         filter(&mut self.mass, keep);
         filter(&mut self.inertia, keep);
@@ -105,6 +102,6 @@ impl Particles {
     /// Approximate heap bytes held (for memory reports).
     pub fn heap_bytes(&self) -> usize {
         self.len()
-            * (8 + 5 * std::mem::size_of::<Vec3>() + std::mem::size_of::<Quat>() + 3 * 8 + 2 + 4)
+            * (8 + 5 * std::mem::size_of::<Vec3>() + 3 * 8 + 2 + 4 + 1)
     }
 }

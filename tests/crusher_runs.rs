@@ -175,7 +175,11 @@ fn small_bonded_case(rock: &str) -> Case<'_> {
 fn short_bonded_run_breaks_discharges_conserves_mass_and_resumes() {
     let d = tmp("smoke");
     lattice_csv(&d.join("cube.csv"), 3, 0.5e-3);
-    let scn = scenario(&d, &small_bonded_case("cube.csv"));
+    // 0.08 s rather than 0.06: by 0.06 s only one or two of the 162 spheres have left, so
+    // whether 5 % of the feed is out then depends on round-off (measured 3–9 % across
+    // summation orders); by 0.08 s it is 8–19 %.
+    let case = Case { duration: 0.08, ..small_bonded_case("cube.csv") };
+    let scn = scenario(&d, &case);
     let out = d.join("out");
     let o = run(&scn, &out, &[]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));

@@ -40,26 +40,53 @@ pub(crate) struct BondResult {
     pub active: bool,
 }
 
-/// Rotates a vector stored in the plane normal to `old` into the plane normal to `new` (the
-/// minimal rotation between the two normals), then about `new` by the angle `twist`.
-#[inline]
-fn carry(v: Vec3, old: &Vec3, new: &Vec3, twist: f64) -> Vec3 {
-    let axis = old.cross(new);
-    let s = axis.norm();
-    let c = old.dot(new);
-    let mut v = if s > 1e-300 {
-        // Rodrigues about axis/s by the angle between old and new.
-        let k = axis / s;
-        v * c + k.cross(&v) * s + k * (k.dot(&v) * (1.0 - c))
-    } else {
-        v
-    };
-    if twist != 0.0 {
-        let (ts, tc) = crate::math::sin_cos_small(twist);
-        v = v * tc + new.cross(&v) * ts;
+/// The turn of a bond's frame over one step: the minimal rotation taking the old normal to the
+/// new one, then a twist about the new normal. Found once per bond and applied to both stored
+/// vectors (shear force and bending moment).
+struct FrameTurn {
+    new: Vec3,
+    /// `old × new` (sin of the angle times the unit axis), `old · new` (its cosine) and
+    /// `1/(1 + cos)`; Rodrigues' formula in these terms needs no root and no unit axis.
+    axis: Vec3,
+    cos: f64,
+    inv_one_plus_cos: f64,
+    /// sin and cos of the twist angle.
+    twist: Option<(f64, f64)>,
+}
+
+impl FrameTurn {
+    #[inline]
+    fn new(old: &Vec3, new: &Vec3, twist: f64) -> FrameTurn {
+        let axis = old.cross(new);
+        let cos = old.dot(new);
+        let e = 1.0 - cos;
+        // 1/(1 + cos) = ½/(1 − e/2): a series for the small turns of one step (truncation
+        // below 1e-21 for e ≤ 1e-4), the division otherwise; a reversed normal (cos = −1)
+        // has no defined turn and is left as it is.
+        let inv_one_plus_cos = if e <= 1e-4 {
+            0.5 * (1.0 + e * (0.5 + e * (0.25 + e * (0.125 + e * 0.0625))))
+        } else if 1.0 + cos > 1e-300 {
+            1.0 / (1.0 + cos)
+        } else {
+            0.0
+        };
+        let (axis, cos) = if inv_one_plus_cos > 0.0 { (axis, cos) } else { (Vec3::zeros(), 1.0) };
+        let twist = (twist != 0.0).then(|| crate::math::sin_cos_small(twist));
+        FrameTurn { new: *new, axis, cos, inv_one_plus_cos, twist }
     }
-    // Keep it exactly in the plane (round-off).
-    v - new * new.dot(&v)
+
+    /// Rotates a vector stored in the plane normal to the old normal into the new plane.
+    #[inline]
+    fn carry(&self, v: Vec3) -> Vec3 {
+        let a = &self.axis;
+        // v cos θ + (k × v) sin θ + k (k·v)(1 − cos θ), with a = k sin θ.
+        let mut v = v * self.cos + a.cross(&v) + a * (a.dot(&v) * self.inv_one_plus_cos);
+        if let Some((ts, tc)) = self.twist {
+            v = v * tc + self.new.cross(&v) * ts;
+        }
+        // Keep it exactly in the plane (round-off).
+        v - self.new * self.new.dot(&v)
+    }
 }
 
 impl Bonds {
@@ -103,7 +130,7 @@ impl Bonds {
                     let (i, j) = (bi[b] as usize, bj[b] as usize);
                     let d = p.pos[j] - p.pos[i];
                     let dist = d.norm();
-                    let nrm = d / dist;
+                    let nrm = d * (1.0 / dist);
                     let (ri, rj) = (p.radius[i], p.radius[j]);
                     // Contact point: mid-way across the gap (or overlap) between the surfaces.
                     let li = ri + 0.5 * (dist - ri - rj);
@@ -115,8 +142,9 @@ impl Bonds {
                     let mean_spin = (p.omega[i] + p.omega[j]) * 0.5;
                     let twist = mean_spin.dot(&nrm) * dt;
                     let old_n = nv[k];
-                    fsv[k] = carry(fsv[k], &old_n, &nrm, twist);
-                    msv[k] = carry(msv[k], &old_n, &nrm, twist);
+                    let turn = FrameTurn::new(&old_n, &nrm, twist);
+                    fsv[k] = turn.carry(fsv[k]);
+                    msv[k] = turn.carry(msv[k]);
                     nv[k] = nrm;
                     // Relative motion of j with respect to i at the contact point.
                     let vci = p.vel[i] + p.omega[i].cross(&(nrm * li));
@@ -165,16 +193,21 @@ impl Bonds {
                         }
                         None => 1.0,
                     };
-                    let sigma_max = fnv[k] / area + msv[k].norm() * rb / inertia; // eq. 11
-                    let tau_max = fsv[k].norm() / area + mnv[k].abs() * rb / polar;
-                    let stored = sec.strain_energy(kn[b], ks[b], fnv[k], &fsv[k], mnv[k], &msv[k]);
-                    let mode = if sigma_max >= strength * sigma_c[b] {
+                    // eq. 11: σ̄max = F̄n/A + |M̄s| R̄/I ≥ σ̄c, τ̄max = |F̄s|/A + |M̄n| R̄/J ≥ τ̄c, tested
+                    // on squares (no roots) and evaluated only when a bond fails; 1/A = 1/(π R̄²),
+                    // R̄/I = 4/(π R̄³), R̄/J = 2/(π R̄³).
+                    let inv_area = 1.0 / area;
+                    let r_over_i = 4.0 * inv_area / rb;
+                    let tension_margin = strength * sigma_c[b] - fnv[k] * inv_area;
+                    let shear_margin = strength * tau_c[b] - mnv[k].abs() * (0.5 * r_over_i);
+                    let mode = if tension_margin <= 0.0 || msv[k].norm_squared() * (r_over_i * r_over_i) >= tension_margin * tension_margin {
                         Some(FailureMode::Tension)
-                    } else if tau_max >= strength * tau_c[b] {
+                    } else if shear_margin <= 0.0 || fsv[k].norm_squared() * (inv_area * inv_area) >= shear_margin * shear_margin {
                         Some(FailureMode::Shear)
                     } else {
                         None
                     };
+                    let stored = sec.strain_energy(kn[b], ks[b], fnv[k], &fsv[k], mnv[k], &msv[k]);
                     if let Some(mode) = mode {
                         alive[k] = false;
                         res[k].active = false;
@@ -186,8 +219,8 @@ impl Bonds {
                             position: p.pos[i] + nrm * li,
                             mode,
                             energy: stored,
-                            sigma_max,
-                            tau_max,
+                            sigma_max: fnv[k] * inv_area + msv[k].norm() * r_over_i,
+                            tau_max: fsv[k].norm() * inv_area + mnv[k].abs() * (0.5 * r_over_i),
                             strain_rate: rate[k],
                         });
                         continue;
@@ -243,9 +276,9 @@ mod tests {
         let old = Vec3::x();
         let new = Vec3::new(0.6, 0.8, 0.0);
         let v = Vec3::new(0.0, 1.0, 0.0) * 2.0;
-        let w = carry(v, &old, &new, 0.0);
+        let w = FrameTurn::new(&old, &new, 0.0).carry(v);
         assert!((w - Vec3::new(-0.8, 0.6, 0.0) * 2.0).norm() < 1e-14);
-        let t = carry(Vec3::z(), &old, &old, std::f64::consts::FRAC_PI_2);
+        let t = FrameTurn::new(&old, &old, std::f64::consts::FRAC_PI_2).carry(Vec3::z());
         assert!((t - (-Vec3::y())).norm() < 1e-14);
     }
 }

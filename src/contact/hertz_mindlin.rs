@@ -19,6 +19,9 @@ pub struct HertzMindlin {
     pub beta: f64,
     pub friction: f64,
     pub rolling_friction: f64,
+    /// `√(St/Sn) = √(4 G*/E*)`: the tangential dashpot is the normal one times this (both
+    /// scale with √(R* δn)), which saves a square root per contact.
+    tangential_over_normal: f64,
 }
 
 const SQRT_5_6: f64 = 0.912_870_929_175_276_9;
@@ -31,6 +34,7 @@ impl HertzMindlin {
             beta: super::damping_beta(restitution),
             friction,
             rolling_friction,
+            tangential_over_normal: (4.0 * eff_shear / eff_youngs).sqrt(),
         }
     }
 }
@@ -45,7 +49,7 @@ impl ContactLaw for HertzMindlin {
         let f_normal = f_elastic + cn * g.normal_speed;
 
         let st = 8.0 * self.eff_shear * root;
-        let ct = -2.0 * SQRT_5_6 * self.beta * (st * g.eff_mass).sqrt();
+        let ct = cn * self.tangential_over_normal; // = −2 √(5/6) β √(St m*)
         // Stiffness change at fixed displacement (state.overlap holds the previous St).
         let stiffness_work = 0.5 * (st - state.overlap) * state.tangential.norm_squared();
         state.overlap = st;

@@ -65,9 +65,21 @@ impl ContactState {
         if mag2 == 0.0 {
             return;
         }
-        let projected = t - n * n.dot(&t);
-        let p2 = projected.norm_squared();
-        self.tangential = if p2 > 0.0 { projected * (mag2 / p2).sqrt() } else { Vec3::zeros() };
+        // 1/|t|² depends on the stored spring only, so it is computed while the contact normal
+        // is still being found (off the critical path of the pair).
+        let inv_mag2 = 1.0 / mag2;
+        let along = n.dot(&t);
+        let projected = t - n * along;
+        // Rescale by √(|t|² / |t − n(n·t)|²) = (1 − a)^(−1/2), a = (n·t)²/|t|². The normal turns
+        // little in one step (a ~ (ω Δt)²), so a short series replaces the root there
+        // (truncation below 1e-20 for a ≤ 1e-4).
+        let a = along * along * inv_mag2;
+        self.tangential = if a <= 1e-4 {
+            projected * (1.0 + a * (0.5 + a * (0.375 + a * (0.3125 + a * 0.2734375))))
+        } else {
+            let p2 = projected.norm_squared();
+            if p2 > 0.0 { projected * (mag2 / p2).sqrt() } else { Vec3::zeros() }
+        };
     }
 
     /// Turns the tangential displacement about `n` by the pair's mean spin about the normal,
@@ -136,7 +148,7 @@ pub fn coulomb_limit(
         return (trial_force, false);
     }
     let force = trial_force * (limit / mag2.sqrt());
-    state.tangential = -force / spring_stiffness;
+    state.tangential = force * (-1.0 / spring_stiffness);
     (force, true)
 }
 

@@ -1,57 +1,141 @@
-//! The force pass: (A) every pair in the Verlet list in parallel, into per-pair results;
-//! (B) every particle in parallel: gather its pair results in a fixed order, add its wall
-//! contacts and gravity, apply local damping. No two threads write the same memory, and every
+//! The force pass: (A) the pair list by fixed blocks of particles, in parallel: each block
+//! evaluates the pairs it owns in pair order and adds both ends' loads to its own particles,
+//! leaving the share of a particle in a later block in a numbered slot
+//! ([`crate::neighbours::BlockLayout`]); (B) every particle in parallel: its crossing slots, bonds,
+//! wall contacts, gravity and local damping. No two threads write the same memory, and every
 //! sum is formed in an order independent of the thread count.
 
-use super::{PairResult, Scene, WallContact};
+use super::profile::{Laps, Phase};
+use super::{Scene, WallContact};
 use crate::contact::{rolling::rolling_torques, ContactGeometry, ContactModel, ContactState};
 use crate::math::{Vec3, REDUCE_CHUNK};
+use crate::neighbours::BLOCK;
 use crate::walls::{MeshHit, WallHit, WallLoad};
 use rayon::prelude::*;
 
-const PAIR_CHUNK: usize = 2048;
+/// A later block's particle's share of a pair that crosses blocks.
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct CrossLoad {
+    force: Vec3,
+    torque: Vec3,
+    /// Half the pair's elastic energy, J.
+    energy: f64,
+}
+
+/// Loads of one touching pair.
+struct PairLoad {
+    /// Force on i (j feels the opposite), N.
+    force: Vec3,
+    torque_i: Vec3,
+    torque_j: Vec3,
+    elastic: f64,
+    dissipated: f64,
+    stiffness_work: f64,
+    /// Impact energy of a contact that started this step (0 otherwise), J.
+    impact: f64,
+}
+
+/// What a block of the pair pass sums besides the particles' loads.
+#[derive(Clone, Default)]
+struct PairSums {
+    elastic: f64,
+    dissipated: f64,
+    stiffness_work: f64,
+    contacts: usize,
+    /// Impact energies of contacts that started this step, in pair order.
+    impacts: Vec<f64>,
+}
 
 #[derive(Clone, Default)]
 struct ChunkSums {
     stiffness_work: f64,
-    elastic_particle: f64,
-    dissipated_particle: f64,
     elastic_wall: f64,
     dissipated_wall: Vec<f64>,
     loads: Vec<WallLoad>,
     local_damping: f64,
-    contacts: usize,
-    /// Impact energies of contacts that started this step (collision spectrum).
-    impacts_particle: Vec<f64>,
     impacts_wall: Vec<f64>,
 }
 
 impl Scene {
     /// Computes forces and torques at the current positions; `dt` advances contact histories
     /// (0 for a refresh that must not change them).
-    pub(crate) fn compute_forces(&mut self, dt: f64) {
+    pub(crate) fn compute_forces(&mut self, dt: f64, laps: &mut Laps) {
+        self.update_wall_candidates();
         let n_mat = self.interactions.n_materials();
-        let npairs = self.pairs.len();
-        self.pair_results.resize(npairs, PairResult::default());
+        let n = self.particles.len();
+        let layout = &self.pairs.layout;
+        assert_eq!(layout.blocks(), n.div_ceil(BLOCK), "pair list built for another particle count");
+        self.pair_cross.resize(layout.crossing(), CrossLoad::default());
+        self.pair_elastic.resize(self.pairs.len(), 0.0);
+        let mut force = std::mem::take(&mut self.particles.force);
+        let mut torque = std::mem::take(&mut self.particles.torque);
+        let mut held = std::mem::take(&mut self.contact_energy);
+        held.resize(n, 0.0);
         let p = &self.particles;
         let models = &self.models;
         let (pi, pj) = (&self.pairs.i, &self.pairs.j);
         let newborn = self.newborn.clone();
 
         // (A) pair pass.
-        self.pair_results
-            .par_chunks_mut(PAIR_CHUNK)
-            .zip(self.pairs.state.par_chunks_mut(PAIR_CHUNK))
+        let states = layout.split_links(&mut self.pairs.state);
+        let elastic = layout.split_links(&mut self.pair_elastic);
+        let cross = layout.split_cross(&mut self.pair_cross);
+        let pair_sums: Vec<PairSums> = force
+            .par_chunks_mut(BLOCK)
+            .zip(torque.par_chunks_mut(BLOCK))
+            .zip(held.par_chunks_mut(BLOCK))
+            .zip(states.into_par_iter().zip(elastic.into_par_iter()).zip(cross.into_par_iter()))
             .enumerate()
-            .for_each(|(c, (results, states))| {
-                let base = c * PAIR_CHUNK;
-                let ids = pi[base..base + results.len()].iter().zip(&pj[base..base + results.len()]);
-                for ((result, state), (&i, &j)) in results.iter_mut().zip(states.iter_mut()).zip(ids) {
-                    *result = pair_contact(p, models, n_mat, i as usize, j as usize, state, dt, &newborn);
+            .map(|(b, (((fs, ts), hs), ((states, elastic), cross)))| {
+                fs.fill(Vec3::zeros());
+                ts.fill(Vec3::zeros());
+                hs.fill(0.0);
+                let base = b * BLOCK;
+                let end = base + fs.len();
+                let first = layout.link_start[b] as usize;
+                let mut sums = PairSums::default();
+                let mut slot = 0;
+                for (q, (state, e)) in states.iter_mut().zip(elastic.iter_mut()).enumerate() {
+                    let (i, j) = (pi[first + q] as usize, pj[first + q] as usize);
+                    let crossing = j >= end;
+                    let Some(r) = pair_contact(p, models, n_mat, i, j, state, dt, &newborn) else {
+                        *e = 0.0;
+                        if crossing {
+                            cross[slot] = CrossLoad::default();
+                            slot += 1;
+                        }
+                        continue;
+                    };
+                    *e = r.elastic;
+                    let half = 0.5 * r.elastic;
+                    let a = i - base;
+                    fs[a] += r.force;
+                    ts[a] += r.torque_i;
+                    hs[a] += half;
+                    if crossing {
+                        cross[slot] = CrossLoad { force: -r.force, torque: r.torque_j, energy: half };
+                        slot += 1;
+                    } else {
+                        let c = j - base;
+                        fs[c] -= r.force;
+                        ts[c] += r.torque_j;
+                        hs[c] += half;
+                    }
+                    sums.elastic += r.elastic;
+                    sums.dissipated += r.dissipated;
+                    sums.stiffness_work += r.stiffness_work;
+                    sums.contacts += 1;
+                    if r.impact > 0.0 {
+                        sums.impacts.push(r.impact);
+                    }
                 }
-            });
+                debug_assert_eq!(slot, cross.len());
+                sums
+            })
+            .collect();
+        laps.lap(Phase::Pairs);
 
-        // Bond pass (same scheme: per-bond results, gathered below).
+        // Bond pass (per-bond results, gathered below).
         if !self.bonds.is_empty() {
             let crate::bond::force::BondPass { stored, damped, failures } = self.bonds.compute(&self.particles, dt, self.time, &mut self.bond_results);
             self.energy.elastic_bond = stored;
@@ -64,22 +148,18 @@ impl Scene {
                 }
             }
             self.failures.extend(failures);
+            laps.lap(Phase::Bonds);
         }
         let bond_results = &self.bond_results;
         let bonds = &self.bonds;
 
         // (B) particle pass.
-        let results = &self.pair_results;
-        let (offsets, adj) = (&self.pairs.offsets, &self.pairs.adj);
+        let candidates = &self.wall_candidates;
+        let (layout, cross) = (&self.pairs.layout, &self.pair_cross);
         let walls = &self.walls;
         let nw = walls.len();
         let gravity = self.settings.gravity;
         let alpha = self.settings.local_damping;
-        let n = p.len();
-        let mut force = std::mem::take(&mut self.particles.force);
-        let mut torque = std::mem::take(&mut self.particles.torque);
-        let mut held = std::mem::take(&mut self.contact_energy);
-        held.resize(n, 0.0);
         let mut on_walls = std::mem::take(&mut self.wall_energy);
         on_walls.resize(n, 0.0);
         let p = &self.particles;
@@ -102,31 +182,17 @@ impl Scene {
                 let mut new_contacts: Vec<WallContact> = Vec::new();
                 for local in 0..fs.len() {
                     let k = c * REDUCE_CHUNK + local;
-                    let mut f = gravity * p.mass[k];
-                    let mut t = Vec3::zeros();
-                    let mut energy_held = 0.0;
+                    let mut f = fs[local];
+                    let mut t = ts[local];
+                    let mut energy_held = hs[local];
                     let mut energy_walls = 0.0;
-                    for &e in &adj[offsets[k] as usize..offsets[k + 1] as usize] {
-                        let r = &results[(e >> 1) as usize];
-                        if !r.active {
-                            continue;
-                        }
-                        energy_held += 0.5 * r.elastic;
-                        if e & 1 == 0 {
-                            f += r.force;
-                            t += r.torque_i;
-                            s.elastic_particle += r.elastic;
-                            s.dissipated_particle += r.dissipated;
-                            s.stiffness_work += r.stiffness_work;
-                            s.contacts += 1;
-                            if r.impact > 0.0 {
-                                s.impacts_particle.push(r.impact);
-                            }
-                        } else {
-                            f -= r.force;
-                            t += r.torque_j;
-                        }
+                    for &slot in layout.slots_of(k) {
+                        let x = &cross[slot as usize];
+                        f += x.force;
+                        t += x.torque;
+                        energy_held += x.energy;
                     }
+                    f += gravity * p.mass[k];
                     for &e in bonds.adjacency(k) {
                         let r = &bond_results[(e >> 1) as usize];
                         if !r.active {
@@ -143,7 +209,11 @@ impl Scene {
                     if nw > 0 {
                         hits.clear();
                         hit_walls.clear();
+                        let mask = candidates.get(k).copied().unwrap_or(u64::MAX);
                         for (w, wall) in walls.iter().enumerate() {
+                            if w < 64 && mask & (1 << w) == 0 {
+                                continue;
+                            }
                             wall.detect(&p.pos[k], p.radius[k], &mut hits, &mut scratch);
                             hit_walls.resize(hits.len(), w as u16);
                         }
@@ -181,8 +251,9 @@ impl Scene {
         self.particles.force = force;
         self.particles.torque = torque;
         debug_assert_eq!(self.particles.force.len(), n);
+        laps.lap(Phase::Particles);
 
-        // Ordered reduction of the chunk sums.
+        // Ordered reduction of the block and chunk sums.
         let e = &mut self.energy;
         e.elastic_particle = 0.0;
         e.elastic_wall = 0.0;
@@ -190,16 +261,19 @@ impl Scene {
             w.load = WallLoad::default();
         }
         let mut contacts = 0;
+        for s in &pair_sums {
+            e.elastic_particle += s.elastic;
+            e.dissipated_particle += s.dissipated;
+            e.stiffness_work += s.stiffness_work;
+            contacts += s.contacts;
+            for &x in &s.impacts {
+                self.collisions.add_particle(x);
+            }
+        }
         for s in &sums {
-            e.elastic_particle += s.elastic_particle;
-            e.dissipated_particle += s.dissipated_particle;
             e.elastic_wall += s.elastic_wall;
             e.dissipated_local_damping += s.local_damping;
             e.stiffness_work += s.stiffness_work;
-            contacts += s.contacts;
-            for &x in &s.impacts_particle {
-                self.collisions.add_particle(x);
-            }
             for &x in &s.impacts_wall {
                 self.collisions.add_wall(x);
             }
@@ -219,11 +293,39 @@ impl Scene {
         }
         self.particle_contacts = contacts;
         self.forces_valid = true;
+        laps.lap(Phase::Reduce);
     }
 }
 
-/// One particle–particle pair: geometry, law, torques (DESIGN §4.1).
+impl Scene {
+    /// Finds, once per neighbour build, which walls each particle may touch before the next
+    /// build: a particle moves less than half the skin in between, so a fixed wall further than
+    /// `r + skin` cannot be reached (moving walls are always tested).
+    fn update_wall_candidates(&mut self) {
+        let key = (self.pairs.generation, self.walls.len());
+        if self.walls.len() > 64 {
+            self.wall_candidates.clear();
+            return;
+        }
+        if self.walls.is_empty() || (key == self.wall_candidates_key && self.wall_candidates.len() == self.particles.len()) {
+            return;
+        }
+        let (walls, p, margin) = (&self.walls, &self.particles, self.pairs.skin);
+        self.wall_candidates = (0..p.len())
+            .into_par_iter()
+            .map_init(Vec::new, |scratch, k| {
+                walls.iter().enumerate().fold(0u64, |mask, (w, wall)| {
+                    if wall.may_touch(&p.pos[k], p.radius[k], margin, scratch) { mask | (1 << w) } else { mask }
+                })
+            })
+            .collect();
+        self.wall_candidates_key = key;
+    }
+}
+
+/// One particle–particle pair: geometry, law, torques (DESIGN §4.1). None when not touching.
 #[inline]
+#[allow(clippy::too_many_arguments)]
 fn pair_contact(
     p: &crate::particles::Particles,
     models: &[ContactModel],
@@ -233,17 +335,17 @@ fn pair_contact(
     state: &mut ContactState,
     dt: f64,
     newborn: &std::ops::Range<usize>,
-) -> PairResult {
+) -> Option<PairLoad> {
     let d = p.pos[j] - p.pos[i];
     let (ri, rj) = (p.radius[i], p.radius[j]);
     let dist2 = d.norm_squared();
     let sum = ri + rj;
     if dist2 >= sum * sum {
         *state = ContactState::default();
-        return PairResult::default();
+        return None;
     }
     let dist = dist2.sqrt();
-    let n = d / dist;
+    let n = d * (1.0 / dist);
     let mut overlap = sum - dist;
     let untouched = *state == ContactState::default();
     let fresh = dt > 0.0 && untouched;
@@ -255,7 +357,7 @@ fn pair_contact(
         state.offset = state.offset.min(overlap);
         overlap -= state.offset;
         if overlap <= 0.0 {
-            return PairResult::default();
+            return None;
         }
     }
     // Contact point arms: the contact point sits mid-overlap.
@@ -266,11 +368,13 @@ fn pair_contact(
     let vrel = vci - vcj;
     let vn = vrel.dot(&n);
     let (mi, mj) = (p.mass[i], p.mass[j]);
+    // R* = ri rj / (ri + rj) and m* = mi mj / (mi + mj) with one division.
+    let inv = 1.0 / (sum * (mi + mj));
     let g = ContactGeometry {
         normal: n,
         overlap,
-        eff_radius: ri * rj / sum,
-        eff_mass: mi * mj / (mi + mj),
+        eff_radius: ri * rj * (mi + mj) * inv,
+        eff_mass: mi * mj * sum * inv,
         normal_speed: vn,
         tangential_velocity: vrel - n * vn,
         radius_i: ri,
@@ -293,7 +397,7 @@ fn pair_contact(
         dissipated -= (ti.dot(&p.omega[i]) + tj.dot(&p.omega[j])) * dt;
     }
     let impact = if fresh { 0.5 * g.eff_mass * vn * vn } else { 0.0 };
-    PairResult { force: out.force, torque_i, torque_j, elastic: out.elastic_energy, dissipated, stiffness_work: out.stiffness_work, impact, active: true }
+    Some(PairLoad { force: out.force, torque_i, torque_j, elastic: out.elastic_energy, dissipated, stiffness_work: out.stiffness_work, impact })
 }
 
 /// Sphere–wall contacts of particle k: match each hit with the previous step's history (same

@@ -4,15 +4,18 @@
 
 pub mod energy;
 mod forces;
+pub mod profile;
 pub mod spectrum;
 
 pub use energy::{EnergyLedger, EnergyReport};
+pub use profile::{Phase, PhaseTimes, PHASES};
 pub use spectrum::CollisionSpectrum;
+use profile::Laps;
 
 use crate::bond::{BondFailure, Bonds};
 use crate::contact::{ContactModel, ContactState};
 use crate::material::{InteractionTable, MissingPair};
-use crate::math::{Quat, Vec3};
+use crate::math::{Vec3, REDUCE_CHUNK};
 use crate::neighbours::PairList;
 use crate::particles::Particles;
 use crate::walls::Wall;
@@ -80,20 +83,6 @@ pub enum SceneError {
     Checkpoint(String),
 }
 
-/// Per-pair result of the force pass, gathered onto particles afterwards.
-#[derive(Clone, Copy, Debug, Default)]
-pub(crate) struct PairResult {
-    force: Vec3,
-    torque_i: Vec3,
-    torque_j: Vec3,
-    elastic: f64,
-    dissipated: f64,
-    stiffness_work: f64,
-    /// Impact energy of a contact that started this step (0 otherwise), J.
-    impact: f64,
-    active: bool,
-}
-
 pub struct Scene {
     pub particles: Particles,
     pub walls: Vec<Wall>,
@@ -126,9 +115,19 @@ pub struct Scene {
     /// Particles born this step (replacement progeny): their first contacts start from the
     /// overlap they were placed with (no force, no energy).
     pub newborn: std::ops::Range<usize>,
+    /// Time per phase of the step, when set (benchmarks).
+    pub profile: Option<PhaseTimes>,
     forces_valid: bool,
     energy_initialised: bool,
-    pair_results: Vec<PairResult>,
+    /// Crossing pairs' shares for later blocks (see [`crate::neighbours::BlockLayout`]).
+    pair_cross: Vec<forces::CrossLoad>,
+    /// Elastic energy of every listed pair at the last force evaluation, J (0 when apart).
+    pair_elastic: Vec<f64>,
+    /// Per particle, bit w set when wall w must be tested until the next neighbour build
+    /// (empty: test every wall; more than 64 walls are never culled).
+    wall_candidates: Vec<u64>,
+    /// Pair-list generation and wall count the candidates were found for.
+    wall_candidates_key: (u64, usize),
     bond_results: Vec<crate::bond::force::BondResult>,
 }
 
@@ -162,9 +161,13 @@ impl Scene {
             accounted_fines: Default::default(),
             wall_energy: Vec::new(),
             newborn: 0..0,
+            profile: None,
             forces_valid: false,
             energy_initialised: false,
-            pair_results: Vec::new(),
+            pair_cross: Vec::new(),
+            pair_elastic: Vec::new(),
+            wall_candidates: Vec::new(),
+            wall_candidates_key: (0, 0),
             bonds: Bonds::default(),
             failures: Vec::new(),
             failure_counts: (0, 0),
@@ -246,22 +249,10 @@ impl Scene {
     /// Elastic energy of every contact (particle–particle, counted once, and wall) that
     /// involves a flagged particle, at the last force evaluation, J.
     pub fn contact_energy_of(&self, flagged: &[bool]) -> f64 {
-        let (offsets, adj) = (&self.pairs.offsets, &self.pairs.adj);
-        let mut e = 0.0;
-        for (k, &f) in flagged.iter().enumerate() {
-            if !f || k + 1 >= offsets.len() {
-                continue;
-            }
-            e += self.wall_energy.get(k).copied().unwrap_or(0.0);
-            for &edge in &adj[offsets[k] as usize..offsets[k + 1] as usize] {
-                let pair = (edge >> 1) as usize;
-                let other = if edge & 1 == 0 { self.pairs.j[pair] } else { self.pairs.i[pair] } as usize;
-                if (!flagged[other] || k < other)
-                    && let Some(r) = self.pair_results.get(pair)
-                    && r.active
-                {
-                    e += r.elastic;
-                }
+        let mut e: f64 = flagged.iter().enumerate().filter(|&(_, &f)| f).map(|(k, _)| self.wall_energy.get(k).copied().unwrap_or(0.0)).sum();
+        for (p, (&i, &j)) in self.pairs.i.iter().zip(&self.pairs.j).enumerate() {
+            if flagged.get(i as usize).copied().unwrap_or(false) || flagged.get(j as usize).copied().unwrap_or(false) {
+                e += self.pair_elastic.get(p).copied().unwrap_or(0.0);
             }
         }
         e
@@ -334,7 +325,6 @@ impl Scene {
         p.pos.truncate(n);
         p.vel.truncate(n);
         p.omega.truncate(n);
-        p.orientation.truncate(n);
         p.radius.truncate(n);
         p.mass.truncate(n);
         p.inertia.truncate(n);
@@ -364,8 +354,8 @@ impl Scene {
     pub fn step(&mut self) {
         let dt = self.settings.dt;
         self.prepare();
-        self.kick(0.5 * dt);
-        self.drift(dt);
+        let mut laps = Laps::new(self.profile.is_some());
+        let moved_far = self.kick_drift(0.5 * dt, dt);
         self.time += dt;
         self.steps += 1;
         for w in &mut self.walls {
@@ -373,11 +363,15 @@ impl Scene {
                 w.update(self.time);
             }
         }
-        if self.pairs.needs_rebuild(&self.particles.pos) {
+        laps.lap(Phase::Integrate);
+        if moved_far || self.pairs.is_stale(self.particles.len()) {
             self.pairs.rebuild(&self.particles.pos, &self.particles.radius);
+            laps.lap(Phase::NeighbourBuild);
         }
-        self.compute_forces(dt);
+        self.compute_forces(dt, &mut laps);
         self.kick(0.5 * dt);
+        laps.lap(Phase::Integrate);
+        laps.add_to(&mut self.profile);
     }
 
     pub fn run_steps(&mut self, n: u64) {
@@ -393,32 +387,54 @@ impl Scene {
         if self.pairs.needs_rebuild(&self.particles.pos) {
             self.pairs.rebuild(&self.particles.pos, &self.particles.radius);
         }
-        self.compute_forces(0.0);
+        self.compute_forces(0.0, &mut Laps::new(false));
     }
 
+    /// Second half kick: v += F h/m, ω += T h/I (in fixed chunks: a small scene runs on one
+    /// thread without waking the others).
     fn kick(&mut self, h: f64) {
         let p = &mut self.particles;
         let (force, torque, mass, inertia, fixed) = (&p.force, &p.torque, &p.mass, &p.inertia, &p.fixed);
-        p.vel.par_iter_mut().zip(p.omega.par_iter_mut()).enumerate().for_each(|(i, (v, w))| {
-            if fixed[i] {
-                return;
+        p.vel.par_chunks_mut(REDUCE_CHUNK).zip(p.omega.par_chunks_mut(REDUCE_CHUNK)).enumerate().for_each(|(c, (vs, ws))| {
+            for l in 0..vs.len() {
+                let i = c * REDUCE_CHUNK + l;
+                if !fixed[i] {
+                    vs[l] += force[i] * (h / mass[i]);
+                    ws[l] += torque[i] * (h / inertia[i]);
+                }
             }
-            *v += force[i] * (h / mass[i]);
-            *w += torque[i] * (h / inertia[i]);
         });
     }
 
-    fn drift(&mut self, dt: f64) {
+    /// First half kick and drift in one sweep: v += F h/m, ω += T h/I, x += v Δt. Returns
+    /// whether any particle is now further than half the skin from where the pair list was
+    /// built (so the list must be rebuilt). A sphere's orientation is not integrated: no
+    /// sphere property reads it.
+    fn kick_drift(&mut self, h: f64, dt: f64) -> bool {
         let p = &mut self.particles;
-        let (vel, omega) = (&p.vel, &p.omega);
-        p.pos.par_iter_mut().zip(p.orientation.par_iter_mut()).enumerate().for_each(|(i, (x, q))| {
-            *x += vel[i] * dt;
-            let rot = omega[i] * dt;
-            let a2 = rot.norm_squared();
-            if a2 > 0.0 {
-                *q = small_rotation(&rot, a2) * *q;
-            }
-        });
+        let (force, torque, mass, inertia, fixed) = (&p.force, &p.torque, &p.mass, &p.inertia, &p.fixed);
+        let reference = self.pairs.reference_positions();
+        let check = reference.len() == p.pos.len();
+        let limit2 = (0.5 * self.pairs.skin).powi(2);
+        p.pos
+            .par_chunks_mut(REDUCE_CHUNK)
+            .zip(p.vel.par_chunks_mut(REDUCE_CHUNK))
+            .zip(p.omega.par_chunks_mut(REDUCE_CHUNK))
+            .enumerate()
+            .map(|(c, ((xs, vs), ws))| {
+                let mut far = false;
+                for l in 0..xs.len() {
+                    let i = c * REDUCE_CHUNK + l;
+                    if !fixed[i] {
+                        vs[l] += force[i] * (h / mass[i]);
+                        ws[l] += torque[i] * (h / inertia[i]);
+                    }
+                    xs[l] += vs[l] * dt;
+                    far |= check && (xs[l] - reference[i]).norm_squared() > limit2;
+                }
+                far
+            })
+            .reduce(|| false, |a, b| a || b)
     }
 
     fn current_energy(&self) -> f64 {
@@ -503,34 +519,9 @@ impl Scene {
         self.particles.heap_bytes()
             + self.bonds.heap_bytes()
             + self.pairs.heap_bytes()
-            + self.pair_results.capacity() * std::mem::size_of::<PairResult>()
+            + self.pair_cross.capacity() * std::mem::size_of::<forces::CrossLoad>()
+            + self.pair_elastic.capacity() * 8
+            + self.wall_candidates.capacity() * 8
             + self.wall_contacts.iter().map(|c| 24 + c.capacity() * std::mem::size_of::<WallContact>()).sum::<usize>()
-    }
-}
-
-/// Unit quaternion of the rotation vector `rot` (|rot|² = a2). Rotations per step are tiny, so a
-/// Taylor series replaces sin/cos (error below |rot|⁶/46080), renormalised.
-#[inline]
-fn small_rotation(rot: &Vec3, a2: f64) -> Quat {
-    if a2 < 1e-4 {
-        let w = 1.0 - a2 / 8.0 + a2 * a2 / 384.0;
-        let s = 0.5 - a2 / 48.0;
-        Quat::new_normalize(nalgebra::Quaternion::new(w, rot.x * s, rot.y * s, rot.z * s))
-    } else {
-        Quat::from_scaled_axis(*rot)
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn small_rotation_matches_exact() {
-        for rot in [Vec3::new(1e-3, -2e-3, 5e-4), Vec3::new(3e-3, 0.0, 0.0), Vec3::new(0.5, 0.2, -0.1)] {
-            let a = small_rotation(&rot, rot.norm_squared());
-            let b = Quat::from_scaled_axis(rot);
-            assert!(a.angle_to(&b) < 1e-14, "{rot:?}");
-        }
     }
 }

@@ -204,6 +204,26 @@ impl Wall {
         }
     }
 
+    /// Whether a sphere at `x` (radius `r`) could touch this wall before it has moved by
+    /// `margin`: false only for a fixed wall whose surface is further than `r + margin`
+    /// (moving walls always may). Used to cull wall tests between neighbour-list builds.
+    pub fn may_touch(&self, x: &Vec3, r: f64, margin: f64, scratch: &mut Vec<MeshHit>) -> bool {
+        if !self.motion.is_fixed() {
+            return true;
+        }
+        match &self.shape {
+            WallShape::Plane { .. } => {
+                let (p, n) = self.plane_world;
+                (x - p).dot(&n) < r + margin
+            }
+            WallShape::Mesh(m) => {
+                scratch.clear();
+                m.contacts(&self.to_body(x), r + margin, scratch);
+                !scratch.is_empty()
+            }
+        }
+    }
+
     /// The wall's surface in world coordinates, for output (planes as a square of side `size`).
     pub fn world_mesh(&self, size: f64) -> TriMesh {
         match &self.shape {
