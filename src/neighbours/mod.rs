@@ -43,13 +43,18 @@ impl PairList {
 
     /// True when the particle set changed or a particle moved more than skin/2.
     pub fn needs_rebuild(&self, pos: &[Vec3]) -> bool {
-        if pos.len() != self.ref_pos.len() || self.builds == 0 {
+        if self.is_stale(pos.len()) {
             return true;
         }
-        let limit2 = (0.5 * self.skin).powi(2);
+        let limit2 = self.rebuild_distance2();
         pos.par_iter()
             .zip(self.ref_pos.par_iter())
             .any(|(p, r)| (p - r).norm_squared() > limit2)
+    }
+
+    /// Squared displacement from the last build beyond which the list must be rebuilt: (skin/2)².
+    pub fn rebuild_distance2(&self) -> f64 {
+        (0.5 * self.skin).powi(2)
     }
 
     /// True when the list was never built or was built for another number of particles.

@@ -399,8 +399,7 @@ impl Scene {
             for l in 0..vs.len() {
                 let i = c * REDUCE_CHUNK + l;
                 if !fixed[i] {
-                    vs[l] += force[i] * (h / mass[i]);
-                    ws[l] += torque[i] * (h / inertia[i]);
+                    half_kick(&mut vs[l], &mut ws[l], &force[i], &torque[i], mass[i], inertia[i], h);
                 }
             }
         });
@@ -415,7 +414,7 @@ impl Scene {
         let (force, torque, mass, inertia, fixed) = (&p.force, &p.torque, &p.mass, &p.inertia, &p.fixed);
         let reference = self.pairs.reference_positions();
         let check = reference.len() == p.pos.len();
-        let limit2 = (0.5 * self.pairs.skin).powi(2);
+        let limit2 = self.pairs.rebuild_distance2();
         p.pos
             .par_chunks_mut(REDUCE_CHUNK)
             .zip(p.vel.par_chunks_mut(REDUCE_CHUNK))
@@ -426,8 +425,7 @@ impl Scene {
                 for l in 0..xs.len() {
                     let i = c * REDUCE_CHUNK + l;
                     if !fixed[i] {
-                        vs[l] += force[i] * (h / mass[i]);
-                        ws[l] += torque[i] * (h / inertia[i]);
+                        half_kick(&mut vs[l], &mut ws[l], &force[i], &torque[i], mass[i], inertia[i], h);
                     }
                     xs[l] += vs[l] * dt;
                     far |= check && (xs[l] - reference[i]).norm_squared() > limit2;
@@ -524,4 +522,11 @@ impl Scene {
             + self.wall_candidates.capacity() * 8
             + self.wall_contacts.iter().map(|c| 24 + c.capacity() * std::mem::size_of::<WallContact>()).sum::<usize>()
     }
+}
+
+/// v += F h/m, ω += T h/I: one sphere's half kick (both kicks of velocity Verlet).
+#[inline]
+fn half_kick(v: &mut Vec3, w: &mut Vec3, force: &Vec3, torque: &Vec3, mass: f64, inertia: f64, h: f64) {
+    *v += force * (h / mass);
+    *w += torque * (h / inertia);
 }

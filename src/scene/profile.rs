@@ -22,8 +22,10 @@ pub enum Phase {
     Reduce,
 }
 
-pub const PHASES: [Phase; 7] =
+pub const PHASES: [Phase; N_PHASES] =
     [Phase::Integrate, Phase::RebuildCheck, Phase::NeighbourBuild, Phase::Pairs, Phase::Bonds, Phase::Particles, Phase::Reduce];
+
+const N_PHASES: usize = 7;
 
 impl Phase {
     pub fn name(self) -> &'static str {
@@ -42,7 +44,7 @@ impl Phase {
 /// Accumulated seconds per phase.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct PhaseTimes {
-    pub seconds: [f64; 7],
+    pub seconds: [f64; N_PHASES],
 }
 
 impl PhaseTimes {
@@ -54,12 +56,12 @@ impl PhaseTimes {
 /// Stopwatch of one step: `lap(phase)` books the time since the previous lap to `phase`.
 pub(crate) struct Laps {
     last: Option<Instant>,
-    seconds: [f64; 7],
+    seconds: [f64; N_PHASES],
 }
 
 impl Laps {
     pub(crate) fn new(on: bool) -> Laps {
-        Laps { last: on.then(Instant::now), seconds: [0.0; 7] }
+        Laps { last: on.then(Instant::now), seconds: [0.0; N_PHASES] }
     }
 
     #[inline]
