@@ -183,3 +183,100 @@ fn free_head_spin_follows_the_torque_balance() {
     }
     assert_eq!(n.spin_state().rate, 0.0);
 }
+
+/// Seed 004 §2.2: without counter-rotation the closed side sweeps round and drags the bed
+/// sideways at ≈ e·ω (e = γ × depth below the pivot); the rolling ratio cancels it at the CSS
+/// height. Measured from the mantle's poses by central differences of a material point on
+/// its surface at the closed side (independent of the twist formula), over the lowest 10 mm
+/// of the chamber where the rocks are nipped.
+#[test]
+fn rolling_counter_rotation_removes_the_closed_side_slip() {
+    let ch = b90(2.2e-3, 4.3e-3);
+    let hz = 10.0;
+    let k = ch.rolling_ratio().unwrap();
+    let slip_of = |spin: HeadSpin| {
+        let n = nutation(&ch, hz, spin);
+        let mut acc = 0.0;
+        let mut count = 0;
+        for t in [0.0, 0.031, 0.077] {
+            let (r, c) = n.pose(t);
+            let th = n.closed_side_azimuth(t);
+            for j in 0..=10 {
+                let z = ch.css_height + 1e-3 * j as f64;
+                let rho = bpm::crusher::chamber::mantle_radius_world(&ch.mantle, &r, &c, th, z).unwrap();
+                let x = Vec3::new(rho * th.cos(), rho * th.sin(), z);
+                let body = r.transpose() * (x - c);
+                let pos = |t: f64| {
+                    let (r, c) = n.pose(t);
+                    r * body + c
+                };
+                let h = 1e-7;
+                let v = (pos(t + h) - pos(t - h)) / (2.0 * h);
+                acc += v.dot(&Vec3::new(-th.sin(), th.cos(), 0.0));
+                count += 1;
+            }
+        }
+        acc / count as f64
+    };
+    let wobble = slip_of(HeadSpin::None);
+    let rolling = slip_of(HeadSpin::Ratio(k));
+    // e·ω at the CSS height: γ × (pivot − z) × ω, the lowest 10 mm average 5 mm higher.
+    let e_omega = ch.gamma * (ch.pivot.z - ch.css_height - 5e-3) * TAU * hz;
+    eprintln!("rolling ratio {k:.5}; closed-side slip: wobble only {:.1} mm/s (e·ω {:.1}), rolling {:.2} mm/s", wobble * 1e3, e_omega * 1e3, rolling * 1e3);
+    assert!(k < 0.0 && k > -0.2, "a counter-rotation of a few per cent: {k}");
+    assert!((wobble.abs() - e_omega).abs() < 0.05 * e_omega, "wobble-only slip {wobble} vs e·ω {e_omega}");
+    assert!(rolling.abs() < 0.1 * wobble.abs(), "rolling slip {rolling} vs wobble {wobble}");
+    // The closed form the summary reports agrees with the measured poses.
+    let n = nutation(&ch, hz, HeadSpin::None);
+    let s0 = ch.closed_side_slip(&n, 0.0, ch.css_height, 0.0).unwrap();
+    assert!((s0.abs() - ch.gamma * ch.pivot.z * TAU * hz).abs() < 0.05 * s0.abs());
+}
+
+/// The eccentric's power −ω T_z against Σ F·v for arbitrary forces on the mantle surface:
+/// Σ F·v = −ω T_z + (ω − φ̇) T·m̂ exactly (nutation.rs), so they agree when the forces exert
+/// no torque about the mantle axis, and for purely radial forces −ω T_z is seed 001's
+/// radial-torque power.
+#[test]
+fn eccentric_power_is_the_drive_torque_times_omega() {
+    let ch = b90(2.2e-3, 4.3e-3);
+    let ecc = Eccentric { pivot: ch.pivot };
+    for spin in [HeadSpin::None, HeadSpin::Ratio(-0.04)] {
+        let n = nutation(&ch, 10.0, spin);
+        let phidot = if let HeadSpin::Ratio(k) = spin { k * n.omega } else { 0.0 };
+        for t in [0.0, 0.017, 0.061] {
+            let (r, c) = n.pose(t);
+            let (w, _) = n.twist(t);
+            let m = n.axis(t);
+            let (mut torque, mut p_fv, mut radial_torque) = (Vec3::zeros(), 0.0, 0.0);
+            for (k, (theta, z)) in [(0.3, 0.004), (1.9, 0.015), (-2.2, 0.03), (3.0, 0.022)].into_iter().enumerate() {
+                let rho = bpm::crusher::chamber::mantle_radius_world(&ch.mantle, &r, &c, theta, z).unwrap();
+                let a = Vec3::new(rho * f64::cos(theta), rho * f64::sin(theta), z);
+                // Forces of particles on the mantle: inward push, friction and a vertical part.
+                let f = Vec3::new(-f64::cos(theta), -f64::sin(theta), 0.0) * (80.0 + 10.0 * k as f64) + Vec3::new(-f64::sin(theta), f64::cos(theta), 0.0) * 25.0 + Vec3::z() * 15.0;
+                torque += (a - ch.pivot).cross(&f);
+                p_fv -= f.dot(&w.cross(&(a - ch.pivot)));
+                radial_torque += ecc.radial_torque(&m, &a, &f);
+            }
+            let p_ecc = n.eccentric_power(&torque);
+            let expect = p_ecc + (n.omega - phidot) * torque.dot(&m);
+            eprintln!("{spin:?} t {t}: F·v {p_fv:.4} W, eccentric {p_ecc:.4} W, radial {:.4} W", -n.omega * radial_torque);
+            assert!((p_fv - expect).abs() < 1e-9 * p_fv.abs().max(1.0), "{p_fv} vs {expect}");
+            // Tangential friction about the mantle axis: the figures differ here.
+            assert!((p_fv - p_ecc).abs() > 0.01 * p_ecc.abs());
+        }
+    }
+    // Radial forces only: the eccentric power is the radial-torque power.
+    let n = nutation(&ch, 10.0, HeadSpin::None);
+    let (r, c) = n.pose(0.02);
+    let m = n.axis(0.02);
+    let z = 0.01;
+    let theta = 0.7;
+    let rho = bpm::crusher::chamber::mantle_radius_world(&ch.mantle, &r, &c, theta, z).unwrap();
+    let a = Vec3::new(rho * f64::cos(theta), rho * f64::sin(theta), z);
+    let o_prime = ch.pivot + m * ((z - ch.pivot.z) / m.z);
+    let mut er = a - o_prime;
+    er.z = 0.0;
+    let f = -er.normalize() * 100.0;
+    let tz = (a - ch.pivot).cross(&f);
+    assert!((n.eccentric_power(&tz) - (-n.omega * ecc.radial_torque(&m, &a, &f))).abs() < 1e-9 * n.eccentric_power(&tz).abs());
+}

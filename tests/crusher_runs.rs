@@ -338,3 +338,55 @@ fn stl_liners_give_the_chamber_of_their_profiles() {
     assert!(e.contains("crusher.mantle_stl"), "{e}");
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// Choke feeding (issue 14): a hopper refilled whenever the bed's top reads below the set
+/// level keeps the level within a band — its mean over each half cycle no more than 2 mm below
+/// the set height and never above the fill zone — while the mass balance (feed including the
+/// added rocks = discharged + in chamber) stays exact at every row, and a run killed after
+/// rocks were added resumes to the same record.
+#[test]
+fn continuous_feed_keeps_the_level_in_a_band_and_resumes() {
+    let d = tmp("choke");
+    lattice_csv(&d.join("cube.csv"), 3, 0.5e-3);
+    let extra = "[crusher.feed.continuous]\nlevel_height = 14.0\nzone_depth = 8.0\ncheck_interval = 0.005\n";
+    let case = Case { duration: 0.12, count: 4, ..small_bonded_case("cube.csv") };
+    let scn = scenario(&d, &case);
+    // [crusher.feed] is the file's last table: its sub-table goes at the end.
+    let with_gravity = |t: String| t.replace("time_step_safety = 0.3\n", "time_step_safety = 0.3\ngravity = [0.0, 0.0, -9.81]\n");
+    let text = with_gravity(std::fs::read_to_string(&scn).unwrap()) + "\n" + extra;
+    std::fs::write(&scn, &text).unwrap();
+    let out = d.join("out");
+    let o = run(&scn, &out, &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s = summary(&out);
+    let c = &s["crusher"];
+    let added = c["feed_rocks_added"].as_u64().unwrap();
+    let rs = rows(&out.join("crusher.csv"));
+    for r in &rs {
+        assert!((r[1] - r[2] - r[3]).abs() <= 1e-12 * r[1], "mass balance at t = {}: {} vs {} + {}", r[0], r[1], r[2], r[3]);
+    }
+    assert!(c["discharged_mass_kg"]["section"].as_f64().unwrap() > 0.0, "the chamber must discharge while it is fed");
+    assert!(added >= 5, "the hopper must be refilled ({added} rocks added)");
+    // Level read at the checks (5 ms), by half cycle (25 ms at 20 Hz) after the first fill.
+    let level: Vec<(f64, f64)> = rs.iter().filter(|r| r[14].is_finite()).map(|r| (r[0], r[14] * 1e3)).collect();
+    for k in 0..4 {
+        let (a, b) = (0.02 + 0.025 * k as f64, 0.045 + 0.025 * k as f64);
+        let w: Vec<f64> = level.iter().filter(|(t, _)| *t > a && *t <= b).map(|l| l.1).collect();
+        let mean = w.iter().sum::<f64>() / w.len() as f64;
+        let hi = w.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+        eprintln!("level {a:.3}..{b:.3} s: mean {mean:.2} mm, highest {hi:.2} mm (set 14, zone to 22); {added} rocks added");
+        assert!(mean > 14.0 - 2.0 && hi < 22.0 + 0.5, "level outside the band: mean {mean:.2}, highest {hi:.2} mm");
+    }
+    // Killed after rocks were added (checkpoints every 10 ms), resumed: the same record.
+    let out2 = d.join("out2");
+    let scn2 = d.join("scenario2.toml");
+    std::fs::write(&scn2, text.replace("interval = 0.001\n", "interval = 0.001\ncheckpoint_interval = 0.01\n")).unwrap();
+    let k = (s["steps"].as_u64().unwrap() * 2 / 3).to_string();
+    let o = run(&scn2, &out2, &["--halt-at-step", &k]);
+    assert!(!o.status.success());
+    let o = run(&scn2, &out2, &["--resume"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(std::fs::read_to_string(out.join("crusher.csv")).unwrap(), std::fs::read_to_string(out2.join("crusher.csv")).unwrap());
+    assert_eq!(std::fs::read_to_string(out.join("discharge.csv")).unwrap(), std::fs::read_to_string(out2.join("discharge.csv")).unwrap());
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -147,16 +147,26 @@ impl Bonds {
         self.intact.push(true);
     }
 
-    /// Appends another set of bonds (indices refer to the same particles); its families follow
-    /// this set's.
+    /// Appends another set of bonds (indices refer to the same particles); its families join
+    /// this set's, an equal law sharing its family (rocks added during a run bring their
+    /// family each time).
     pub fn append(&mut self, other: &Bonds) {
-        let offset = self.laws.len() as u16;
         if !self.damper.is_empty() || !other.damper.is_empty() {
             self.damper.resize(self.len(), [Vec3::zeros(); 2]);
             self.damper.extend(other.damper.iter().copied().chain(std::iter::repeat([Vec3::zeros(); 2])).take(other.len()));
         }
-        self.laws.extend_from_slice(&other.laws);
-        self.family.extend(other.family.iter().map(|f| f + offset));
+        let map: Vec<u16> = other
+            .laws
+            .iter()
+            .map(|l| match self.laws.iter().position(|m| m == l) {
+                Some(k) => k as u16,
+                None => {
+                    self.laws.push(*l);
+                    (self.laws.len() - 1) as u16
+                }
+            })
+            .collect();
+        self.family.extend(other.family.iter().map(|&f| map[f as usize]));
         self.strain_rate.extend_from_slice(&other.strain_rate);
         self.i.extend_from_slice(&other.i);
         self.j.extend_from_slice(&other.j);

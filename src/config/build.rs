@@ -323,7 +323,7 @@ pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
             }
         }
     }
-    let crusher = crusher_build.map(|b| {
+    let mut crusher = crusher_build.map(|b| {
         let mut c = b.crusher;
         c.place_walls(walls.len());
         walls.extend(b.walls);
@@ -416,6 +416,16 @@ pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
         // Only spheres of this material take part.
         let created = crate::bond::create_family(&particles, |k| particles.material[k] == m, &family, &mut rng);
         bonds.append(&created);
+        // Rocks the crusher adds during the run are bonded by the same tables.
+        if let Some(cf) = crusher.as_mut().and_then(|c| c.continuous.as_mut().filter(|cf| cf.material == m)) {
+            cf.families.push(family.clone());
+        }
+    }
+    if let Some(c) = crusher.as_mut() {
+        c.state.next_cluster = next_cluster_after(&particles);
+        if let Some(cf) = c.continuous.as_mut() {
+            cf.seed = s.simulation.seed;
+        }
     }
 
     // Progeny down to a model's min_size must be stable with the run's fixed step.
@@ -449,11 +459,15 @@ pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
     if !bonds.is_empty() {
         scene.set_bonds(bonds);
     }
-    let mut crusher = crusher;
     if let (Some(c), Some(b)) = (crusher.as_mut(), breakage.as_ref()) {
         c.replaced = b.models.get(c.feed_material as usize).is_some_and(|m| m.is_some());
     }
     Ok(Built { scene, inlets: InletRunner { inlets, rng }, critical_time_step: critical, crusher, brazilian, ucs, breakage })
+}
+
+/// First cluster id above every rock's (progeny and free spheres excluded).
+fn next_cluster_after(p: &crate::particles::Particles) -> u32 {
+    p.cluster.iter().filter(|&&c| c < crate::particles::PROGENY_CLUSTER_BASE).map(|&c| c + 1).max().unwrap_or(0)
 }
 
 /// The `[[breakage]]` models by material; a bonded material cannot also be replaced, and the

@@ -223,5 +223,45 @@ impl Chamber {
     pub fn open_gap(&self, z: f64) -> Option<f64> {
         Self::extreme_gaps(&self.mantle, &self.concave, self.pivot, self.gamma, z).map(|g| g.1)
     }
+
+    /// Sideways (azimuthal) speed of the mantle surface at the closed side at height z and
+    /// time t, m/s, for a head-spin rate `spin_rate` (rad/s about the mantle axis): the
+    /// component along ê_θ of `ω_vec × (x − P)` (nutation.rs), x the surface point at the
+    /// closed-side azimuth. The concave is fixed, so this is the slip a rock gripped at the
+    /// closed side feels. Without spin it is ≈ e·ω (e the eccentricity at z): the closed side
+    /// sweeps round and drags the bed sideways, the false horizontal force of seed 004 §2.2.
+    /// None where the mantle does not reach height z.
+    pub fn closed_side_slip(&self, n: &Nutation, t: f64, z: f64, spin_rate: f64) -> Option<f64> {
+        let (r, c) = n.pose_with_spin(t, 0.0);
+        let th = n.closed_side_azimuth(t);
+        let rho = mantle_radius_world(&self.mantle, &r, &c, th, z)?;
+        let (s, co) = th.sin_cos();
+        let x = Vec3::new(rho * co, rho * s, z);
+        let m = n.axis(t);
+        let w = (Vec3::z() - m) * n.omega + m * spin_rate;
+        Some(w.cross(&(x - self.pivot)).dot(&Vec3::new(-s, co, 0.0)))
+    }
+
+    /// Seed 004 §2.2's counter-rotation as a ratio φ̇/ω: the head-spin rate at which the
+    /// mantle rolls on the bed without sideways slip at the closed side at `css_height` (the
+    /// planetary-gear picture of a freely turning mantle with rocks as teeth). The slip is
+    /// linear in the spin rate, so the ratio is −slip(0) / (∂slip/∂φ̇ · ω). Negative: the
+    /// mantle turns against the eccentric.
+    pub fn rolling_ratio(&self) -> Result<f64, ChamberError> {
+        let n = Nutation::new(self.pivot, self.gamma, 1.0, 0.0, HeadSpin::None);
+        let (Some(s0), Some(s1)) = (self.closed_side_slip(&n, 0.0, self.css_height, 0.0), self.closed_side_slip(&n, 0.0, self.css_height, 1.0)) else {
+            return fail("crusher.head_spin", format!("the mantle does not reach css_height {:.2} mm, where the rolling ratio is defined", self.css_height * 1e3));
+        };
+        Ok(-s0 / (s1 - s0))
+    }
+
+    /// Mean |closed-side slip| over the chamber's height (exit to the top of the shared
+    /// liners, 41 heights) at time t for a spin rate, m/s.
+    pub fn mean_closed_side_slip(&self, n: &Nutation, t: f64, spin_rate: f64) -> f64 {
+        let (lo, hi) = self.shared_heights();
+        let lo = lo.max(self.exit_height);
+        let v: Vec<f64> = (0..=40).filter_map(|k| self.closed_side_slip(n, t, lo + (hi - lo) * k as f64 / 40.0, spin_rate)).map(f64::abs).collect();
+        if v.is_empty() { 0.0 } else { v.iter().sum::<f64>() / v.len() as f64 }
+    }
 }
 

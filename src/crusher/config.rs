@@ -51,6 +51,19 @@ pub struct CrusherCfg {
     pub discharge_interval: Option<f64>,
     pub feed: FeedCfg,
     pub choke: Option<ChokeCfg>,
+    /// How the steady window is judged (default: ≥ 10 cycles, drift ≤ 10 %).
+    pub steady: Option<SteadyCfg>,
+}
+
+/// `[crusher.steady]`: the summary's steady-window means (crusher/steady.rs).
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct SteadyCfg {
+    /// Shortest steady window, eccentric cycles (default 10).
+    pub min_cycles: Option<usize>,
+    /// Largest drift of mass flow, power or chamber mass over the window, fraction of its mean
+    /// (default 0.1).
+    pub max_drift: Option<f64>,
 }
 
 fn default_closed_side() -> f64 {
@@ -67,6 +80,9 @@ pub enum HeadSpinCfg {
     None,
     /// φ̇ = ratio × eccentric speed.
     Ratio { ratio: f64 },
+    /// Seed 004's prescribed counter-rotation: the ratio at which the mantle rolls on the bed
+    /// without sideways slip at the closed side at `css_height` (`Chamber::rolling_ratio`).
+    Rolling,
     /// Driven by the particles' torque: inertia kg·m², Coulomb bearing torque N·m, viscous N·m·s.
     Free {
         inertia: f64,
@@ -92,6 +108,24 @@ pub struct FeedCfg {
     /// Initial downward speed of the rocks, m/s (default 0).
     #[serde(default)]
     pub drop_speed: f64,
+    /// Choke feeding: keep the bed's level by adding rocks during the run (feed.rs).
+    pub continuous: Option<ContinuousCfg>,
+}
+
+/// `[crusher.feed.continuous]`: a hopper refilled to keep the feed level.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContinuousCfg {
+    /// Height the bed's top is kept at (length_unit): while the level reads below it, the
+    /// zone above it is filled with rocks.
+    pub level_height: f64,
+    /// Depth of the zone filled above `level_height` (length_unit; default: two of the
+    /// largest rock's bounding diameters).
+    pub zone_depth: Option<f64>,
+    /// Seconds between level checks (default: half an eccentric cycle).
+    pub check_interval: Option<f64>,
+    /// Time after which no rocks are added, s (default: never).
+    pub until: Option<f64>,
 }
 
 #[derive(Clone, Debug, Deserialize, Serialize)]

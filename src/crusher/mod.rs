@@ -9,10 +9,12 @@
 
 pub mod chamber;
 pub mod config;
+pub mod feed;
 pub mod liner;
 pub mod nutation;
 pub mod report;
 mod setup;
+pub mod steady;
 
 pub use chamber::Chamber;
 pub use config::CrusherCfg;
@@ -56,10 +58,26 @@ pub struct CrusherState {
     pub spheres: Vec<DischargedSphere>,
     /// ∫ P_radial dt, J.
     pub radial_work: f64,
+    /// ∫ P_eccentric dt, J (older checkpoints lack it: counted from the resume on).
+    #[serde(default)]
+    pub eccentric_work: f64,
+    #[serde(default)]
+    pub last_eccentric_work: f64,
     /// Bond failures per height bin.
     pub failures_by_height: Vec<u64>,
     /// Values at the previous time-series row: time, mantle work, radial work, discharged mass.
     pub last_row: [f64; 4],
+    /// Continuous feed: level checks made, the next cluster id, and the rocks added (sieve
+    /// size, mass).
+    #[serde(default)]
+    pub feed_checks: u64,
+    #[serde(default)]
+    pub next_cluster: u32,
+    #[serde(default)]
+    pub fed: Vec<[f64; 2]>,
+    /// The level read at the last check, m (NaN before the first).
+    #[serde(default)]
+    pub level: Option<f64>,
 }
 
 pub struct Crusher {
@@ -84,12 +102,15 @@ pub struct Crusher {
     /// Mantle surface inside the section (for pressure), m².
     pub mantle_area: f64,
     pub height_bin: f64,
+    pub steady_rule: steady::SteadyRule,
+    /// Choke feeding by a refilled hopper (None: the batch only).
+    pub continuous: Option<feed::ContinuousFeed>,
     pub state: CrusherState,
 }
 
-pub const CRUSHER_HEADER: [&str; 13] = [
-    "time", "feed_mass", "discharged_mass", "chamber_mass", "mass_flow_section", "power_fv_section", "power_radial_section",
-    "mantle_normal_force", "mantle_pressure", "mantle_contacts", "head_spin_rate", "closed_side_deg", "intact_bonds",
+pub const CRUSHER_HEADER: [&str; 16] = [
+    "time", "feed_mass", "discharged_mass", "chamber_mass", "mass_flow_section", "power_fv_section", "power_radial_section", "power_eccentric_section",
+    "mantle_normal_force", "mantle_pressure", "mantle_contacts", "head_spin_rate", "closed_side_deg", "intact_bonds", "feed_level", "rocks_fed",
 ];
 
 impl Crusher {
@@ -119,9 +140,10 @@ impl Crusher {
         }
         let w = &scene.walls[self.mantle];
         self.state.radial_work += self.radial_power(w.load.radial_torque) * dt;
+        // Torque of the particles on the mantle about the pivot.
+        let tp = w.load.torque + (w.translation - self.chamber.pivot).cross(&w.load.force);
+        self.state.eccentric_work += self.eccentric_power(&tp) * dt;
         if matches!(self.nutation.spin_mode, HeadSpin::Free { .. }) {
-            // Torque of the particles on the mantle about the pivot, along its axis.
-            let tp = w.load.torque + (w.translation - self.chamber.pivot).cross(&w.load.force);
             self.nutation.advance_free_spin(scene.time, dt, tp.dot(&w.axis()));
         }
         self.state.spin = self.nutation.spin_state();
@@ -129,12 +151,64 @@ impl Crusher {
         if scene.steps.is_multiple_of(every) {
             self.discharge(scene);
         }
+        self.feed_hook(scene);
+    }
+
+    /// Continuous feed: at each check after the release, read the level and, while it is
+    /// below the set height, fill the hopper zone with rocks (bonded as the batch's).
+    fn feed_hook(&mut self, scene: &mut Scene) {
+        let Some(cf) = &self.continuous else { return };
+        if !self.state.released {
+            return;
+        }
+        let due = self.release_time + self.state.feed_checks as f64 * cf.check_interval;
+        if scene.time < due || scene.time > cf.until {
+            return;
+        }
+        let check = self.state.feed_checks;
+        self.state.feed_checks += 1;
+        let level = cf.level(&scene.particles);
+        self.state.level = Some(level);
+        if level >= cf.level_height {
+            return;
+        }
+        let rocks = cf.fill(check, &self.chamber, &self.nutation, scene.time, &scene.particles);
+        if rocks.is_empty() {
+            return;
+        }
+        let mut bonds = std::mem::take(&mut scene.bonds);
+        for rock in rocks {
+            let first = scene.particles.len();
+            let cluster = self.state.next_cluster;
+            self.state.next_cluster += 1;
+            let v = crate::math::Vec3::new(0.0, 0.0, -cf.drop_speed);
+            for (x, r) in &rock.spheres {
+                scene.add_particle(*x, v, *r, cf.material, cluster).expect("the feed material's laws were checked at build");
+            }
+            bonds.append(&cf.bonds_of(&rock, first, cluster, check, self.state.fed.len()));
+            self.state.fed.push([rock.size, rock.mass]);
+        }
+        scene.set_bonds(bonds);
+    }
+
+    /// Batch plus the rocks the continuous feed added, kg.
+    pub fn total_feed_mass(&self) -> f64 {
+        self.feed_mass + self.state.fed.iter().map(|f| f[1]).sum::<f64>()
+    }
+
+    /// Sieve size and mass of every feed rock (batch and added), for F80.
+    pub fn all_feed_sizes(&self) -> Vec<(f64, f64)> {
+        self.feed_sizes.iter().copied().chain(self.state.fed.iter().map(|f| (f[0], f[1]))).collect()
     }
 
     /// Crushing power from the radial-force torque (seed 001 eq. 4): the eccentric works
     /// against the particles' torque, `P = −ω T_z`.
     pub fn radial_power(&self, radial_torque: f64) -> f64 {
         -self.omega() * radial_torque
+    }
+
+    pub fn eccentric_power(&self, torque_about_pivot: &crate::math::Vec3) -> f64 {
+        self.nutation.eccentric_power(torque_about_pivot)
     }
 
     /// Removes every cluster whose centre of mass is `discharge_depth` below the exit and
@@ -195,7 +269,7 @@ impl Crusher {
     }
 
     /// One crusher.csv row (section values; rates averaged since the previous row).
-    pub fn row_values(&mut self, scene: &Scene) -> [f64; 13] {
+    pub fn row_values(&mut self, scene: &Scene) -> [f64; 16] {
         let w = &scene.walls[self.mantle];
         let [t0, work0, radial0, mass0] = self.state.last_row;
         let discharged = self.discharged_mass() + scene.fines_of(self.feed_material);
@@ -203,20 +277,24 @@ impl Crusher {
         let rate = |now: f64, before: f64| if dt > 0.0 { (now - before) / dt } else { 0.0 };
         let row = [
             scene.time,
-            self.feed_mass,
+            self.total_feed_mass(),
             discharged,
             self.chamber_mass(scene),
             rate(discharged, mass0),
             rate(w.work, work0),
             rate(self.state.radial_work, radial0),
+            rate(self.state.eccentric_work, self.state.last_eccentric_work),
             w.load.normal_force_sum,
             w.load.normal_force_sum / self.mantle_area,
             w.load.contacts as f64,
             self.state.spin.rate,
             self.nutation.closed_side_azimuth(scene.time).to_degrees(),
             scene.bonds.intact_count() as f64,
+            self.state.level.unwrap_or(f64::NAN),
+            self.state.fed.len() as f64,
         ];
         self.state.last_row = [scene.time, w.work, self.state.radial_work, discharged];
+        self.state.last_eccentric_work = self.state.eccentric_work;
         row
     }
 }

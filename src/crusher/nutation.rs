@@ -105,6 +105,19 @@ impl Nutation {
         (r, self.pivot - r * self.pivot)
     }
 
+    /// Power the eccentric drive delivers, `P = −ω T_z`, T the full torque of the particles on
+    /// the mantle about the pivot (all force components; the radial ones only give seed 001's
+    /// eq. 4). About the fixed vertical axis the drive's torque is the only one balancing the
+    /// particles', so this is what the motor supplies. The mantle turns at
+    /// w = ω (ẑ − m̂) + φ̇ m̂, so the work done on the particles is
+    /// Σ F·v = −w·T = −ω T_z + (ω − φ̇) T·m̂: the two agree only when the particles exert no
+    /// torque about the mantle's own axis (a freely spinning mantle on a frictionless
+    /// bushing); otherwise the difference is what the shaft–eccentric bushing dissipates
+    /// (spin held) or the prescribed spin's own work (`Ratio`), which no eccentric delivers.
+    pub fn eccentric_power(&self, torque_about_pivot: &Vec3) -> f64 {
+        -self.omega * torque_about_pivot.z
+    }
+
     /// Free head spin: advance φ̇ over `dt` from the axial torque the particles exert on the
     /// mantle (`torque_axis`, N·m) at time `t` (semi-implicit Euler; the bearing's Coulomb
     /// torque holds the mantle while |T| is below it).

@@ -48,6 +48,8 @@ pub struct CrusherSummary {
     pub section_angle_deg: f64,
     pub scale_to_full_machine: f64,
     pub feed_rocks: usize,
+    /// Of them, added during the run by the continuous feed.
+    pub feed_rocks_added: usize,
     pub feed_mass_kg: Both,
     pub discharged_mass_kg: Both,
     pub chamber_mass_kg: f64,
@@ -76,6 +78,10 @@ pub struct CrusherSummary {
     /// Mean after the release, W: radial-force torque × ω (seed 001 eq. 2–4).
     pub power_radial_mean_w: Both,
     pub power_radial_peak_w: Both,
+    /// Mean after the release, W: the eccentric's power −ω T_z from the full torque on the
+    /// mantle about the pivot (Nutation::eccentric_power: what the drive supplies, without
+    /// the prescribed spin's work that Σ F·v holds, with the bushing's loss when spin is held).
+    pub power_eccentric_mean_w: Both,
     /// Mantle work after the release per discharged mass, J/kg.
     pub specific_energy_j_kg: Option<f64>,
     /// Mean F·v power over mean mass flow, J/kg (seed 004 table 2's definition).
@@ -85,9 +91,44 @@ pub struct CrusherSummary {
     pub mantle_pressure_peak_pa: f64,
     pub bond_failures: u64,
     pub head_spin_final_rate_rad_s: f64,
+    pub closed_side_slip: SlipSummary,
+    /// Means over the steady window only (crusher/steady.rs), or why there is none.
+    pub steady: Option<SteadySummary>,
+    pub not_steady: Option<super::steady::NotSteady>,
     pub released_at_s: f64,
     /// Collisions counted in the energy spectrum (particle–particle, particle–wall).
     pub collisions: (u64, u64),
+}
+
+/// Sideways slip of the mantle surface at the closed side (Chamber::closed_side_slip), mm/s:
+/// at `css_height` and averaged over the chamber's height, by the nutation alone and with the
+/// run's head spin (its mean rate after the release).
+#[derive(Serialize)]
+pub struct SlipSummary {
+    pub head_spin_ratio: f64,
+    pub wobble_only_at_css_height_mm_s: f64,
+    pub with_head_spin_at_css_height_mm_s: f64,
+    pub wobble_only_chamber_mean_mm_s: f64,
+    pub with_head_spin_chamber_mean_mm_s: f64,
+}
+
+/// The run's figures over its steady window only.
+#[derive(Serialize)]
+pub struct SteadySummary {
+    pub window: super::steady::SteadyWindow,
+    pub mass_flow_kg_s: Both,
+    pub power_fv_w: Both,
+    pub power_radial_w: Both,
+    pub power_eccentric_w: Both,
+    pub chamber_mass_kg: f64,
+    pub mantle_pressure_pa: f64,
+    /// Eccentric power over mass flow, both from the window, J/kg.
+    pub specific_energy_j_kg: Option<f64>,
+    pub product_clusters: usize,
+    /// Of the product discharged in the window (a replacement model's accounted fines, which
+    /// carry no time, prorated by the window's share of the discharged mass).
+    pub p80_mm: Option<f64>,
+    pub p80_clusters_exact_mm: Option<f64>,
 }
 
 /// Writes psd.csv, discharge.csv, discharged_particles.csv, failures_by_height.csv and the
@@ -123,10 +164,11 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
         crate::psd::cli::mosaic(&disc_imgs).save(out.join("product_image_discharged.png"))?;
     }
     // Sieves up to the largest size any method saw.
-    let upper = c.feed_sizes.iter().map(|f| f.0).chain(items.iter().map(|i| i.0)).chain(sing.iter().chain(&disc).map(|s| s.size)).fold(1e-3, f64::max);
+    let feed_sizes = c.all_feed_sizes();
+    let upper = feed_sizes.iter().map(|f| f.0).chain(items.iter().map(|i| i.0)).chain(sing.iter().chain(&disc).map(|s| s.size)).fold(1e-3, f64::max);
     let sieves = sqrt2_classes(0.5e-3, upper);
     let pass = passing(&items, &sieves);
-    let feed_pass = passing(&c.feed_sizes, &sieves);
+    let feed_pass = passing(&feed_sizes, &sieves);
     let clusters_exact = crate::psd::passing_above(&to_items(&exact_clusters), &sieves, cut);
     let clusters_sing = crate::psd::passing_above(&to_items(&sing), &sieves, cut);
     let clusters_disc = crate::psd::passing_above(&to_items(&disc), &sieves, cut);
@@ -208,6 +250,58 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
         flow_peak = flow_peak.max(m / cycle);
     }
     let pressures = series("mantle_pressure");
+    // Steady window: cycle means from the release on.
+    let cm = |name: &str| super::steady::cycle_means(&series(name), c.release_time, cycle);
+    let signals = [("mass_flow", cm("mass_flow_section")), ("power", cm("power_eccentric_section")), ("chamber_mass", cm("chamber_mass"))];
+    let (steady, not_steady) = match super::steady::find(&signals, c.release_time, cycle, c.steady_rule) {
+        Ok(win) => {
+            let wm = |name: &str| super::steady::window_mean(&series(name), win.start_s, win.end_s);
+            let inside: Vec<&&super::Discharged> = product.iter().filter(|d| d.time > win.start_s && d.time <= win.end_s).collect();
+            let clustered: f64 = product.iter().map(|d| d.mass).sum();
+            let in_mass: f64 = inside.iter().map(|d| d.mass).sum();
+            let mut w_items: Vec<(f64, f64)> = inside.iter().map(|d| (if d.fractions > 1 || c.replaced { d.extents[1] } else { 0.0 }, d.mass)).collect();
+            if clustered > 0.0 {
+                w_items.push((0.0, fines * in_mass / clustered));
+            }
+            let w_clusters: Vec<(f64, f64)> = inside.iter().filter(|d| d.fractions > 1).map(|d| (d.extents[1], d.mass)).collect();
+            let flow = wm("mass_flow_section");
+            let pe = wm("power_eccentric_section");
+            let s = SteadySummary {
+                mass_flow_kg_s: both(flow),
+                power_fv_w: both(wm("power_fv_section")),
+                power_radial_w: both(wm("power_radial_section")),
+                power_eccentric_w: both(pe),
+                chamber_mass_kg: wm("chamber_mass"),
+                mantle_pressure_pa: wm("mantle_pressure"),
+                specific_energy_j_kg: (flow > 0.0).then(|| pe / flow),
+                product_clusters: inside.len(),
+                p80_mm: percentile_size(&sieves, &passing(&w_items, &sieves), 80.0).map(|x| x * 1e3),
+                p80_clusters_exact_mm: percentile_size(&sieves, &crate::psd::passing_above(&w_clusters, &sieves, cut), 80.0).map(|x| x * 1e3),
+                window: win,
+            };
+            (Some(s), None)
+        }
+        Err(e) => (None, Some(e)),
+    };
+    let spin_rate = match c.nutation.spin_mode {
+        super::HeadSpin::None => 0.0,
+        super::HeadSpin::Ratio(k) => k * c.omega(),
+        super::HeadSpin::Free { .. } => mean("head_spin_rate"),
+    };
+    let slip = |z: Option<f64>, rate: f64| {
+        1e3 * match z {
+            Some(z) => c.chamber.closed_side_slip(&c.nutation, 0.0, z, rate).unwrap_or(0.0).abs(),
+            None => c.chamber.mean_closed_side_slip(&c.nutation, 0.0, rate),
+        }
+    };
+    let zc = Some(c.chamber.css_height);
+    let closed_side_slip = SlipSummary {
+        head_spin_ratio: spin_rate / c.omega(),
+        wobble_only_at_css_height_mm_s: slip(zc, 0.0),
+        with_head_spin_at_css_height_mm_s: slip(zc, spin_rate),
+        wobble_only_chamber_mean_mm_s: slip(None, 0.0),
+        with_head_spin_chamber_mean_mm_s: slip(None, spin_rate),
+    };
     let work_after = pf * duration;
     let summary = CrusherSummary {
         css_mm: c.chamber.css * 1e3,
@@ -219,11 +313,12 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
         eccentric_speed_hz: c.omega() / std::f64::consts::TAU,
         section_angle_deg: c.section_angle,
         scale_to_full_machine: c.scale,
-        feed_rocks: c.feed_sizes.len(),
-        feed_mass_kg: both(c.feed_mass),
+        feed_rocks: feed_sizes.len(),
+        feed_rocks_added: c.state.fed.len(),
+        feed_mass_kg: both(c.total_feed_mass()),
         discharged_mass_kg: both(total),
         chamber_mass_kg: c.chamber_mass(scene),
-        mass_balance_error_kg: c.feed_mass - total - c.chamber_mass(scene),
+        mass_balance_error_kg: c.total_feed_mass() - total - c.chamber_mass(scene),
         product_clusters: product.len(),
         liberated_mass_percent: if total > 0.0 { 100.0 * liberated / total } else { 0.0 },
         f80_mm: f80.map(|x| x * 1e3),
@@ -239,6 +334,7 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
         power_fv_peak_w: both(peak_window_mean(&series("power_fv_section"), cycle)),
         power_radial_mean_w: both(pr),
         power_radial_peak_w: both(peak_window_mean(&series("power_radial_section"), cycle)),
+        power_eccentric_mean_w: both(mean("power_eccentric_section")),
         specific_energy_j_kg: (total > 0.0).then(|| work_after / total),
         specific_energy_power_over_flow_j_kg: (flow_mean > 0.0).then(|| pf / flow_mean),
         specific_energy_radial_j_kg: (total > 0.0).then(|| pr * duration / total),
@@ -246,6 +342,9 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
         mantle_pressure_peak_pa: pressures.iter().map(|p| p.1).fold(0.0, f64::max),
         bond_failures: st.failures_by_height.iter().sum(),
         head_spin_final_rate_rad_s: st.spin.rate,
+        closed_side_slip,
+        steady,
+        not_steady,
         released_at_s: c.release_time,
         collisions: scene.collisions.total(),
     };
@@ -255,7 +354,11 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
     line_plot(
         &out.join("power.png"),
         &Axes { title: "Mantle power (full machine)", x_label: "time [s]", y_label: "power [W]", log_x: false },
-        &[Series { label: "Σ F·v", points: all("power_fv_section") }, Series { label: "radial torque × ω", points: all("power_radial_section") }],
+        &[
+            Series { label: "Σ F·v", points: all("power_fv_section") },
+            Series { label: "radial torque × ω", points: all("power_radial_section") },
+            Series { label: "eccentric −ω T_z", points: all("power_eccentric_section") },
+        ],
     )?;
     line_plot(
         &out.join("mass_flow.png"),

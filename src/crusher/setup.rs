@@ -1,7 +1,7 @@
 //! Building a crusher from its `[crusher]` table: chamber, nutation, feed rocks placed in the
 //! wedge above the gate, choke spheres, and the walls (mantle, concave, section panels, gate).
 
-use super::{chamber, config, liner, Chamber, Crusher, CrusherCfg, CrusherState, HeadSpin, Nutation};
+use super::{config, liner, Chamber, Crusher, CrusherCfg, CrusherState, HeadSpin, Nutation};
 use crate::clusters;
 use crate::config::ConfigError;
 use crate::geometry::TriMesh;
@@ -10,7 +10,6 @@ use crate::math::Vec3;
 use crate::output::particle_csv;
 use crate::particles::{Particles, NO_CLUSTER};
 use crate::walls::{Eccentric, Motion, Wall};
-use rand::RngExt;
 use std::path::Path;
 
 /// What the scenario builder gets: the walls to add and the crusher (wall indices are offsets
@@ -63,6 +62,7 @@ pub fn build<R: rand::Rng>(
             }
             HeadSpin::Ratio(ratio)
         }
+        config::HeadSpinCfg::Rolling => HeadSpin::Ratio(chamber.rolling_ratio().map_err(|e| err(file, e.key, e.message))?),
         config::HeadSpinCfg::Free { inertia, friction_torque, viscous } => {
             if !(inertia > 0.0 && inertia.is_finite()) {
                 return Err(err(file, "crusher.head_spin.inertia", format!("must be positive, kg·m² (got {inertia})")));
@@ -97,15 +97,7 @@ pub fn build<R: rand::Rng>(
     let opening = chamber.open_gap(gate).unwrap_or(0.0);
     let half = 0.5 * a.to_radians();
     // Clearance from the mantle where it is at t = 0 (it moves by at most half the throw).
-    let (pose_r, pose_c) = crate::walls::RigidMotion::pose(&*nutation, 0.0);
-    let margin = 0.2e-3;
-    let inner = |th: f64, z0: f64, z1: f64| {
-        (0..=8)
-            .map(|k| chamber::mantle_radius_world(&chamber.mantle, &pose_r, &pose_c, th, z0 + (z1 - z0) * k as f64 / 8.0).unwrap_or(0.0))
-            .fold(0.0, f64::max)
-            + margin
-    };
-    let outer = |z0: f64, z1: f64| (0..=8).filter_map(|k| chamber.concave.radius_at(z0 + (z1 - z0) * k as f64 / 8.0)).fold(f64::INFINITY, f64::min);
+    let wedge = super::feed::Wedge { chamber: &chamber, poses: vec![crate::walls::RigidMotion::pose(&*nutation, 0.0)], half, full: a >= 360.0, margin: 0.2e-3 };
     let mut rocks: Vec<Vec<particle_csv::CsvSphere>> = Vec::new();
     for (k, fr) in feed.rocks.iter().enumerate() {
         let spheres = particle_csv::read(&base.join(&fr.file)).map_err(|e| err(file, &format!("crusher.feed.rocks[{k}].file"), e.to_string()))?;
@@ -125,31 +117,8 @@ pub fn build<R: rand::Rng>(
         .collect();
     let choke_r = cfg.choke.as_ref().map_or(0.0, |c| c.radius * u);
     let mut placer = Placer::new(2.0 * shapes.iter().map(|s| s.1).fold(choke_r, f64::max).max(1e-6));
-    // A random centre for a bounding sphere of radius b between heights z0 and z1, clear of the
-    // mantle, the concave, the section walls and everything placed so far; it is then placed.
-    let mut place_in_wedge = |rng: &mut R, z0: f64, z1: f64, b: f64| -> Option<Vec3> {
-        for _ in 0..20000 {
-            let z = rng.random_range(z0 + b..(z1 - b).max(z0 + b + 1e-12));
-            let th = if a >= 360.0 { rng.random_range(-std::f64::consts::PI..std::f64::consts::PI) } else { rng.random_range(-half..half) };
-            let (r0, r1) = (inner(th, z - b, z + b) + b, outer(z - b, z + b) - b);
-            if r1 <= r0 {
-                continue;
-            }
-            let rho = rng.random_range(r0..r1);
-            // Distance to the nearer section half-plane: ρ sin φ within 90° of it, ρ beyond.
-            let phi = half - th.abs();
-            let clearance = if phi >= std::f64::consts::FRAC_PI_2 { rho } else { rho * phi.sin() };
-            if a < 360.0 && clearance < b {
-                continue;
-            }
-            let p = Vec3::new(rho * th.cos(), rho * th.sin(), z);
-            if placer.fits(&p, b) {
-                placer.add(p, b);
-                return Some(p);
-            }
-        }
-        None
-    };
+    let mut place_in_wedge = |rng: &mut R, z0: f64, z1: f64, b: f64| wedge.place(rng, &mut placer, z0, z1, b, 20000);
+    let mut templates = Vec::new();
     let mut feed_sizes = Vec::new();
     let mut feed_mass = 0.0;
     for (k, fr) in feed.rocks.iter().enumerate() {
@@ -161,6 +130,13 @@ pub fn build<R: rand::Rng>(
             one.push(s.pos, Vec3::zeros(), s.radius, densities[feed_material as usize], feed_material, 0);
         }
         let c = clusters::measure(&one, (0..one.len()).collect());
+        templates.push(super::feed::RockTemplate {
+            spheres: spheres.iter().map(|s| (s.pos - centroid, s.radius)).collect(),
+            bound,
+            size: c.extents[1],
+            mass: c.mass,
+            weight: fr.count,
+        });
         if c.extents[1] >= opening {
             return Err(err(
                 file,
@@ -275,6 +251,57 @@ pub fn build<R: rand::Rng>(
     if !(discharge_interval > 0.0) {
         return Err(err(file, "crusher.discharge_interval", format!("must be positive, s (got {discharge_interval})")));
     }
+    let continuous = match &feed.continuous {
+        None => None,
+        Some(cc) => {
+            let level = cc.level_height * u;
+            let big = templates.iter().map(|t| t.bound).fold(0.0, f64::max);
+            let depth = cc.zone_depth.map_or(4.0 * big, |d| d * u);
+            if !(level > chamber.exit_height && level < c_top) {
+                return Err(err(file, "crusher.feed.continuous.level_height", format!("must lie above the exit and below the concave's top ({:.2}..{:.2} mm)", chamber.exit_height * 1e3, c_top * 1e3)));
+            }
+            if !(depth >= 2.0 * big) || level + depth > c_top + 1e-12 {
+                return Err(err(
+                    file,
+                    "crusher.feed.continuous.zone_depth",
+                    format!("the zone must hold a rock (≥ {:.2} mm, its bounding diameter) and end below the concave's top ({:.2} mm above level_height)", 2e3 * big, (c_top - level) * 1e3),
+                ));
+            }
+            let check = cc.check_interval.unwrap_or(0.5 / cfg.eccentric_speed_hz);
+            if !(check > 0.0) {
+                return Err(err(file, "crusher.feed.continuous.check_interval", format!("must be positive, s (got {check})")));
+            }
+            Some(super::feed::ContinuousFeed {
+                templates: templates.clone(),
+                families: Vec::new(),
+                material: feed_material,
+                density: densities[feed_material as usize],
+                level_height: level,
+                zone_top: level + depth,
+                check_interval: check,
+                until: cc.until.unwrap_or(f64::INFINITY),
+                drop_speed: feed.drop_speed,
+                seed: 0,
+                section_half: half,
+                full_circle: a >= 360.0,
+            })
+        }
+    };
+    let mut steady_rule = super::steady::SteadyRule::default();
+    if let Some(st) = &cfg.steady {
+        if let Some(m) = st.min_cycles {
+            if m < 3 {
+                return Err(err(file, "crusher.steady.min_cycles", format!("must be at least 3 cycles (got {m})")));
+            }
+            steady_rule.min_cycles = m;
+        }
+        if let Some(d) = st.max_drift {
+            if !(d > 0.0 && d < 1.0) {
+                return Err(err(file, "crusher.steady.max_drift", format!("must be a fraction in (0, 1) (got {d})")));
+            }
+            steady_rule.max_drift = d;
+        }
+    }
     let height_bin = 2e-3;
     let nbins = ((top - chamber.exit_height + 0.02) / height_bin).ceil() as usize + 1;
     let crusher = Crusher {
@@ -294,6 +321,8 @@ pub fn build<R: rand::Rng>(
         replaced: false,
         mantle_area,
         height_bin,
+        steady_rule,
+        continuous,
     };
     Ok(CrusherBuild { crusher, walls })
 }

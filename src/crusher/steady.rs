@@ -1,0 +1,183 @@
+//! The steady window of a crusher run (seed 004 §2.3, §4: "if a steady state condition is not
+//! achieved it is not possible to extract statistically sound data"). The lab samples for 40 s
+//! once the power has settled and checks the discharge's linearity; a simulation can only
+//! afford tens of eccentric cycles, so the same test is made on cycle means: a window is steady
+//! when none of its signals (mass flow, power, chamber mass) drifts by more than `max_drift` of
+//! its mean over the window, allowing for the drift's own sampling error. The window is the
+//! longest such one that ends at the end of the run and spans at least `min_cycles` cycles.
+
+use serde::Serialize;
+
+/// How steady is judged.
+#[derive(Clone, Copy, Debug)]
+pub struct SteadyRule {
+    /// Shortest window, eccentric cycles (issue 14: ≥ 10).
+    pub min_cycles: usize,
+    /// Largest drift over the window (fitted line, first to last cycle) as a fraction of the
+    /// window mean.
+    pub max_drift: f64,
+}
+
+impl Default for SteadyRule {
+    fn default() -> Self {
+        SteadyRule { min_cycles: 10, max_drift: 0.1 }
+    }
+}
+
+/// Cycle means of a step signal: `rows` are (t_i, v_i) with v_i holding over (t_{i−1}, t_i]
+/// (a rate averaged since the previous row, as crusher.csv writes them), `t0` the start of
+/// the first cycle. Only complete cycles (up to the last row) are returned.
+pub fn cycle_means(rows: &[(f64, f64)], t0: f64, cycle: f64) -> Vec<f64> {
+    let Some(&(t_end, _)) = rows.last() else { return vec![] };
+    let n = ((t_end - t0) / cycle + 1e-9).floor().max(0.0) as usize;
+    (0..n).map(|k| window_mean(rows, t0 + k as f64 * cycle, t0 + (k + 1) as f64 * cycle)).collect()
+}
+
+/// Time-weighted mean of a step signal (as in [`cycle_means`]) over [a, b].
+pub fn window_mean(rows: &[(f64, f64)], a: f64, b: f64) -> f64 {
+    let mut acc = 0.0;
+    let mut prev = f64::NEG_INFINITY;
+    for &(t, v) in rows {
+        let lo = prev.max(a);
+        let hi = t.min(b);
+        if hi > lo {
+            acc += v * (hi - lo);
+        }
+        prev = t;
+        if t >= b {
+            break;
+        }
+    }
+    if b > a { acc / (b - a) } else { 0.0 }
+}
+
+/// Drift of a series over its length: the least-squares line's change from the first to the
+/// last point over the mean, and that change's standard error (same units). A series whose
+/// mean is not positive has an infinite drift unless it is identically zero.
+pub fn drift(v: &[f64]) -> (f64, f64) {
+    let n = v.len();
+    let mean = v.iter().sum::<f64>() / n as f64;
+    if v.iter().all(|x| *x == 0.0) {
+        return (0.0, 0.0);
+    }
+    if !(mean > 0.0) || n < 3 {
+        return (f64::INFINITY, 0.0);
+    }
+    let xm = (n - 1) as f64 / 2.0;
+    let sxx: f64 = (0..n).map(|i| (i as f64 - xm).powi(2)).sum();
+    let b = (0..n).map(|i| (i as f64 - xm) * (v[i] - mean)).sum::<f64>() / sxx;
+    let resid: f64 = (0..n).map(|i| (v[i] - mean - b * (i as f64 - xm)).powi(2)).sum();
+    let se_b = (resid / (n - 2) as f64 / sxx).sqrt();
+    let span = (n - 1) as f64;
+    (b * span / mean, se_b * span / mean)
+}
+
+/// The steady window found: cycles `first..first + cycles` of the run's cycle series.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct SteadyWindow {
+    pub start_s: f64,
+    pub end_s: f64,
+    pub cycles: usize,
+    /// Each signal's drift over the window, % of its mean (fitted line, first to last cycle).
+    pub drift_percent: Vec<(String, f64)>,
+}
+
+/// Why no window is steady: the signal that drifts most over the last `min_cycles` cycles.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct NotSteady {
+    pub cycles_available: usize,
+    pub worst_signal: String,
+    pub worst_drift_percent: f64,
+}
+
+/// Finds the longest steady window ending at the last complete cycle. `signals` are the cycle
+/// means of each signal (equal lengths), `t0` the start of cycle 0.
+pub fn find(signals: &[(&str, Vec<f64>)], t0: f64, cycle: f64, rule: SteadyRule) -> Result<SteadyWindow, NotSteady> {
+    let n = signals.iter().map(|s| s.1.len()).min().unwrap_or(0);
+    let steady = |first: usize| signals.iter().all(|(_, v)| {
+        let (d, se) = drift(&v[first..n]);
+        d.abs() - 2.0 * se <= rule.max_drift
+    });
+    if n >= rule.min_cycles.max(3) {
+        if let Some(first) = (0..=n - rule.min_cycles.max(3)).find(|&k| steady(k)) {
+            return Ok(SteadyWindow {
+                start_s: t0 + first as f64 * cycle,
+                end_s: t0 + n as f64 * cycle,
+                cycles: n - first,
+                drift_percent: signals.iter().map(|(name, v)| (name.to_string(), 100.0 * drift(&v[first..n]).0)).collect(),
+            });
+        }
+    }
+    let last = n.saturating_sub(rule.min_cycles.max(3));
+    let (worst, d) = signals
+        .iter()
+        .map(|(name, v)| (name.to_string(), if n > last + 2 { drift(&v[last..n]).0.abs() } else { f64::INFINITY }))
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .unwrap_or(("none".into(), f64::INFINITY));
+    Err(NotSteady { cycles_available: n, worst_signal: worst, worst_drift_percent: 100.0 * d })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A recorded-like series: rows every 1/4 cycle; a ramp over the first 6 cycles, then a
+    /// level with an alternating ±10 % ripple.
+    fn series(cycles: usize) -> Vec<(f64, f64)> {
+        let cycle = 0.1;
+        (1..=4 * cycles)
+            .map(|i| {
+                let t = i as f64 * cycle / 4.0;
+                let k = (i - 1) / 4;
+                let level = if k < 6 { 2.0 * k as f64 / 6.0 } else { 2.0 };
+                let ripple = if i % 2 == 0 { 1.1 } else { 0.9 };
+                (t, level * ripple)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn window_mean_is_the_time_weighted_mean_of_the_steps() {
+        let rows = [(1.0, 2.0), (2.0, 4.0), (4.0, 1.0)];
+        // Over [0.5, 3]: 2·0.5 (0.5..1) + 4·1 (1..2) + 1·1 (2..3), by hand: 6 / 2.5.
+        assert!((window_mean(&rows, 0.5, 3.0) - 6.0 / 2.5).abs() < 1e-15);
+        assert!((window_mean(&rows, 2.0, 4.0) - 1.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn steady_window_starts_after_the_ramp_and_its_means_are_the_hand_computed_ones() {
+        let rows = series(30);
+        let cm = cycle_means(&rows, 0.0, 0.1);
+        assert_eq!(cm.len(), 30);
+        // Each cycle holds two 0.9 and two 1.1 quarter steps: the level exactly.
+        for (k, m) in cm.iter().enumerate().skip(6) {
+            assert!((m - 2.0).abs() < 1e-12, "cycle {k}: {m}");
+        }
+        let w = find(&[("power", cm.clone())], 0.0, 0.1, SteadyRule::default()).expect("steady");
+        // The ramp's last cycles (level 5/3 at cycle 5) drift the fit by more than 10 %; the
+        // window must begin within the ramp's end, not at the start.
+        assert!(w.start_s >= 0.3 - 1e-12 && w.start_s <= 0.6 + 1e-12, "{w:?}");
+        assert!((w.end_s - 3.0).abs() < 1e-12 && w.cycles >= 24);
+        // Mean over the window by hand: cycles before 6 are at 2k/6, the rest at 2.
+        let first = (w.start_s / 0.1).round() as usize;
+        let hand: f64 = (first..30).map(|k| if k < 6 { 2.0 * k as f64 / 6.0 } else { 2.0 }).sum::<f64>() / (30 - first) as f64;
+        assert!((window_mean(&rows, w.start_s, w.end_s) - hand).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_draining_batch_is_not_steady_and_says_which_signal() {
+        // Mass flow steady, chamber mass falling linearly to half over the run.
+        let flow = vec![1.0; 20];
+        let mass: Vec<f64> = (0..20).map(|k| 1.0 - 0.5 * k as f64 / 19.0).collect();
+        let e = find(&[("mass_flow", flow), ("chamber_mass", mass)], 0.0, 0.1, SteadyRule::default()).unwrap_err();
+        assert_eq!(e.worst_signal, "chamber_mass");
+        assert!(e.worst_drift_percent > 10.0);
+    }
+
+    #[test]
+    fn drift_of_a_line_is_its_change_over_its_mean() {
+        let v: Vec<f64> = (0..11).map(|k| 10.0 + k as f64).collect();
+        let (d, se) = drift(&v);
+        assert!((d - 10.0 / 15.0).abs() < 1e-12 && se < 1e-12);
+    }
+}
