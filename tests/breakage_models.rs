@@ -71,9 +71,21 @@ fn tavares_formulas_at_sample_points() {
         let s = m.sample(0.01, u);
         assert!((m.p0(s.initial, 0.01) - u).abs() < 1e-9, "u {u}");
     }
-    // A9 on a fresh particle (D* = 0): D = (2γ/(2γ + 5) · ΔE/E)^(2γ/5).
+    // A9's right-hand side with D* = 0: (2γ/(2γ + 5) · ΔE/E)^(2γ/5).
     let d = m.damage(50.0, 200.0, 0.0);
     assert!((d - (10.0 / 15.0 * 0.25f64).powf(2.0)).abs() < 1e-12);
+    // A9 solved implicitly (γ̃ = 5): D (3 − D)² = 4 r², r = ΔE/E, checked against the least
+    // root of that cubic in closed form, for r from tiny to near breaking.
+    for r in [1e-4, 0.05, 0.25, 0.6, 0.9, 0.99] {
+        let di = m.damage_implicit(r * 200.0, 200.0);
+        // In y = D − 2 the cubic is y³ − 3y + (2 − 4r²) = 0, three real roots
+        // y_k = 2 cos(φ/3 − 2πk/3), φ = acos(2r² − 1); the least D is k = 2.
+        let phi = (2.0 * r * r - 1.0f64).acos();
+        let x = 2.0 + 2.0 * (phi / 3.0 - 4.0 * std::f64::consts::PI / 3.0).cos();
+        assert!((di - x).abs() < 1e-12, "r = {r}: implicit A9 {di} vs closed form {x}");
+        assert!(di > m.damage(r * 200.0, 200.0, 0.0), "the implicit damage exceeds the explicit first-order one");
+    }
+    assert_eq!(m.damage_implicit(200.0, 200.0), 1.0);
     // A10.
     assert!((m.t10(300.0, 0.01) - 67.7 * (1.0 - (-0.029 * 300.0 / e50).exp())).abs() < 1e-12);
 }
@@ -136,11 +148,19 @@ fn repeated_subcritical_impacts_break_as_a8_a9_predict() {
     for _ in 0..50 {
         let s0 = m.sample(d, rng.random::<f64>());
         let de = 0.6 * s0.initial; // each impact is 60 % of the fresh strength
-        // Expected number of impacts from iterating A8–A9 by hand.
+        // Expected number of impacts from iterating A8–A9 by hand: with γ̃ = 5, A9 reads
+        // D = (2r / (3 − D))², r = ΔE/E, i.e. the cubic D (3 − D)² = 4r², whose least root in
+        // [0, 1) is found here by bisection on [0, 1] (the cubic rises from 0 at D = 0 to 4 at
+        // D = 1 and 4r² < 4).
         let (mut e, mut expected) = (s0.initial, 0);
         while de < e {
-            let dstar = 1.0 - e / s0.initial;
-            let dmg = ((10.0 / (10.0 - 5.0 * dstar + 5.0)) * de / e).powf(2.0).min(1.0);
+            let r = de / e;
+            let (mut lo, mut hi) = (0.0f64, 1.0f64);
+            for _ in 0..100 {
+                let mid = 0.5 * (lo + hi);
+                if mid * (3.0 - mid).powi(2) < 4.0 * r * r { lo = mid } else { hi = mid }
+            }
+            let dmg = 0.5 * (lo + hi);
             e *= 1.0 - dmg;
             expected += 1;
             assert!(expected < 1000);
@@ -217,19 +237,42 @@ fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
+/// Runs the shipped impact series with the restitution of both contact laws set to `e` (and
+/// optionally the stored-energy judgement); returns the summary, the output folder and the
+/// number of first breaks among the 100 spheres.
+fn impact_series_run(e: f64, extra: &str) -> (serde_json::Value, PathBuf, usize) {
+    let out = std::env::temp_dir().join(format!("bpm-dropweight-{e}-{}-{}", extra.len(), std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    std::fs::create_dir_all(&out).unwrap();
+    let text = std::fs::read_to_string(repo().join("scenarios/drop-weight-tavares.toml")).unwrap().replace("restitution = 0.5\n", &format!("restitution = {e}\n")).replace("model = \"tavares\"\n", &format!("model = \"tavares\"\n{extra}"));
+    let scn = out.join("scenario.toml");
+    std::fs::write(&scn, text).unwrap();
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_bpm")).args(["run", scn.to_str().unwrap(), "--out", out.join("run").to_str().unwrap(), "--quiet"]).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let run = out.join("run");
+    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap()).unwrap();
+    let mut rd = csv::Reader::from_path(run.join("breakage.csv")).unwrap();
+    let h = rd.headers().unwrap().clone();
+    let ci = h.iter().position(|x| x == "particle").unwrap();
+    let first = rd.records().filter(|r| r.as_ref().unwrap().get(ci).unwrap().parse::<f64>().unwrap() < 100.0).count();
+    (s, run, first)
+}
+
+/// The energy a copper-ore sphere absorbs from the steel plate: ½v² times its share of the
+/// Hertz approach, (1 − ν²)/E over the pair's sum (forces.rs).
+fn judged_impact_energy() -> f64 {
+    let c = |e: f64, nu: f64| (1.0 - nu * nu) / e;
+    0.5 * 25.0 * 25.0 * c(1.0e9, 0.25) / (c(1.0e9, 0.25) + c(2.0e11, 0.3))
+}
+
 #[test]
 fn dem_impact_series_breaks_as_the_model_says_and_keeps_the_books() {
-    let out = std::env::temp_dir().join(format!("bpm-dropweight-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&out);
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_bpm")).args(["run", repo().join("scenarios/drop-weight-tavares.toml").to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]).output().unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let (s, out, first) = impact_series_run(0.5, "");
     let m = Tavares::copper_ore();
     let mut rd = csv::Reader::from_path(out.join("breakage.csv")).unwrap();
     let h = rd.headers().unwrap().clone();
     let col = |n: &str| h.iter().position(|x| x == n).unwrap();
     let (ci, cd, ce, ct, cm, cp, cf, cs) = (col("particle"), col("diameter"), col("specific_energy"), col("t10"), col("mass"), col("progeny_mass"), col("fines_mass"), col("smallest_progeny"));
-    let mut first = 0;
     for r in rd.records() {
         let r = r.unwrap();
         let g = |k: usize| r.get(k).unwrap().parse::<f64>().unwrap_or(f64::NAN);
@@ -238,17 +281,11 @@ fn dem_impact_series_breaks_as_the_model_says_and_keeps_the_books() {
         assert!((g(cp) + g(cf) - g(cm)).abs() < 1e-12 * g(cm), "event mass balance");
         assert!(g(cs).is_nan() || g(cs) >= 2.0e-3 - 1e-12, "no progeny below min_size");
         assert!(e <= 0.5 * 25.0 * 25.0 * 1.0001 || g(ci) >= 100.0, "a first break cannot hold more than the impact's kinetic energy");
-        if g(ci) < 100.0 {
-            first += 1;
-        }
     }
-    // The held energy at maximum compression is at most ½v² = 312.5 J/kg and, with e = 0.95,
-    // at least 80 % of it: the fraction of the 100 spheres that broke lies between P0 there.
-    let (lo, hi) = (m.p0(0.8 * 312.5, 0.02), m.p0(312.5, 0.02));
-    let sd = (hi * (1.0 - hi) / 100.0).sqrt().max((lo * (1.0 - lo) / 100.0).sqrt());
-    let f = first as f64 / 100.0;
-    eprintln!("first breaks {first}/100; P0 between {lo:.3} and {hi:.3}; {}", s["breakage"]);
-    assert!(f > lo - 3.0 * sd && f < hi + 3.0 * sd);
+    let p = m.p0(judged_impact_energy(), 0.02);
+    let sd = (p * (1.0 - p) / 100.0).sqrt();
+    eprintln!("e = 0.5: first breaks {first}/100; P0 at {:.1} J/kg {p:.3}; {}", judged_impact_energy(), s["breakage"]);
+    assert!((first as f64 / 100.0 - p).abs() < 3.0 * sd);
     // Mass: what is in the scene plus the accounted fines is the feed.
     let feed = 100.0 * sphere_mass(0.02, 2930.0);
     let mut rd = csv::Reader::from_path(out.join("particles.csv")).unwrap();
@@ -258,7 +295,24 @@ fn dem_impact_series_breaks_as_the_model_says_and_keeps_the_books() {
     let fines = s["breakage"]["fines_mass_kg"].as_f64().unwrap();
     assert!((in_scene + fines - feed).abs() < 1e-9 * feed, "{in_scene} + {fines} vs {feed}");
     assert!(s["energy"]["relative_residual"].as_f64().unwrap().abs() < 0.02);
-    let _ = std::fs::remove_dir_all(&out);
+}
+
+/// Issue 14: judged on the impact energy, the breakage fraction is the model's P0 at ½v²
+/// whatever the restitution (0.95 as at 0.5, the same spheres and draws); judged on the held
+/// contact energy, at e = 0.5 it falls to P0 at a fraction of it.
+#[test]
+fn impact_energy_makes_the_breakage_fraction_independent_of_restitution() {
+    let m = Tavares::copper_ore();
+    let p = m.p0(judged_impact_energy(), 0.02);
+    let sd = (p * (1.0 - p) / 100.0).sqrt();
+    let (_, _, elastic) = impact_series_run(0.95, "");
+    let (_, _, stored) = impact_series_run(0.5, "loading_energy = \"stored\"\n");
+    let (_, _, plastic) = impact_series_run(0.5, "");
+    eprintln!("first breaks: e = 0.95 {elastic}, e = 0.5 {plastic} (impact energy), e = 0.5 stored energy {stored}; P0 {p:.3}");
+    assert!((elastic as f64 / 100.0 - p).abs() < 3.0 * sd);
+    assert!((plastic as f64 / 100.0 - p).abs() < 3.0 * sd);
+    // The held peak at e = 0.5 is about half the impact: far fewer break.
+    assert!((stored as f64) < plastic as f64 - 6.0 * 100.0 * sd, "stored-energy judgement at e = 0.5 must break fewer ({stored} vs {plastic})");
 }
 
 fn scenario_error(edit: impl Fn(String) -> String) -> String {

@@ -69,9 +69,23 @@ pub enum Model {
     DropWeight(DropWeight, AbT10),
 }
 
+/// What a loading's energy is (DESIGN §4.9).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LoadingEnergy {
+    /// The larger of the energy a particle absorbed from the contacts that began this step
+    /// (its share of ½ m* v_n², forces.rs) and the contact energy it holds: an impact is
+    /// judged on its kinetic energy as in the drop-weight tests the models were fitted to,
+    /// whatever the restitution; a slow squeeze by the energy it builds up.
+    Impact,
+    /// The contact energy held at the loading's peak only: at a restitution of 0.5 that is
+    /// ≈ 55 % of an impact's energy (the rest is damped on the way in).
+    Stored,
+}
+
 #[derive(Clone, Debug)]
 pub struct MaterialBreakage {
     pub model: Model,
+    pub loading_energy: LoadingEnergy,
     pub t_family: TFamily,
     /// Progeny finer than this are accounted fines, m.
     pub min_size: f64,
@@ -92,7 +106,14 @@ impl MaterialBreakage {
 pub fn parse(cfg: &BreakageCfg, k: usize, file: &Path) -> Result<MaterialBreakage, ConfigError> {
     let key = |n: &str| format!("breakage[{k}].{n}");
     let bad = |n: &str, m: String| ConfigError::invalid(file, key(n), m);
-    let table = toml::Value::Table(cfg.params.clone());
+    let mut params = cfg.params.clone();
+    let loading_energy = match params.remove("loading_energy") {
+        None => LoadingEnergy::Impact,
+        Some(toml::Value::String(v)) if v == "impact" => LoadingEnergy::Impact,
+        Some(toml::Value::String(v)) if v == "stored" => LoadingEnergy::Stored,
+        Some(v) => return Err(bad("loading_energy", format!("must be \"impact\" or \"stored\" (got {v})"))),
+    };
+    let table = toml::Value::Table(params);
     let typed = |e: toml::de::Error| ConfigError::invalid(file, format!("breakage[{k}]"), format!("{} model: {}", cfg.model, e.to_string().trim_end()));
     let positive = |n: &str, v: f64| if v > 0.0 && v.is_finite() { Ok(()) } else { Err(bad(n, format!("must be positive (got {v})"))) };
     let percent = |n: &str, v: f64| if v > 0.0 && v <= 100.0 { Ok(()) } else { Err(bad(n, format!("must be in (0, 100] % (got {v})"))) };
@@ -137,5 +158,5 @@ pub fn parse(cfg: &BreakageCfg, k: usize, file: &Path) -> Result<MaterialBreakag
         other => return Err(bad("model", format!("unknown model \"{other}\"; allowed: ab_t10, tavares, drop_weight (bonded breakage needs no [[breakage]] table)"))),
     };
     positive("min_size", min_size)?;
-    Ok(MaterialBreakage { model, t_family: family(&rows)?, min_size, max_overlap: overlap(max_overlap)? })
+    Ok(MaterialBreakage { model, loading_energy, t_family: family(&rows)?, min_size, max_overlap: overlap(max_overlap)? })
 }

@@ -7,8 +7,14 @@
 //! squeeze between liners builds it up too). Tavares also breaks a particle the moment the
 //! held energy reaches its current fracture energy. A broken sphere is replaced by its
 //! progeny ([`super::progeny`]); fines are booked, not simulated.
+//!
+//! By default (`loading_energy = "impact"`) the energy a particle absorbed from a contact the
+//! moment it began (its share of the impact's ½ m* v_n²) also counts as held: an impact is
+//! then judged on its kinetic energy, as the drop-weight and pendulum tests that fit these
+//! models measure it, and not on the part that survives the contact's damping on the way in
+//! (≈ 55 % at e = 0.5).
 
-use super::config::{MaterialBreakage, Model};
+use super::config::{LoadingEnergy, MaterialBreakage, Model};
 use super::progeny::{fragment, place};
 use super::tavares::Strength;
 use super::tfamily::TFamily;
@@ -24,8 +30,13 @@ use std::collections::BTreeMap;
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 struct Tracked {
     strength: Option<Strength>,
-    /// Peak specific energy of the current loading episode, J/kg.
+    /// Peak specific energy of the current loading episode (the judged one), J/kg.
     peak: f64,
+    /// Peak of the held contact energy alone in the episode, J/kg: the episode ends when the
+    /// held energy falls below half of it (an impact's absorbed energy counts at once, its
+    /// held energy builds up after).
+    #[serde(default)]
+    held_peak: f64,
     /// Episodes above the drop-weight threshold.
     count: u32,
     /// Ab–t10 and drop-weight: the specific energy at which this loading breaks the particle,
@@ -86,10 +97,13 @@ impl Replacement {
         }
     }
 
-    fn decide(model: &MaterialBreakage, t: &mut Tracked, spec: f64, mass: f64, d: f64, rng: &mut Xoshiro256PlusPlus) -> Option<(f64, f64)> {
+    /// `held`: specific contact energy held now; `spec`: the loading's energy now (held, or
+    /// the larger absorbed impact energy), J/kg.
+    fn decide(model: &MaterialBreakage, t: &mut Tracked, held: f64, spec: f64, mass: f64, d: f64, rng: &mut Xoshiro256PlusPlus) -> Option<(f64, f64)> {
         if spec > t.peak {
             t.peak = spec;
         }
+        t.held_peak = t.held_peak.max(held);
         if let Model::Tavares(m) = &model.model {
             let s = t.strength.get_or_insert_with(|| m.sample(d, rng.random::<f64>()));
             if spec >= s.current {
@@ -115,11 +129,13 @@ impl Replacement {
             }
             Model::Tavares(_) => {}
         }
-        // The episode ends when the held energy has fallen below half its peak.
-        if t.peak <= 0.0 || spec >= 0.5 * t.peak {
+        // The episode ends when the held energy has fallen below half its peak (at once for
+        // an impact whose contact never held any).
+        if t.peak <= 0.0 || (t.held_peak > 0.0 && held >= 0.5 * t.held_peak) {
             return None;
         }
         let peak = std::mem::take(&mut t.peak);
+        t.held_peak = 0.0;
         t.threshold = None; // the next loading is a new trial
         match &model.model {
             Model::Tavares(m) => {
@@ -143,11 +159,20 @@ impl Replacement {
     pub fn after_step(&mut self, scene: &mut Scene) {
         let p = &scene.particles;
         let mut broken: Vec<(usize, f64, f64)> = Vec::new();
+        // Energy absorbed from the contacts that began this step, by particle.
+        let mut absorbed: BTreeMap<u32, f64> = BTreeMap::new();
+        for &(k, e) in &scene.impacts {
+            *absorbed.entry(k).or_default() += e;
+        }
         for k in 0..p.len() {
             let Some(model) = self.models.get(p.material[k] as usize).and_then(|m| m.as_ref()) else { continue };
-            let spec = scene.contact_energy.get(k).copied().unwrap_or(0.0) / p.mass[k];
+            let held = scene.contact_energy.get(k).copied().unwrap_or(0.0) / p.mass[k];
+            let spec = match model.loading_energy {
+                LoadingEnergy::Impact => held.max(absorbed.get(&(k as u32)).copied().unwrap_or(0.0) / p.mass[k]),
+                LoadingEnergy::Stored => held,
+            };
             let t = self.state.tracked.entry(p.id[k]).or_default();
-            if let Some((e, t10)) = Self::decide(model, t, spec, p.mass[k], 2.0 * p.radius[k], &mut self.state.rng) {
+            if let Some((e, t10)) = Self::decide(model, t, held, spec, p.mass[k], 2.0 * p.radius[k], &mut self.state.rng) {
                 broken.push((k, e, t10));
             }
         }

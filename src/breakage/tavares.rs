@@ -16,10 +16,16 @@
 //!
 //! and t_n from t10 by incomplete beta functions (A11, [`super::tfamily`]).
 //!
-//! Readings of the appendix where it is silent: D* in A9 is the damage accumulated before the
-//! impact, 1 − E_{n−1}/E_0 (so the first impact of a fresh particle has D* = 0); `e` in A10 is
-//! the median fracture energy E50(d); Emax, the truncation of the distribution, is not in the
-//! seed's table 3 and is given as a multiple of E50 (`e_max_ratio`).
+//! A9 is implicit, as Tavares & King (1998, Int. J. Miner. Process. 54; 2002, Powder Technol.
+//! 123) solve it: D*, the damage in the bracket, is the impact's own D, so D is the least
+//! root of D = f(D) in [0, 1) (f grows with D; f(0) > 0 and f(1) = (ΔE/E_{n−1})^(2γ/5) < 1 below
+//! the current strength, so the root exists). The seed's notation D*_n leaves this open; the
+//! explicit reading (D* = the damage before the impact) under-predicts the damage of a fresh
+//! particle by the first-order term (e.g. 0.16 instead of 0.18 at ΔE = 0.6 E, γ̃ = 5).
+//!
+//! Readings of the appendix where it is silent: `e` in A10 is the median fracture energy
+//! E50(d); Emax, the truncation of the distribution, is not in the seed's table 3 and is
+//! given as a multiple of E50 (`e_max_ratio`).
 
 use super::Outcome;
 use statrs::function::erf::{erf, erf_inv};
@@ -89,10 +95,45 @@ impl Tavares {
         Strength { initial: e, current: e, impacts: 0 }
     }
 
-    /// Damage D of an impact ΔE on a particle at E_{n−1} with accumulated damage D* (A9).
+    /// The right-hand side of A9 for a damage D* in its bracket: f(D*) for an impact ΔE on a
+    /// particle at E_{n−1}.
     pub fn damage(&self, de: f64, e_prev: f64, d_star: f64) -> f64 {
         let g = self.gamma;
         ((2.0 * g / (2.0 * g - 5.0 * d_star + 5.0)) * de / e_prev).powf(2.0 * g / 5.0).min(1.0)
+    }
+
+    /// Damage of an impact ΔE on a particle at E_{n−1}: A9 solved implicitly, the least root
+    /// of D = f(D) (see the module note). The iteration D ← f(D) from 0 climbs monotonically to
+    /// it (f is increasing); a last Newton-free bisection on the bracket it leaves sharpens it.
+    /// 1 when ΔE ≥ E_{n−1} (the particle breaks).
+    pub fn damage_implicit(&self, de: f64, e_prev: f64) -> f64 {
+        if de >= e_prev {
+            return 1.0;
+        }
+        if de <= 0.0 {
+            return 0.0;
+        }
+        let mut d = 0.0;
+        for _ in 0..10_000 {
+            let next = self.damage(de, e_prev, d);
+            if next - d <= 1e-15 {
+                d = next;
+                break;
+            }
+            d = next;
+        }
+        // d is at (or just below) the least fixed point: g = f − id changes sign within
+        // [d, d + 1e-9]; bisect it to round-off.
+        let g = |x: f64| self.damage(de, e_prev, x) - x;
+        let (mut lo, mut hi) = (d, (d + 1e-9).min(1.0));
+        if g(hi) <= 0.0 {
+            for _ in 0..60 {
+                let mid = 0.5 * (lo + hi);
+                if g(mid) > 0.0 { lo = mid } else { hi = mid }
+            }
+            d = 0.5 * (lo + hi);
+        }
+        d.min(1.0)
     }
 
     /// t10 of a breakage at specific energy ΔE of a particle of size d (A10), percent.
@@ -108,8 +149,7 @@ impl Tavares {
         if de >= s.current {
             return Outcome::Breaks { t10: self.t10(de, d) };
         }
-        let d_star = 1.0 - s.current / s.initial;
-        let dmg = self.damage(de, s.current, d_star);
+        let dmg = self.damage_implicit(de, s.current);
         s.current *= 1.0 - dmg; // A8
         s.impacts += 1;
         if s.current <= 0.0 { Outcome::Breaks { t10: self.t10(de, d) } } else { Outcome::Survives }

@@ -42,8 +42,8 @@ struct PairSums {
     dissipated: f64,
     stiffness_work: f64,
     contacts: usize,
-    /// Impact energies of contacts that started this step, in pair order.
-    impacts: Vec<f64>,
+    /// Contacts that started this step, in pair order: (i, j, impact energy J).
+    impacts: Vec<(u32, u32, f64)>,
 }
 
 #[derive(Clone, Default)]
@@ -53,7 +53,8 @@ struct ChunkSums {
     dissipated_wall: Vec<f64>,
     loads: Vec<WallLoad>,
     local_damping: f64,
-    impacts_wall: Vec<f64>,
+    /// Wall contacts that started this step: (particle, wall, impact energy J).
+    impacts_wall: Vec<(u32, u16, f64)>,
 }
 
 impl Scene {
@@ -126,7 +127,7 @@ impl Scene {
                     sums.stiffness_work += r.stiffness_work;
                     sums.contacts += 1;
                     if r.impact > 0.0 {
-                        sums.impacts.push(r.impact);
+                        sums.impacts.push((i as u32, j as u32, r.impact));
                     }
                 }
                 debug_assert_eq!(slot, cross.len());
@@ -261,21 +262,38 @@ impl Scene {
             w.load = WallLoad::default();
         }
         let mut contacts = 0;
+        if dt > 0.0 {
+            self.impacts.clear();
+        }
+        // Each body's share of a contact's energy: its part of the Hertz approach,
+        // (1 − ν²)/E over the pair's sum (Johnson 1985 §4.2), so a rock on steel absorbs
+        // nearly all of it and two like rocks half each.
+        let materials = &self.interactions.materials;
+        let compliance = |m: u16| {
+            let mt = &materials[m as usize];
+            (1.0 - mt.poisson_ratio * mt.poisson_ratio) / mt.youngs_modulus
+        };
+        let pm = &self.particles.material;
         for s in &pair_sums {
             e.elastic_particle += s.elastic;
             e.dissipated_particle += s.dissipated;
             e.stiffness_work += s.stiffness_work;
             contacts += s.contacts;
-            for &x in &s.impacts {
+            for &(i, j, x) in &s.impacts {
                 self.collisions.add_particle(x);
+                let (ci, cj) = (compliance(pm[i as usize]), compliance(pm[j as usize]));
+                self.impacts.push((i, x * ci / (ci + cj)));
+                self.impacts.push((j, x * cj / (ci + cj)));
             }
         }
         for s in &sums {
             e.elastic_wall += s.elastic_wall;
             e.dissipated_local_damping += s.local_damping;
             e.stiffness_work += s.stiffness_work;
-            for &x in &s.impacts_wall {
+            for &(k, w, x) in &s.impacts_wall {
                 self.collisions.add_wall(x);
+                let (ck, cw) = (compliance(pm[k as usize]), compliance(self.walls[w as usize].material));
+                self.impacts.push((k, x * ck / (ck + cw)));
             }
             for (w, wall) in self.walls.iter_mut().enumerate() {
                 e.dissipated_wall[w] += s.dissipated_wall[w];
@@ -467,7 +485,7 @@ impl WallPass<'_> {
             if born_here {
                 state.offset = hit.overlap; // progeny start unloaded (see ContactState::offset)
             } else if new_wall_contact {
-                s.impacts_wall.push(0.5 * m * vn * vn);
+                s.impacts_wall.push((k as u32, wi, 0.5 * m * vn * vn));
             }
             let mut overlap = hit.overlap;
             if state.offset > 0.0 {

@@ -115,6 +115,9 @@ pub struct Scene {
     /// Particles born this step (replacement progeny): their first contacts start from the
     /// overlap they were placed with (no force, no energy).
     pub newborn: std::ops::Range<usize>,
+    /// Energy each particle absorbed from the contacts that started in the last step, J
+    /// (particle index, its share of ½ m* v_n²): what a replacement model judges an impact by.
+    pub impacts: Vec<(u32, f64)>,
     /// Time per phase of the step, when set (benchmarks).
     pub profile: Option<PhaseTimes>,
     forces_valid: bool,
@@ -161,6 +164,7 @@ impl Scene {
             accounted_fines: Default::default(),
             wall_energy: Vec::new(),
             newborn: 0..0,
+            impacts: Vec::new(),
             profile: None,
             forces_valid: false,
             energy_initialised: false,
