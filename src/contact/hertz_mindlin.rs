@@ -61,6 +61,7 @@ impl ContactLaw for HertzMindlin {
             elastic_energy: 0.4 * f_elastic * g.overlap + spring_energy,
             dissipated: normal_loss + t_loss,
             stiffness_work,
+            conservative_normal: f_elastic,
         }
     }
     fn friction(&self) -> f64 {

@@ -64,6 +64,7 @@ impl ContactLaw for WaltonBraun {
             elastic_energy: f * f / (2.0 * knu) + spring_energy,
             dissipated: normal_loss + t_loss,
             stiffness_work: 0.0,
+            conservative_normal: f,
         }
     }
     fn friction(&self) -> f64 {

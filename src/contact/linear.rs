@@ -45,6 +45,7 @@ impl ContactLaw for LinearSpringDashpot {
             elastic_energy: 0.5 * f_elastic * g.overlap + spring_energy,
             dissipated: normal_loss + t_loss,
             stiffness_work: 0.0,
+            conservative_normal: f_elastic,
         }
     }
     fn friction(&self) -> f64 {

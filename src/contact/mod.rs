@@ -111,6 +111,12 @@ pub struct ContactOutput {
     /// at fixed displacement, J (Mindlin's `St ∝ √δn`: `½ ΔSt |δt|²`). Not work of any force: a
     /// known non-conservative trait of the model, booked so that the energy balance closes.
     pub stiffness_work: f64,
+    /// The part of the normal force that is a function of the overlap alone and whose energy
+    /// is booked from positions (Hertz and linear springs; the whole hysteretic force, booked
+    /// by its overlap increments), N; the force part is −n × this. The rest (dashpots, the
+    /// tangential spring integrated from half-step velocities, friction) is path-dependent:
+    /// see `EnergyLedger::half_step_correction`.
+    pub conservative_normal: f64,
 }
 
 /// One contact law: reads the shared geometry, updates the contact's history.

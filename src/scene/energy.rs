@@ -40,6 +40,17 @@ pub struct EnergyLedger {
     pub removed: f64,
     /// Total mechanical energy at t = 0.
     pub initial: f64,
+    /// Work of the path-dependent forces over the closing half-kicks, J: Σ over steps and
+    /// particles of (F_pd·F/2m + T·T/2I) Δt², F and T the total load, F_pd the part of F not
+    /// booked from positions or time-centred (all but gravity, the contact springs' normal
+    /// elastic force and the bonds: contact dashpots, tangential springs, friction, local
+    /// damping; T_pd likewise without the bonds' moments). Those forces are
+    /// booked step by step with the half-step velocity v − FΔt/2m (the only one known when
+    /// they are computed); the kinetic energy changes with the time-centred one, so without
+    /// this term the balance carries a first-order error in Δt (≈ 10 % of the work on a
+    /// sliding bed at safety 0.2). With it the ledger is second order.
+    #[serde(default)]
+    pub half_step_correction: f64,
     /// Elastic energy stored in contacts at the last force evaluation.
     pub elastic_particle: f64,
     pub elastic_wall: f64,
@@ -66,7 +77,10 @@ pub struct EnergyReport {
     pub removed: f64,
     pub initial: f64,
     pub stiffness_work: f64,
-    /// (current total) − (initial + inserted + wall work + stiffness work − dissipated), J.
+    /// EnergyLedger::half_step_correction, J.
+    pub half_step_correction: f64,
+    /// (current total) − (initial + inserted + wall work + stiffness work + half-step
+    /// correction − dissipated), J.
     pub residual: f64,
     /// |residual| divided by the sum of the magnitudes of all terms.
     pub relative_residual: f64,
@@ -100,9 +114,9 @@ pub fn report(p: &Particles, gravity: &Vec3, ledger: &EnergyLedger, wall_work: f
     let elastic = ledger.elastic_particle + ledger.elastic_wall + ledger.elastic_bond;
     let dissipated = ledger.total_dissipated();
     let current = kt + kr + g + elastic;
-    let expected = ledger.initial + ledger.inserted - ledger.removed + wall_work + ledger.stiffness_work - dissipated;
+    let expected = ledger.initial + ledger.inserted - ledger.removed + wall_work + ledger.stiffness_work + ledger.half_step_correction - dissipated;
     let residual = current - expected;
-    let scale = kt + kr + g.abs() + elastic + dissipated + wall_work.abs() + ledger.initial.abs() + ledger.inserted.abs() + ledger.removed.abs() + ledger.stiffness_work.abs();
+    let scale = kt + kr + g.abs() + elastic + dissipated + wall_work.abs() + ledger.initial.abs() + ledger.inserted.abs() + ledger.removed.abs() + ledger.stiffness_work.abs() + ledger.half_step_correction.abs();
     EnergyReport {
         kinetic_translational: kt,
         kinetic_rotational: kr,
@@ -118,6 +132,7 @@ pub fn report(p: &Particles, gravity: &Vec3, ledger: &EnergyLedger, wall_work: f
         removed: ledger.removed,
         initial: ledger.initial,
         stiffness_work: ledger.stiffness_work,
+        half_step_correction: ledger.half_step_correction,
         residual,
         relative_residual: if scale > 0.0 { residual.abs() / scale } else { 0.0 },
     }

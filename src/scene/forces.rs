@@ -20,6 +20,8 @@ pub(crate) struct CrossLoad {
     torque: Vec3,
     /// Half the pair's elastic energy, J.
     energy: f64,
+    /// The position-based part of the force (ContactOutput::conservative_normal), N.
+    conservative: Vec3,
 }
 
 /// Loads of one touching pair.
@@ -33,6 +35,8 @@ struct PairLoad {
     stiffness_work: f64,
     /// Impact energy of a contact that started this step (0 otherwise), J.
     impact: f64,
+    /// Position-based part of the force on i, N.
+    conservative: Vec3,
 }
 
 /// What a block of the pair pass sums besides the particles' loads.
@@ -53,6 +57,8 @@ struct ChunkSums {
     dissipated_wall: Vec<f64>,
     loads: Vec<WallLoad>,
     local_damping: f64,
+    /// Σ (F_pd·F/2m + T·T/2I) Δt² of this chunk's particles (EnergyLedger::half_step_correction).
+    half_step: f64,
     /// Wall contacts that started this step: (particle, wall, impact energy J).
     impacts_wall: Vec<(u32, u16, f64)>,
 }
@@ -72,6 +78,8 @@ impl Scene {
         let mut torque = std::mem::take(&mut self.particles.torque);
         let mut held = std::mem::take(&mut self.contact_energy);
         held.resize(n, 0.0);
+        let mut cons_buf = std::mem::take(&mut self.conservative_force);
+        cons_buf.resize(n, Vec3::zeros());
         let p = &self.particles;
         let models = &self.models;
         let (pi, pj) = (&self.pairs.i, &self.pairs.j);
@@ -85,12 +93,14 @@ impl Scene {
             .par_chunks_mut(BLOCK)
             .zip(torque.par_chunks_mut(BLOCK))
             .zip(held.par_chunks_mut(BLOCK))
+            .zip(cons_buf.par_chunks_mut(BLOCK))
             .zip(states.into_par_iter().zip(elastic.into_par_iter()).zip(cross.into_par_iter()))
             .enumerate()
-            .map(|(b, (((fs, ts), hs), ((states, elastic), cross)))| {
+            .map(|(b, ((((fs, ts), hs), cs), ((states, elastic), cross)))| {
                 fs.fill(Vec3::zeros());
                 ts.fill(Vec3::zeros());
                 hs.fill(0.0);
+                cs.fill(Vec3::zeros());
                 let base = b * BLOCK;
                 let end = base + fs.len();
                 let first = layout.link_start[b] as usize;
@@ -113,14 +123,16 @@ impl Scene {
                     fs[a] += r.force;
                     ts[a] += r.torque_i;
                     hs[a] += half;
+                    cs[a] += r.conservative;
                     if crossing {
-                        cross[slot] = CrossLoad { force: -r.force, torque: r.torque_j, energy: half };
+                        cross[slot] = CrossLoad { force: -r.force, torque: r.torque_j, energy: half, conservative: -r.conservative };
                         slot += 1;
                     } else {
                         let c = j - base;
                         fs[c] -= r.force;
                         ts[c] += r.torque_j;
                         hs[c] += half;
+                        cs[c] -= r.conservative;
                     }
                     sums.elastic += r.elastic;
                     sums.dissipated += r.dissipated;
@@ -164,6 +176,7 @@ impl Scene {
         let mut on_walls = std::mem::take(&mut self.wall_energy);
         on_walls.resize(n, 0.0);
         let p = &self.particles;
+        let cons = &cons_buf;
         let sums: Vec<ChunkSums> = force
             .par_chunks_mut(REDUCE_CHUNK)
             .zip(torque.par_chunks_mut(REDUCE_CHUNK))
@@ -187,24 +200,36 @@ impl Scene {
                     let mut t = ts[local];
                     let mut energy_held = hs[local];
                     let mut energy_walls = 0.0;
+                    let mut f_cons = cons[k];
                     for &slot in layout.slots_of(k) {
                         let x = &cross[slot as usize];
                         f += x.force;
                         t += x.torque;
                         energy_held += x.energy;
+                        f_cons += x.conservative;
                     }
                     f += gravity * p.mass[k];
+                    // Bond loads: their energy is a function of the bond's state, whose
+                    // increments are position differences (v_half Δt), and their dashpots are
+                    // booked time-centred (bond/force.rs): no half-step correction.
+                    let (mut f_bond, mut t_bond) = (Vec3::zeros(), Vec3::zeros());
                     for &e in bonds.adjacency(k) {
                         let r = &bond_results[(e >> 1) as usize];
                         if !r.active {
                             continue;
                         }
+                        // Added one by one as before (the load's rounding is unchanged);
+                        // their sum kept apart for the correction.
                         if e & 1 == 0 {
                             f += r.force;
                             t += r.torque_i;
+                            f_bond += r.force;
+                            t_bond += r.torque_i;
                         } else {
                             f -= r.force;
                             t += r.torque_j;
+                            f_bond -= r.force;
+                            t_bond += r.torque_j;
                         }
                     }
                     if nw > 0 {
@@ -221,7 +246,7 @@ impl Scene {
                         if !hits.is_empty() || !wcs[local].is_empty() {
                             let ctx = WallPass { walls, models, n_mat, dt };
                             let before = s.elastic_wall;
-                            ctx.particle(p, k, &hits, &hit_walls, &mut wcs[local], &mut new_contacts, &mut f, &mut t, &mut s, newborn.contains(&k));
+                            ctx.particle(p, k, &hits, &hit_walls, &mut wcs[local], &mut new_contacts, &mut f, &mut t, &mut f_cons, &mut s, newborn.contains(&k));
                             energy_walls = s.elastic_wall - before;
                             energy_held += energy_walls;
                         }
@@ -236,6 +261,13 @@ impl Scene {
                             t[d] += td;
                         }
                     }
+                    // The closing half-kick changes v by F Δt/2m and ω by T Δt/2I: the work of
+                    // the path-dependent forces over it (EnergyLedger::half_step_correction).
+                    if dt > 0.0 && !p.fixed[k] {
+                        let f_pd = f - gravity * p.mass[k] - f_cons - f_bond;
+                        let t_pd = t - t_bond;
+                        s.half_step += (f_pd.dot(&f) / (2.0 * p.mass[k]) + t_pd.dot(&t) / (2.0 * p.inertia[k])) * dt * dt;
+                    }
                     fs[local] = f;
                     ts[local] = t;
                     hs[local] = energy_held;
@@ -245,6 +277,7 @@ impl Scene {
             })
             .collect();
         self.contact_energy = held;
+        self.conservative_force = cons_buf;
         self.wall_energy = on_walls;
         if dt > 0.0 {
             self.newborn = 0..0;
@@ -289,6 +322,7 @@ impl Scene {
         for s in &sums {
             e.elastic_wall += s.elastic_wall;
             e.dissipated_local_damping += s.local_damping;
+            e.half_step_correction += s.half_step;
             e.stiffness_work += s.stiffness_work;
             for &(k, w, x) in &s.impacts_wall {
                 self.collisions.add_wall(x);
@@ -415,7 +449,7 @@ fn pair_contact(
         dissipated -= (ti.dot(&p.omega[i]) + tj.dot(&p.omega[j])) * dt;
     }
     let impact = if fresh { 0.5 * g.eff_mass * vn * vn } else { 0.0 };
-    Some(PairLoad { force: out.force, torque_i, torque_j, elastic: out.elastic_energy, dissipated, stiffness_work: out.stiffness_work, impact })
+    Some(PairLoad { force: out.force, torque_i, torque_j, elastic: out.elastic_energy, dissipated, stiffness_work: out.stiffness_work, impact, conservative: -n * out.conservative_normal })
 }
 
 /// Sphere–wall contacts of particle k: match each hit with the previous step's history (same
@@ -441,6 +475,7 @@ impl WallPass<'_> {
         new_contacts: &mut Vec<WallContact>,
         f: &mut Vec3,
         t: &mut Vec3,
+        f_cons: &mut Vec3,
         s: &mut ChunkSums,
         newborn: bool,
     ) {
@@ -523,6 +558,7 @@ impl WallPass<'_> {
             }
             *f += out.force;
             *t += tq;
+            *f_cons -= n * out.conservative_normal;
             let load = &mut s.loads[wi as usize];
             load.force -= out.force;
             load.torque -= (hit.point - wall.translation).cross(&out.force) + t_roll;

@@ -118,6 +118,9 @@ pub struct Scene {
     /// Energy each particle absorbed from the contacts that started in the last step, J
     /// (particle index, its share of ½ m* v_n²): what a replacement model judges an impact by.
     pub impacts: Vec<(u32, f64)>,
+    /// Position-based part of each particle's contact force at the last evaluation, N
+    /// (scratch of the force pass, for the energy ledger's half-step correction).
+    pub conservative_force: Vec<Vec3>,
     /// Time per phase of the step, when set (benchmarks).
     pub profile: Option<PhaseTimes>,
     forces_valid: bool,
@@ -165,6 +168,7 @@ impl Scene {
             wall_energy: Vec::new(),
             newborn: 0..0,
             impacts: Vec::new(),
+            conservative_force: Vec::new(),
             profile: None,
             forces_valid: false,
             energy_initialised: false,
