@@ -344,6 +344,8 @@ fn bad_breakage_parameters_name_the_key() {
     assert!(e.contains("breakage[0].model") && e.contains("ab_t10, tavares, drop_weight"), "{e}");
     let e = scenario_error(|t| t.replace("e_max_ratio = 10.0", "e_max_ratio = 0.5"));
     assert!(e.contains("breakage[0].e_max_ratio"), "{e}");
+    let e = scenario_error(|t| t.replace("e_max_ratio = 10.0", "e_max_ratio = 10.0\nloading_energy = \"peak\""));
+    assert!(e.contains("breakage[0].loading_energy") && e.contains("\"impact\" or \"stored\""), "{e}");
 }
 
 #[test]

@@ -300,6 +300,14 @@ fn bad_crusher_settings_name_the_key() {
     check(&Case { rock: "big.csv", count: 1, gate: 42.0, fill: 40.0, ..small_bonded_case("cube.csv") }, "crusher.feed.rocks[0].file");
     // Choke balls small enough to enter the chamber would jam between the liners.
     check(&Case { extra: "[crusher.choke]\nmaterial = \"granite\"\nradius = 3.0\ncount = 1", ..small_bonded_case("cube.csv") }, "crusher.choke.radius");
+    // Choke feeding, steady window and Bond's power: out-of-range keys are named.
+    check(&Case { extra: "[crusher.feed.continuous]\nlevel_height = 500.0", ..small_bonded_case("cube.csv") }, "crusher.feed.continuous.level_height");
+    check(&Case { extra: "[crusher.feed.continuous]\nlevel_height = 20.0\nzone_depth = 0.5", ..small_bonded_case("cube.csv") }, "crusher.feed.continuous.zone_depth");
+    check(&Case { extra: "[crusher.feed.continuous]\nlevel_height = 20.0\ncheck_interval = 0.0", ..small_bonded_case("cube.csv") }, "crusher.feed.continuous.check_interval");
+    check(&Case { extra: "[crusher.steady]\nmax_drift = 1.5", ..small_bonded_case("cube.csv") }, "crusher.steady.max_drift");
+    check(&Case { extra: "[crusher.steady]\nmin_cycles = 1", ..small_bonded_case("cube.csv") }, "crusher.steady.min_cycles");
+    check(&Case { extra: "[crusher.bond_power]\nwork_index = -3.0", ..small_bonded_case("cube.csv") }, "crusher.bond_power.work_index");
+    check(&Case { extra: "head_spin = { mode = \"rolling\", ratio = 0.1 }", ..small_bonded_case("cube.csv") }, "head_spin");
     // Crossing profiles, inline.
     let crossing = "mantle_profile = [[45.0, 0.0], [25.0, 40.0]]\nconcave_profile = [[49.5, 0.0], [20.0, 40.0]]";
     let scn = scenario(&d, &base);

@@ -177,3 +177,36 @@ fn bad_csv_input_gets_a_clear_error() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("not a finite number"));
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// Issue 14: a camera over a dense discharge sees touching clusters as one region and reads
+/// the product coarse; a frame rate chosen from the discharge rate (`frame_interval_for`) brings the as-discharged P80 within 10 % of the exact
+/// one. 240 flat ellipsoid clusters (2–8 mm long) dropped at random in a 25 × 25 mm field over
+/// 1 s, one frame per 0.1 s "cycle" against the chosen rate (≤ 2 % of the field per frame).
+#[test]
+fn a_frame_rate_from_the_discharge_rate_keeps_overlaps_rare() {
+    use bpm::psd::cli::{frame_interval_for, image_discharged_frames};
+    use rand::{RngExt, SeedableRng};
+    let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(14);
+    let (mut clusters, mut times) = (Vec::new(), Vec::new());
+    for _ in 0..240 {
+        let a = rng.random_range(1.0e-3..4.0e-3);
+        let c = Vec3::new(rng.random_range(0.0..0.025), rng.random_range(0.0..0.025), 0.0);
+        clusters.push(ellipsoid_cluster(c, a, 0.65 * a, 0.4 * a, 0.25e-3));
+        times.push(rng.random_range(0.0..1.0));
+    }
+    let o = opts(20.0);
+    let sieves = sqrt2_classes(0.5e-3, 16e-3);
+    let p80 = |s: &[bpm::psd::cli::Sized]| percentile_size(&sieves, &passing_above(&s.iter().map(|s| (s.size, s.mass)).collect::<Vec<_>>(), &sieves, 0.5e-3), 80.0).unwrap();
+    let exact_p80 = p80(&exact(&clusters, o.density));
+    let (frame, coverage) = frame_interval_for(&clusters, &times, &Vec3::from(o.direction), 0.1, 0.02);
+    let per_cycle = PsdOptions { frame_interval: Some(0.1), ..o.clone() };
+    let chosen = PsdOptions { frame_interval: Some(frame), ..o.clone() };
+    let (slow, _, _) = image_discharged_frames(&clusters, Some(&times), &per_cycle);
+    let (fast, _, _) = image_discharged_frames(&clusters, Some(&times), &chosen);
+    let (p_slow, p_fast) = (p80(&slow), p80(&fast));
+    eprintln!("exact P80 {:.3} mm; one frame per 0.1 s (coverage {:.0} %): {:.3} mm ({} regions); frame {:.4} s: {:.3} mm ({} regions)", exact_p80 * 1e3, 100.0 * coverage, p_slow * 1e3, slow.len(), frame, p_fast * 1e3, fast.len());
+    assert!(coverage > 0.2, "the test field must be crowded at one frame per cycle");
+    assert!((frame / 0.1 - 0.02 / coverage).abs() < 1e-9, "interval scaled to 2 % coverage");
+    assert!(p_slow > 1.1 * exact_p80, "merged regions read coarse ({p_slow} vs {exact_p80})");
+    assert!((p_fast - exact_p80).abs() < 0.1 * exact_p80, "chosen frame rate: {p_fast} vs exact {exact_p80}");
+}

@@ -53,6 +53,18 @@ pub struct CrusherCfg {
     pub choke: Option<ChokeCfg>,
     /// How the steady window is judged (default: ≥ 10 cycles, drift ≤ 10 %).
     pub steady: Option<SteadyCfg>,
+    /// Bond's power for reference (seed 001 eq. 1), reported when given.
+    pub bond_power: Option<BondPowerCfg>,
+}
+
+/// `[crusher.bond_power]`: P = 10 k_m W_i Ṁ (1/√P80 − 1/√F80), W_i kWh/t, Ṁ t/h, sizes µm.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct BondPowerCfg {
+    /// Bond work index W_i of the rock, kWh/t.
+    pub work_index: f64,
+    /// Machine constant k_m (default 1).
+    pub machine_constant: Option<f64>,
 }
 
 /// `[crusher.steady]`: the summary's steady-window means (crusher/steady.rs).
@@ -82,7 +94,7 @@ pub enum HeadSpinCfg {
     Ratio { ratio: f64 },
     /// Seed 004's prescribed counter-rotation: the ratio at which the mantle rolls on the bed
     /// without sideways slip at the closed side at `css_height` (`Chamber::rolling_ratio`).
-    Rolling,
+    Rolling {},
     /// Driven by the particles' torque: inertia kg·m², Coulomb bearing torque N·m, viscous N·m·s.
     Free {
         inertia: f64,

@@ -105,7 +105,29 @@ pub struct Crusher {
     pub steady_rule: steady::SteadyRule,
     /// Choke feeding by a refilled hopper (None: the batch only).
     pub continuous: Option<feed::ContinuousFeed>,
+    /// Bond's power inputs: work index kWh/t and machine constant.
+    pub bond_power: Option<(f64, f64)>,
     pub state: CrusherState,
+}
+
+/// Bond's crushing power (seed 001 eq. 1), W: `P = 10 k_m W_i Ṁ (1/√P80 − 1/√F80)`, the
+/// equation's units (W_i kWh/t, Ṁ t/h, sizes µm, P kW) from SI arguments (kg/s, m).
+pub fn bond_power_w(work_index: f64, machine_constant: f64, flow: f64, p80: f64, f80: f64) -> f64 {
+    let tph = flow * 3.6;
+    1e3 * 10.0 * machine_constant * work_index * tph * (1.0 / (p80 * 1e6).sqrt() - 1.0 / (f80 * 1e6).sqrt())
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn bond_power_in_the_equations_units() {
+        // 0.1209 kg/s = 0.43524 t/h; 16 kWh/t; P80 2090 µm, F80 7697 µm:
+        // 10 × 16 × 0.43524 × (1/√2090 − 1/√7697) kW by hand = 0.72951 kW.
+        let by_hand = 10.0 * 16.0 * 0.43524 * (1.0 / 2090f64.sqrt() - 1.0 / 7697f64.sqrt()) * 1e3;
+        let p = super::bond_power_w(16.0, 1.0, 0.1209, 2.09e-3, 7.697e-3);
+        assert!((p - by_hand).abs() < 1e-9 * by_hand && (p - 729.51).abs() < 0.01, "{p} vs {by_hand}");
+        assert!((super::bond_power_w(16.0, 1.3, 0.1209, 2.09e-3, 7.697e-3) - 1.3 * p).abs() < 1e-9 * p);
+    }
 }
 
 pub const CRUSHER_HEADER: [&str; 16] = [
@@ -199,6 +221,13 @@ impl Crusher {
     /// Sieve size and mass of every feed rock (batch and added), for F80.
     pub fn all_feed_sizes(&self) -> Vec<(f64, f64)> {
         self.feed_sizes.iter().copied().chain(self.state.fed.iter().map(|f| (f[0], f[1]))).collect()
+    }
+
+    /// Bond's crushing power (seed 001 eq. 1), W: P = 10 k_m W_i Ṁ (1/√P80 − 1/√F80) with W_i
+    /// in kWh/t, Ṁ in t/h and sizes in µm giving kW; `flow` kg/s (full machine), sizes m.
+    pub fn bond_power(&self, flow: f64, p80: f64, f80: f64) -> Option<f64> {
+        let (wi, km) = self.bond_power?;
+        Some(bond_power_w(wi, km, flow, p80, f80))
     }
 
     /// Crushing power from the radial-force torque (seed 001 eq. 4): the eccentric works

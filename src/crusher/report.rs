@@ -67,6 +67,12 @@ pub struct CrusherSummary {
     pub p80_clusters_exact_mm: Option<f64>,
     pub p80_clusters_image_singulated_mm: Option<f64>,
     pub p80_clusters_image_discharged_mm: Option<f64>,
+    /// The same with one frame per eccentric cycle (overlapping clusters merge more often).
+    pub p80_clusters_image_one_frame_per_cycle_mm: Option<f64>,
+    /// The camera's frame interval chosen from the discharge rate, s, and the field coverage
+    /// one frame per cycle would have had.
+    pub image_frame_interval_s: f64,
+    pub image_coverage_per_cycle: f64,
     pub reduction_ratio: Option<f64>,
     /// Mean over the discharge period (first to last discharge), kg/s.
     pub mass_flow_mean_kg_s: Both,
@@ -92,6 +98,8 @@ pub struct CrusherSummary {
     pub bond_failures: u64,
     pub head_spin_final_rate_rad_s: f64,
     pub closed_side_slip: SlipSummary,
+    /// Bond's power (seed 001 eq. 1) at the mean mass flow, P80 and F80 (full machine), W.
+    pub bond_power_w: Option<f64>,
     /// Means over the steady window only (crusher/steady.rs), or why there is none.
     pub steady: Option<SteadySummary>,
     pub not_steady: Option<super::steady::NotSteady>,
@@ -129,6 +137,8 @@ pub struct SteadySummary {
     /// carry no time, prorated by the window's share of the discharged mass).
     pub p80_mm: Option<f64>,
     pub p80_clusters_exact_mm: Option<f64>,
+    /// Bond's power (seed 001 eq. 1) at the window's mass flow and P80 (full machine), W.
+    pub bond_power_w: Option<f64>,
 }
 
 /// Writes psd.csv, discharge.csv, discharged_particles.csv, failures_by_height.csv and the
@@ -150,16 +160,19 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
     let (surviving, surviving_times): (Vec<Vec<(crate::math::Vec3, f64)>>, Vec<f64>) =
         st.discharged.iter().zip(groups).filter(|(d, _)| d.material == c.feed_material && d.fractions > 1).map(|(d, g)| (g, d.time)).unzip();
     let density = scene.interactions.materials[c.feed_material as usize].density;
-    let image_opts = crate::psd::cli::PsdOptions {
-        // As the seeds' camera over the discharge: one picture per eccentric cycle.
-        frame_interval: Some(std::f64::consts::TAU / c.omega()),
-        ..crate::psd::cli::PsdOptions::seed004(out.join("discharged_particles.csv"), out.to_path_buf(), density)
-    };
+    let cycle_s = std::f64::consts::TAU / c.omega();
+    let base_opts = crate::psd::cli::PsdOptions::seed004(out.join("discharged_particles.csv"), out.to_path_buf(), density);
+    // The camera over the discharge: its frame rate chosen from the discharge rate so that
+    // one frame's clusters cover ≤ 2 % of the field (at most one frame per cycle).
+    let (frame_s, cycle_coverage) = crate::psd::cli::frame_interval_for(&surviving, &surviving_times, &crate::math::Vec3::from(base_opts.direction), cycle_s, 0.02);
+    let image_opts = crate::psd::cli::PsdOptions { frame_interval: Some(frame_s), ..base_opts.clone() };
+    let per_cycle_opts = crate::psd::cli::PsdOptions { frame_interval: Some(cycle_s), ..base_opts };
     let cut = 0.5e-3;
     let to_items = |v: &[crate::psd::cli::Sized]| v.iter().map(|s| (s.size, s.mass)).collect::<Vec<_>>();
     let exact_clusters = crate::psd::cli::exact(&surviving, density);
     let (sing, _) = crate::psd::cli::image_singulated(&surviving, &image_opts);
     let (disc, _, disc_imgs) = crate::psd::cli::image_discharged_frames(&surviving, Some(&surviving_times), &image_opts);
+    let (disc_cycle, _, _) = crate::psd::cli::image_discharged_frames(&surviving, Some(&surviving_times), &per_cycle_opts);
     if !surviving.is_empty() {
         crate::psd::cli::mosaic(&disc_imgs).save(out.join("product_image_discharged.png"))?;
     }
@@ -172,6 +185,7 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
     let clusters_exact = crate::psd::passing_above(&to_items(&exact_clusters), &sieves, cut);
     let clusters_sing = crate::psd::passing_above(&to_items(&sing), &sieves, cut);
     let clusters_disc = crate::psd::passing_above(&to_items(&disc), &sieves, cut);
+    let clusters_disc_cycle = crate::psd::passing_above(&to_items(&disc_cycle), &sieves, cut);
     let p80 = percentile_size(&sieves, &pass, 80.0);
     let p50 = percentile_size(&sieves, &pass, 50.0);
     let f80 = percentile_size(&sieves, &feed_pass, 80.0);
@@ -179,12 +193,12 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
     let mut w = csv::Writer::from_path(out.join("psd.csv"))?;
     w.write_record([
         "sieve_mm", "product_passing_percent", "feed_passing_percent", "clusters_exact_passing_percent", "clusters_image_singulated_passing_percent",
-        "clusters_image_discharged_passing_percent",
+        "clusters_image_discharged_passing_percent", "clusters_image_one_frame_per_cycle_passing_percent",
     ])?;
     for k in 0..sieves.len() {
         w.write_record([
             format!("{:.4}", sieves[k] * 1e3), pass[k].to_string(), feed_pass[k].to_string(), clusters_exact[k].to_string(), clusters_sing[k].to_string(),
-            clusters_disc[k].to_string(),
+            clusters_disc[k].to_string(), clusters_disc_cycle[k].to_string(),
         ])?;
     }
     w.flush()?;
@@ -266,6 +280,7 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
             let w_clusters: Vec<(f64, f64)> = inside.iter().filter(|d| d.fractions > 1).map(|d| (d.extents[1], d.mass)).collect();
             let flow = wm("mass_flow_section");
             let pe = wm("power_eccentric_section");
+            let w_p80 = percentile_size(&sieves, &passing(&w_items, &sieves), 80.0);
             let s = SteadySummary {
                 mass_flow_kg_s: both(flow),
                 power_fv_w: both(wm("power_fv_section")),
@@ -275,7 +290,8 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
                 mantle_pressure_pa: wm("mantle_pressure"),
                 specific_energy_j_kg: (flow > 0.0).then(|| pe / flow),
                 product_clusters: inside.len(),
-                p80_mm: percentile_size(&sieves, &passing(&w_items, &sieves), 80.0).map(|x| x * 1e3),
+                p80_mm: w_p80.map(|x| x * 1e3),
+                bond_power_w: w_p80.zip(f80).and_then(|(p, f)| c.bond_power(flow * c.scale, p, f)),
                 p80_clusters_exact_mm: percentile_size(&sieves, &crate::psd::passing_above(&w_clusters, &sieves, cut), 80.0).map(|x| x * 1e3),
                 window: win,
             };
@@ -327,6 +343,9 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
         p80_clusters_exact_mm: percentile_size(&sieves, &clusters_exact, 80.0).map(|x| x * 1e3),
         p80_clusters_image_singulated_mm: percentile_size(&sieves, &clusters_sing, 80.0).map(|x| x * 1e3),
         p80_clusters_image_discharged_mm: percentile_size(&sieves, &clusters_disc, 80.0).map(|x| x * 1e3),
+        p80_clusters_image_one_frame_per_cycle_mm: percentile_size(&sieves, &clusters_disc_cycle, 80.0).map(|x| x * 1e3),
+        image_frame_interval_s: frame_s,
+        image_coverage_per_cycle: cycle_coverage,
         reduction_ratio: f80.zip(p80).map(|(f, p)| f / p),
         mass_flow_mean_kg_s: both(flow_mean),
         mass_flow_peak_kg_s: both(flow_peak),
@@ -343,6 +362,7 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
         bond_failures: st.failures_by_height.iter().sum(),
         head_spin_final_rate_rad_s: st.spin.rate,
         closed_side_slip,
+        bond_power_w: p80.zip(f80).and_then(|(p, f)| c.bond_power(flow_mean * c.scale, p, f)),
         steady,
         not_steady,
         released_at_s: c.release_time,

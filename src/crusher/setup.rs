@@ -62,7 +62,7 @@ pub fn build<R: rand::Rng>(
             }
             HeadSpin::Ratio(ratio)
         }
-        config::HeadSpinCfg::Rolling => HeadSpin::Ratio(chamber.rolling_ratio().map_err(|e| err(file, e.key, e.message))?),
+        config::HeadSpinCfg::Rolling {} => HeadSpin::Ratio(chamber.rolling_ratio().map_err(|e| err(file, e.key, e.message))?),
         config::HeadSpinCfg::Free { inertia, friction_torque, viscous } => {
             if !(inertia > 0.0 && inertia.is_finite()) {
                 return Err(err(file, "crusher.head_spin.inertia", format!("must be positive, kg·m² (got {inertia})")));
@@ -287,6 +287,19 @@ pub fn build<R: rand::Rng>(
             })
         }
     };
+    let bond_power = match &cfg.bond_power {
+        None => None,
+        Some(b) => {
+            let km = b.machine_constant.unwrap_or(1.0);
+            if !(b.work_index > 0.0 && b.work_index.is_finite()) {
+                return Err(err(file, "crusher.bond_power.work_index", format!("must be a positive work index, kWh/t (got {})", b.work_index)));
+            }
+            if !(km > 0.0 && km.is_finite()) {
+                return Err(err(file, "crusher.bond_power.machine_constant", format!("must be positive (got {km})")));
+            }
+            Some((b.work_index, km))
+        }
+    };
     let mut steady_rule = super::steady::SteadyRule::default();
     if let Some(st) = &cfg.steady {
         if let Some(m) = st.min_cycles {
@@ -323,6 +336,7 @@ pub fn build<R: rand::Rng>(
         height_bin,
         steady_rule,
         continuous,
+        bond_power,
     };
     Ok(CrusherBuild { crusher, walls })
 }

@@ -239,6 +239,35 @@ pub fn image_discharged_frames(clusters: &[Vec<(Vec3, f64)>], times: Option<&[f6
     (sized, dropped, imgs)
 }
 
+/// A camera's frame interval chosen from the discharge rate (issue 14): short enough that the
+/// clusters of one frame cover at most `coverage` of the field of view — the projected extent
+/// of the whole discharge — so that touching clusters, which one region would merge, are rare
+/// (for clusters dropped at random, a cluster meets another with probability ≈ 2 × coverage);
+/// never longer than `longest`. Returns (interval, coverage of one `longest` frame).
+pub fn frame_interval_for(clusters: &[Vec<(Vec3, f64)>], times: &[f64], direction: &Vec3, longest: f64, coverage: f64) -> (f64, f64) {
+    let (u, v) = View::axes(direction);
+    let bbox = |sp: &[(Vec3, f64)]| {
+        let (a, b, c, d) = View::extent(sp, &u, &v);
+        ((b - a).max(0.0), (d - c).max(0.0))
+    };
+    let all: Vec<(Vec3, f64)> = clusters.iter().flatten().cloned().collect();
+    let (fw, fh) = bbox(&all);
+    let span = match (times.iter().cloned().reduce(f64::min), times.iter().cloned().reduce(f64::max)) {
+        (Some(a), Some(b)) => (b - a).max(longest),
+        _ => return (longest, 0.0),
+    };
+    // Each cluster's projection as the ellipse in its bounding box.
+    let area: f64 = clusters.iter().map(|c| {
+        let (w, h) = bbox(c);
+        std::f64::consts::FRAC_PI_4 * w * h
+    }).sum();
+    if !(fw * fh > 0.0) {
+        return (longest, 0.0);
+    }
+    let per_longest = area / (fw * fh) * longest / span;
+    ((longest * (coverage / per_longest).min(1.0)).max(longest * 1e-3), per_longest)
+}
+
 /// Singulated mode: each cluster alone in its own frame, all its foreground one particle.
 pub fn image_singulated(clusters: &[Vec<(Vec3, f64)>], o: &PsdOptions) -> (Vec<Sized>, Vec<image::GrayImage>) {
     let dir = Vec3::from(o.direction);

@@ -27,17 +27,24 @@ impl View {
         (u, d.cross(&u))
     }
 
-    /// A view that frames the spheres with `margin_px` of background on every side.
-    pub fn framing(spheres: &[(Vec3, f64)], direction: &Vec3, px_per_m: f64, margin_px: u32) -> View {
-        let (u, v) = Self::axes(direction);
+    /// The spheres' projected bounding box on the image axes (u, v): (lo_u, hi_u, lo_v, hi_v),
+    /// m; infinite bounds for no spheres.
+    pub fn extent(spheres: &[(Vec3, f64)], u: &Vec3, v: &Vec3) -> (f64, f64, f64, f64) {
         let (mut lo_u, mut hi_u, mut lo_v, mut hi_v) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
         for (c, r) in spheres {
-            let (cu, cv) = (c.dot(&u), c.dot(&v));
+            let (cu, cv) = (c.dot(u), c.dot(v));
             lo_u = lo_u.min(cu - r);
             hi_u = hi_u.max(cu + r);
             lo_v = lo_v.min(cv - r);
             hi_v = hi_v.max(cv + r);
         }
+        (lo_u, hi_u, lo_v, hi_v)
+    }
+
+    /// A view that frames the spheres with `margin_px` of background on every side.
+    pub fn framing(spheres: &[(Vec3, f64)], direction: &Vec3, px_per_m: f64, margin_px: u32) -> View {
+        let (u, v) = Self::axes(direction);
+        let (mut lo_u, mut hi_u, mut lo_v, mut hi_v) = Self::extent(spheres, &u, &v);
         if !lo_u.is_finite() {
             (lo_u, hi_u, lo_v, hi_v) = (0.0, 0.0, 0.0, 0.0);
         }
