@@ -164,7 +164,7 @@ impl Crusher {
         self.state.radial_work += self.radial_power(w.load.radial_torque) * dt;
         // Torque of the particles on the mantle about the pivot.
         let tp = w.load.torque + (w.translation - self.chamber.pivot).cross(&w.load.force);
-        self.state.eccentric_work += self.eccentric_power(&tp) * dt;
+        self.state.eccentric_work += self.nutation.eccentric_power(&tp) * dt;
         if matches!(self.nutation.spin_mode, HeadSpin::Free { .. }) {
             self.nutation.advance_free_spin(scene.time, dt, tp.dot(&w.axis()));
         }
@@ -223,8 +223,8 @@ impl Crusher {
         self.feed_sizes.iter().copied().chain(self.state.fed.iter().map(|f| (f[0], f[1]))).collect()
     }
 
-    /// Bond's crushing power (seed 001 eq. 1), W: P = 10 k_m W_i Ṁ (1/√P80 − 1/√F80) with W_i
-    /// in kWh/t, Ṁ in t/h and sizes in µm giving kW; `flow` kg/s (full machine), sizes m.
+    /// [`bond_power_w`] with this scenario's work index and machine constant, if given;
+    /// `flow` kg/s (full machine), sizes m.
     pub fn bond_power(&self, flow: f64, p80: f64, f80: f64) -> Option<f64> {
         let (wi, km) = self.bond_power?;
         Some(bond_power_w(wi, km, flow, p80, f80))
@@ -234,10 +234,6 @@ impl Crusher {
     /// against the particles' torque, `P = −ω T_z`.
     pub fn radial_power(&self, radial_torque: f64) -> f64 {
         -self.omega() * radial_torque
-    }
-
-    pub fn eccentric_power(&self, torque_about_pivot: &crate::math::Vec3) -> f64 {
-        self.nutation.eccentric_power(torque_about_pivot)
     }
 
     /// Removes every cluster whose centre of mass is `discharge_depth` below the exit and

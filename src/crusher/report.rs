@@ -146,7 +146,10 @@ pub struct SteadySummary {
 pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<CrusherSummary> {
     let st = &c.state;
     let product: Vec<_> = st.discharged.iter().filter(|d| d.material == c.feed_material).collect();
-    let mut items: Vec<(f64, f64)> = product.iter().map(|d| (if d.fractions > 1 || c.replaced { d.extents[1] } else { 0.0 }, d.mass)).collect();
+    // Sieve size and mass of a discharged piece: a liberated fraction sphere passes every
+    // sieve (a replacement model's lone sphere is a product particle of its own size).
+    let sieve_item = |d: &&super::Discharged| (if d.fractions > 1 || c.replaced { d.extents[1] } else { 0.0 }, d.mass);
+    let mut items: Vec<(f64, f64)> = product.iter().map(sieve_item).collect();
     // A replacement model's accounted fines pass every sieve.
     let fines = scene.fines_of(c.feed_material);
     items.push((0.0, fines));
@@ -160,13 +163,13 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
     let (surviving, surviving_times): (Vec<Vec<(crate::math::Vec3, f64)>>, Vec<f64>) =
         st.discharged.iter().zip(groups).filter(|(d, _)| d.material == c.feed_material && d.fractions > 1).map(|(d, g)| (g, d.time)).unzip();
     let density = scene.interactions.materials[c.feed_material as usize].density;
-    let cycle_s = std::f64::consts::TAU / c.omega();
+    let cycle = std::f64::consts::TAU / c.omega();
     let base_opts = crate::psd::cli::PsdOptions::seed004(out.join("discharged_particles.csv"), out.to_path_buf(), density);
     // The camera over the discharge: its frame rate chosen from the discharge rate so that
     // one frame's clusters cover ≤ 2 % of the field (at most one frame per cycle).
-    let (frame_s, cycle_coverage) = crate::psd::cli::frame_interval_for(&surviving, &surviving_times, &crate::math::Vec3::from(base_opts.direction), cycle_s, 0.02);
+    let (frame_s, cycle_coverage) = crate::psd::cli::frame_interval_for(&surviving, &surviving_times, &crate::math::Vec3::from(base_opts.direction), cycle, 0.02);
     let image_opts = crate::psd::cli::PsdOptions { frame_interval: Some(frame_s), ..base_opts.clone() };
-    let per_cycle_opts = crate::psd::cli::PsdOptions { frame_interval: Some(cycle_s), ..base_opts };
+    let per_cycle_opts = crate::psd::cli::PsdOptions { frame_interval: Some(cycle), ..base_opts };
     let cut = 0.5e-3;
     let to_items = |v: &[crate::psd::cli::Sized]| v.iter().map(|s| (s.size, s.mass)).collect::<Vec<_>>();
     let exact_clusters = crate::psd::cli::exact(&surviving, density);
@@ -238,18 +241,10 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
     }
     let after: Vec<&Vec<f64>> = rows.iter().filter(|r| r[0] > c.release_time).collect();
     let series = |name: &str| -> Vec<(f64, f64)> { after.iter().map(|r| (r[0], r[col(name)])).collect() };
-    let duration = after.last().map_or(0.0, |r| r[0]) - c.release_time;
-    let mean = |name: &str| {
-        let s = series(name);
-        let mut acc = 0.0;
-        let mut prev = c.release_time;
-        for (t, v) in &s {
-            acc += v * (t - prev);
-            prev = *t;
-        }
-        if duration > 0.0 { acc / duration } else { 0.0 }
-    };
-    let cycle = std::f64::consts::TAU / c.omega();
+    let last = after.last().map_or(0.0, |r| r[0]);
+    let duration = last - c.release_time;
+    // Time-weighted mean of a crusher.csv rate column from the release to the last row.
+    let mean = |name: &str| super::steady::window_mean(&series(name), c.release_time, last);
     let both = |v: f64| Both { section: v, full_machine: v * c.scale };
     let pf = mean("power_fv_section");
     let pr = mean("power_radial_section");
@@ -273,7 +268,7 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
             let inside: Vec<&&super::Discharged> = product.iter().filter(|d| d.time > win.start_s && d.time <= win.end_s).collect();
             let clustered: f64 = product.iter().map(|d| d.mass).sum();
             let in_mass: f64 = inside.iter().map(|d| d.mass).sum();
-            let mut w_items: Vec<(f64, f64)> = inside.iter().map(|d| (if d.fractions > 1 || c.replaced { d.extents[1] } else { 0.0 }, d.mass)).collect();
+            let mut w_items: Vec<(f64, f64)> = inside.iter().map(|d| sieve_item(d)).collect();
             if clustered > 0.0 {
                 w_items.push((0.0, fines * in_mass / clustered));
             }

@@ -272,7 +272,7 @@ pub fn build<R: rand::Rng>(
                 return Err(err(file, "crusher.feed.continuous.check_interval", format!("must be positive, s (got {check})")));
             }
             Some(super::feed::ContinuousFeed {
-                templates: templates.clone(),
+                templates,
                 families: Vec::new(),
                 material: feed_material,
                 density: densities[feed_material as usize],
