@@ -77,6 +77,9 @@ enum Command {
         /// Length unit of the STL: mm or m.
         #[arg(long, default_value = "mm")]
         unit: String,
+        /// Geometric scale of the shape before packing (e.g. to size a rock to a sieve class).
+        #[arg(long, default_value_t = 1.0)]
+        scale: f64,
         /// Large and small sphere radius, mm.
         #[arg(long)]
         radius_large_mm: f64,
@@ -356,6 +359,9 @@ fn dispatch(cli: Cli) -> Result<()> {
                 built.scene.settings.dt,
                 built.critical_time_step
             );
+            if let Some(c) = &built.crusher {
+                println!("{}", c.feed_report());
+            }
         }
         Command::Rock { out, size_mm, aspect, corners, roughness, seed } => {
             let spec = bpm::geometry::rock::RockSpec { size: size_mm * 1e-3, aspect: [aspect[0], aspect[1]], corners, roughness, seed };
@@ -375,9 +381,9 @@ fn dispatch(cli: Cli) -> Result<()> {
             mesh.write_stl(&out, 1e-3)?;
             println!("{}: cylinder Ø {diameter_mm} mm × {height_mm} mm, {} triangles", out.display(), mesh.triangles.len());
         }
-        Command::Pack { stl, unit, radius_large_mm, radius_small_mm, number_fraction_large, volume_fraction_large, target_fraction, overlap_tolerance, contact_radius_factor, seed, out, threads } => {
+        Command::Pack { stl, unit, scale, radius_large_mm, radius_small_mm, number_fraction_large, volume_fraction_large, target_fraction, overlap_tolerance, contact_radius_factor, seed, out, threads } => {
             let opts = bpm::packing::cli::PackOptions {
-                stl, unit, radius_large_mm, radius_small_mm, number_fraction_large, volume_fraction_large, target_fraction, overlap_tolerance, contact_radius_factor, seed, out,
+                stl, unit, scale, radius_large_mm, radius_small_mm, number_fraction_large, volume_fraction_large, target_fraction, overlap_tolerance, contact_radius_factor, seed, out,
             };
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
             let report = pool.install(|| bpm::packing::cli::run(&opts))?;

@@ -202,9 +202,20 @@ fn short_bonded_run_breaks_discharges_conserves_mass_and_resumes() {
     // Discharged particles file holds every discharged sphere, product PSD exists.
     let dp = std::fs::read_to_string(out.join("discharged_particles.csv")).unwrap();
     assert!(dp.lines().count() > 1);
-    for f in ["psd.csv", "psd.png", "power.png", "mass_flow.png", "discharge.csv", "failures_by_height.csv"] {
+    for f in ["psd.csv", "psd.png", "power.png", "mass_flow.png", "discharge.csv", "failures_by_height.csv", "mantle_force_map.csv", "mantle_pressure_polar.png", "mantle_radial_force_polar.png"] {
         assert!(out.join(f).exists(), "{f} missing");
     }
+    // The mantle force map (sampled every 0.1 ms) holds the same mean normal force as the
+    // crusher.csv rows (sampled every 1 ms): two samplings of one signal.
+    let scale = c["scale_to_full_machine"].as_f64().unwrap();
+    let map = std::fs::read_to_string(out.join("mantle_force_map.csv")).unwrap();
+    let map_normal: f64 = map.lines().skip(1).map(|l| l.split(',').nth(7).unwrap().parse::<f64>().unwrap()).sum::<f64>() / scale;
+    let after: Vec<&Vec<f64>> = rs.iter().filter(|r| r[0] > 0.0).collect();
+    let rows_normal = after.windows(2).map(|w| w[1][8] * (w[1][0] - w[0][0])).sum::<f64>() / (after.last().unwrap()[0] - after[0][0]);
+    eprintln!("mean mantle normal force: map {map_normal:.3} N, rows {rows_normal:.3} N; loaded-area pressure {} Pa over {} % of the mantle", c["mantle_pressure_loaded_pa"], c["mantle_loaded_area_percent"]);
+    assert!((map_normal - rows_normal).abs() < 0.2 * rows_normal, "map {map_normal} vs rows {rows_normal}");
+    let (p_mean, p_loaded, share) = (c["mantle_pressure_mean_pa"].as_f64().unwrap(), c["mantle_pressure_loaded_pa"].as_f64().unwrap(), c["mantle_loaded_area_percent"].as_f64().unwrap());
+    assert!(share > 0.0 && share < 100.0 && p_loaded > p_mean, "loaded-area pressure {p_loaded} vs mean {p_mean}, share {share} %");
     let by_height: u64 = std::fs::read_to_string(out.join("failures_by_height.csv")).unwrap().lines().skip(1).map(|l| l.split(',').nth(2).unwrap().parse::<u64>().unwrap()).sum();
     assert_eq!(by_height, failed);
     // Killed halfway and resumed: the same crusher record and summary numbers.
@@ -396,5 +407,79 @@ fn continuous_feed_keeps_the_level_in_a_band_and_resumes() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(std::fs::read_to_string(out.join("crusher.csv")).unwrap(), std::fs::read_to_string(out2.join("crusher.csv")).unwrap());
     assert_eq!(std::fs::read_to_string(out.join("discharge.csv")).unwrap(), std::fs::read_to_string(out2.join("discharge.csv")).unwrap());
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn density_correction_weighs_rocks_by_their_shape_and_reports_the_flow_both_ways() {
+    // 3 mm lattice cubes of 27 touching 1 mm spheres: solid fraction π/6 of the cube. With
+    // mass_correction = "density" each rock weighs its cube, 27 mm³ × 2650 kg/m³, and the
+    // hopper's added rocks are corrected alike (the mass balance closes at every row only if
+    // the added spheres carry the recorded rock mass).
+    let d = tmp("density");
+    lattice_csv(&d.join("cube.csv"), 3, 0.5e-3);
+    let phi = std::f64::consts::PI / 6.0;
+    // The solid fraction from the packing's summary.json (as `bpm pack` writes it).
+    std::fs::write(d.join("summary.json"), format!("{{\"spheres\": 27, \"solid_fraction\": {phi}}}")).unwrap();
+    let case = Case { duration: 0.08, count: 4, ..small_bonded_case("cube.csv") };
+    let scn = scenario(&d, &case);
+    let with_gravity = |t: String| t.replace("time_step_safety = 0.3\n", "time_step_safety = 0.3\ngravity = [0.0, 0.0, -9.81]\n");
+    let text = with_gravity(std::fs::read_to_string(&scn).unwrap())
+        + "mass_correction = \"density\"\n[crusher.feed.continuous]\nlevel_height = 14.0\nzone_depth = 8.0\ncheck_interval = 0.005\n";
+    std::fs::write(&scn, &text).unwrap();
+    let out = d.join("out");
+    let o = run(&scn, &out, &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let c = summary(&out)["crusher"].clone();
+    let cube = 27e-9 * 2650.0;
+    let rocks = c["feed_rocks"].as_u64().unwrap() as f64;
+    let feed = c["feed_mass_kg"]["section"].as_f64().unwrap();
+    eprintln!("feed {feed:.6e} kg in {rocks} rocks ({} added), cube {cube:.6e} kg", c["feed_rocks_added"]);
+    assert!(c["feed_rocks_added"].as_u64().unwrap() >= 1, "the hopper must add rocks");
+    assert!((feed - rocks * cube).abs() < 1e-12 * feed, "feed {feed} vs {rocks} cubes of {cube} kg");
+    assert!((c["solid_fraction_of_rocks"][0].as_f64().unwrap() - phi).abs() < 1e-15);
+    for r in rows(&out.join("crusher.csv")) {
+        assert!((r[1] - r[2] - r[3]).abs() <= 1e-12 * r[1], "mass balance at t = {}: {} vs {} + {}", r[0], r[1], r[2], r[3]);
+    }
+    // The flow with the spheres' own mass is φ of the corrected one (one packing: every
+    // discharged piece, cluster or liberated sphere, carries the same factor).
+    let flow = c["mass_flow_mean_kg_s"]["section"].as_f64().unwrap();
+    let spheres = c["mass_flow_mean_spheres_kg_s"]["section"].as_f64().unwrap();
+    eprintln!("mass flow {flow:.4e} kg/s corrected, {spheres:.4e} kg/s by the spheres' own mass");
+    assert!(flow > 0.0, "the chamber must discharge");
+    assert!((spheres / flow - phi).abs() < 1e-9, "ratio {} vs φ {phi}", spheres / flow);
+    // The same rocks uncorrected weigh φ of the cube (the check's feed line).
+    std::fs::write(&scn, text.replace("mass_correction = \"density\"\n", "")).unwrap();
+    let o = bpm(&["check", scn.to_str().unwrap()]);
+    let report = String::from_utf8_lossy(&o.stdout).to_string();
+    assert!(o.status.success() && report.contains("mass correction: none"), "{report}");
+    let kg: f64 = report.split("rocks, ").nth(1).unwrap().split(" kg").next().unwrap().parse().unwrap();
+    assert!((kg - 4.0 * cube * phi).abs() < 1e-4 * kg, "uncorrected batch {kg} kg vs {}", 4.0 * cube * phi);
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn bad_feed_resolution_and_mass_correction_are_refused() {
+    let d = tmp("bad-feed");
+    lattice_csv(&d.join("cube.csv"), 3, 0.5e-3);
+    let base = small_bonded_case("cube.csv");
+    let check = |text: String, key: &str, words: &str| {
+        let scn = d.join("scenario.toml");
+        std::fs::write(&scn, text).unwrap();
+        let o = bpm(&["check", scn.to_str().unwrap()]);
+        let err = String::from_utf8_lossy(&o.stderr).to_string();
+        assert!(!o.status.success(), "accepted a bad {key}");
+        assert!(err.contains(key) && err.contains(words), "error for {key} does not name it ({words}): {err}");
+        eprintln!("{err}");
+    };
+    let text = std::fs::read_to_string(scenario(&d, &base)).unwrap();
+    // No summary.json beside the packing and no solid_fraction given.
+    check(text.clone() + "mass_correction = \"density\"\n", "crusher.feed.rocks[0].solid_fraction", "summary.json");
+    check(text.replace("count = 6 }", "count = 6, solid_fraction = 1.5 }") + "mass_correction = \"density\"\n", "crusher.feed.rocks[0].solid_fraction", "(0, 1]");
+    check(text.clone() + "mass_correction = \"volume\"\n", "mass_correction", "density");
+    // A 2.4 mm fraction sphere cannot pass the 2.2 mm closed side.
+    std::fs::write(d.join("big.csv"), "x,y,z,radius,cluster\n0,0,0,0.0012,0\n0.0024,0,0,0.0012,0\n").unwrap();
+    let big = Case { rock: "big.csv", count: 2, gate: 42.0, fill: 30.0, ..small_bonded_case("big.csv") };
+    check(std::fs::read_to_string(scenario(&d, &big)).unwrap(), "crusher.feed.rocks", "CSS");
     let _ = std::fs::remove_dir_all(&d);
 }

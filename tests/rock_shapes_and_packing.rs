@@ -87,3 +87,38 @@ fn bad_packing_parameters_are_rejected() {
     let e = flat.validate_closed(Path::new("flat.stl")).unwrap_err().to_string();
     assert!(e.contains("degenerate") || e.contains("volume"), "{e}");
 }
+
+#[test]
+fn pack_scale_sizes_the_shape_and_is_part_of_the_cache_key() {
+    // `bpm pack --scale k` packs the STL scaled by k: the mesh volume is k³ that at scale 1
+    // (exact) and the packed rock's extents grow by about k (within a sphere diameter); the
+    // scale is part of the cache key, so a scaled packing is not taken for the unscaled one.
+    let d = std::env::temp_dir().join(format!("bpm-pack-scale-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    let stl = Path::new(env!("CARGO_MANIFEST_DIR")).join("rocks/rock-7mm-b.stl");
+    let pack_at = |scale: f64, out: &str| {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_bpm"))
+            .args(["pack", stl.to_str().unwrap(), "--scale", &scale.to_string(), "--radius-large-mm", "0.5", "--radius-small-mm", "0.35", "--out", d.join(out).to_str().unwrap()])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join(out).join("summary.json")).unwrap()).unwrap();
+        (s, String::from_utf8_lossy(&o.stdout).to_string())
+    };
+    let (one, _) = pack_at(1.0, "one");
+    let (big, _) = pack_at(1.5, "big");
+    let v = |s: &serde_json::Value| s["mesh_volume_mm3"].as_f64().unwrap();
+    assert!((v(&big) / v(&one) - 1.5f64.powi(3)).abs() < 1e-9, "volume ratio {}", v(&big) / v(&one));
+    for k in 0..3 {
+        let (e1, e2) = (one["extents_mm"][k].as_f64().unwrap(), big["extents_mm"][k].as_f64().unwrap());
+        assert!((e2 - 1.5 * e1).abs() < 1.0, "extent {k}: {e2} vs 1.5 × {e1} (within a 1 mm sphere)");
+    }
+    assert!(big["spheres"].as_u64().unwrap() > 3 * one["spheres"].as_u64().unwrap(), "a 1.5× rock holds ≈ 3.4× the spheres");
+    // Repacked into the scale-1 folder at 1.5: not the cached scale-1 packing.
+    let (again, msg) = pack_at(1.5, "one");
+    assert!(!msg.contains("cached"), "{msg}");
+    assert_eq!(again["spheres"], big["spheres"]);
+    let e = std::process::Command::new(env!("CARGO_BIN_EXE_bpm")).args(["pack", stl.to_str().unwrap(), "--scale", "0", "--radius-large-mm", "0.5", "--radius-small-mm", "0.35"]).output().unwrap();
+    assert!(!e.status.success() && String::from_utf8_lossy(&e.stderr).contains("--scale"));
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -462,6 +462,10 @@ pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
     if let (Some(c), Some(b)) = (crusher.as_mut(), breakage.as_ref()) {
         c.replaced = b.models.get(c.feed_material as usize).is_some_and(|m| m.is_some());
     }
+    // Fraction spheres (not a replacement model's whole rocks) must be finer than the CSS.
+    if let Some(c) = crusher.as_ref().filter(|c| !c.replaced) {
+        c.resolution.check().map_err(|m| ConfigError::invalid(file, "crusher.feed.rocks", m))?;
+    }
     Ok(Built { scene, inlets: InletRunner { inlets, rng }, critical_time_step: critical, crusher, brazilian, ucs, breakage })
 }
 

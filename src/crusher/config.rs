@@ -122,6 +122,22 @@ pub struct FeedCfg {
     pub drop_speed: f64,
     /// Choke feeding: keep the bed's level by adding rocks during the run (feed.rs).
     pub continuous: Option<ContinuousCfg>,
+    /// How the meta-particles' mass is corrected for their packing density (default none).
+    #[serde(default)]
+    pub mass_correction: MassCorrection,
+}
+
+/// `mass_correction`: the fraction spheres fill only their packing's solid fraction φ of the
+/// rock's volume (0.5–0.6 for bimodal packings), so a packed rock weighs φ of the real one and
+/// the mass flow reads low by φ (seed 004 §4). `density` scales each rock's sphere masses (and
+/// inertias) by 1/φ of its own packing, so the rock has the mass of its shape at the
+/// material's density; `none` keeps the spheres' own mass.
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq)]
+#[serde(rename_all = "snake_case")]
+pub enum MassCorrection {
+    #[default]
+    None,
+    Density,
 }
 
 /// `[crusher.feed.continuous]`: a hopper refilled to keep the feed level.
@@ -145,6 +161,9 @@ pub struct ContinuousCfg {
 pub struct FeedRock {
     pub file: String,
     pub count: usize,
+    /// The packing's solid fraction for `mass_correction = "density"` (default: read from the
+    /// `summary.json` that `bpm pack` wrote beside the packing).
+    pub solid_fraction: Option<f64>,
 }
 
 /// Large unbonded spheres on top of the feed for a choke pressure (seed 004 §2.2).

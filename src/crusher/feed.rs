@@ -78,6 +78,8 @@ pub struct RockTemplate {
     pub mass: f64,
     /// Share of the insertions (the batch's `count`).
     pub weight: usize,
+    /// Factor on the spheres' masses (1/φ with the density correction, else 1).
+    pub mass_scale: f64,
 }
 
 /// The choke-fed hopper: keeps the bed's top at `level_height` by adding rocks.
@@ -104,6 +106,7 @@ pub struct NewRock {
     pub spheres: Vec<(Vec3, f64)>,
     pub size: f64,
     pub mass: f64,
+    pub mass_scale: f64,
 }
 
 impl ContinuousFeed {
@@ -148,7 +151,7 @@ impl ContinuousFeed {
             let tpl = self.templates.iter().find(|t| if pick < t.weight { true } else { pick -= t.weight; false }).unwrap_or(&self.templates[0]);
             let Some(at) = wedge.place(&mut rng, &mut placer, self.level_height, self.zone_top, tpl.bound, 400) else { break };
             let rot = crate::config::random_rotation(&mut rng);
-            out.push(NewRock { spheres: tpl.spheres.iter().map(|(x, r)| (at + rot * x, *r)).collect(), size: tpl.size, mass: tpl.mass });
+            out.push(NewRock { spheres: tpl.spheres.iter().map(|(x, r)| (at + rot * x, *r)).collect(), size: tpl.size, mass: tpl.mass, mass_scale: tpl.mass_scale });
             if out.len() >= 10_000 {
                 break;
             }

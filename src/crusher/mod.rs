@@ -10,6 +10,7 @@
 pub mod chamber;
 pub mod config;
 pub mod feed;
+pub mod force_map;
 pub mod liner;
 pub mod nutation;
 pub mod report;
@@ -32,6 +33,10 @@ use std::sync::Arc;
 pub struct Discharged {
     pub time: f64,
     pub mass: f64,
+    /// Its spheres' mass at the material's density, without the packing-density correction
+    /// (checkpoints older than the correction lack it; they had none), kg.
+    #[serde(default)]
+    pub sphere_mass: f64,
     pub fractions: usize,
     /// Feed rock (meta-particle) it came from; `u32::MAX` for a free sphere.
     pub rock: u32,
@@ -78,6 +83,9 @@ pub struct CrusherState {
     /// The level read at the last check, m (NaN before the first).
     #[serde(default)]
     pub level: Option<f64>,
+    /// The mantle force map's sums (force_map.rs; older checkpoints: from the resume on).
+    #[serde(default)]
+    pub force_map: force_map::ForceMapSums,
 }
 
 pub struct Crusher {
@@ -107,7 +115,44 @@ pub struct Crusher {
     pub continuous: Option<feed::ContinuousFeed>,
     /// Bond's power inputs: work index kWh/t and machine constant.
     pub bond_power: Option<(f64, f64)>,
+    /// The meta-particles' mass correction and each batch rock's packing solid fraction (NaN
+    /// where not needed).
+    pub mass_correction: config::MassCorrection,
+    pub solid_fractions: Vec<f64>,
+    pub resolution: FractionResolution,
+    /// Cells of the mantle force map.
+    pub force_grid: force_map::ForceMapGrid,
     pub state: CrusherState,
+}
+
+/// The feed's fraction spheres against the CSS (checked at load; seed 001 eq. 15, seed 003).
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct FractionResolution {
+    pub largest_diameter_mm: f64,
+    pub smallest_diameter_mm: f64,
+    /// CSS over the largest fraction sphere's diameter (must exceed 1).
+    pub css_over_largest: f64,
+    /// Seed 001 eq. 15: CSS over the smallest simulated size (the smallest fraction sphere).
+    pub k_ms: f64,
+    /// Mean fraction spheres per batch rock (template).
+    pub spheres_per_rock: f64,
+}
+
+impl FractionResolution {
+    /// Seed 003 found false forces when the fraction spheres were not well below the CSS: a
+    /// bonded feed whose fraction spheres are as large as the CSS or larger is refused. Seed
+    /// 001 finds k_ms > 10 enough for the product's size distribution (reported, not
+    /// enforced: seed 004's own runs sit near 2).
+    pub fn check(&self) -> Result<(), String> {
+        if self.css_over_largest <= 1.0 {
+            return Err(format!(
+                "the largest fraction sphere ({:.3} mm diameter) is not smaller than the CSS ({:.3} mm): it cannot pass the closed side and loads the liners falsely (seed 003); pack the rocks with finer spheres",
+                self.largest_diameter_mm,
+                self.largest_diameter_mm * self.css_over_largest
+            ));
+        }
+        Ok(())
+    }
 }
 
 /// Bond's crushing power (seed 001 eq. 1), W: `P = 10 k_m W_i Ṁ (1/√P80 − 1/√F80)`, the
@@ -171,6 +216,12 @@ impl Crusher {
         self.state.spin = self.nutation.spin_state();
         let every = ((self.discharge_interval / dt).round() as u64).max(1);
         if scene.steps.is_multiple_of(every) {
+            // The contacts of this step's force pass, held for one sampling interval.
+            if self.state.released {
+                let axis = scene.walls[self.mantle].axis();
+                let closed = self.nutation.closed_side_azimuth(scene.time);
+                self.state.force_map.sample(&self.force_grid, &scene.eccentric_contacts, &self.chamber.pivot, &axis, closed, every as f64 * dt);
+            }
             self.discharge(scene);
         }
         self.feed_hook(scene);
@@ -205,12 +256,50 @@ impl Crusher {
             self.state.next_cluster += 1;
             let v = crate::math::Vec3::new(0.0, 0.0, -cf.drop_speed);
             for (x, r) in &rock.spheres {
-                scene.add_particle(*x, v, *r, cf.material, cluster).expect("the feed material's laws were checked at build");
+                scene.add_particle_scaled(*x, v, *r, cf.material, cluster, rock.mass_scale).expect("the feed material's laws were checked at build");
             }
             bonds.append(&cf.bonds_of(&rock, first, cluster, check, self.state.fed.len()));
             self.state.fed.push([rock.size, rock.mass]);
         }
         scene.set_bonds(bonds);
+    }
+
+    /// Feed F80 by the product's sieve rule (√2 classes from 0.5 mm, intermediate extent,
+    /// by mass), m.
+    pub fn feed_f80(&self) -> Option<f64> {
+        let sizes = self.all_feed_sizes();
+        let upper = sizes.iter().map(|s| s.0).fold(1e-3, f64::max);
+        let sieves = crate::psd::sqrt2_classes(0.5e-3, upper);
+        crate::psd::percentile_size(&sieves, &crate::psd::passing(&sizes, &sieves), 80.0)
+    }
+
+    /// The batch feed in one paragraph (`bpm check`): rocks, mass, F80, the fraction spheres
+    /// against the CSS and the mass correction.
+    pub fn feed_report(&self) -> String {
+        let sizes: Vec<f64> = self.feed_sizes.iter().map(|s| s.0 * 1e3).collect();
+        let (lo, hi) = (sizes.iter().copied().fold(f64::INFINITY, f64::min), sizes.iter().copied().fold(0.0, f64::max));
+        let r = &self.resolution;
+        let mut s = format!(
+            "feed: {} rocks, {:.4e} kg in the section, sieve sizes {lo:.2}–{hi:.2} mm, F80 {}",
+            sizes.len(),
+            self.feed_mass,
+            self.feed_f80().map_or("–".into(), |f| format!("{:.2} mm", f * 1e3))
+        );
+        if !self.replaced {
+            s += &format!(
+                "\nfraction spheres: {:.1} per rock, diameters {:.3}–{:.3} mm; CSS / largest {:.2}, k_ms = CSS / smallest {:.2} (seed 001 eq. 15; > 10 resolves the product)",
+                r.spheres_per_rock, r.smallest_diameter_mm, r.largest_diameter_mm, r.css_over_largest, r.k_ms
+            );
+        }
+        s += &match self.mass_correction {
+            config::MassCorrection::None if self.replaced => "\nmass correction: none".to_string(),
+            config::MassCorrection::None => "\nmass correction: none (the rocks weigh their fraction spheres)".to_string(),
+            config::MassCorrection::Density => format!(
+                "\nmass correction: density (sphere masses × 1/φ; packing solid fractions φ {})",
+                self.solid_fractions.iter().map(|f| format!("{f:.3}")).collect::<Vec<_>>().join(", ")
+            ),
+        };
+        s
     }
 
     /// Batch plus the rocks the continuous feed added, kg.
@@ -254,6 +343,7 @@ impl Crusher {
                 continue;
             }
             let first = m[0];
+            let sphere_mass: f64 = m.iter().map(|&k| scene.interactions.materials[p.material[k] as usize].density * 4.0 / 3.0 * std::f64::consts::PI * p.radius[k].powi(3)).sum();
             let c = clusters::measure(p, m);
             let id = self.state.discharged.len() as u32;
             for &k in &c.members {
@@ -263,6 +353,7 @@ impl Crusher {
             self.state.discharged.push(Discharged {
                 time: scene.time,
                 mass: c.mass,
+                sphere_mass,
                 fractions: c.fractions(),
                 rock: if p.cluster[first] >= crate::particles::PROGENY_CLUSTER_BASE { u32::MAX } else { p.cluster[first] },
                 material: p.material[first],

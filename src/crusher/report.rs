@@ -74,8 +74,16 @@ pub struct CrusherSummary {
     pub image_frame_interval_s: f64,
     pub image_coverage_per_cycle: f64,
     pub reduction_ratio: Option<f64>,
+    /// The feed's fraction spheres against the CSS (bonded feed only).
+    pub fraction_spheres: Option<super::FractionResolution>,
+    /// The meta-particles' mass correction and each batch rock's packing solid fraction.
+    pub mass_correction: super::config::MassCorrection,
+    pub solid_fraction_of_rocks: Vec<f64>,
     /// Mean over the discharge period (first to last discharge), kg/s.
     pub mass_flow_mean_kg_s: Both,
+    /// The same with the fraction spheres' own mass (no packing-density correction): what
+    /// the flow would read with `mass_correction = "none"`, kg/s.
+    pub mass_flow_mean_spheres_kg_s: Both,
     /// Largest one-cycle mean, kg/s (seed 003/004 use the peak for short batches).
     pub mass_flow_peak_kg_s: Both,
     /// Mean after the release, W: Σ F·v over mantle contacts.
@@ -95,6 +103,11 @@ pub struct CrusherSummary {
     pub specific_energy_radial_j_kg: Option<f64>,
     pub mantle_pressure_mean_pa: f64,
     pub mantle_pressure_peak_pa: f64,
+    /// Mean normal force over the loaded area (2° × 2 mm cells touched by a contact,
+    /// force_map.rs) while loaded, after the release, Pa; and the loaded share of the
+    /// section's mantle area, %.
+    pub mantle_pressure_loaded_pa: f64,
+    pub mantle_loaded_area_percent: f64,
     pub bond_failures: u64,
     pub head_spin_final_rate_rad_s: f64,
     pub closed_side_slip: SlipSummary,
@@ -125,6 +138,8 @@ pub struct SlipSummary {
 pub struct SteadySummary {
     pub window: super::steady::SteadyWindow,
     pub mass_flow_kg_s: Both,
+    /// With the fraction spheres' own mass (no packing-density correction), kg/s.
+    pub mass_flow_spheres_kg_s: Both,
     pub power_fv_w: Both,
     pub power_radial_w: Both,
     pub power_eccentric_w: Both,
@@ -163,6 +178,14 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
     let (surviving, surviving_times): (Vec<Vec<(crate::math::Vec3, f64)>>, Vec<f64>) =
         st.discharged.iter().zip(groups).filter(|(d, _)| d.material == c.feed_material && d.fractions > 1).map(|(d, g)| (g, d.time)).unzip();
     let density = scene.interactions.materials[c.feed_material as usize].density;
+    // The share of a set of clusters' (corrected) mass that is the spheres' own material.
+    let sphere_share = |set: &[&super::Discharged]| -> f64 {
+        let m: f64 = set.iter().map(|d| d.mass).sum();
+        if c.mass_correction == super::config::MassCorrection::None || m <= 0.0 {
+            return 1.0;
+        }
+        set.iter().map(|d| d.sphere_mass).sum::<f64>() / m
+    };
     let cycle = std::f64::consts::TAU / c.omega();
     let base_opts = crate::psd::cli::PsdOptions::seed004(out.join("discharged_particles.csv"), out.to_path_buf(), density);
     // The camera over the discharge: its frame rate chosen from the discharge rate so that
@@ -191,7 +214,7 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
     let clusters_disc_cycle = crate::psd::passing_above(&to_items(&disc_cycle), &sieves, cut);
     let p80 = percentile_size(&sieves, &pass, 80.0);
     let p50 = percentile_size(&sieves, &pass, 50.0);
-    let f80 = percentile_size(&sieves, &feed_pass, 80.0);
+    let f80 = c.feed_f80();
 
     let mut w = csv::Writer::from_path(out.join("psd.csv"))?;
     w.write_record([
@@ -278,6 +301,7 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
             let w_p80 = percentile_size(&sieves, &passing(&w_items, &sieves), 80.0);
             let s = SteadySummary {
                 mass_flow_kg_s: both(flow),
+                mass_flow_spheres_kg_s: both(flow * sphere_share(&inside.iter().map(|d| **d).collect::<Vec<_>>())),
                 power_fv_w: both(wm("power_fv_section")),
                 power_radial_w: both(wm("power_radial_section")),
                 power_eccentric_w: both(pe),
@@ -314,6 +338,8 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
         with_head_spin_chamber_mean_mm_s: slip(None, spin_rate),
     };
     let work_after = pf * duration;
+    let (loaded_pressure, loaded_share) = st.force_map.loaded(c.mantle_area);
+    write_force_map(c, out)?;
     let summary = CrusherSummary {
         css_mm: c.chamber.css * 1e3,
         throw_mm: c.chamber.throw * 1e3,
@@ -342,7 +368,11 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
         image_frame_interval_s: frame_s,
         image_coverage_per_cycle: cycle_coverage,
         reduction_ratio: f80.zip(p80).map(|(f, p)| f / p),
+        fraction_spheres: (!c.replaced).then(|| c.resolution.clone()),
+        mass_correction: c.mass_correction,
+        solid_fraction_of_rocks: c.solid_fractions.iter().copied().filter(|x| x.is_finite()).collect(),
         mass_flow_mean_kg_s: both(flow_mean),
+        mass_flow_mean_spheres_kg_s: both(flow_mean * sphere_share(&product)),
         mass_flow_peak_kg_s: both(flow_peak),
         power_fv_mean_w: both(pf),
         power_fv_peak_w: both(peak_window_mean(&series("power_fv_section"), cycle)),
@@ -354,6 +384,8 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
         specific_energy_radial_j_kg: (total > 0.0).then(|| pr * duration / total),
         mantle_pressure_mean_pa: mean("mantle_pressure"),
         mantle_pressure_peak_pa: pressures.iter().map(|p| p.1).fold(0.0, f64::max),
+        mantle_pressure_loaded_pa: loaded_pressure,
+        mantle_loaded_area_percent: 100.0 * loaded_share,
         bond_failures: st.failures_by_height.iter().sum(),
         head_spin_final_rate_rad_s: st.spin.rate,
         closed_side_slip,
@@ -405,4 +437,45 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
         &[Series { label: "particle–particle", points: pick(&sp.particle_count) }, Series { label: "particle–wall", points: pick(&sp.wall_count) }],
     )?;
     Ok(summary)
+}
+
+/// mantle_force_map.csv and the polar maps (seed 001 fig. 10) of the mean inward radial force
+/// and the mean normal pressure per cell, full machine (the section's time means × scale:
+/// each azimuth from the closed side is inside the section 1/scale of the time).
+fn write_force_map(c: &Crusher, out: &Path) -> Result<()> {
+    use super::force_map::{AZIMUTH_BINS, HEIGHT_BIN};
+    let (g, m) = (&c.force_grid, &c.state.force_map);
+    let t = m.time.max(1e-300);
+    let n = g.cells();
+    let per_cell = |v: &[f64], k: usize| if v.len() == n { v[k] / t * c.scale } else { 0.0 };
+    let mut radial_stress = vec![0.0; n];
+    let mut pressure = vec![0.0; n];
+    let mut w = csv::Writer::from_path(out.join("mantle_force_map.csv"))?;
+    w.write_record(["z_low_mm", "z_high_mm", "r_low_mm", "r_high_mm", "azimuth_from_closed_side_deg", "cell_area_mm2", "radial_force_n", "normal_force_n", "radial_stress_pa", "pressure_pa"])?;
+    for k in 0..n {
+        let (row, a) = (k / AZIMUTH_BINS, k % AZIMUTH_BINS);
+        let area = g.cell_area[row];
+        let (fr, fnorm) = (per_cell(&m.radial, k), per_cell(&m.normal, k));
+        radial_stress[k] = fr / area;
+        pressure[k] = fnorm / area;
+        let z = g.z0 + row as f64 * HEIGHT_BIN;
+        let (r0, r1) = g.radius_edges[row];
+        w.write_record([
+            format!("{:.2}", z * 1e3),
+            format!("{:.2}", (z + HEIGHT_BIN) * 1e3),
+            format!("{:.3}", r0 * 1e3),
+            format!("{:.3}", r1 * 1e3),
+            format!("{:.1}", (a as f64 + 0.5) * 360.0 / AZIMUTH_BINS as f64),
+            format!("{:.4}", area * 1e6),
+            fr.to_string(),
+            fnorm.to_string(),
+            radial_stress[k].to_string(),
+            pressure[k].to_string(),
+        ])?;
+    }
+    w.flush()?;
+    let note = format!("mean over {:.3} s after the release, full machine", m.time);
+    crate::output::plot::polar_map(&out.join("mantle_radial_force_polar.png"), "Radial stress on the mantle (eccentric frame)", &note, "Pa", &g.radius_edges, AZIMUTH_BINS, &radial_stress)?;
+    crate::output::plot::polar_map(&out.join("mantle_pressure_polar.png"), "Pressure on the mantle (eccentric frame)", &note, "Pa", &g.radius_edges, AZIMUTH_BINS, &pressure)?;
+    Ok(())
 }

@@ -121,21 +121,31 @@ pub fn build<R: rand::Rng>(
     let mut templates = Vec::new();
     let mut feed_sizes = Vec::new();
     let mut feed_mass = 0.0;
+    let resolution = fraction_resolution(&rocks, chamber.css);
+    let mut solid_fractions = Vec::new();
     for (k, fr) in feed.rocks.iter().enumerate() {
         let spheres = &rocks[k];
         let (centroid, bound) = shapes[k];
+        let phi = solid_fraction(file, base, k, fr, feed.mass_correction)?;
+        solid_fractions.push(phi);
+        let mass_scale = match feed.mass_correction {
+            config::MassCorrection::None => 1.0,
+            config::MassCorrection::Density => 1.0 / phi,
+        };
         // The rock's sieve size (intermediate extent) must pass the chamber opening.
         let mut one = Particles::default();
         for s in spheres {
             one.push(s.pos, Vec3::zeros(), s.radius, densities[feed_material as usize], feed_material, 0);
         }
         let c = clusters::measure(&one, (0..one.len()).collect());
+        let rock_mass = c.mass * mass_scale;
         templates.push(super::feed::RockTemplate {
             spheres: spheres.iter().map(|s| (s.pos - centroid, s.radius)).collect(),
             bound,
             size: c.extents[1],
-            mass: c.mass,
+            mass: rock_mass,
             weight: fr.count,
+            mass_scale,
         });
         if c.extents[1] >= opening {
             return Err(err(
@@ -153,10 +163,10 @@ pub fn build<R: rand::Rng>(
             let first = particles.len();
             for s in spheres {
                 let x = at + rot * (s.pos - centroid);
-                particles.push(x, Vec3::new(0.0, 0.0, -feed.drop_speed), s.radius, densities[feed_material as usize], feed_material, *next_cluster);
+                particles.push(x, Vec3::new(0.0, 0.0, -feed.drop_speed), s.radius, densities[feed_material as usize] * mass_scale, feed_material, *next_cluster);
             }
             feed_mass += particles.mass[first..].iter().sum::<f64>();
-            feed_sizes.push((c.extents[1], c.mass));
+            feed_sizes.push((c.extents[1], rock_mass));
             *next_cluster += 1;
         }
     }
@@ -317,6 +327,7 @@ pub fn build<R: rand::Rng>(
     }
     let height_bin = 2e-3;
     let nbins = ((top - chamber.exit_height + 0.02) / height_bin).ceil() as usize + 1;
+    let (chamber_mantle, chamber_exit) = (chamber.mantle.clone(), chamber.exit_height);
     let crusher = Crusher {
         state: CrusherState { failures_by_height: vec![0; nbins], spin: nutation.spin_state(), ..Default::default() },
         chamber,
@@ -337,7 +348,49 @@ pub fn build<R: rand::Rng>(
         steady_rule,
         continuous,
         bond_power,
+        force_grid: super::force_map::ForceMapGrid::new(&chamber_mantle, chamber_exit - 0.005),
+        mass_correction: feed.mass_correction,
+        solid_fractions,
+        resolution,
     };
     Ok(CrusherBuild { crusher, walls })
+}
+
+/// The packing's solid fraction of feed rock `k`: the scenario's `solid_fraction`, else the
+/// `summary.json` `bpm pack` wrote beside the packing (needed only for the density correction).
+fn solid_fraction(file: &Path, base: &Path, k: usize, fr: &config::FeedRock, mode: config::MassCorrection) -> Result<f64, ConfigError> {
+    let key = format!("crusher.feed.rocks[{k}].solid_fraction");
+    let phi = match fr.solid_fraction {
+        Some(phi) => phi,
+        None if mode == config::MassCorrection::None => return Ok(f64::NAN),
+        None => {
+            let summary = base.join(&fr.file).with_file_name("summary.json");
+            let text = std::fs::read_to_string(&summary).map_err(|e| {
+                err(file, &key, format!("mass_correction = \"density\" needs the packing's solid fraction: give solid_fraction, or keep the summary.json of `bpm pack` beside the packing ({}: {e})", summary.display()))
+            })?;
+            let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| err(file, &key, format!("{}: {e}", summary.display())))?;
+            v.get("solid_fraction").and_then(|x| x.as_f64()).ok_or_else(|| err(file, &key, format!("{} has no numeric solid_fraction", summary.display())))?
+        }
+    };
+    if !(phi > 0.0 && phi <= 1.0) {
+        return Err(err(file, &key, format!("must be a solid fraction in (0, 1] (got {phi})")));
+    }
+    Ok(phi)
+}
+
+/// The feed's fraction spheres against the closed side setting (seed 001 eq. 15's k_ms;
+/// checked by [`super::FractionResolution::check`] once it is known that the rocks are bonded).
+fn fraction_resolution(rocks: &[Vec<particle_csv::CsvSphere>], css: f64) -> super::FractionResolution {
+    let radii = || rocks.iter().flatten().map(|s| s.radius);
+    let d_max = 2.0 * radii().fold(0.0, f64::max);
+    let d_min = 2.0 * radii().fold(f64::INFINITY, f64::min);
+    let spheres: usize = rocks.iter().map(|r| r.len()).sum();
+    super::FractionResolution {
+        largest_diameter_mm: d_max * 1e3,
+        smallest_diameter_mm: d_min * 1e3,
+        css_over_largest: css / d_max,
+        k_ms: css / d_min,
+        spheres_per_rock: spheres as f64 / rocks.len().max(1) as f64,
+    }
 }
 

@@ -86,3 +86,66 @@ pub fn line_plot(path: &Path, axes: &Axes, series: &[Series]) -> anyhow::Result<
     std::fs::rename(&tmp, path)?;
     Ok(())
 }
+
+/// A colour from dark blue through green to yellow for t in [0, 1] (viridis-like, by a few
+/// control points): readable in grey print and for the colour-blind.
+fn heat(t: f64) -> RGBColor {
+    const STOPS: [(f64, [f64; 3]); 5] = [(0.0, [68.0, 1.0, 84.0]), (0.25, [59.0, 82.0, 139.0]), (0.5, [33.0, 145.0, 140.0]), (0.75, [94.0, 201.0, 98.0]), (1.0, [253.0, 231.0, 37.0])];
+    let t = t.clamp(0.0, 1.0);
+    let k = STOPS.iter().position(|s| s.0 >= t).unwrap_or(4).max(1);
+    let ((t0, c0), (t1, c1)) = (STOPS[k - 1], STOPS[k]);
+    let f = (t - t0) / (t1 - t0);
+    let c = |i: usize| (c0[i] + f * (c1[i] - c0[i])).round() as u8;
+    RGBColor(c(0), c(1), c(2))
+}
+
+/// A polar map as a top view (seed 001 fig. 10): rows are rings between their radius edges
+/// (m), `values` row-major with `per_row` azimuth cells counted anticlockwise from +x (the
+/// closed side, marked); unlit where a ring has no value. 760×700 PNG with a colour bar.
+pub fn polar_map(path: &Path, title: &str, note: &str, unit: &str, radius_edges: &[(f64, f64)], per_row: usize, values: &[f64]) -> anyhow::Result<()> {
+    register_font();
+    let (w, h) = (760u32, 700u32);
+    let mut buf = vec![0u8; (w * h * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
+        root.fill(&WHITE)?;
+        root.draw_text(title, &("sans-serif", 22).into_text_style(&root), (20, 15))?;
+        let r_max = radius_edges.iter().map(|e| e.0.max(e.1)).fold(1e-9, f64::max);
+        let vmax = values.iter().copied().filter(|v| v.is_finite()).fold(0.0, f64::max).max(1e-300);
+        let (cx, cy, rad) = (330i32, 370i32, 290.0);
+        for py in (cy - rad as i32)..=(cy + rad as i32) {
+            for px in (cx - rad as i32)..=(cx + rad as i32) {
+                let (dx, dy) = ((px - cx) as f64, (cy - py) as f64);
+                let rho = (dx * dx + dy * dy).sqrt() / rad * r_max;
+                if rho > r_max {
+                    continue;
+                }
+                let Some(row) = radius_edges.iter().position(|e| rho >= e.0.min(e.1) && rho < e.0.max(e.1)) else { continue };
+                let a = dy.atan2(dx).rem_euclid(std::f64::consts::TAU);
+                let cell = row * per_row + ((a / std::f64::consts::TAU * per_row as f64) as usize).min(per_row - 1);
+                let v = values[cell];
+                let colour = if v > 0.0 { heat(v / vmax) } else { RGBColor(235, 235, 235) };
+                root.draw_pixel((px, py), &colour)?;
+            }
+        }
+        root.draw(&PathElement::new(vec![(cx + rad as i32 + 4, cy), (cx + rad as i32 + 24, cy)], BLACK.stroke_width(2)))?;
+        root.draw_text("closed", &("sans-serif", 14).into_text_style(&root), (cx + rad as i32 + 2, cy + 6))?;
+        root.draw_text("side", &("sans-serif", 14).into_text_style(&root), (cx + rad as i32 + 2, cy + 21))?;
+        root.draw_text(note, &("sans-serif", 14).into_text_style(&root), (20, 42))?;
+        root.draw_text(&format!("radius = mantle r(z), outer ring {:.1} mm; ε anticlockwise from the closed side", r_max * 1e3), &("sans-serif", 14).into_text_style(&root), (20, h as i32 - 25))?;
+        // Colour bar.
+        let (bx, by, bh) = (690i32, 90i32, 520i32);
+        for k in 0..bh {
+            let t = 1.0 - k as f64 / bh as f64;
+            root.draw(&Rectangle::new([(bx, by + k), (bx + 20, by + k + 1)], heat(t).filled()))?;
+        }
+        root.draw_text(&format!("{vmax:.3e}"), &("sans-serif", 13).into_text_style(&root), (bx - 40, by - 18))?;
+        root.draw_text("0", &("sans-serif", 13).into_text_style(&root), (bx + 5, by + bh + 5))?;
+        root.draw_text(unit, &("sans-serif", 13).into_text_style(&root), (bx - 40, by + bh + 22))?;
+        root.present()?;
+    }
+    let tmp = path.with_extension("png.tmp");
+    image::save_buffer_with_format(&tmp, &buf, w, h, image::ExtendedColorType::Rgb8, image::ImageFormat::Png)?;
+    std::fs::rename(&tmp, path)?;
+    Ok(())
+}

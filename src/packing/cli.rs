@@ -12,6 +12,8 @@ use std::path::PathBuf;
 pub struct PackOptions {
     pub stl: PathBuf,
     pub unit: String,
+    /// Geometric scale applied to the shape before packing (1 = as in the STL).
+    pub scale: f64,
     pub radius_large_mm: f64,
     pub radius_small_mm: f64,
     pub number_fraction_large: Option<f64>,
@@ -27,6 +29,9 @@ pub struct PackOptions {
 struct Key {
     stl_hash: u64,
     unit: String,
+    /// Older summaries have no scale: they were packed at 1.
+    #[serde(default = "unit_scale")]
+    scale: f64,
     radius_large_mm: f64,
     radius_small_mm: f64,
     number_fraction_large: Option<f64>,
@@ -37,6 +42,10 @@ struct Key {
     bpm_version: String,
 }
 
+fn unit_scale() -> f64 {
+    1.0
+}
+
 #[derive(Serialize, Deserialize)]
 struct PackSummary {
     key: Key,
@@ -44,6 +53,10 @@ struct PackSummary {
     large: usize,
     small: usize,
     mesh_volume_mm3: f64,
+    /// The packed rock's principal extents (largest first; the intermediate one is its sieve
+    /// size, as the crusher's feed and product are sieved), mm.
+    #[serde(default)]
+    extents_mm: [f64; 3],
     solid_fraction: f64,
     coordination_number: f64,
     contact_radius_factor: f64,
@@ -62,12 +75,16 @@ pub fn run(o: &PackOptions) -> Result<String> {
     if !(1.0..=2.0).contains(&o.contact_radius_factor) {
         bail!("--contact-radius-factor: must be in [1, 2] (got {})", o.contact_radius_factor);
     }
-    let mesh = TriMesh::load_stl(&o.stl, scale)?;
+    if !(o.scale > 0.0 && o.scale.is_finite()) {
+        bail!("--scale: must be a positive factor (got {})", o.scale);
+    }
+    let mesh = TriMesh::load_stl(&o.stl, scale * o.scale)?;
     mesh.validate_closed(&o.stl)?;
     let bytes = std::fs::read(&o.stl).with_context(|| format!("cannot read {}", o.stl.display()))?;
     let key = Key {
         stl_hash: output::fnv1a(&String::from_utf8_lossy(&bytes)),
         unit: o.unit.clone(),
+        scale: o.scale,
         radius_large_mm: o.radius_large_mm,
         radius_small_mm: o.radius_small_mm,
         number_fraction_large: o.number_fraction_large,
@@ -120,6 +137,7 @@ pub fn run(o: &PackOptions) -> Result<String> {
         large: p.large,
         small: p.small,
         mesh_volume_mm3: p.mesh_volume * 1e9,
+        extents_mm: crate::clusters::measure(&particles, (0..particles.len()).collect()).extents.map(|e| e * 1e3),
         solid_fraction: p.solid_fraction,
         coordination_number: p.coordination_number,
         contact_radius_factor: o.contact_radius_factor,
@@ -130,11 +148,15 @@ pub fn run(o: &PackOptions) -> Result<String> {
     };
     output::write_atomic(&out.join("summary.json"), serde_json::to_string_pretty(&summary)?.as_bytes())?;
     Ok(format!(
-        "{}: {} spheres ({} large, {} small), solid fraction {:.3}, coordination number {:.2}, bonds per sphere {:.2} (contact radius × {}), max overlap {:.3} r",
+        "{}: {} spheres ({} large, {} small), extents {:.2} × {:.2} × {:.2} mm (sieve size {:.2} mm), solid fraction {:.3}, coordination number {:.2}, bonds per sphere {:.2} (contact radius × {}), max overlap {:.3} r",
         out.display(),
         summary.spheres,
         summary.large,
         summary.small,
+        summary.extents_mm[0],
+        summary.extents_mm[1],
+        summary.extents_mm[2],
+        summary.extents_mm[1],
         summary.solid_fraction,
         summary.coordination_number,
         summary.bonds_per_sphere,

@@ -61,6 +61,9 @@ struct ChunkSums {
     half_step: f64,
     /// Wall contacts that started this step: (particle, wall, impact energy J).
     impacts_wall: Vec<(u32, u16, f64)>,
+    /// Contacts on walls with an eccentric frame (the mantle): point, force on the wall and
+    /// normal-force magnitude.
+    eccentric_contacts: Vec<(Vec3, Vec3, f64)>,
 }
 
 impl Scene {
@@ -298,6 +301,7 @@ impl Scene {
         if dt > 0.0 {
             self.impacts.clear();
         }
+        self.eccentric_contacts.clear();
         // Each body's share of a contact's energy: its part of the Hertz approach,
         // (1 − ν²)/E over the pair's sum (Johnson 1985 §4.2), so a rock on steel absorbs
         // nearly all of it and two like rocks half each.
@@ -324,6 +328,7 @@ impl Scene {
             e.dissipated_local_damping += s.local_damping;
             e.half_step_correction += s.half_step;
             e.stiffness_work += s.stiffness_work;
+            self.eccentric_contacts.extend_from_slice(&s.eccentric_contacts);
             for &(k, w, x) in &s.impacts_wall {
                 self.collisions.add_wall(x);
                 let (ck, cw) = (compliance(pm[k as usize]), compliance(self.walls[w as usize].material));
@@ -567,6 +572,7 @@ impl WallPass<'_> {
             load.normal_force_sum += out.normal_force.abs();
             if let Some(ecc) = &wall.eccentric {
                 load.radial_torque += ecc.radial_torque(&wall.axis(), &hit.point, &-out.force);
+                s.eccentric_contacts.push((hit.point, -out.force, out.normal_force.abs()));
             }
             s.elastic_wall += out.elastic_energy;
             s.stiffness_work += out.stiffness_work;

@@ -118,6 +118,10 @@ pub struct Scene {
     /// Energy each particle absorbed from the contacts that started in the last step, J
     /// (particle index, its share of ½ m* v_n²): what a replacement model judges an impact by.
     pub impacts: Vec<(u32, f64)>,
+    /// Contacts on walls with an eccentric frame (a crusher's mantle) at the last force
+    /// evaluation, in a fixed order: contact point, the force on the wall and its normal
+    /// magnitude (polar force maps, loaded-area pressure).
+    pub eccentric_contacts: Vec<(Vec3, Vec3, f64)>,
     /// Position-based part of each particle's contact force at the last evaluation, N
     /// (scratch of the force pass, for the energy ledger's half-step correction).
     pub conservative_force: Vec<Vec3>,
@@ -168,6 +172,7 @@ impl Scene {
             wall_energy: Vec::new(),
             newborn: 0..0,
             impacts: Vec::new(),
+            eccentric_contacts: Vec::new(),
             conservative_force: Vec::new(),
             profile: None,
             forces_valid: false,
@@ -234,7 +239,13 @@ impl Scene {
 
     /// Adds a sphere during a run (insertion, inlets); its energy enters the ledger.
     pub fn add_particle(&mut self, pos: Vec3, vel: Vec3, radius: f64, material: u16, cluster: u32) -> Result<usize, MissingPair> {
-        let density = self.interactions.materials[material as usize].density;
+        self.add_particle_scaled(pos, vel, radius, material, cluster, 1.0)
+    }
+
+    /// [`Scene::add_particle`] with its mass (and inertia) scaled by `mass_scale` (a
+    /// meta-particle's packing-density correction).
+    pub fn add_particle_scaled(&mut self, pos: Vec3, vel: Vec3, radius: f64, material: u16, cluster: u32, mass_scale: f64) -> Result<usize, MissingPair> {
+        let density = self.interactions.materials[material as usize].density * mass_scale;
         let k = self.particles.push(pos, vel, radius, density, material, cluster);
         self.wall_contacts.push(Vec::new());
         if self.contact_energy.len() == k {

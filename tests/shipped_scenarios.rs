@@ -1,0 +1,36 @@
+//! Every shipped scenario is valid (`bpm check`), so a scenario edited for one issue cannot
+//! silently break; the crusher scenarios' feed report holds their stated F80 and the fraction
+//! spheres below the CSS.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+#[test]
+fn every_shipped_scenario_passes_check() {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios");
+    let mut checked = 0;
+    for e in std::fs::read_dir(&dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().is_none_or(|x| x != "toml") {
+            continue;
+        }
+        let o = Command::new(env!("CARGO_BIN_EXE_bpm")).args(["check", p.to_str().unwrap()]).output().unwrap();
+        assert!(o.status.success(), "{}: {}", p.display(), String::from_utf8_lossy(&o.stderr));
+        checked += 1;
+    }
+    assert!(checked >= 10, "only {checked} scenarios found");
+}
+
+#[test]
+fn b90_scenarios_have_the_lab_feed() {
+    // Seed 004 table 2: F80 7.697 mm; the feed report rounds to 0.01 mm.
+    for name in ["b90-10hz", "b90-20hz"] {
+        let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("scenarios/{name}.toml"));
+        let o = Command::new(env!("CARGO_BIN_EXE_bpm")).args(["check", p.to_str().unwrap()]).output().unwrap();
+        let out = String::from_utf8_lossy(&o.stdout).to_string();
+        assert!(o.status.success() && out.contains("F80 7.70 mm"), "{name}: {out}");
+        assert!(out.contains("mass correction: density"), "{name}: {out}");
+        let per_rock: f64 = out.split("fraction spheres: ").nth(1).unwrap().split(" per rock").next().unwrap().parse().unwrap();
+        assert!(per_rock > 250.0, "{name}: {per_rock} spheres per rock");
+    }
+}
