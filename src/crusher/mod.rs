@@ -162,18 +162,6 @@ pub fn bond_power_w(work_index: f64, machine_constant: f64, flow: f64, p80: f64,
     1e3 * 10.0 * machine_constant * work_index * tph * (1.0 / (p80 * 1e6).sqrt() - 1.0 / (f80 * 1e6).sqrt())
 }
 
-#[cfg(test)]
-mod tests {
-    #[test]
-    fn bond_power_in_the_equations_units() {
-        // 0.1209 kg/s = 0.43524 t/h; 16 kWh/t; P80 2090 µm, F80 7697 µm:
-        // 10 × 16 × 0.43524 × (1/√2090 − 1/√7697) kW by hand = 0.72951 kW.
-        let by_hand = 10.0 * 16.0 * 0.43524 * (1.0 / 2090f64.sqrt() - 1.0 / 7697f64.sqrt()) * 1e3;
-        let p = super::bond_power_w(16.0, 1.0, 0.1209, 2.09e-3, 7.697e-3);
-        assert!((p - by_hand).abs() < 1e-9 * by_hand && (p - 729.51).abs() < 0.01, "{p} vs {by_hand}");
-        assert!((super::bond_power_w(16.0, 1.3, 0.1209, 2.09e-3, 7.697e-3) - 1.3 * p).abs() < 1e-9 * p);
-    }
-}
 
 pub const CRUSHER_HEADER: [&str; 16] = [
     "time", "feed_mass", "discharged_mass", "chamber_mass", "mass_flow_section", "power_fv_section", "power_radial_section", "power_eccentric_section",
@@ -452,5 +440,18 @@ impl crate::machine::Machine for Crusher {
 
     fn finish(&self, scene: &Scene, out: &std::path::Path) -> anyhow::Result<serde_json::Value> {
         Ok(serde_json::to_value(report::finish(self, scene, out)?)?)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn bond_power_in_the_equations_units() {
+        // 0.1209 kg/s = 0.43524 t/h; 16 kWh/t; P80 2090 µm, F80 7697 µm:
+        // 10 × 16 × 0.43524 × (1/√2090 − 1/√7697) kW by hand = 0.72951 kW.
+        let by_hand = 10.0 * 16.0 * 0.43524 * (1.0 / 2090f64.sqrt() - 1.0 / 7697f64.sqrt()) * 1e3;
+        let p = super::bond_power_w(16.0, 1.0, 0.1209, 2.09e-3, 7.697e-3);
+        assert!((p - by_hand).abs() < 1e-9 * by_hand && (p - 729.51).abs() < 0.01, "{p} vs {by_hand}");
+        assert!((super::bond_power_w(16.0, 1.3, 0.1209, 2.09e-3, 7.697e-3) - 1.3 * p).abs() < 1e-9 * p);
     }
 }
