@@ -42,6 +42,11 @@ pub struct ForceMapSums {
     pub loaded_area: f64,
     /// Σ interval over the samples with contacts, s.
     pub loaded_time: f64,
+    /// The loaded-area sums per eccentric cycle after the release (loaded pressure × interval,
+    /// loaded area × interval, loaded time, sampled time), so a steady window's cycles can be
+    /// read alone.
+    #[serde(default)]
+    pub per_cycle: Vec<[f64; 4]>,
 }
 
 impl ForceMapGrid {
@@ -102,11 +107,15 @@ impl ForceMapSums {
 
     /// Adds one sample: contacts (point, force on the mantle, normal force) held for
     /// `interval` seconds.
-    pub fn sample(&mut self, grid: &ForceMapGrid, contacts: &[(Vec3, Vec3, f64)], pivot: &Vec3, axis: &Vec3, closed_side: f64, interval: f64) {
+    pub fn sample(&mut self, grid: &ForceMapGrid, contacts: &[(Vec3, Vec3, f64)], pivot: &Vec3, axis: &Vec3, closed_side: f64, interval: f64, cycle: usize) {
         if self.radial.len() != grid.cells() {
             *self = ForceMapSums::new(grid);
         }
+        if self.per_cycle.len() <= cycle {
+            self.per_cycle.resize(cycle + 1, [0.0; 4]);
+        }
         self.time += interval;
+        self.per_cycle[cycle][3] += interval;
         let mut touched: Vec<usize> = Vec::with_capacity(contacts.len());
         let mut total = 0.0;
         for (a, f, fn_) in contacts {
@@ -124,16 +133,34 @@ impl ForceMapSums {
             self.loaded_pressure += total / area * interval;
             self.loaded_area += area * interval;
             self.loaded_time += interval;
+            let c = &mut self.per_cycle[cycle];
+            c[0] += total / area * interval;
+            c[1] += area * interval;
+            c[2] += interval;
         }
     }
 
     /// Mean pressure over the loaded cells while loaded (time-weighted over the samples with
     /// contacts), Pa; and the loaded share of the section's mantle area, time-averaged.
     pub fn loaded(&self, section_area: f64) -> (f64, f64) {
-        let pressure = if self.loaded_time > 0.0 { self.loaded_pressure / self.loaded_time } else { 0.0 };
-        let share = if self.time > 0.0 && section_area > 0.0 { self.loaded_area / self.time / section_area } else { 0.0 };
-        (pressure, share)
+        loaded_of(self.loaded_pressure, self.loaded_area, self.loaded_time, self.time, section_area)
     }
+
+    /// [`ForceMapSums::loaded`] over the cycles `first..last` after the release only.
+    pub fn loaded_in_cycles(&self, first: usize, last: usize, section_area: f64) -> (f64, f64) {
+        let c = &self.per_cycle[first.min(self.per_cycle.len())..last.min(self.per_cycle.len())];
+        let sum = |k: usize| c.iter().map(|x| x[k]).sum::<f64>();
+        loaded_of(sum(0), sum(1), sum(2), sum(3), section_area)
+    }
+}
+
+fn loaded_of(pressure_time: f64, area_time: f64, loaded_time: f64, time: f64, section_area: f64) -> (f64, f64) {
+    let pressure = if loaded_time > 0.0 { pressure_time / loaded_time } else { 0.0 };
+    let share = if time > 0.0 && section_area > 0.0 { area_time / time / section_area } else { 0.0 };
+    (pressure, share)
+}
+
+impl ForceMapSums {
 }
 
 #[cfg(test)]
@@ -167,17 +194,24 @@ mod tests {
         let th = 75f64.to_radians();
         let at = Vec3::new(0.04 * th.cos(), 0.04 * th.sin(), 0.0055);
         let f = Vec3::new(-3.0 * th.cos(), -3.0 * th.sin(), 4.0);
-        m.sample(&g, &[(at, f, 2.5)], &pivot, &axis, 30f64.to_radians(), 1e-4);
+        m.sample(&g, &[(at, f, 2.5)], &pivot, &axis, 30f64.to_radians(), 1e-4, 0);
+        m.sample(&g, &[], &pivot, &axis, 30f64.to_radians(), 1e-4, 2);
         let cell = 2 * AZIMUTH_BINS + 22; // row 2 (4–6 mm), 44–46°
         assert!((m.radial[cell] - 3.0e-4).abs() < 1e-15, "{}", m.radial[cell]);
         assert!((m.normal[cell] - 2.5e-4).abs() < 1e-15);
         assert_eq!(m.radial.iter().filter(|&&v| v != 0.0).count(), 1);
         let (pressure, share) = m.loaded(g.cell_area.iter().sum::<f64>() * AZIMUTH_BINS as f64);
         assert!((pressure - 2.5 / g.cell_area[2]).abs() < 1e-9 * pressure);
-        assert!((share - g.cell_area[2] / (g.cell_area.iter().sum::<f64>() * AZIMUTH_BINS as f64)).abs() < 1e-12);
+        // Loaded in one of two samples: the share halves, the pressure while loaded does not.
+        assert!((share - 0.5 * g.cell_area[2] / (g.cell_area.iter().sum::<f64>() * AZIMUTH_BINS as f64)).abs() < 1e-12);
+        // Per cycle: cycle 0 holds the loaded sample, cycle 2 the empty one, cycle 1 nothing.
+        let whole = g.cell_area.iter().sum::<f64>() * AZIMUTH_BINS as f64;
+        assert_eq!(m.loaded_in_cycles(0, 1, whole).0, pressure);
+        assert_eq!(m.loaded_in_cycles(1, 3, whole), (0.0, 0.0));
+        assert_eq!(m.loaded_in_cycles(0, 3, whole), m.loaded(whole));
         // Below the map: not counted, and no loaded area.
         let mut m2 = ForceMapSums::new(&g);
-        m2.sample(&g, &[(Vec3::new(0.04, 0.0, -0.01), f, 2.5)], &pivot, &axis, 0.0, 1e-4);
+        m2.sample(&g, &[(Vec3::new(0.04, 0.0, -0.01), f, 2.5)], &pivot, &axis, 0.0, 1e-4, 0);
         assert_eq!(m2.loaded(1.0), (0.0, 0.0));
     }
 }

@@ -208,7 +208,8 @@ impl Crusher {
             if self.state.released {
                 let axis = scene.walls[self.mantle].axis();
                 let closed = self.nutation.closed_side_azimuth(scene.time);
-                self.state.force_map.sample(&self.force_grid, &scene.eccentric_contacts, &self.chamber.pivot, &axis, closed, every as f64 * dt);
+                let cycle = ((scene.time - self.release_time).max(0.0) * self.omega() / std::f64::consts::TAU) as usize;
+                self.state.force_map.sample(&self.force_grid, &scene.eccentric_contacts, &self.chamber.pivot, &axis, closed, every as f64 * dt, cycle);
             }
             self.discharge(scene);
         }

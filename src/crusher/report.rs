@@ -145,6 +145,10 @@ pub struct SteadySummary {
     pub power_eccentric_w: Both,
     pub chamber_mass_kg: f64,
     pub mantle_pressure_pa: f64,
+    /// Over the loaded area while loaded, the window's cycles only (force_map.rs), Pa; and the
+    /// loaded share of the section's mantle area, %.
+    pub mantle_pressure_loaded_pa: f64,
+    pub mantle_loaded_area_percent: f64,
     /// Eccentric power over mass flow, both from the window, J/kg.
     pub specific_energy_j_kg: Option<f64>,
     pub product_clusters: usize,
@@ -299,6 +303,8 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
             let flow = wm("mass_flow_section");
             let pe = wm("power_eccentric_section");
             let w_p80 = percentile_size(&sieves, &passing(&w_items, &sieves), 80.0);
+            let first_cycle = ((win.start_s - c.release_time) / cycle).round() as usize;
+            let (w_loaded, w_share) = st.force_map.loaded_in_cycles(first_cycle, first_cycle + win.cycles, c.mantle_area);
             let s = SteadySummary {
                 mass_flow_kg_s: both(flow),
                 mass_flow_spheres_kg_s: both(flow * sphere_share(&inside.iter().map(|d| **d).collect::<Vec<_>>())),
@@ -307,6 +313,8 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
                 power_eccentric_w: both(pe),
                 chamber_mass_kg: wm("chamber_mass"),
                 mantle_pressure_pa: wm("mantle_pressure"),
+                mantle_pressure_loaded_pa: w_loaded,
+                mantle_loaded_area_percent: 100.0 * w_share,
                 specific_energy_j_kg: (flow > 0.0).then(|| pe / flow),
                 product_clusters: inside.len(),
                 p80_mm: w_p80.map(|x| x * 1e3),
