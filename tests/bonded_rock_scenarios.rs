@@ -40,6 +40,18 @@ fn dropped_bonded_rock_breaks_and_accounts_for_mass_and_energy() {
     let ledger = b["released_energy"].as_f64().unwrap();
     assert!((energy - ledger).abs() <= 1e-9 * ledger, "{energy} vs {ledger}");
     assert!(s["energy"]["relative_residual"].as_f64().unwrap() < 0.05);
+    // The ledger's split adds up: dissipation by particle contacts, wall contacts (their
+    // per-wall parts too), local damping, bond dashpots, bond failures and breakage; elastic
+    // energy by particle contacts, wall contacts and bonds.
+    let e = &s["energy"];
+    let f = |k: &str| e[k].as_f64().unwrap();
+    let by_wall: f64 = e["dissipated_wall_contacts_by_wall"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).sum();
+    assert!((by_wall - f("dissipated_wall_contacts")).abs() <= 1e-12 * f("dissipated"));
+    assert!(f("dissipated_wall_contacts") > 0.0, "the rock hits the plate");
+    let parts = f("dissipated_particle_contacts") + f("dissipated_wall_contacts") + f("dissipated_local_damping") + f("dissipated_bond_damping") + f("released_bond_failure") + f("released_breakage");
+    assert!((parts - f("dissipated")).abs() <= 1e-12 * f("dissipated"), "{parts} vs {}", f("dissipated"));
+    let elastic = f("elastic_particle_contacts") + f("elastic_wall_contacts") + f("elastic_bond");
+    assert!((elastic - f("elastic")).abs() <= 1e-12 * f("elastic").max(1e-300), "{elastic} vs {}", f("elastic"));
     // clusters.csv: the pieces, whose masses add up to the rock's.
     let cl = std::fs::read_to_string(out.join("clusters.csv")).unwrap();
     let masses: Vec<f64> = cl.lines().skip(1).map(|l| l.split(',').nth(2).unwrap().parse().unwrap()).collect();

@@ -72,6 +72,16 @@ pub struct EnergyReport {
     pub dissipated_bond_damping: f64,
     /// Of `dissipated`: contact strain energy of replaced spheres.
     pub released_breakage: f64,
+    /// Of `dissipated`: by particle–particle contacts, by wall contacts (dashpots, friction,
+    /// rolling resistance) and by local damping.
+    pub dissipated_particle_contacts: f64,
+    pub dissipated_wall_contacts: f64,
+    /// The same by wall, in the order of the summary's `walls`.
+    pub dissipated_wall_contacts_by_wall: Vec<f64>,
+    pub dissipated_local_damping: f64,
+    /// Of `elastic`: in particle–particle and in wall contacts.
+    pub elastic_particle_contacts: f64,
+    pub elastic_wall_contacts: f64,
     pub wall_work: f64,
     pub inserted: f64,
     pub removed: f64,
@@ -127,6 +137,12 @@ pub fn report(p: &Particles, gravity: &Vec3, ledger: &EnergyLedger, wall_work: f
         released_bond_failure: ledger.released_bond_failure,
         dissipated_bond_damping: ledger.dissipated_bond_damping,
         released_breakage: ledger.released_breakage,
+        dissipated_particle_contacts: ledger.dissipated_particle,
+        dissipated_wall_contacts: ledger.dissipated_wall.iter().sum(),
+        dissipated_wall_contacts_by_wall: ledger.dissipated_wall.clone(),
+        dissipated_local_damping: ledger.dissipated_local_damping,
+        elastic_particle_contacts: ledger.elastic_particle,
+        elastic_wall_contacts: ledger.elastic_wall,
         wall_work,
         inserted: ledger.inserted,
         removed: ledger.removed,
