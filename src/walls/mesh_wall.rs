@@ -27,6 +27,10 @@ pub struct MeshHit {
     pub point: Vec3,
 }
 
+/// Contact normals closer than this (cos 20°) on one mesh are one contact (see
+/// `MeshWall::merge_facet_hits`).
+const MERGE_COS: f64 = 0.939_692_620_785_908_4;
+
 #[derive(Clone, Debug)]
 pub struct MeshWall {
     pub mesh: TriMesh,
@@ -117,6 +121,40 @@ impl MeshWall {
             }
             out.push(MeshHit { triangle: t, point: q });
         }
+        if out.len() - start >= 2 {
+            Self::merge_facet_hits(p, out, start);
+        }
+    }
+
+    /// A faceted surface standing for a smooth one (a revolved liner) has shallow concave
+    /// creases between its facets. A sphere near one touches both facets, and the second
+    /// facet's contact switches on with a finite overlap the moment the sphere's foot on it
+    /// crosses the crease: a force and an elastic energy out of nothing, each time a loaded
+    /// sphere slides over a crease (the crusher's concave booked as much dissipation as the
+    /// mantle's whole work while rocks were squeezed against it). Hits whose contact normals
+    /// are within `MERGE_ANGLE` of each other are one contact: the deepest is kept. The
+    /// deepest overlap is continuous as the sphere crosses (the newcomer is never deeper than
+    /// the facet it joins), and real corners (normals further apart) keep all their contacts.
+    fn merge_facet_hits(p: &Vec3, out: &mut Vec<MeshHit>, start: usize) {
+        let dir = |h: &MeshHit| (h.point - p).normalize();
+        let dist = |h: &MeshHit| (h.point - p).norm_squared();
+        let n = out.len() - start;
+        let mut keep = vec![true; n];
+        for a in 0..n {
+            for b in a + 1..n {
+                let (ha, hb) = (&out[start + a], &out[start + b]);
+                if !(keep[a] && keep[b]) || dir(ha).dot(&dir(hb)) < MERGE_COS {
+                    continue;
+                }
+                // The shallower one goes (the later one on a tie, for a fixed order).
+                if dist(hb) < dist(ha) { keep[a] = false } else { keep[b] = false }
+            }
+        }
+        let mut k = 0;
+        out.retain(|_| {
+            k += 1;
+            k <= start || keep[k - 1 - start]
+        });
     }
 }
 
