@@ -281,3 +281,61 @@ impl TriangleGrid {
         &self.items[self.start[c] as usize..self.start[c + 1] as usize]
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A valley of two 10 × 10 mm facets meeting along the y axis at a 5° concave crease (seen
+    /// from above, where the normals point): a shallow crease of a faceted smooth surface.
+    fn valley() -> MeshWall {
+        let s = 2.5f64.to_radians();
+        let (h, w) = (0.01, 0.005);
+        let (dz, dx) = (h * s.sin(), h * s.cos());
+        let v = |x: f64, y: f64, z: f64| Vec3::new(x, y, z);
+        let mesh = TriMesh {
+            vertices: vec![v(-dx, -w, dz), v(0.0, -w, 0.0), v(0.0, w, 0.0), v(-dx, w, dz), v(dx, -w, dz), v(dx, w, dz)],
+            // Counter-clockwise from above: normals up.
+            triangles: vec![[0, 1, 2], [0, 2, 3], [1, 4, 5], [1, 5, 2]],
+        };
+        MeshWall::new(mesh, 1e-3)
+    }
+
+    #[test]
+    fn a_sphere_crossing_a_shallow_concave_crease_keeps_one_contact_of_continuous_overlap() {
+        // Before the merge, a sphere near the crease got a second facet contact that switched
+        // on with a finite overlap as its foot crossed the crease (and doubled the force in
+        // the wedge between the two facets' normals through the crease); this test then
+        // fails with 2 contacts.
+        let m = valley();
+        let r = 0.5e-3;
+        let z = r - 0.05e-3; // 50 µm into the floor at the crease
+        let mut hits = Vec::new();
+        let mut last: Option<f64> = None;
+        let steps = 400;
+        for k in 0..=steps {
+            let x = -0.4e-3 + 0.8e-3 * k as f64 / steps as f64;
+            let p = Vec3::new(x, 0.0, z);
+            hits.clear();
+            m.contacts(&p, r, &mut hits);
+            assert_eq!(hits.len(), 1, "at x = {x:e}: {} contacts", hits.len());
+            let overlap = r - (hits[0].point - p).norm();
+            assert!(overlap > 0.0);
+            if let Some(prev) = last {
+                // The floor rises by tan 2.5° ≈ 0.044 per unit x: 2 µm steps change the
+                // overlap by ≤ 0.09 µm; a switched-on contact would jump by ≈ 50 µm.
+                assert!((overlap - prev).abs() < 0.2e-6, "overlap jumps {prev:e} → {overlap:e} at x = {x:e}");
+            }
+            last = Some(overlap);
+        }
+        // A real corner (90°) keeps both contacts.
+        let corner = TriMesh {
+            vertices: vec![Vec3::new(0.0, -0.005, 0.0), Vec3::new(0.01, -0.005, 0.0), Vec3::new(0.01, 0.005, 0.0), Vec3::new(0.0, 0.005, 0.0), Vec3::new(0.0, -0.005, 0.01), Vec3::new(0.0, 0.005, 0.01)],
+            triangles: vec![[0, 1, 2], [0, 2, 3], [0, 3, 5], [0, 5, 4]],
+        };
+        let m = MeshWall::new(corner, 1e-3);
+        hits.clear();
+        m.contacts(&Vec3::new(0.45e-3, 0.0, 0.45e-3), r, &mut hits);
+        assert_eq!(hits.len(), 2, "floor and wall of a right-angled corner");
+    }
+}
