@@ -34,19 +34,33 @@ pub struct ForceMapSums {
     pub radial: Vec<f64>,
     /// Σ normal-force magnitude × sample interval per cell, N·s.
     pub normal: Vec<f64>,
-    /// Total sampled time, s.
-    pub time: f64,
-    /// Σ (Σ|F_n| / loaded area) × interval over samples with contacts, Pa·s, and Σ loaded area ×
-    /// interval, m²·s.
-    pub loaded_pressure: f64,
-    pub loaded_area: f64,
+    /// The loaded-area sums of each eccentric cycle after the release, so a steady window's
+    /// cycles can be read alone (the whole run is their sum).
+    #[serde(default)]
+    pub per_cycle: Vec<LoadedSums>,
+}
+
+/// One cycle's loaded-area sums.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct LoadedSums {
+    /// Σ (Σ|F_n| / loaded area) × interval over the samples with contacts, Pa·s.
+    pub pressure_time: f64,
+    /// Σ loaded area × interval, m²·s.
+    pub area_time: f64,
     /// Σ interval over the samples with contacts, s.
     pub loaded_time: f64,
-    /// The loaded-area sums per eccentric cycle after the release (loaded pressure × interval,
-    /// loaded area × interval, loaded time, sampled time), so a steady window's cycles can be
-    /// read alone.
-    #[serde(default)]
-    pub per_cycle: Vec<[f64; 4]>,
+    /// Σ interval over all samples, s.
+    pub time: f64,
+}
+
+impl LoadedSums {
+    /// Mean pressure over the loaded cells while loaded, Pa; and the loaded share of
+    /// `section_area`, time-averaged.
+    fn loaded(&self, section_area: f64) -> (f64, f64) {
+        let pressure = if self.loaded_time > 0.0 { self.pressure_time / self.loaded_time } else { 0.0 };
+        let share = if self.time > 0.0 && section_area > 0.0 { self.area_time / self.time / section_area } else { 0.0 };
+        (pressure, share)
+    }
 }
 
 impl ForceMapGrid {
@@ -91,12 +105,7 @@ impl ForceMapGrid {
 /// (the radial direction as for the crushing torque, seed 001 eq. 2–3: horizontal, from the
 /// mantle axis at the point's height).
 pub fn azimuth_and_radial(a: &Vec3, f: &Vec3, pivot: &Vec3, axis: &Vec3, closed_side: f64) -> (f64, f64) {
-    let s = if axis.z.abs() > 1e-12 { (a.z - pivot.z) / axis.z } else { 0.0 };
-    let o = pivot + axis * s;
-    let mut er = a - o;
-    er.z = 0.0;
-    let len = er.norm();
-    let inward = if len > 0.0 { -f.dot(&(er / len)) } else { 0.0 };
+    let inward = crate::walls::Eccentric { pivot: *pivot }.radial_direction(axis, a).map_or(0.0, |er| -f.dot(&er));
     ((a.y - pivot.y).atan2(a.x - pivot.x) - closed_side, inward)
 }
 
@@ -106,16 +115,16 @@ impl ForceMapSums {
     }
 
     /// Adds one sample: contacts (point, force on the mantle, normal force) held for
-    /// `interval` seconds.
+    /// `interval` seconds, in eccentric cycle `cycle` after the release.
+    #[allow(clippy::too_many_arguments)]
     pub fn sample(&mut self, grid: &ForceMapGrid, contacts: &[(Vec3, Vec3, f64)], pivot: &Vec3, axis: &Vec3, closed_side: f64, interval: f64, cycle: usize) {
         if self.radial.len() != grid.cells() {
             *self = ForceMapSums::new(grid);
         }
         if self.per_cycle.len() <= cycle {
-            self.per_cycle.resize(cycle + 1, [0.0; 4]);
+            self.per_cycle.resize(cycle + 1, LoadedSums::default());
         }
-        self.time += interval;
-        self.per_cycle[cycle][3] += interval;
+        self.per_cycle[cycle].time += interval;
         let mut touched: Vec<usize> = Vec::with_capacity(contacts.len());
         let mut total = 0.0;
         for (a, f, fn_) in contacts {
@@ -130,37 +139,30 @@ impl ForceMapSums {
         touched.dedup();
         let area: f64 = touched.iter().map(|&c| grid.cell_area[c / AZIMUTH_BINS]).sum();
         if area > 0.0 {
-            self.loaded_pressure += total / area * interval;
-            self.loaded_area += area * interval;
-            self.loaded_time += interval;
-            let c = &mut self.per_cycle[cycle];
-            c[0] += total / area * interval;
-            c[1] += area * interval;
-            c[2] += interval;
+            let sums = &mut self.per_cycle[cycle];
+            sums.pressure_time += total / area * interval;
+            sums.area_time += area * interval;
+            sums.loaded_time += interval;
         }
+    }
+
+    /// Sampled time after the release, s.
+    pub fn time(&self) -> f64 {
+        self.per_cycle.iter().map(|c| c.time).sum()
     }
 
     /// Mean pressure over the loaded cells while loaded (time-weighted over the samples with
     /// contacts), Pa; and the loaded share of the section's mantle area, time-averaged.
     pub fn loaded(&self, section_area: f64) -> (f64, f64) {
-        loaded_of(self.loaded_pressure, self.loaded_area, self.loaded_time, self.time, section_area)
+        self.loaded_in_cycles(0, self.per_cycle.len(), section_area)
     }
 
     /// [`ForceMapSums::loaded`] over the cycles `first..last` after the release only.
     pub fn loaded_in_cycles(&self, first: usize, last: usize, section_area: f64) -> (f64, f64) {
         let c = &self.per_cycle[first.min(self.per_cycle.len())..last.min(self.per_cycle.len())];
-        let sum = |k: usize| c.iter().map(|x| x[k]).sum::<f64>();
-        loaded_of(sum(0), sum(1), sum(2), sum(3), section_area)
+        let sum = |part: fn(&LoadedSums) -> f64| c.iter().map(part).sum::<f64>();
+        LoadedSums { pressure_time: sum(|x| x.pressure_time), area_time: sum(|x| x.area_time), loaded_time: sum(|x| x.loaded_time), time: sum(|x| x.time) }.loaded(section_area)
     }
-}
-
-fn loaded_of(pressure_time: f64, area_time: f64, loaded_time: f64, time: f64, section_area: f64) -> (f64, f64) {
-    let pressure = if loaded_time > 0.0 { pressure_time / loaded_time } else { 0.0 };
-    let share = if time > 0.0 && section_area > 0.0 { area_time / time / section_area } else { 0.0 };
-    (pressure, share)
-}
-
-impl ForceMapSums {
 }
 
 #[cfg(test)]

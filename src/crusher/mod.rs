@@ -162,7 +162,6 @@ pub fn bond_power_w(work_index: f64, machine_constant: f64, flow: f64, p80: f64,
     1e3 * 10.0 * machine_constant * work_index * tph * (1.0 / (p80 * 1e6).sqrt() - 1.0 / (f80 * 1e6).sqrt())
 }
 
-
 pub const CRUSHER_HEADER: [&str; 16] = [
     "time", "feed_mass", "discharged_mass", "chamber_mass", "mass_flow_section", "power_fv_section", "power_radial_section", "power_eccentric_section",
     "mantle_normal_force", "mantle_pressure", "mantle_contacts", "head_spin_rate", "closed_side_deg", "intact_bonds", "feed_level", "rocks_fed",

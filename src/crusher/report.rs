@@ -292,10 +292,10 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
     let (steady, not_steady) = match super::steady::find(&signals, c.release_time, cycle, c.steady_rule) {
         Ok(win) => {
             let wm = |name: &str| super::steady::window_mean(&series(name), win.start_s, win.end_s);
-            let inside: Vec<&&super::Discharged> = product.iter().filter(|d| d.time > win.start_s && d.time <= win.end_s).collect();
+            let inside: Vec<&super::Discharged> = product.iter().copied().filter(|d| d.time > win.start_s && d.time <= win.end_s).collect();
             let clustered: f64 = product.iter().map(|d| d.mass).sum();
             let in_mass: f64 = inside.iter().map(|d| d.mass).sum();
-            let mut w_items: Vec<(f64, f64)> = inside.iter().map(|d| sieve_item(d)).collect();
+            let mut w_items: Vec<(f64, f64)> = inside.iter().map(sieve_item).collect();
             if clustered > 0.0 {
                 w_items.push((0.0, fines * in_mass / clustered));
             }
@@ -307,7 +307,7 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
             let (w_loaded, w_share) = st.force_map.loaded_in_cycles(first_cycle, first_cycle + win.cycles, c.mantle_area);
             let s = SteadySummary {
                 mass_flow_kg_s: both(flow),
-                mass_flow_spheres_kg_s: both(flow * sphere_share(&inside.iter().map(|d| **d).collect::<Vec<_>>())),
+                mass_flow_spheres_kg_s: both(flow * sphere_share(&inside)),
                 power_fv_w: both(wm("power_fv_section")),
                 power_radial_w: both(wm("power_radial_section")),
                 power_eccentric_w: both(pe),
@@ -453,7 +453,7 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
 fn write_force_map(c: &Crusher, out: &Path) -> Result<()> {
     use super::force_map::{AZIMUTH_BINS, HEIGHT_BIN};
     let (g, m) = (&c.force_grid, &c.state.force_map);
-    let t = m.time.max(1e-300);
+    let t = m.time().max(1e-300);
     let n = g.cells();
     let per_cell = |v: &[f64], k: usize| if v.len() == n { v[k] / t * c.scale } else { 0.0 };
     let mut radial_stress = vec![0.0; n];
@@ -482,7 +482,7 @@ fn write_force_map(c: &Crusher, out: &Path) -> Result<()> {
         ])?;
     }
     w.flush()?;
-    let note = format!("mean over {:.3} s after the release, full machine", m.time);
+    let note = format!("mean over {:.3} s after the release, full machine", m.time());
     crate::output::plot::polar_map(&out.join("mantle_radial_force_polar.png"), "Radial stress on the mantle (eccentric frame)", &note, "Pa", &g.radius_edges, AZIMUTH_BINS, &radial_stress)?;
     crate::output::plot::polar_map(&out.join("mantle_pressure_polar.png"), "Pressure on the mantle (eccentric frame)", &note, "Pa", &g.radius_edges, AZIMUTH_BINS, &pressure)?;
     Ok(())

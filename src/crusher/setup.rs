@@ -327,7 +327,7 @@ pub fn build<R: rand::Rng>(
     }
     let height_bin = 2e-3;
     let nbins = ((top - chamber.exit_height + 0.02) / height_bin).ceil() as usize + 1;
-    let (chamber_mantle, chamber_exit) = (chamber.mantle.clone(), chamber.exit_height);
+    let force_grid = super::force_map::ForceMapGrid::new(&chamber.mantle, chamber.exit_height - 0.005);
     let crusher = Crusher {
         state: CrusherState { failures_by_height: vec![0; nbins], spin: nutation.spin_state(), ..Default::default() },
         chamber,
@@ -348,7 +348,7 @@ pub fn build<R: rand::Rng>(
         steady_rule,
         continuous,
         bond_power,
-        force_grid: super::force_map::ForceMapGrid::new(&chamber_mantle, chamber_exit - 0.005),
+        force_grid,
         mass_correction: feed.mass_correction,
         solid_fractions,
         resolution,

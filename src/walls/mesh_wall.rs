@@ -132,29 +132,23 @@ impl MeshWall {
     /// crosses the crease: a force and an elastic energy out of nothing, each time a loaded
     /// sphere slides over a crease (the crusher's concave booked as much dissipation as the
     /// mantle's whole work while rocks were squeezed against it). Hits whose contact normals
-    /// are within `MERGE_ANGLE` of each other are one contact: the deepest is kept. The
+    /// are within 20° of each other (`MERGE_COS`) are one contact: the deepest is kept. The
     /// deepest overlap is continuous as the sphere crosses (the newcomer is never deeper than
     /// the facet it joins), and real corners (normals further apart) keep all their contacts.
     fn merge_facet_hits(p: &Vec3, out: &mut Vec<MeshHit>, start: usize) {
         let dir = |h: &MeshHit| (h.point - p).normalize();
         let dist = |h: &MeshHit| (h.point - p).norm_squared();
-        let n = out.len() - start;
-        let mut keep = vec![true; n];
-        for a in 0..n {
-            for b in a + 1..n {
-                let (ha, hb) = (&out[start + a], &out[start + b]);
-                if !(keep[a] && keep[b]) || dir(ha).dot(&dir(hb)) < MERGE_COS {
+        let mut keep = vec![true; out.len()];
+        for a in start..out.len() {
+            for b in a + 1..out.len() {
+                if !(keep[a] && keep[b]) || dir(&out[a]).dot(&dir(&out[b])) < MERGE_COS {
                     continue;
                 }
                 // The shallower one goes (the later one on a tie, for a fixed order).
-                if dist(hb) < dist(ha) { keep[a] = false } else { keep[b] = false }
+                if dist(&out[b]) < dist(&out[a]) { keep[a] = false } else { keep[b] = false }
             }
         }
-        let mut k = 0;
-        out.retain(|_| {
-            k += 1;
-            k <= start || keep[k - 1 - start]
-        });
+        crate::particles::retain_flagged(out, &keep);
     }
 }
 

@@ -53,8 +53,18 @@ impl Eccentric {
     /// `F_r = (F · ê_r) ê_r` (seed 001 eq. 2–3); `axis` is the current mantle axis (unit).
     #[inline]
     pub fn radial_torque(&self, axis: &Vec3, a: &Vec3, f: &Vec3) -> f64 {
+        let Some(er) = self.radial_direction(axis, a) else { return 0.0 };
+        let fr = er * f.dot(&er);
+        let arm = Vec3::new(a.x - self.pivot.x, a.y - self.pivot.y, 0.0);
+        arm.cross(&fr).z
+    }
+
+    /// The radial direction ê_r at `a`: the horizontal unit vector from O′ (the mantle axis
+    /// `axis` at a's height) to a; None for a horizontal axis or a point on the axis.
+    #[inline]
+    pub fn radial_direction(&self, axis: &Vec3, a: &Vec3) -> Option<Vec3> {
         if axis.z.abs() < 1e-12 {
-            return 0.0;
+            return None;
         }
         let s = (a.z - self.pivot.z) / axis.z;
         let o_prime = self.pivot + axis * s;
@@ -62,12 +72,10 @@ impl Eccentric {
         er.z = 0.0;
         let len = er.norm();
         if len == 0.0 {
-            return 0.0;
+            return None;
         }
         er /= len;
-        let fr = er * f.dot(&er);
-        let arm = Vec3::new(a.x - self.pivot.x, a.y - self.pivot.y, 0.0);
-        arm.cross(&fr).z
+        Some(er)
     }
 }
 
