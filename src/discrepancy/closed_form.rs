@@ -30,8 +30,9 @@ pub fn model(name: &str) -> Option<Model> {
 }
 
 impl Model {
-    pub fn tests(&self) -> Vec<TestSpec> {
-        let t = |n: &str| TestSpec { name: n.into(), machine: n.into(), scenario: None, packings: vec![None, None], truth_packings: vec![None; 20], seeds: vec![], truth_seeds: vec![] };
+    /// The model's tests with `replicates` replicate packings each.
+    pub fn tests(&self, replicates: usize) -> Vec<TestSpec> {
+        let t = |n: &str| TestSpec { name: n.into(), machine: n.into(), scenario: None, packings: vec![None; replicates], truth_packings: vec![None; 20], seeds: vec![], truth_seeds: vec![] };
         match self.name {
             "lab" => vec![t("ucs"), t("brazilian")],
             _ => vec![t("crusher")],

@@ -53,11 +53,14 @@ pub struct TrendTerm {
     pub centre: f64,
 }
 
-/// A shared packing offset: the data of one (test, observable, x) and the prior sd τ.
+/// A shared packing offset: the data of one (test, observable, x), the prior sd τ and the
+/// degrees of freedom of the replicate spread it rests on (replicates − 1: the replicates are
+/// the same packings at every condition, so pooling over conditions adds none).
 #[derive(Clone, Debug)]
 pub struct OffsetGroup {
     pub key: (usize, String),
     pub tau: f64,
+    pub dof: f64,
 }
 
 /// The fit data with their surrogates and standardisation.
@@ -126,7 +129,7 @@ impl<'a> Surrogate<'a> {
             let g = match offsets.iter().position(|o| o.key == key) {
                 Some(g) => g,
                 None => {
-                    offsets.push(OffsetGroup { key, tau });
+                    offsets.push(OffsetGroup { key, tau, dof: (m.n_rep as f64 - 1.0).max(1.0) });
                     offsets.len() - 1
                 }
             };
@@ -139,6 +142,23 @@ impl<'a> Surrogate<'a> {
     pub fn group_of(&self, d: &Datum) -> Option<usize> {
         let key = super::design::part_key(d);
         self.offsets.iter().position(|o| o.key == key)
+    }
+
+    /// The two-sided 90 % coverage factor of parameter `at` of a fit: the packing offsets'
+    /// prior sd τ is itself estimated from a few replicates, so the part of the parameter's
+    /// variance that comes through the offsets is known only to their degrees of freedom;
+    /// Welch–Satterthwaite gives the effective dof and Student's t the factor (1.645 when
+    /// the offsets do not matter to it, 6.31 on one replicate dof when they are all of it).
+    pub fn coverage_factor(&self, lay: &Layout, fit: &Fit, at: usize) -> f64 {
+        let p = 0.95;
+        let total = fit.cov[(at, at)].max(0.0);
+        if self.offsets.is_empty() || at >= lay.offset_at {
+            return stats::normal_quantile(p);
+        }
+        let known = stats::variance_with_rest_known(fit, lay.offset_at, at);
+        let through_offsets = (total - known).max(0.0);
+        let dof = self.offsets.iter().map(|o| o.dof).fold(f64::INFINITY, f64::min);
+        stats::t_quantile(p, stats::welch_satterthwaite(total, through_offsets, dof))
     }
 
     pub fn layout(&self, spec: &Spec) -> Layout {

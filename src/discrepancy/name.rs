@@ -149,7 +149,8 @@ pub fn evaluate(s: &Surrogate, spec: &Spec, folds: &[Vec<usize>]) -> Ranked {
             let at = lay.effect_at[e] + j;
             let v = fit.x[at];
             let sd = fit.cov[(at, at)].max(0.0).sqrt();
-            let (lo, hi) = ((v - 1.645 * sd).max(lay.lower[at]), (v + 1.645 * sd).min(lay.upper[at]));
+            let k = s.coverage_factor(&lay, &fit, at);
+            let (lo, hi) = ((v - k * sd).max(lay.lower[at]), (v + k * sd).min(lay.upper[at]));
             let range = lay.upper[at] - lay.lower[at];
             let pinned = (v - lay.lower[at]).abs() < 1e-3 * range && par.null != lay.lower[at] || (lay.upper[at] - v).abs() < 1e-3 * range && par.null != lay.upper[at];
             effect_parameters.push((format!("{}.{}", c.name(), par.name), v, lo, hi, pinned));

@@ -3,7 +3,7 @@
 //! correction, weighted linear regression, least squares by SVD.
 
 use nalgebra::{DMatrix, DVector};
-use statrs::distribution::{ChiSquared, ContinuousCDF, Normal};
+use statrs::distribution::{ChiSquared, ContinuousCDF, Normal, StudentsT};
 
 /// A standard normal draw (Box–Muller), reproducible from the generator's seed.
 pub fn gauss(rng: &mut impl rand::Rng) -> f64 {
@@ -45,6 +45,32 @@ pub fn normal_two_sided(z: f64) -> f64 {
 
 pub fn normal_quantile(p: f64) -> f64 {
     Normal::standard().inverse_cdf(p)
+}
+
+/// Student's t quantile at probability p on ν degrees of freedom (the normal's past 1e6).
+pub fn t_quantile(p: f64, nu: f64) -> f64 {
+    if !(nu < 1e6) {
+        return normal_quantile(p);
+    }
+    StudentsT::new(0.0, 1.0, nu.max(1e-3)).map_or(f64::NAN, |d| d.inverse_cdf(p))
+}
+
+/// Welch–Satterthwaite effective degrees of freedom of a variance `total` of which the part
+/// `estimated` rests on a variance estimate with ν degrees of freedom and the rest is known
+/// (GUM, JCGM 100:2008, G.4.1): ν_eff = ν total² / estimated².
+pub fn welch_satterthwaite(total: f64, estimated: f64, nu: f64) -> f64 {
+    if !(estimated > 0.0) || !(total > 0.0) {
+        return f64::INFINITY;
+    }
+    nu * (total / estimated).powi(2)
+}
+
+/// The variance of parameter `at` were the parameters from `keep` on known (held at the
+/// optimum): [(J_kᵀJ_k)⁺]_aa over the first `keep` columns of the fit's Jacobian.
+pub fn variance_with_rest_known(fit: &Fit, keep: usize, at: usize) -> f64 {
+    let j = fit.jac.columns(0, keep.min(fit.jac.ncols()));
+    let h = j.transpose() * j;
+    pinv_sym(&h, 1e-12)[(at, at)].max(0.0)
 }
 
 /// P(at least two of n independent |Z| exceed t): the tail of the second-largest |z|
@@ -212,6 +238,8 @@ mod tests {
         assert!((f.x[0] - 2.0).abs() < 1e-8 && (f.x[1] - 3.0).abs() < 1e-8 && f.chi2 < 1e-14);
         // (XᵀX)⁻¹ for x = 0..3: [[0.7, −0.3], [−0.3, 0.2]].
         assert!((f.cov[(0, 0)] - 0.7).abs() < 1e-6 && (f.cov[(1, 1)] - 0.2).abs() < 1e-6 && (f.cov[(0, 1)] + 0.3).abs() < 1e-6);
+        // The intercept's variance with the slope known: 1/n.
+        assert!((variance_with_rest_known(&f, 1, 0) - 0.25).abs() < 1e-6);
         // A bound holds.
         let g = least_squares(&res, &[vec![0.0, 0.0]], &[-10.0, -10.0], &[10.0, 2.5]);
         assert!((g.x[1] - 2.5).abs() < 1e-12);
@@ -227,6 +255,17 @@ mod tests {
         assert!((chi2_ln_sf(114.0, 2.0) + 57.0).abs() < 1e-9);
         assert!((chi2_ln_sf(2000.0, 2.0) + 1000.0).abs() < 1e-6);
         assert!(chi2_ln_sf(120.0, 1.0) < chi2_ln_sf(114.0, 2.0) && chi2_ln_sf(3000.0, 1.0) < chi2_ln_sf(2990.0, 2.0));
+    }
+
+    #[test]
+    fn student_quantiles_and_effective_dof() {
+        // Tables: t₀.₉₅ = 6.314 (ν = 1), 2.132 (ν = 4), → 1.645.
+        assert!((t_quantile(0.95, 1.0) - 6.3138).abs() < 1e-3);
+        assert!((t_quantile(0.95, 4.0) - 2.1318).abs() < 1e-3);
+        assert!((t_quantile(0.95, f64::INFINITY) - 1.6449).abs() < 1e-3);
+        // Half the variance estimated on 1 dof: ν_eff = 4; none estimated: ∞.
+        assert!((welch_satterthwaite(2.0, 1.0, 1.0) - 4.0).abs() < 1e-12);
+        assert!(welch_satterthwaite(2.0, 0.0, 1.0).is_infinite());
     }
 
     #[test]

@@ -279,6 +279,9 @@ pub struct SimulatorCfg {
     pub kind: SimulatorKind,
     /// Which closed-form model: `lab` or `crusher`.
     pub model: Option<String>,
+    /// Closed-form only: the study's replicate packings per test (default 2; the twin's truth
+    /// draws from 20 others).
+    pub replicates: Option<usize>,
 }
 
 #[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
@@ -462,6 +465,9 @@ pub fn load(file: &Path) -> Result<Study, ConfigError> {
     // The base model: tests and free parameters.
     let (tests, params, base) = match raw.simulator.kind {
         SimulatorKind::Dem => {
+            if raw.simulator.replicates.is_some() {
+                return Err(bad("simulator.replicates", "closed-form only: a DEM study's replicates are the base file's `packings` (and `[replicates] seeds`)".into()));
+            }
             let base_rel = raw.study.base.as_deref().ok_or_else(|| bad("study.base", "missing: a DEM study needs its base model (a bpm calibrate file)".into()))?;
             let base_file = abs(base_rel);
             let (_, bm) = load_base(&base_file, Machines::Any).map_err(|e| bad("study.base", e.to_string()))?;
@@ -530,7 +536,11 @@ pub fn load(file: &Path) -> Result<Study, ConfigError> {
             }
             let name = raw.simulator.model.as_deref().unwrap_or("");
             let model = super::closed_form::model(name).ok_or_else(|| bad("simulator.model", format!("unknown closed-form model \"{name}\"; allowed: {}", super::closed_form::MODELS.join(", "))))?;
-            (model.tests(), model.params(), None)
+            let replicates = raw.simulator.replicates.unwrap_or(2);
+            if !(2..=20).contains(&replicates) {
+                return Err(bad("simulator.replicates", format!("must be 2 to 20 replicate packings (got {replicates})")));
+            }
+            (model.tests(replicates), model.params(), None)
         }
     };
     if params.is_empty() {
