@@ -157,6 +157,8 @@ pub struct BondedOptions {
     pub particles: usize,
     pub steps: u64,
     pub threads: usize,
+    /// Flat joints (1 × 3 elements) instead of parallel bonds, same stiffnesses and strengths.
+    pub flat_joint: bool,
 }
 
 pub struct BondedReport {
@@ -176,7 +178,7 @@ pub struct BondedReport {
 /// bond parameters, λ̄ = 1) compressed between a fixed floor and a platen moving down at
 /// 1 m/s, so that bonds load and break while timing.
 pub fn bonded(opts: &BondedOptions) -> Result<BondedReport> {
-    use crate::bond::{create_bonds, BondParams, BondRadius, BondRule, StrengthScatter};
+    use crate::bond::{BondParams, BondRadius, BondRule, StrengthScatter};
     let pool = rayon::ThreadPoolBuilder::new().num_threads(opts.threads).build()?;
     pool.install(|| {
         let r = 1e-3;
@@ -197,7 +199,15 @@ pub fn bonded(opts: &BondedOptions) -> Result<BondedReport> {
         }
         let n = p.len();
         let params = BondParams { normal_stiffness: 1.67e12, shear_stiffness: 6.70e11, tensile_strength: 36e6, shear_strength: 24e6 };
-        let bonds = create_bonds(&p, BondRule::ContactRadius(1.05), BondRadius::Multiplier(1.0), &params, StrengthScatter::Weibull { modulus: 5.0 }, &mut rng);
+        let law = crate::bond::BondLaw {
+            flat_joint: opts.flat_joint.then(|| {
+                let (radial, angular) = crate::bond::FlatJoint::default_elements();
+                crate::bond::FlatJoint { radial, angular, friction_angle: 0.0, residual_friction: 0.5, installation_gap: 0.0, slit_fraction: 0.0 }
+            }),
+            ..Default::default()
+        };
+        let family = crate::bond::BondFamily { rule: BondRule::ContactRadius(1.05), radius: BondRadius::Multiplier(1.0), params, scatter: StrengthScatter::Weibull { modulus: 5.0 }, law, size: None };
+        let bonds = crate::bond::create_family(&p, |_| true, &family, &mut rng);
         let nb = bonds.len();
         let m = Material { name: "rock".into(), density: 2650.0, youngs_modulus: 1.39e9, poisson_ratio: 0.25 };
         let mut table = InteractionTable::new(vec![m.clone()]);

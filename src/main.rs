@@ -287,6 +287,9 @@ enum BenchCommand {
         steps: u64,
         #[arg(long, default_value_t = 1)]
         threads: usize,
+        /// Bond model: `parallel` or `flat_joint` (1 × 3 elements, the same k̄n, k̄s, σc and c).
+        #[arg(long, default_value = "parallel", value_parser = ["parallel", "flat_joint"])]
+        model: String,
         /// Print one JSON row instead of text.
         #[arg(long)]
         json: bool,
@@ -412,8 +415,8 @@ fn dispatch(cli: Cli) -> Result<()> {
             }
             print!("{}", bench::phase_table(&r.phases, particle_steps, r.seconds));
         }
-        Command::Bench(BenchCommand::Bonded { particles, steps, threads, json }) => {
-            let r = bench::bonded(&bench::BondedOptions { particles, steps, threads })?;
+        Command::Bench(BenchCommand::Bonded { particles, steps, threads, json, model }) => {
+            let r = bench::bonded(&bench::BondedOptions { particles, steps, threads, flat_joint: model == "flat_joint" })?;
             let particle_steps = r.particles as f64 * r.steps as f64;
             if json {
                 let row = bench::JsonRow::new("bonded", r.particles, r.steps, threads, r.seconds, particle_steps, r.contacts_per_particle, r.peak_memory_bytes, r.scene_heap_bytes, &r.phases);
@@ -423,6 +426,7 @@ fn dispatch(cli: Cli) -> Result<()> {
             println!("bench bonded: {} particles, {} bonds, {} steps, {} thread(s)", r.particles, r.bonds, r.steps, threads);
             println!("time: {:.3} s", r.seconds);
             println!("particle-steps/s: {:.4e}", r.particle_steps_per_s);
+            println!("bond-steps/s: {:.4e} ({model}; bond pass {:.1} ns per bond-step)", r.bonds as f64 * r.steps as f64 / r.seconds, r.phases.get(bpm::scene::profile::Phase::Bonds) * 1e9 / (r.bonds as f64 * r.steps as f64));
             println!("bonds broken while timing: {}", r.broken);
             println!("scene heap: {:.1} MB ({:.0} B/particle)", r.scene_heap_bytes as f64 / 1e6, r.scene_heap_bytes as f64 / r.particles as f64);
             if let Some(m) = r.peak_memory_bytes {

@@ -106,7 +106,8 @@ pub struct BondSummary {
 
 /// `strain_rate`: the bond's filtered strain rate at failure, 1/s (families with a rate law;
 /// 0 for the others).
-const FAILURE_HEADER: [&str; 12] = ["time", "bond", "particle_i", "particle_j", "x", "y", "z", "mode", "energy", "sigma_max", "tau_max", "strain_rate"];
+/// `element`: the flat-joint element that failed (empty for a parallel bond).
+const FAILURE_HEADER: [&str; 13] = ["time", "bond", "particle_i", "particle_j", "x", "y", "z", "mode", "energy", "sigma_max", "tau_max", "strain_rate", "element"];
 const TS_HEADER: [&str; 15] = [
     "time", "particles", "particle_contacts", "wall_contacts", "kinetic_translational", "kinetic_rotational",
     "gravitational", "elastic", "dissipated", "wall_work", "inserted", "energy_residual", "relative_residual", "max_speed",
@@ -472,6 +473,7 @@ fn write_failures(scene: &mut Scene, machine: &mut Option<Box<dyn Machine>>, fl:
             f.sigma_max.to_string(),
             f.tau_max.to_string(),
             f.strain_rate.to_string(),
+            f.element.map_or(String::new(), |e| e.to_string()),
         ])?;
     }
     Ok(())
@@ -527,7 +529,7 @@ fn bond_summary(scene: &Scene, failures_csv: &Path) -> Result<BondSummary> {
 /// Median strain rate of the failures in bond_failures.csv (complete after a resume too).
 fn median_failure_rate(path: &Path) -> Result<Option<f64>> {
     let mut r = csv::Reader::from_path(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let col = FAILURE_HEADER.len() - 1;
+    let col = FAILURE_HEADER.iter().position(|h| *h == "strain_rate").expect("strain_rate column");
     let mut rates: Vec<f64> = Vec::new();
     for rec in r.records() {
         if let Some(v) = rec?.get(col).and_then(|x| x.parse::<f64>().ok()) {

@@ -173,6 +173,20 @@ fn bond_parameters_out_of_range() {
 }
 
 #[test]
+fn flat_joint_parameters_out_of_range() {
+    let fj = |extra: &str| format!("{GOOD}{BOND}model = \"flat_joint\"\n{extra}");
+    expect_error("fj-radial", &fj("elements_radial = 0\n"), &["bond[0].elements_radial", "1 to 64"]);
+    expect_error("fj-angular", &fj("elements_angular = 0\n"), &["bond[0].elements_angular", "1 to 64"]);
+    expect_error("fj-slit", &fj("slit_fraction = 1.2\n"), &["bond[0].slit_fraction", "[0, 1]"]);
+    expect_error("fj-gap", &fj("installation_gap = -1e-6\n"), &["bond[0].installation_gap", "≥ 0"]);
+    expect_error("fj-angle", &fj("friction_angle = 90.0\n"), &["bond[0].friction_angle", "[0°, 90°)"]);
+    expect_error("fj-damped", &fj("damping_ratio = 0.1\n"), &["bond[0].damping_ratio", "not implemented for flat joints"]);
+    // A flat-joint key on a parallel bond.
+    expect_error("fj-on-parallel", &format!("{GOOD}{BOND}slit_fraction = 0.1\n"), &["bond[0].slit_fraction", "model = \"flat_joint\""]);
+    expect_error("fj-model", &format!("{GOOD}{BOND}model = \"flat\"\n"), &["model", "flat_joint"]);
+}
+
+#[test]
 fn explicit_time_step_above_the_critical_one() {
     // Rayleigh step of 1 mm rock spheres at E = 50 MPa is ≈ 1e-5 s: 1e-3 s is far above it.
     let text = GOOD.replace("duration = 0.001", "duration = 0.001\ntime_step = 1e-3");

@@ -97,13 +97,28 @@ fn rock_instances_are_separate_clusters() {
 
 #[test]
 fn bonded_run_resumes_to_the_identical_state() {
+    resumes_identically("parallel", |t| t);
+}
+
+#[test]
+fn flat_jointed_run_resumes_to_the_identical_state() {
+    // The same rock joined by flat joints (10 % slit): element failures, friction and the
+    // interfaces' state all come back from the checkpoint.
+    resumes_identically("flat-joint", |t| {
+        let t = t.replace("shear_strength = 24.0e6        # Pa", "shear_strength = 24.0e6\nmodel = \"flat_joint\"\nelements_angular = 4\nslit_fraction = 0.1");
+        assert!(t.contains("flat_joint"));
+        t
+    });
+}
+
+fn resumes_identically(tag: &str, edit: impl Fn(String) -> String) {
     let text = std::fs::read_to_string(repo().join("scenarios/bonded-drop.toml")).unwrap();
-    let text = text
+    let text = edit(text
         .replace("../rocks/", &format!("{}/rocks/", repo().display()))
-        .replace("vtk_interval = 0.0002", "vtk_interval = 0.0002\ncheckpoint_interval = 0.0005");
-    let file = std::env::temp_dir().join(format!("bpm-drop-resume-{}.toml", std::process::id()));
+        .replace("vtk_interval = 0.0002", "vtk_interval = 0.0002\ncheckpoint_interval = 0.0005"));
+    let file = std::env::temp_dir().join(format!("bpm-drop-resume-{tag}-{}.toml", std::process::id()));
     std::fs::write(&file, &text).unwrap();
-    let base = std::env::temp_dir().join(format!("bpm-drop-resume-out-{}", std::process::id()));
+    let base = std::env::temp_dir().join(format!("bpm-drop-resume-out-{tag}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&base);
     let bpm = |out: &str, extra: &[&str]| {
         let mut args = vec!["run".to_string(), file.display().to_string(), "--out".into(), base.join(out).display().to_string(), "--quiet".into()];

@@ -145,7 +145,14 @@ pub fn create_family(p: &Particles, include: impl Fn(usize) -> bool, family: &Bo
             sc *= f;
             tc *= f;
         }
-        bonds.push(i, j, (p.pos[b] - p.pos[a]) / d, rb, &family.params, sc, tc);
+        let n = (p.pos[b] - p.pos[a]) / d;
+        bonds.push(i, j, n, rb, &family.params, sc, tc);
+        if let Some(fj) = &family.law.flat_joint {
+            // Drawn only for flat joints, after the strengths: a parallel family's draws
+            // are unchanged.
+            let slit = fj.slit_fraction > 0.0 && rng.random_range(0.0..1.0) < fj.slit_fraction;
+            bonds.joints.set(bonds.len() - 1, fj, rb, n, slit);
+        }
     }
     bonds.build_adjacency(p.len());
     bonds

@@ -31,6 +31,10 @@ pub struct BondFailure {
     /// 0 otherwise).
     #[serde(default)]
     pub strain_rate: f64,
+    /// The element of a flat joint that failed (its interface is the bond); None for a
+    /// parallel bond. `sigma_max`, `tau_max` are then the element's σ and τ.
+    #[serde(default)]
+    pub element: Option<u32>,
 }
 
 #[derive(Clone, Copy, Debug, Default)]
@@ -105,9 +109,27 @@ impl Bonds {
         let nchunks = n.div_ceil(CHUNK);
         let dampers: Vec<&mut [[Vec3; 2]]> = if self.damper.is_empty() { (0..nchunks).map(|_| Default::default()).collect() } else { self.damper.chunks_mut(CHUNK).collect() };
         let laws = &self.laws;
+        // Flat-joint interfaces: per chunk its bonds' frame axes and flags, and the elements of
+        // its bonds (contiguous, in bond order).
+        let joints = &mut self.joints;
+        let jstart = &joints.start;
+        type JointChunk<'a> = (&'a mut [Vec3], &'a mut [bool], &'a mut [super::flat_joint::Element], u32);
+        let joint_chunks: Vec<JointChunk> = if jstart.is_empty() {
+            (0..nchunks).map(|_| (Default::default(), Default::default(), Default::default(), 0)).collect()
+        } else {
+            let mut rest = joints.elements.as_mut_slice();
+            let mut out = Vec::with_capacity(nchunks);
+            for ((c, axis), acting) in joints.axis.chunks_mut(CHUNK).enumerate().zip(joints.acting.chunks_mut(CHUNK)) {
+                let (lo, hi) = (jstart[c * CHUNK], jstart[(c * CHUNK + axis.len()).min(n)]);
+                let (mine, tail) = std::mem::take(&mut rest).split_at_mut((hi - lo) as usize);
+                rest = tail;
+                out.push((axis, acting, mine, lo));
+            }
+            out
+        };
         // Strain-rate filter weight per family for this step (first-order low pass).
         let filter: Vec<f64> = laws.iter().map(|l| l.rate.map_or(0.0, |r| -(-dt / r.filter_time).exp_m1())).collect();
-        let chunks: Vec<(f64, f64, Vec<BondFailure>)> = results
+        let chunks: Vec<(f64, f64, f64, Vec<BondFailure>)> = results
             .par_chunks_mut(CHUNK)
             .zip(self.force_n.par_chunks_mut(CHUNK))
             .zip(self.force_s.par_chunks_mut(CHUNK))
@@ -117,14 +139,18 @@ impl Bonds {
             .zip(self.intact.par_chunks_mut(CHUNK))
             .zip(self.strain_rate.par_chunks_mut(CHUNK))
             .zip(dampers.into_par_iter())
+            .zip(joint_chunks.into_par_iter())
             .enumerate()
-            .map(|(c, ((((((((res, fnv), fsv), mnv), msv), nv), alive), rate), prev))| {
+            .map(|(c, (((((((((res, fnv), fsv), mnv), msv), nv), alive), rate), prev), (jaxis, jacting, jelements, jbase)))| {
                 let mut energy = 0.0;
                 let mut damped = 0.0;
+                let mut friction = 0.0;
                 let mut failures = Vec::new();
+                let mut element_failures = Vec::new();
                 for k in 0..res.len() {
                     let b = c * CHUNK + k;
-                    if !alive[k] {
+                    // A flat joint acts after its last element broke while its faces touch.
+                    if !alive[k] && !jacting.get(k).copied().unwrap_or(false) {
                         res[k].active = false;
                         continue;
                     }
@@ -144,6 +170,56 @@ impl Bonds {
                     let twist = mean_spin.dot(&nrm) * dt;
                     let old_n = nv[k];
                     let turn = FrameTurn::new(&old_n, &nrm, twist);
+                    if let Some(fj) = &laws[family[b] as usize].flat_joint {
+                        nv[k] = nrm;
+                        let e1 = turn.carry(jaxis[k]);
+                        let e1 = e1 * (1.0 / e1.norm());
+                        jaxis[k] = e1;
+                        let (vrel, wrel) = face_motion(p, i, j, &nrm, li, lj);
+                        let law = &laws[family[b] as usize];
+                        let factor = match &law.rate {
+                            Some(r) => {
+                                if dt > 0.0 {
+                                    rate[k] += filter[family[b] as usize] * (vrel.norm() / dist - rate[k]);
+                                }
+                                r.factor(rate[k])
+                            }
+                            None => 1.0,
+                        };
+                        let (vn, wn) = (vrel.dot(&nrm), wrel.dot(&nrm));
+                        let motion = super::flat_joint::FaceMotion { normal: nrm, un: vn * dt, us: (vrel - nrm * vn) * dt, tn: wn * dt, ts: (wrel - nrm * wn) * dt };
+                        let strengths = super::flat_joint::Strengths { radius: radius[b], kn: kn[b], ks: ks[b], tensile: factor * sigma_c[b], cohesion: factor * tau_c[b] };
+                        let els = &mut jelements[(jstart[b] - jbase) as usize..(jstart[b + 1] - jbase) as usize];
+                        let load = super::flat_joint::step(fj, &strengths, els, &e1, &motion, &mut element_failures);
+                        let e2 = nrm.cross(&e1);
+                        for f in element_failures.drain(..) {
+                            let el = &els[f.element];
+                            failures.push(BondFailure {
+                                time,
+                                bond: b,
+                                particle_i: p.id[i],
+                                particle_j: p.id[j],
+                                position: p.pos[i] + nrm * li + e1 * el.x + e2 * el.y,
+                                mode: f.mode,
+                                energy: f.released,
+                                sigma_max: f.sigma,
+                                tau_max: f.tau,
+                                strain_rate: rate[k],
+                                element: Some(f.element as u32),
+                            });
+                        }
+                        energy += load.stored;
+                        friction += load.friction;
+                        alive[k] = load.bonded;
+                        jacting[k] = !load.parted;
+                        res[k] = BondResult {
+                            force: load.force,
+                            torque_i: (nrm * li).cross(&load.force) + load.moment,
+                            torque_j: (nrm * lj).cross(&load.force) - load.moment, // (−lj n) × (−F) − M
+                            active: true,
+                        };
+                        continue;
+                    }
                     fsv[k] = turn.carry(fsv[k]);
                     msv[k] = turn.carry(msv[k]);
                     nv[k] = nrm;
@@ -232,6 +308,7 @@ impl Bonds {
                             sigma_max: fnv[k] * inv_area + msv[k].norm() * r_over_i,
                             tau_max: fsv[k].norm() * inv_area + mnv[k].abs() * (0.5 * r_over_i),
                             strain_rate: rate[k],
+                            element: None,
                         });
                         continue;
                     }
@@ -254,13 +331,14 @@ impl Bonds {
                         active: true,
                     };
                 }
-                (energy, damped, failures)
+                (energy, damped, friction, failures)
             })
             .collect();
         let mut pass = BondPass::default();
-        for (e, d, f) in chunks {
+        for (e, d, fr, f) in chunks {
             pass.stored += e;
             pass.damped += d;
+            pass.friction += fr;
             pass.failures.extend(f);
         }
         pass
@@ -274,7 +352,18 @@ pub(crate) struct BondPass {
     pub stored: f64,
     /// Energy the bond dashpots dissipated over the step, J.
     pub damped: f64,
+    /// Energy friction on unbonded flat-joint elements dissipated over the step, J.
+    pub friction: f64,
     pub failures: Vec<BondFailure>,
+}
+
+/// Velocity and spin of j relative to i at the bond's contact point (lever arms li, lj along
+/// the normal).
+#[inline]
+fn face_motion(p: &Particles, i: usize, j: usize, nrm: &Vec3, li: f64, lj: f64) -> (Vec3, Vec3) {
+    let vci = p.vel[i] + p.omega[i].cross(&(nrm * li));
+    let vcj = p.vel[j] - p.omega[j].cross(&(nrm * lj));
+    (vcj - vci, p.omega[j] - p.omega[i])
 }
 
 #[cfg(test)]

@@ -14,13 +14,17 @@
 //! (eq. 11); pure compression never breaks it.
 //!
 //! A family of bonds may add bond damping, a rate-dependent and a size-dependent strength
-//! ([`laws`]); without them it is exactly the elastic-brittle bond above.
+//! ([`laws`]); without them it is exactly the elastic-brittle bond above. A family may instead
+//! be flat joints ([`flat_joint`], Potyondy 2012): the same topology, stiffnesses and
+//! strengths, an interface of elements that break one by one.
 
 mod create;
+pub mod flat_joint;
 pub(crate) mod force;
 pub mod laws;
 
 pub use create::{cluster_diameters, create_bonds, create_bonds_where, create_family, BondFamily, BondRule, RadiusRule as BondRadius, StrengthScatter};
+pub use flat_joint::FlatJoint;
 pub use laws::{BondLaw, RateForm, RateStrength, SizeStrength};
 pub use force::{BondFailure, FailureMode};
 
@@ -100,6 +104,10 @@ pub struct Bonds {
     /// (empty unless a family is damped; see `force.rs`).
     #[serde(default)]
     pub damper: Vec<[Vec3; 2]>,
+    /// Flat-joint interfaces (empty unless a family is a flat joint; see `flat_joint.rs`).
+    /// A flat-joint bond is `intact` while any element is bonded.
+    #[serde(default)]
+    pub joints: flat_joint::Joints,
     /// Gather adjacency (CSR) like the pair list's: `2·bond + role`.
     #[serde(skip)]
     offsets: Vec<u32>,
@@ -145,12 +153,14 @@ impl Bonds {
         self.moment_s.push(Vec3::zeros());
         self.normal.push(n);
         self.intact.push(true);
+        self.joints.push_parallel(self.i.len() - 1);
     }
 
     /// Appends another set of bonds (indices refer to the same particles); its families join
     /// this set's, an equal law sharing its family (rocks added during a run bring their
     /// family each time).
     pub fn append(&mut self, other: &Bonds) {
+        self.joints.append(self.len(), &other.joints, other.len());
         if !self.damper.is_empty() || !other.damper.is_empty() {
             self.damper.resize(self.len(), [Vec3::zeros(); 2]);
             self.damper.extend(other.damper.iter().copied().chain(std::iter::repeat([Vec3::zeros(); 2])).take(other.len()));
@@ -209,6 +219,7 @@ impl Bonds {
         if !self.damper.is_empty() {
             filter(&mut self.damper, &keep);
         }
+        self.joints.retain(&keep);
     }
 
     /// The family law of bond b.
@@ -287,6 +298,6 @@ impl Bonds {
     }
 
     pub fn heap_bytes(&self) -> usize {
-        self.len() * (4 + 4 + 5 * 8 + 8 + 24 + 8 + 24 + 24 + 1 + 2 + 8) + self.adj.capacity() * 4 + self.offsets.capacity() * 4
+        self.len() * (4 + 4 + 5 * 8 + 8 + 24 + 8 + 24 + 24 + 1 + 2 + 8) + self.adj.capacity() * 4 + self.offsets.capacity() * 4 + self.joints.heap_bytes()
     }
 }

@@ -172,7 +172,7 @@ pub struct OptimiserCfg {
 pub const SCENARIO_KEY: &str = "scenario:";
 
 /// The micro-parameters a calibration may free (DESIGN §4.2 names), besides `scenario:` keys.
-pub const PARAMETERS: [(&str, &str); 7] = [
+pub const PARAMETERS: [(&str, &str); 11] = [
     ("bond.normal_stiffness", "k̄n, N/m³ (k̄s follows at the scenario's k̄s/k̄n unless bond.stiffness_ratio is free)"),
     ("bond.stiffness_ratio", "k̄s/k̄n"),
     ("bond.tensile_strength", "σ̄c, Pa (τ̄c follows at the scenario's τ̄c/σ̄c unless bond.shear_strength or bond.strength_ratio is free)"),
@@ -180,7 +180,14 @@ pub const PARAMETERS: [(&str, &str); 7] = [
     ("bond.strength_ratio", "τ̄c/σ̄c"),
     ("bond.radius_multiplier", "λ̄"),
     ("contact.friction", "friction coefficient of the bonded material's own unbonded contacts"),
+    ("bond.friction_angle", "flat joints: local friction angle φb of bonded elements, degrees"),
+    ("bond.residual_friction", "flat joints: friction coefficient μ of unbonded elements"),
+    ("bond.slit_fraction", "flat joints: fraction of interfaces installed slit"),
+    ("bond.installation_gap", "flat joints: installation gap of slit interfaces, m"),
 ];
+
+/// The flat-joint keys of `[[bond]]` a calibration may free (set as they are).
+pub const FLAT_JOINT_KEYS: [&str; 4] = ["friction_angle", "residual_friction", "slit_fraction", "installation_gap"];
 
 /// A checked calibration: paths resolved, targets and bounds valid.
 #[derive(Debug)]

@@ -102,6 +102,11 @@ pub fn scenario_text(cal: &Calibration, test: &Test, packing: Option<&Path>, par
             if let Some(l) = free("bond.radius_multiplier") {
                 set(b, "radius_multiplier", l);
             }
+            for key in super::config::FLAT_JOINT_KEYS {
+                if let Some(v) = free(&format!("bond.{key}")) {
+                    set(b, key, v);
+                }
+            }
         }
     }
     if let (Some(mu), Some(toml::Value::Array(laws))) = (free("contact.friction"), doc.get_mut("interaction")) {
@@ -273,4 +278,39 @@ pub fn stat(v: &[f64]) -> Stat {
 /// χ² of the replicate means against the targets: Σ ((mean − target) / uncertainty)².
 pub fn objective(cal: &Calibration, props: &BTreeMap<Property, Stat>) -> f64 {
     cal.targets.iter().map(|t| props.get(&t.property).map_or(f64::INFINITY, |s| ((s.mean - t.value) / t.uncertainty).powi(2))).sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::config::{Calibration, Parameter, Test};
+    use crate::calibrate::config::Scale;
+
+    #[test]
+    fn a_calibration_frees_flat_joint_keys_on_every_bond_table() {
+        let dir = std::env::temp_dir().join(format!("bpm-cal-fj-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("s.toml");
+        std::fs::write(&file, "[[bond]]\nmaterial = \"rock\"\nmodel = \"flat_joint\"\nnormal_stiffness = 1e12\nshear_stiffness = 4e11\ntensile_strength = 2e7\nshear_strength = 4e7\n").unwrap();
+        let p = |n: &str| Parameter { name: n.into(), lower: 0.0, upper: 60.0, scale: Scale::Linear };
+        let cal = Calibration {
+            file: dir.join("c.toml"),
+            name: "fj".into(),
+            seed: 1,
+            parallel: 1,
+            source: None,
+            tests: vec![Test { name: "ucs".into(), scenario: file.clone(), machine: "ucs", packings: vec![None] }],
+            targets: vec![],
+            parameters: vec![p("bond.friction_angle"), p("bond.slit_fraction")],
+            fixed: vec![],
+            doe: None,
+            optimiser: None,
+        };
+        let text = super::scenario_text(&cal, &cal.tests[0], None, &[35.0, 0.2]).unwrap();
+        let doc: toml::Table = text.parse().unwrap();
+        let b = &doc["bond"].as_array().unwrap()[0];
+        assert_eq!(b["friction_angle"].as_float(), Some(35.0));
+        assert_eq!(b["slit_fraction"].as_float(), Some(0.2));
+        assert_eq!(b["tensile_strength"].as_float(), Some(2e7), "the other keys as they were");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }

@@ -410,7 +410,7 @@ pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
             radius,
             params,
             scatter,
-            law: crate::bond::BondLaw { damping_ratio: b.damping_ratio, rate: b.rate_strength },
+            law: crate::bond::BondLaw { damping_ratio: b.damping_ratio, rate: b.rate_strength, flat_joint: b.flat_joint() },
             size: b.size_strength,
         };
         // Only spheres of this material take part.

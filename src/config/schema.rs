@@ -107,6 +107,70 @@ pub struct BondCfg {
     /// Strengths scaled by the size of the bonded cluster (bond/laws.rs), e.g.
     /// `{ form = "power", exponent = 0.2, reference_size = 0.005 }`.
     pub size_strength: Option<crate::bond::SizeStrength>,
+    /// `parallel` (default: Potyondy & Cundall 2004) or `flat_joint` (Potyondy 2012; then
+    /// `tensile_strength` is each element's σc and `shear_strength` its cohesion c).
+    #[serde(default)]
+    pub model: BondModelCfg,
+    /// Flat joints: rings and sectors of elements (default 1 × 3).
+    pub elements_radial: Option<u32>,
+    pub elements_angular: Option<u32>,
+    /// Flat joints: local friction angle φb of bonded elements, degrees (default 0).
+    pub friction_angle: Option<f64>,
+    /// Flat joints: friction coefficient μ of unbonded elements (default 0.5).
+    pub residual_friction: Option<f64>,
+    /// Flat joints: installation gap of slit interfaces, m (default 0).
+    pub installation_gap: Option<f64>,
+    /// Flat joints: fraction of interfaces installed slit (unbonded), 0–1 (default 0).
+    pub slit_fraction: Option<f64>,
+}
+
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum BondModelCfg {
+    #[default]
+    Parallel,
+    FlatJoint,
+}
+
+impl BondCfg {
+    /// The flat-joint parameters of a `model = "flat_joint"` table (defaults filled in).
+    pub fn flat_joint(&self) -> Option<crate::bond::FlatJoint> {
+        (self.model == BondModelCfg::FlatJoint).then(|| {
+            let (nr, na) = crate::bond::FlatJoint::default_elements();
+            crate::bond::FlatJoint {
+                radial: self.elements_radial.unwrap_or(nr),
+                angular: self.elements_angular.unwrap_or(na),
+                friction_angle: self.friction_angle.unwrap_or(0.0).to_radians(),
+                residual_friction: self.residual_friction.unwrap_or(0.5),
+                installation_gap: self.installation_gap.unwrap_or(0.0),
+                slit_fraction: self.slit_fraction.unwrap_or(0.0),
+            }
+        })
+    }
+
+    /// The flat-joint keys this table sets (refused on a parallel bond).
+    pub fn flat_joint_keys_set(&self) -> Vec<&'static str> {
+        let mut v = Vec::new();
+        if self.elements_radial.is_some() {
+            v.push("elements_radial");
+        }
+        if self.elements_angular.is_some() {
+            v.push("elements_angular");
+        }
+        if self.friction_angle.is_some() {
+            v.push("friction_angle");
+        }
+        if self.residual_friction.is_some() {
+            v.push("residual_friction");
+        }
+        if self.installation_gap.is_some() {
+            v.push("installation_gap");
+        }
+        if self.slit_fraction.is_some() {
+            v.push("slit_fraction");
+        }
+        v
+    }
 }
 
 #[derive(Clone, Debug, Deserialize, Serialize)]

@@ -232,6 +232,19 @@ pub(super) fn validate(s: &Scenario, file: &Path) -> Result<(), ConfigError> {
         if let Some(z) = &b.size_strength {
             z.check().map_err(|(k2, m)| c.err(&key(&format!("size_strength.{k2}")), m))?;
         }
+        match b.flat_joint() {
+            None => {
+                if let Some(k2) = b.flat_joint_keys_set().first() {
+                    return Err(c.err(&key(k2), "a flat-joint key: set `model = \"flat_joint\"` or leave it out (this table makes parallel bonds)".into()));
+                }
+            }
+            Some(fj) => {
+                fj.check().map_err(|(k2, m)| c.err(&key(&k2), m))?;
+                if b.damping_ratio > 0.0 {
+                    return Err(c.err(&key("damping_ratio"), "bond dashpots are not implemented for flat joints; leave damping_ratio out (or 0)".into()));
+                }
+            }
+        }
     }
     if s.inserts.is_empty() && s.inlets.is_empty() && s.csv.is_empty() && s.rocks.is_empty() && s.crusher.is_none() {
         return Err(c.err("insert", "the scenario creates no particles: add an [[insert]], [[inlet]], [[particles_csv]] or [[rock]]".into()));

@@ -27,6 +27,9 @@ pub struct EnergyLedger {
     /// Dissipated by the dashpots of damped bonds (`[[bond]] damping_ratio`).
     #[serde(default)]
     pub dissipated_bond_damping: f64,
+    /// Dissipated by friction on the unbonded elements of flat joints.
+    #[serde(default)]
+    pub dissipated_joint_friction: f64,
     /// Elastic energy stored in intact bonds at the last force evaluation.
     #[serde(default)]
     pub elastic_bond: f64,
@@ -70,6 +73,8 @@ pub struct EnergyReport {
     pub released_bond_failure: f64,
     /// Of `dissipated`: by bond dashpots.
     pub dissipated_bond_damping: f64,
+    /// Of `dissipated`: by friction on unbonded flat-joint elements.
+    pub dissipated_joint_friction: f64,
     /// Of `dissipated`: contact strain energy of replaced spheres.
     pub released_breakage: f64,
     /// Of `dissipated`: by particle–particle contacts, by wall contacts (dashpots, friction,
@@ -98,7 +103,7 @@ pub struct EnergyReport {
 
 impl EnergyLedger {
     pub fn total_dissipated(&self) -> f64 {
-        self.dissipated_particle + self.dissipated_wall.iter().sum::<f64>() + self.dissipated_local_damping + self.dissipated_bond_damping + self.released_bond_failure + self.released_breakage
+        self.dissipated_particle + self.dissipated_wall.iter().sum::<f64>() + self.dissipated_local_damping + self.dissipated_bond_damping + self.dissipated_joint_friction + self.released_bond_failure + self.released_breakage
     }
 }
 
@@ -136,6 +141,7 @@ pub fn report(p: &Particles, gravity: &Vec3, ledger: &EnergyLedger, wall_work: f
         dissipated,
         released_bond_failure: ledger.released_bond_failure,
         dissipated_bond_damping: ledger.dissipated_bond_damping,
+        dissipated_joint_friction: ledger.dissipated_joint_friction,
         released_breakage: ledger.released_breakage,
         dissipated_particle_contacts: ledger.dissipated_particle,
         dissipated_wall_contacts: ledger.dissipated_wall.iter().sum(),

@@ -153,9 +153,10 @@ impl Scene {
 
         // Bond pass (per-bond results, gathered below).
         if !self.bonds.is_empty() {
-            let crate::bond::force::BondPass { stored, damped, failures } = self.bonds.compute(&self.particles, dt, self.time, &mut self.bond_results);
+            let crate::bond::force::BondPass { stored, damped, friction, failures } = self.bonds.compute(&self.particles, dt, self.time, &mut self.bond_results);
             self.energy.elastic_bond = stored;
             self.energy.dissipated_bond_damping += damped;
+            self.energy.dissipated_joint_friction += friction;
             for f in &failures {
                 self.energy.released_bond_failure += f.energy;
                 match f.mode {
