@@ -227,3 +227,35 @@ fn undamped_bonded_pair_conserves_energy_and_failure_releases_stored_energy() {
     assert!(rel_err(s.energy.released_bond_failure, event.energy) < 1e-12);
     assert_eq!(s.energy.elastic_bond, 0.0);
 }
+
+#[test]
+fn a_spinning_bonded_pair_keeps_its_energy() {
+    // Two bonded spheres turning rigidly at 2000 rad/s about an axis across the bond, free.
+    // The bond's normal increment is the change of the centre distance: with v_n Δt instead,
+    // every step counted |Δd|²/2d of stretch the positions never had (Δd ⊥ d), the bond pulled
+    // the pair in and the kinetic energy grew by 1.2e-4 of the total in 100 000 steps (the
+    // drift of a spinning bonded rock in flight).
+    let r = R;
+    let x = r + 0.5 * GAP;
+    let w = 2000.0;
+    let mut s = bonded_scene(
+        &[(Vec3::new(-x, 0.0, 0.0), Vec3::new(0.0, -w * x, 0.0), r), (Vec3::new(x, 0.0, 0.0), Vec3::new(0.0, w * x, 0.0), r)],
+        2650.0,
+        &strong(),
+        2.0 * GAP,
+        settings(2e-8, Vec3::zeros()),
+    );
+    s.particles.omega[0] = Vec3::new(0.0, 0.0, w);
+    s.particles.omega[1] = Vec3::new(0.0, 0.0, w);
+    s.prepare();
+    let e0 = s.energy_report();
+    let total = e0.kinetic_translational + e0.kinetic_rotational + e0.elastic;
+    let mut worst: f64 = 0.0;
+    for _ in 0..100_000 {
+        s.step();
+        worst = worst.max(s.energy_report().residual.abs() / total);
+    }
+    eprintln!("spinning bonded pair: worst residual {worst:e} of the total energy, bond tension {:e} N", s.bonds.force_n[0]);
+    assert!(worst < 1e-7, "{worst:e}");
+    assert!(s.bonds.force_n[0] > 0.0, "the bond holds the pair together");
+}

@@ -146,7 +146,7 @@ pub fn create_family(p: &Particles, include: impl Fn(usize) -> bool, family: &Bo
             tc *= f;
         }
         let n = (p.pos[b] - p.pos[a]) / d;
-        bonds.push(i, j, n, rb, &family.params, sc, tc);
+        bonds.push(i, j, n, d, rb, &family.params, sc, tc);
         if let Some(fj) = &family.law.flat_joint {
             // Drawn only for flat joints, after the strengths: a parallel family's draws
             // are unchanged.

@@ -329,6 +329,8 @@ pub(crate) struct Strengths {
     pub ks: f64,
     pub tensile: f64,
     pub cohesion: f64,
+    /// tan φb (the family's, computed once per pass).
+    pub tan_friction: f64,
 }
 
 /// Relative motion of the faces over the step: of j against i, translation normal (`vn`) and
@@ -346,7 +348,7 @@ pub(crate) struct FaceMotion {
 pub(crate) fn step(fj: &FlatJoint, s: &Strengths, els: &mut [Element], e1: &Vec3, m: &FaceMotion, failures: &mut Vec<ElementFailure>) -> InterfaceLoad {
     let n = m.normal;
     let e2 = n.cross(e1);
-    let tan_phi = fj.friction_angle.tan();
+    let tan_phi = s.tan_friction;
     let mu = fj.residual_friction;
     let mut load = InterfaceLoad { force: Vec3::zeros(), moment: Vec3::zeros(), stored: 0.0, friction: 0.0, bonded: false, parted: true };
     let apart = PARTED * s.radius;
@@ -357,7 +359,6 @@ pub(crate) fn step(fj: &FlatJoint, s: &Strengths, els: &mut [Element], e1: &Vec3
         let ds = [ds3.dot(e1), ds3.dot(&e2)];
         let ks_a = s.ks * el.area;
         let (f_old, s_old) = (el.normal_force(s.kn), el.shear);
-        let e_old = el.energy(s.kn, s.ks, f_old, s_old);
         el.opening += dg;
         // Trial shear: elastic while the faces touch, nothing where they are apart.
         let mut sh = if el.carries() { [s_old[0] + ks_a * ds[0], s_old[1] + ks_a * ds[1]] } else { [0.0, 0.0] };
@@ -374,6 +375,7 @@ pub(crate) fn step(fj: &FlatJoint, s: &Strengths, els: &mut [Element], e1: &Vec3
                 None
             };
             if let Some(mode) = mode {
+                let e_old = el.energy(s.kn, s.ks, f_old, s_old);
                 let e_trial = el.energy(s.kn, s.ks, f, sh);
                 el.bonded = false;
                 el.gap = 0.0;

@@ -102,6 +102,9 @@ impl Bonds {
         const CHUNK: usize = 1024;
         let n = self.len();
         results.resize(n, BondResult::default());
+        if self.length.len() != n {
+            self.length = self.i.iter().zip(&self.j).map(|(&i, &j)| (p.pos[j as usize] - p.pos[i as usize]).norm()).collect();
+        }
         let (bi, bj, radius, kn, ks, sigma_c, tau_c, family) = (&self.i, &self.j, &self.radius, &self.kn, &self.ks, &self.sigma_c, &self.tau_c, &self.family);
         if self.damper.len() != n && self.laws.iter().any(|l| l.damping_ratio > 0.0) {
             self.damper.resize(n, [Vec3::zeros(); 2]);
@@ -127,6 +130,7 @@ impl Bonds {
             }
             out
         };
+        let tan_friction: Vec<f64> = laws.iter().map(|l| l.flat_joint.map_or(0.0, |f| f.friction_angle.tan())).collect();
         // Strain-rate filter weight per family for this step (first-order low pass).
         let filter: Vec<f64> = laws.iter().map(|l| l.rate.map_or(0.0, |r| -(-dt / r.filter_time).exp_m1())).collect();
         let chunks: Vec<(f64, f64, f64, Vec<BondFailure>)> = results
@@ -135,13 +139,13 @@ impl Bonds {
             .zip(self.force_s.par_chunks_mut(CHUNK))
             .zip(self.moment_n.par_chunks_mut(CHUNK))
             .zip(self.moment_s.par_chunks_mut(CHUNK))
-            .zip(self.normal.par_chunks_mut(CHUNK))
+            .zip(self.normal.par_chunks_mut(CHUNK).zip(self.length.par_chunks_mut(CHUNK)))
             .zip(self.intact.par_chunks_mut(CHUNK))
             .zip(self.strain_rate.par_chunks_mut(CHUNK))
             .zip(dampers.into_par_iter())
             .zip(joint_chunks.into_par_iter())
             .enumerate()
-            .map(|(c, (((((((((res, fnv), fsv), mnv), msv), nv), alive), rate), prev), (jaxis, jacting, jelements, jbase)))| {
+            .map(|(c, (((((((((res, fnv), fsv), mnv), msv), (nv, len)), alive), rate), prev), (jaxis, jacting, jelements, jbase)))| {
                 let mut energy = 0.0;
                 let mut damped = 0.0;
                 let mut friction = 0.0;
@@ -170,6 +174,17 @@ impl Bonds {
                     let twist = mean_spin.dot(&nrm) * dt;
                     let old_n = nv[k];
                     let turn = FrameTurn::new(&old_n, &nrm, twist);
+                    // Normal displacement over the step: the change of the centre distance.
+                    // (vn Δt instead counts |Δd|²/2d of stretch every step when the pair turns
+                    // — Δd ⊥ d — and a spinning bonded rock then pulls itself in and gains
+                    // kinetic energy from nothing.) A refresh (Δt = 0) changes no state.
+                    let dl = if dt > 0.0 {
+                        let dl = dist - len[k];
+                        len[k] = dist;
+                        dl
+                    } else {
+                        0.0
+                    };
                     if let Some(fj) = &laws[family[b] as usize].flat_joint {
                         nv[k] = nrm;
                         let e1 = turn.carry(jaxis[k]);
@@ -187,8 +202,8 @@ impl Bonds {
                             None => 1.0,
                         };
                         let (vn, wn) = (vrel.dot(&nrm), wrel.dot(&nrm));
-                        let motion = super::flat_joint::FaceMotion { normal: nrm, un: vn * dt, us: (vrel - nrm * vn) * dt, tn: wn * dt, ts: (wrel - nrm * wn) * dt };
-                        let strengths = super::flat_joint::Strengths { radius: radius[b], kn: kn[b], ks: ks[b], tensile: factor * sigma_c[b], cohesion: factor * tau_c[b] };
+                        let motion = super::flat_joint::FaceMotion { normal: nrm, un: dl, us: (vrel - nrm * vn) * dt, tn: wn * dt, ts: (wrel - nrm * wn) * dt };
+                        let strengths = super::flat_joint::Strengths { radius: radius[b], kn: kn[b], ks: ks[b], tensile: factor * sigma_c[b], cohesion: factor * tau_c[b], tan_friction: tan_friction[family[b] as usize] };
                         let els = &mut jelements[(jstart[b] - jbase) as usize..(jstart[b + 1] - jbase) as usize];
                         let load = super::flat_joint::step(fj, &strengths, els, &e1, &motion, &mut element_failures);
                         let e2 = nrm.cross(&e1);
@@ -234,7 +249,7 @@ impl Bonds {
                     let ws = wrel - nrm * wn;
                     // The loads the bond held over the step's first half kick (see the failure below).
                     let held = (fnv[k], fsv[k], mnv[k], msv[k]);
-                    fnv[k] += kn[b] * area * vn * dt; // eq. 10a (tension > 0)
+                    fnv[k] += kn[b] * area * dl; // eq. 10a (tension > 0), Δun = Δ|d|
                     fsv[k] += vs * (ks[b] * area * dt); // eq. 10b, force on i
                     mnv[k] += ks[b] * polar * wn * dt; // eq. 10c, moment on i
                     msv[k] += ws * (kn[b] * inertia * dt); // eq. 10d

@@ -91,6 +91,11 @@ pub struct Bonds {
     pub moment_s: Vec<Vec3>,
     /// Bond normal (i → j) at the last step, for the frame rotation.
     pub normal: Vec<Vec3>,
+    /// Centre distance at the last step, m: the normal increment is the change of this length
+    /// (see `force.rs`). Empty in a checkpoint written before it existed (then filled from the
+    /// positions at the first pass).
+    #[serde(default)]
+    pub length: Vec<f64>,
     pub intact: Vec<bool>,
     /// Family of each bond (index into `laws`).
     #[serde(default)]
@@ -134,7 +139,7 @@ impl Bonds {
 
     /// Adds a stress-free bond of family 0 between i and j with normal n (i → j).
     #[allow(clippy::too_many_arguments)]
-    pub fn push(&mut self, i: u32, j: u32, n: Vec3, radius: f64, params: &BondParams, sigma_c: f64, tau_c: f64) {
+    pub fn push(&mut self, i: u32, j: u32, n: Vec3, length: f64, radius: f64, params: &BondParams, sigma_c: f64, tau_c: f64) {
         if self.laws.is_empty() {
             self.laws.push(BondLaw::default());
         }
@@ -152,6 +157,7 @@ impl Bonds {
         self.moment_n.push(0.0);
         self.moment_s.push(Vec3::zeros());
         self.normal.push(n);
+        self.length.push(length);
         self.intact.push(true);
         self.joints.push_parallel(self.i.len() - 1);
     }
@@ -161,6 +167,11 @@ impl Bonds {
     /// family each time).
     pub fn append(&mut self, other: &Bonds) {
         self.joints.append(self.len(), &other.joints, other.len());
+        if self.length.len() != self.len() || other.length.len() != other.len() {
+            self.length.clear(); // refilled from the positions at the next pass
+        } else {
+            self.length.extend_from_slice(&other.length);
+        }
         if !self.damper.is_empty() || !other.damper.is_empty() {
             self.damper.resize(self.len(), [Vec3::zeros(); 2]);
             self.damper.extend(other.damper.iter().copied().chain(std::iter::repeat([Vec3::zeros(); 2])).take(other.len()));
@@ -213,6 +224,9 @@ impl Bonds {
         filter(&mut self.moment_n, &keep);
         filter(&mut self.moment_s, &keep);
         filter(&mut self.normal, &keep);
+        if self.length.len() == keep.len() {
+            filter(&mut self.length, &keep);
+        }
         filter(&mut self.intact, &keep);
         filter(&mut self.family, &keep);
         filter(&mut self.strain_rate, &keep);
@@ -298,6 +312,6 @@ impl Bonds {
     }
 
     pub fn heap_bytes(&self) -> usize {
-        self.len() * (4 + 4 + 5 * 8 + 8 + 24 + 8 + 24 + 24 + 1 + 2 + 8) + self.adj.capacity() * 4 + self.offsets.capacity() * 4 + self.joints.heap_bytes()
+        self.len() * (4 + 4 + 5 * 8 + 8 + 24 + 8 + 24 + 24 + 8 + 1 + 2 + 8) + self.adj.capacity() * 4 + self.offsets.capacity() * 4 + self.joints.heap_bytes()
     }
 }

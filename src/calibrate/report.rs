@@ -33,7 +33,9 @@ fn bond_values(cal: &Calibration, e: &Evaluation) -> Result<toml::Table> {
     if let Some(toml::Value::Array(b)) = doc.get("bond")
         && let Some(toml::Value::Table(b)) = b.first()
     {
-        for k in ["normal_stiffness", "shear_stiffness", "tensile_strength", "shear_strength", "radius_multiplier"] {
+        // With a flat-joint bond its model and element keys too, so that the set includes as
+        // it was calibrated.
+        for k in ["normal_stiffness", "shear_stiffness", "tensile_strength", "shear_strength", "radius_multiplier", "model", "elements_radial", "elements_angular", "friction_angle", "residual_friction", "slit_fraction", "installation_gap"] {
             if let Some(v) = b.get(k) {
                 out.insert(k.into(), v.clone());
             }
