@@ -6,12 +6,12 @@
 # filling, gravity does the work, and what it did is dissipated). The brief's standard: residual
 # under 1 % of the work on every scenario.
 #   bash analysis/energy/survey.sh [MAX_S] [OUT_DIR]     (from the repository root)
-# Writes OUT_DIR/survey.csv and prints it as a table. Uses target/release/bpm (cargo build
+# Writes OUT_DIR/survey.csv and prints it as a table. Uses $BPM or target/release/bpm (cargo build
 # --release first); one thread per run.
 set -euo pipefail
 max=${1:-0.05}
 out=${2:-runs/energy-survey}
-bpm=target/release/bpm
+bpm=${BPM:-target/release/bpm}
 mkdir -p "$out"
 for s in scenarios/*.toml; do
   name=$(basename "$s" .toml)
