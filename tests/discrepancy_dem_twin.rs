@@ -1,10 +1,15 @@
 //! `bpm discrepancy` on the DEM (issue 12): a tiny twin (analysis/discrepancy/tiny-dem: the
-//! small UCS cylinder at five platen speeds) hides a power law of rate on packings the study
-//! never sees, at a smaller time step, with 2 % noise and a nuisance shift of the base; the
-//! workflow must name rate_strength, its held-out gap (0.05 m/s, below the fitted range)
-//! must shrink by ≥ 80 % against the noise-free truth, and the reported 90 % interval of the
-//! coefficient must hold the library equivalent of the hidden law and exclude zero (the
-//! estimate within 50 % of it). About three minutes on two cores.
+//! small UCS cylinder at five platen speeds) hides a power law of rate (n = 0.2) on packings
+//! the study never sees, at a smaller time step, with 2 % noise and a nuisance shift of the
+//! base; the workflow must name rate_strength, its held-out gap (0.05 m/s, below the fitted
+//! range) must shrink by ≥ 80 % against the noise-free truth, and the reported 90 % interval
+//! of the coefficient must hold the library equivalent of the hidden law and exclude zero (the
+//! estimate within 15 % of it). About three minutes on two cores.
+//!
+//! It hid n = 0.12 until the bonds' normal increment became the change of the centre distance
+//! (2026-12-18): with the corrected bonds the cylinder's own strength rises more with platen
+//! speed, and 0.12 then scored T = 10.4 against the library's rate law (Holm p = 0.016 > α),
+//! a test of detection power rather than of naming; n = 0.2 scores T = 56.
 
 use serde_json::Value;
 use std::path::PathBuf;
@@ -23,7 +28,7 @@ fn tiny_dem_twin_with_a_hidden_rate_law_is_named_and_its_gap_shrinks() {
     let cache = d.join("cache");
     let start = std::time::Instant::now();
     let o = Command::new(env!("CARGO_BIN_EXE_bpm"))
-        .args(["discrepancy", "twin", study.to_str().unwrap(), "--hide", "rate_strength=0.12", "--seed", "1", "--out", d.join("twin").to_str().unwrap(), "--cache", cache.to_str().unwrap(), "--quiet"])
+        .args(["discrepancy", "twin", study.to_str().unwrap(), "--hide", "rate_strength=0.2", "--seed", "1", "--out", d.join("twin").to_str().unwrap(), "--cache", cache.to_str().unwrap(), "--quiet"])
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -42,12 +47,11 @@ fn tiny_dem_twin_with_a_hidden_rate_law_is_named_and_its_gap_shrinks() {
     let hidden = truth["hidden"][0]["headline_equivalent"].as_f64().unwrap();
     let iv: Vec<f64> = s["parameters"]["rate_strength.coefficient"]["interval90"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
     eprintln!("C = {got:.4} [{:.4}, {:.4}] vs hidden equivalent {hidden:.4} ({:+.1} %)", iv[0], iv[1], 100.0 * (got / hidden - 1.0));
-    // The base's own rate dependence is known only to one run's scatter (≈ 6 % on σc), so C is
-    // uncertain by ≈ ±0.04: the claim is that the reported 90 % interval holds the hidden value,
-    // excludes zero (the effect is resolved), and the estimate is within half of it.
+    // The reported 90 % interval holds the hidden value and excludes zero (the effect is
+    // resolved), and the estimate is within the issue's 15 % (measured −3.5 %).
     assert!(iv[0] <= hidden && hidden <= iv[1], "hidden {hidden} outside the 90 % interval {iv:?}");
     assert!(iv[0] > 0.0);
-    assert!((got / hidden - 1.0).abs() < 0.5);
+    assert!((got / hidden - 1.0).abs() < 0.15);
     // Held-out excess misfit against the noise-free truth.
     let rows = truth["data"].as_array().unwrap();
     let (mut b, mut a, mut n) = (0.0, 0.0, 0.0);
