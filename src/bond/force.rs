@@ -185,25 +185,30 @@ impl Bonds {
                     } else {
                         0.0
                     };
-                    if let Some(fj) = &laws[family[b] as usize].flat_joint {
+                    // Relative motion of j with respect to i at the contact point.
+                    let (vrel, wrel) = face_motion(p, i, j, &nrm, li, lj);
+                    let vn = vrel.dot(&nrm);
+                    let vs = vrel - nrm * vn;
+                    let wn = wrel.dot(&nrm);
+                    let ws = wrel - nrm * wn;
+                    let law = &laws[family[b] as usize];
+                    // Strength factor of a rate-dependent family at its filtered strain rate.
+                    let strength = match &law.rate {
+                        Some(r) => {
+                            if dt > 0.0 {
+                                rate[k] += filter[family[b] as usize] * (vrel.norm() / dist - rate[k]);
+                            }
+                            r.factor(rate[k])
+                        }
+                        None => 1.0,
+                    };
+                    if let Some(fj) = &law.flat_joint {
                         nv[k] = nrm;
                         let e1 = turn.carry(jaxis[k]);
                         let e1 = e1 * (1.0 / e1.norm());
                         jaxis[k] = e1;
-                        let (vrel, wrel) = face_motion(p, i, j, &nrm, li, lj);
-                        let law = &laws[family[b] as usize];
-                        let factor = match &law.rate {
-                            Some(r) => {
-                                if dt > 0.0 {
-                                    rate[k] += filter[family[b] as usize] * (vrel.norm() / dist - rate[k]);
-                                }
-                                r.factor(rate[k])
-                            }
-                            None => 1.0,
-                        };
-                        let (vn, wn) = (vrel.dot(&nrm), wrel.dot(&nrm));
-                        let motion = super::flat_joint::FaceMotion { normal: nrm, un: dl, us: (vrel - nrm * vn) * dt, tn: wn * dt, ts: (wrel - nrm * wn) * dt };
-                        let strengths = super::flat_joint::Strengths { radius: radius[b], kn: kn[b], ks: ks[b], tensile: factor * sigma_c[b], cohesion: factor * tau_c[b], tan_friction: tan_friction[family[b] as usize] };
+                        let motion = super::flat_joint::FaceMotion { normal: nrm, un: dl, us: vs * dt, tn: wn * dt, ts: ws * dt };
+                        let strengths = super::flat_joint::Strengths { radius: radius[b], kn: kn[b], ks: ks[b], tensile: strength * sigma_c[b], cohesion: strength * tau_c[b], tan_friction: tan_friction[family[b] as usize] };
                         let els = &mut jelements[(jstart[b] - jbase) as usize..(jstart[b + 1] - jbase) as usize];
                         let load = super::flat_joint::step(fj, &strengths, els, &e1, &motion, &mut element_failures);
                         let e2 = nrm.cross(&e1);
@@ -238,22 +243,12 @@ impl Bonds {
                     fsv[k] = turn.carry(fsv[k]);
                     msv[k] = turn.carry(msv[k]);
                     nv[k] = nrm;
-                    // Relative motion of j with respect to i at the contact point.
-                    let vci = p.vel[i] + p.omega[i].cross(&(nrm * li));
-                    let vcj = p.vel[j] - p.omega[j].cross(&(nrm * lj));
-                    let vrel = vcj - vci;
-                    let vn = vrel.dot(&nrm);
-                    let vs = vrel - nrm * vn;
-                    let wrel = p.omega[j] - p.omega[i];
-                    let wn = wrel.dot(&nrm);
-                    let ws = wrel - nrm * wn;
                     // The loads the bond held over the step's first half kick (see the failure below).
                     let held = (fnv[k], fsv[k], mnv[k], msv[k]);
                     fnv[k] += kn[b] * area * dl; // eq. 10a (tension > 0), Δun = Δ|d|
                     fsv[k] += vs * (ks[b] * area * dt); // eq. 10b, force on i
                     mnv[k] += ks[b] * polar * wn * dt; // eq. 10c, moment on i
                     msv[k] += ws * (kn[b] * inertia * dt); // eq. 10d
-                    let law = &laws[family[b] as usize];
                     let dashpots = (law.damping_ratio > 0.0).then(|| {
                         // c = 2ζ̄√(m* k) beside each of the four springs (laws.rs).
                         let (mi, mj) = (p.mass[i], p.mass[j]);
@@ -277,16 +272,6 @@ impl Bonds {
                         damped += 0.5 * dt * (cn * pvn * vrel.dot(&old_n) + cs * pvs.dot(&vrel) + ct * pwn * wrel.dot(&old_n) + cb * pws.dot(&wrel));
                         prev[k] = [vrel, wrel];
                     }
-                    // Strength factor of a rate-dependent family at its filtered strain rate.
-                    let strength = match &law.rate {
-                        Some(r) => {
-                            if dt > 0.0 {
-                                rate[k] += filter[family[b] as usize] * (vrel.norm() / dist - rate[k]);
-                            }
-                            r.factor(rate[k])
-                        }
-                        None => 1.0,
-                    };
                     // eq. 11: σ̄max = F̄n/A + |M̄s| R̄/I ≥ σ̄c, τ̄max = |F̄s|/A + |M̄n| R̄/J ≥ τ̄c, tested
                     // on squares (no roots) and evaluated only when a bond fails; 1/A = 1/(π R̄²),
                     // R̄/I = 4/(π R̄³), R̄/J = 2/(π R̄³).
