@@ -200,10 +200,7 @@ pub fn bonded(opts: &BondedOptions) -> Result<BondedReport> {
         let n = p.len();
         let params = BondParams { normal_stiffness: 1.67e12, shear_stiffness: 6.70e11, tensile_strength: 36e6, shear_strength: 24e6 };
         let law = crate::bond::BondLaw {
-            flat_joint: opts.flat_joint.then(|| {
-                let (radial, angular) = crate::bond::FlatJoint::default_elements();
-                crate::bond::FlatJoint { radial, angular, friction_angle: 0.0, residual_friction: 0.5, installation_gap: 0.0, slit_fraction: 0.0 }
-            }),
+            flat_joint: opts.flat_joint.then(crate::bond::FlatJoint::default),
             ..Default::default()
         };
         let family = crate::bond::BondFamily { rule: BondRule::ContactRadius(1.05), radius: BondRadius::Multiplier(1.0), params, scatter: StrengthScatter::Weibull { modulus: 5.0 }, law, size: None };

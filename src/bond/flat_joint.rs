@@ -60,13 +60,15 @@ pub struct FlatJoint {
     pub slit_fraction: f64,
 }
 
-impl FlatJoint {
-    /// PFC's 3-D defaults for the element counts (1 × 3), no local friction angle, μ = 0.5, no
-    /// gap, no slits.
-    pub fn default_elements() -> (u32, u32) {
-        (1, 3)
+/// PFC's 3-D element counts (1 × 3), no local friction angle, μ = 0.5, no gap, no slits: the
+/// values a `[[bond]]` table's missing flat-joint keys take.
+impl Default for FlatJoint {
+    fn default() -> Self {
+        FlatJoint { radial: 1, angular: 3, friction_angle: 0.0, residual_friction: 0.5, installation_gap: 0.0, slit_fraction: 0.0 }
     }
+}
 
+impl FlatJoint {
     pub fn elements(&self) -> usize {
         (self.radial * self.angular) as usize
     }
@@ -425,7 +427,7 @@ mod tests {
     use super::*;
 
     fn fj(radial: u32, angular: u32) -> FlatJoint {
-        FlatJoint { radial, angular, friction_angle: 0.0, residual_friction: 0.5, installation_gap: 0.0, slit_fraction: 0.0 }
+        FlatJoint { radial, angular, ..Default::default() }
     }
 
     #[test]

@@ -136,40 +136,29 @@ impl BondCfg {
     /// The flat-joint parameters of a `model = "flat_joint"` table (defaults filled in).
     pub fn flat_joint(&self) -> Option<crate::bond::FlatJoint> {
         (self.model == BondModelCfg::FlatJoint).then(|| {
-            let (nr, na) = crate::bond::FlatJoint::default_elements();
+            let d = crate::bond::FlatJoint::default();
             crate::bond::FlatJoint {
-                radial: self.elements_radial.unwrap_or(nr),
-                angular: self.elements_angular.unwrap_or(na),
-                friction_angle: self.friction_angle.unwrap_or(0.0).to_radians(),
-                residual_friction: self.residual_friction.unwrap_or(0.5),
-                installation_gap: self.installation_gap.unwrap_or(0.0),
-                slit_fraction: self.slit_fraction.unwrap_or(0.0),
+                radial: self.elements_radial.unwrap_or(d.radial),
+                angular: self.elements_angular.unwrap_or(d.angular),
+                friction_angle: self.friction_angle.map_or(d.friction_angle, f64::to_radians),
+                residual_friction: self.residual_friction.unwrap_or(d.residual_friction),
+                installation_gap: self.installation_gap.unwrap_or(d.installation_gap),
+                slit_fraction: self.slit_fraction.unwrap_or(d.slit_fraction),
             }
         })
     }
 
-    /// The flat-joint keys this table sets (refused on a parallel bond).
-    pub fn flat_joint_keys_set(&self) -> Vec<&'static str> {
-        let mut v = Vec::new();
-        if self.elements_radial.is_some() {
-            v.push("elements_radial");
-        }
-        if self.elements_angular.is_some() {
-            v.push("elements_angular");
-        }
-        if self.friction_angle.is_some() {
-            v.push("friction_angle");
-        }
-        if self.residual_friction.is_some() {
-            v.push("residual_friction");
-        }
-        if self.installation_gap.is_some() {
-            v.push("installation_gap");
-        }
-        if self.slit_fraction.is_some() {
-            v.push("slit_fraction");
-        }
-        v
+    /// The first flat-joint key this table sets (refused on a parallel bond).
+    pub fn first_flat_joint_key(&self) -> Option<&'static str> {
+        let set = [
+            ("elements_radial", self.elements_radial.is_some()),
+            ("elements_angular", self.elements_angular.is_some()),
+            ("friction_angle", self.friction_angle.is_some()),
+            ("residual_friction", self.residual_friction.is_some()),
+            ("installation_gap", self.installation_gap.is_some()),
+            ("slit_fraction", self.slit_fraction.is_some()),
+        ];
+        set.iter().find(|(_, on)| *on).map(|(k, _)| *k)
     }
 }
 

@@ -234,7 +234,7 @@ pub(super) fn validate(s: &Scenario, file: &Path) -> Result<(), ConfigError> {
         }
         match b.flat_joint() {
             None => {
-                if let Some(k2) = b.flat_joint_keys_set().first() {
+                if let Some(k2) = b.first_flat_joint_key() {
                     return Err(c.err(&key(k2), "a flat-joint key: set `model = \"flat_joint\"` or leave it out (this table makes parallel bonds)".into()));
                 }
             }
