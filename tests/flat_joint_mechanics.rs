@@ -18,7 +18,7 @@ const HEAVY: f64 = 1e20;
 const DT: f64 = 1e-7;
 
 fn joint(radial: u32, angular: u32) -> FlatJoint {
-    FlatJoint { radial, angular, friction_angle: 0.0, residual_friction: 0.5, installation_gap: 0.0, slit_fraction: 0.0 }
+    FlatJoint { radial, angular, ..Default::default() }
 }
 
 fn params(sigma_c: f64, cohesion: f64) -> BondParams {
@@ -259,34 +259,12 @@ fn a_gapped_interface_carries_nothing_until_it_closes() {
 
 #[test]
 fn a_rigidly_moving_joined_cluster_builds_no_interface_load() {
-    use nalgebra::{Rotation3, Unit};
-    let d = 2.0 * R + GAP;
-    let x0 = [
-        Vec3::new(0.0, 0.0, 0.0),
-        Vec3::new(d, 0.0, 0.0),
-        Vec3::new(0.5 * d, 0.75f64.sqrt() * d, 0.0),
-        Vec3::new(0.5 * d, 0.75f64.sqrt() * d / 3.0, (2.0f64 / 3.0).sqrt() * d),
-    ];
+    let x0 = tetrahedron(2.0 * R + GAP);
     let spheres: Vec<_> = x0.iter().map(|x| (*x, Vec3::zeros(), R)).collect();
     let p = params(36e6, 24e6);
     let mut s = fj_scene(&spheres, HEAVY, &p, joint(2, 4), 2.0 * GAP, 1e-6, vec![]);
     assert_eq!(s.bonds.len(), 6);
-    let axis = Unit::new_normalize(Vec3::new(0.4, -0.3, 1.0));
-    let rate = 20.0;
-    let v = Vec3::new(0.3, -0.2, 0.1);
-    let omega = axis.into_inner() * rate;
-    let centre = x0.iter().sum::<Vec3>() / 4.0;
-    for k in 1..=100_000 {
-        let t = k as f64 * 1e-6;
-        let rot = Rotation3::from_axis_angle(&axis, rate * t);
-        for i in 0..4 {
-            let x = centre + v * t + rot * (x0[i] - centre);
-            s.particles.vel[i] = v + omega.cross(&(x - centre - v * t));
-            s.particles.omega[i] = omega;
-            s.particles.pos[i] = x - s.particles.vel[i] * 1e-6;
-        }
-        s.step();
-    }
+    move_rigidly(&mut s, &x0, 100_000, 1e-6);
     let failure_load = 24e6 * std::f64::consts::PI * R * R;
     let worst = s.particles.force.iter().chain(s.particles.torque.iter().map(|t| t / R).collect::<Vec<_>>().iter()).map(|f| f.norm()).fold(0.0, f64::max);
     eprintln!("rigid motion through 2 rad: worst load {worst:e} N vs failure load {failure_load:e} N");

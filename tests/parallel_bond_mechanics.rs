@@ -142,35 +142,13 @@ fn bonds_fail_exactly_at_the_criterion() {
 
 #[test]
 fn rigidly_moving_bonded_cluster_builds_no_bond_load() {
-    use nalgebra::{Rotation3, Unit};
     // A tetrahedron of four bonded spheres, moved and rotated rigidly through 2 radians.
-    let d = 2.0 * R + GAP;
-    let x0 = [
-        Vec3::new(0.0, 0.0, 0.0),
-        Vec3::new(d, 0.0, 0.0),
-        Vec3::new(0.5 * d, 0.75f64.sqrt() * d, 0.0),
-        Vec3::new(0.5 * d, 0.75f64.sqrt() * d / 3.0, (2.0f64 / 3.0).sqrt() * d),
-    ];
+    let x0 = tetrahedron(2.0 * R + GAP);
     let spheres: Vec<_> = x0.iter().map(|x| (*x, Vec3::zeros(), R)).collect();
     let p = seed_bond_params(36e6, 24e6);
     let mut s = bonded_scene(&spheres, HEAVY, &p, 2.0 * GAP, settings(1e-6, Vec3::zeros()));
     assert_eq!(s.bonds.len(), 6);
-    let axis = Unit::new_normalize(Vec3::new(0.4, -0.3, 1.0));
-    let rate = 20.0;
-    let v = Vec3::new(0.3, -0.2, 0.1);
-    let omega = axis.into_inner() * rate;
-    let centre = x0.iter().sum::<Vec3>() / 4.0;
-    for k in 1..=100_000 {
-        let t = k as f64 * 1e-6;
-        let rot = Rotation3::from_axis_angle(&axis, rate * t);
-        for i in 0..4 {
-            let x = centre + v * t + rot * (x0[i] - centre);
-            s.particles.vel[i] = v + omega.cross(&(x - centre - v * t));
-            s.particles.omega[i] = omega;
-            s.particles.pos[i] = x - s.particles.vel[i] * 1e-6;
-        }
-        s.step();
-    }
+    move_rigidly(&mut s, &x0, 100_000, 1e-6);
     let failure_load = 24e6 * std::f64::consts::PI * R * R;
     let worst = (0..6)
         .map(|b| s.bonds.force_n[b].abs().max(s.bonds.force_s[b].norm()).max((s.bonds.moment_n[b].abs() + s.bonds.moment_s[b].norm()) / R))

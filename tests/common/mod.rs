@@ -90,3 +90,37 @@ pub fn bonded_scene(
     scene.set_bonds(bonds);
     scene
 }
+
+/// Four sphere centres at the corners of a regular tetrahedron of edge d.
+pub fn tetrahedron(d: f64) -> [Vec3; 4] {
+    [
+        Vec3::new(0.0, 0.0, 0.0),
+        Vec3::new(d, 0.0, 0.0),
+        Vec3::new(0.5 * d, 0.75f64.sqrt() * d, 0.0),
+        Vec3::new(0.5 * d, 0.75f64.sqrt() * d / 3.0, (2.0f64 / 3.0).sqrt() * d),
+    ]
+}
+
+/// Moves the spheres (starting at `x0`) as one rigid body for `steps` of `dt`: translating at
+/// 0.3, −0.2, 0.1 m/s and turning at 20 rad/s about (0.4, −0.3, 1) through their centroid, 2 rad
+/// in 1e5 steps of 1 µs. Each step sets the velocities and places the spheres one drift short of
+/// the exact pose, so that the step's drift lands them on it.
+pub fn move_rigidly(s: &mut Scene, x0: &[Vec3], steps: usize, dt: f64) {
+    use nalgebra::{Rotation3, Unit};
+    let axis = Unit::new_normalize(Vec3::new(0.4, -0.3, 1.0));
+    let rate = 20.0;
+    let v = Vec3::new(0.3, -0.2, 0.1);
+    let omega = axis.into_inner() * rate;
+    let centre = x0.iter().sum::<Vec3>() / x0.len() as f64;
+    for k in 1..=steps {
+        let t = k as f64 * dt;
+        let rot = Rotation3::from_axis_angle(&axis, rate * t);
+        for (i, x_start) in x0.iter().enumerate() {
+            let x = centre + v * t + rot * (x_start - centre);
+            s.particles.vel[i] = v + omega.cross(&(x - centre - v * t));
+            s.particles.omega[i] = omega;
+            s.particles.pos[i] = x - s.particles.vel[i] * dt;
+        }
+        s.step();
+    }
+}
