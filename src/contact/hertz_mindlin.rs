@@ -21,10 +21,10 @@ pub struct HertzMindlin {
     pub rolling_friction: f64,
     /// `√(St/Sn) = √(4 G*/E*)`: the tangential dashpot is the normal one times this (both
     /// scale with √(R* δn)), which saves a square root per contact.
-    tangential_over_normal: f64,
+    pub(crate) tangential_over_normal: f64,
 }
 
-const SQRT_5_6: f64 = 0.912_870_929_175_276_9;
+pub(crate) const SQRT_5_6: f64 = 0.912_870_929_175_276_9;
 
 impl HertzMindlin {
     pub fn new(eff_youngs: f64, eff_shear: f64, restitution: f64, friction: f64, rolling_friction: f64) -> Self {

@@ -10,6 +10,10 @@ use super::{Scene, WallContact};
 use crate::contact::{rolling::rolling_torques, ContactGeometry, ContactModel, ContactState};
 use crate::math::{Vec3, REDUCE_CHUNK};
 use crate::neighbours::BLOCK;
+use super::pair_lanes::{self, Touching, NO_SLOT};
+
+/// Touching pairs a block evaluates together.
+const PENDING: usize = pair_lanes::BATCH;
 use crate::walls::{MeshHit, WallHit, WallLoad};
 use rayon::prelude::*;
 
@@ -25,18 +29,19 @@ pub(crate) struct CrossLoad {
 }
 
 /// Loads of one touching pair.
-struct PairLoad {
+#[derive(Clone, Copy, Debug)]
+pub(super) struct PairLoad {
     /// Force on i (j feels the opposite), N.
-    force: Vec3,
-    torque_i: Vec3,
-    torque_j: Vec3,
-    elastic: f64,
-    dissipated: f64,
-    stiffness_work: f64,
+    pub(super) force: Vec3,
+    pub(super) torque_i: Vec3,
+    pub(super) torque_j: Vec3,
+    pub(super) elastic: f64,
+    pub(super) dissipated: f64,
+    pub(super) stiffness_work: f64,
     /// Impact energy of a contact that started this step (0 otherwise), J.
-    impact: f64,
+    pub(super) impact: f64,
     /// Position-based part of the force on i, N.
-    conservative: Vec3,
+    pub(super) conservative: Vec3,
 }
 
 /// What a block of the pair pass sums besides the particles' loads.
@@ -85,6 +90,8 @@ impl Scene {
         cons_buf.resize(n, Vec3::zeros());
         let p = &self.particles;
         let models = &self.models;
+        let lane_laws = pair_lanes::lane_laws(models);
+        let lane_laws = &lane_laws;
         let (pi, pj) = (&self.pairs.i, &self.pairs.j);
         let newborn = self.newborn.clone();
 
@@ -109,42 +116,72 @@ impl Scene {
                 let first = layout.link_start[b] as usize;
                 let mut sums = PairSums::default();
                 let mut slot = 0;
-                for (q, (state, e)) in states.iter_mut().zip(elastic.iter_mut()).enumerate() {
+                // Touching pairs wait in `pending` (a few at a time, so their loads stay in
+                // L1) and are evaluated together, in lanes where they can; their loads are
+                // then added in pair order, so the sums do not depend on the batching.
+                let mut pending: Vec<Touching> = Vec::with_capacity(PENDING);
+                let mut evaluated = pair_lanes::Evaluated::default();
+                let mut apply = |pending: &mut Vec<Touching>, states: &mut [ContactState], elastic: &mut [f64], cross: &mut [CrossLoad]| {
+                    pair_lanes::evaluate(p, models, lane_laws, n_mat, pending, states, dt, &newborn, &mut evaluated);
+                    for (k, t) in pending.iter().enumerate() {
+                        let (i, j) = (t.i as usize, t.j as usize);
+                        let Some(r) = evaluated.load(k) else {
+                            elastic[t.q as usize] = 0.0;
+                            if t.slot != NO_SLOT {
+                                cross[t.slot as usize] = CrossLoad::default();
+                            }
+                            continue;
+                        };
+                        elastic[t.q as usize] = r.elastic;
+                        let half = 0.5 * r.elastic;
+                        let a = i - base;
+                        fs[a] += r.force;
+                        ts[a] += r.torque_i;
+                        hs[a] += half;
+                        cs[a] += r.conservative;
+                        if t.slot != NO_SLOT {
+                            cross[t.slot as usize] = CrossLoad { force: -r.force, torque: r.torque_j, energy: half, conservative: -r.conservative };
+                        } else {
+                            let c = j - base;
+                            fs[c] -= r.force;
+                            ts[c] += r.torque_j;
+                            hs[c] += half;
+                            cs[c] -= r.conservative;
+                        }
+                        sums.elastic += r.elastic;
+                        sums.dissipated += r.dissipated;
+                        sums.stiffness_work += r.stiffness_work;
+                        sums.contacts += 1;
+                        if r.impact > 0.0 {
+                            sums.impacts.push((i as u32, j as u32, r.impact));
+                        }
+                    }
+                    pending.clear();
+                };
+                for q in 0..states.len() {
                     let (i, j) = (pi[first + q] as usize, pj[first + q] as usize);
                     let crossing = j >= end;
-                    let Some(r) = pair_contact(p, models, n_mat, i, j, state, dt, &newborn) else {
-                        *e = 0.0;
+                    let this_slot = if crossing {
+                        slot += 1;
+                        slot - 1
+                    } else {
+                        NO_SLOT as usize
+                    };
+                    let sum = p.radius[i] + p.radius[j];
+                    if (p.pos[j] - p.pos[i]).norm_squared() >= sum * sum {
+                        states[q] = ContactState::default();
+                        elastic[q] = 0.0;
                         if crossing {
-                            cross[slot] = CrossLoad::default();
-                            slot += 1;
+                            cross[this_slot] = CrossLoad::default();
                         }
                         continue;
-                    };
-                    *e = r.elastic;
-                    let half = 0.5 * r.elastic;
-                    let a = i - base;
-                    fs[a] += r.force;
-                    ts[a] += r.torque_i;
-                    hs[a] += half;
-                    cs[a] += r.conservative;
-                    if crossing {
-                        cross[slot] = CrossLoad { force: -r.force, torque: r.torque_j, energy: half, conservative: -r.conservative };
-                        slot += 1;
-                    } else {
-                        let c = j - base;
-                        fs[c] -= r.force;
-                        ts[c] += r.torque_j;
-                        hs[c] += half;
-                        cs[c] -= r.conservative;
                     }
-                    sums.elastic += r.elastic;
-                    sums.dissipated += r.dissipated;
-                    sums.stiffness_work += r.stiffness_work;
-                    sums.contacts += 1;
-                    if r.impact > 0.0 {
-                        sums.impacts.push((i as u32, j as u32, r.impact));
+                    pending.push(Touching { q: q as u32, i: i as u32, j: j as u32, slot: this_slot as u32 });
+                    if pending.len() == PENDING {
+                        apply(&mut pending, states, elastic, cross);
                     }
                 }
+                apply(&mut pending, states, elastic, cross);
                 debug_assert_eq!(slot, cross.len());
                 sums
             })
@@ -387,7 +424,7 @@ impl Scene {
 /// One particle–particle pair: geometry, law, torques (DESIGN §4.1). None when not touching.
 #[inline]
 #[allow(clippy::too_many_arguments)]
-fn pair_contact(
+pub(super) fn pair_contact(
     p: &crate::particles::Particles,
     models: &[ContactModel],
     n_mat: usize,

@@ -4,6 +4,7 @@
 
 pub mod energy;
 mod forces;
+mod pair_lanes;
 pub mod profile;
 pub mod spectrum;
 
