@@ -429,4 +429,32 @@ mod tests {
         }
         assert!(slid > 50 && stuck > 50, "both Coulomb branches covered: {slid} sliding, {stuck} sticking");
     }
+
+    /// The portable (SSE2) loops and the machine's widest give the same bits.
+    #[test]
+    fn every_vector_width_rounds_alike() {
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(11);
+        let mut a = Box::<Stage>::default();
+        macro_rules! fill {
+            ($($name:ident: $lo:expr, $hi:expr;)+) => { $(for x in a.$name.iter_mut() { *x = rng.random_range($lo..$hi); })+ };
+        }
+        fill! {
+            dx: -1e-3, 1e-3; dy: -1e-3, 1e-3; dz: 0.8e-3, 1e-3; ri: 0.5e-3, 0.6e-3; rj: 0.5e-3, 0.6e-3;
+            mi: 1e-6, 2e-6; mj: 1e-6, 2e-6; vix: -1.0, 1.0; viy: -1.0, 1.0; viz: -1.0, 1.0; vjx: -1.0, 1.0; vjy: -1.0, 1.0; vjz: -1.0, 1.0;
+            oix: -3e4, 3e4; oiy: -3e4, 3e4; oiz: -3e4, 3e4; ojx: -100.0, 100.0; ojy: -100.0, 100.0; ojz: -100.0, 100.0;
+            tx: -1e-5, 1e-5; ty: -1e-5, 1e-5; tz: -1e-5, 1e-5; st_prev: 0.0, 1e4; fresh: 0.0, 1.0;
+            e_star: 1e7, 1e10; g_star: 1e7, 1e10; beta: -0.5, -0.1; friction: 0.1, 0.9; t_over_n: 0.5, 1.5;
+        }
+        let mut b = Box::<Stage>::default();
+        macro_rules! copy {
+            ($($name:ident),+) => { $(b.$name = a.$name;)+ };
+        }
+        copy!(dx, dy, dz, ri, rj, mi, mj, vix, viy, viz, vjx, vjy, vjz, oix, oiy, oiz, ojx, ojy, ojz, tx, ty, tz, st_prev, fresh, e_star, g_star, beta, friction, t_over_n);
+        lanes(&mut a, 1e-6);
+        vector_width_dispatch(&mut b, 1e-6);
+        macro_rules! same {
+            ($($name:ident),+) => { $(for l in 0..BATCH { assert_eq!(a.$name[l].to_bits(), b.$name[l].to_bits(), stringify!($name)); })+ };
+        }
+        same!(fx, fy, fz, tix, tiy, tiz, tjx, tjy, tjz, elastic, dissipated, stiffness_work, impact, f_elastic, sx, sy, sz, stiffness);
+    }
 }
