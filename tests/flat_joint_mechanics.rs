@@ -60,17 +60,6 @@ fn pair(p: &BondParams, fj: FlatJoint) -> Scene {
     fj_scene(&[(Vec3::new(-x, 0.0, 0.0), Vec3::zeros(), R), (Vec3::new(x, 0.0, 0.0), Vec3::zeros(), R)], HEAVY, p, fj, 2.0 * GAP, DT, vec![])
 }
 
-/// Prescribed relative velocity and spin of sphere 1 against 0 (half each, opposite).
-fn drive(s: &mut Scene, steps: usize, v_rel: Vec3, w_rel: Vec3) {
-    for _ in 0..steps {
-        s.particles.vel[0] = -v_rel * 0.5;
-        s.particles.vel[1] = v_rel * 0.5;
-        s.particles.omega[0] = -w_rel * 0.5;
-        s.particles.omega[1] = w_rel * 0.5;
-        s.step();
-    }
-}
-
 /// Global centroids (relative to the interface centre) and areas of bond 0's elements.
 fn centroids(s: &Scene) -> Vec<(Vec3, f64)> {
     let j = &s.bonds.joints;

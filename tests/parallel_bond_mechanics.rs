@@ -24,18 +24,6 @@ fn pair(params: &bpm::bond::BondParams) -> Scene {
     )
 }
 
-/// Drives the pair for `steps` with the given velocities and spins of sphere 1 relative to 0
-/// (applied half to each, opposite), returning the scene.
-fn drive(s: &mut Scene, steps: usize, v_rel: Vec3, w_rel: Vec3) {
-    for _ in 0..steps {
-        s.particles.vel[0] = -v_rel * 0.5;
-        s.particles.vel[1] = v_rel * 0.5;
-        s.particles.omega[0] = -w_rel * 0.5;
-        s.particles.omega[1] = w_rel * 0.5;
-        s.step();
-    }
-}
-
 fn strong() -> bpm::bond::BondParams {
     seed_bond_params(1e30, 1e30)
 }

@@ -124,3 +124,15 @@ pub fn move_rigidly(s: &mut Scene, x0: &[Vec3], steps: usize, dt: f64) {
         s.step();
     }
 }
+
+/// Drives a two-sphere scene for `steps` with the velocity and spin of sphere 1 relative to
+/// sphere 0 prescribed (applied half to each, opposite).
+pub fn drive(s: &mut Scene, steps: usize, v_rel: Vec3, w_rel: Vec3) {
+    for _ in 0..steps {
+        s.particles.vel[0] = -v_rel * 0.5;
+        s.particles.vel[1] = v_rel * 0.5;
+        s.particles.omega[0] = -w_rel * 0.5;
+        s.particles.omega[1] = w_rel * 0.5;
+        s.step();
+    }
+}
