@@ -56,6 +56,12 @@ pub struct ContactState {
 }
 
 impl ContactState {
+    /// No history yet: a contact that has not been evaluated since the pair last separated.
+    #[inline]
+    pub fn is_untouched(&self) -> bool {
+        self.tangential == Vec3::zeros() && self.normal_force == 0.0 && self.overlap == 0.0 && self.offset == 0.0
+    }
+
     /// Rotates the stored tangential displacement into the plane normal to `n`, keeping its
     /// magnitude (so a rigidly rotating pair keeps its spring, see the objectivity test).
     #[inline]

@@ -445,7 +445,7 @@ pub(super) fn pair_contact(
     let dist = dist2.sqrt();
     let n = d * (1.0 / dist);
     let mut overlap = sum - dist;
-    let untouched = *state == ContactState::default();
+    let untouched = state.is_untouched();
     let fresh = dt > 0.0 && untouched;
     // A force refresh (dt = 0) may come first after a birth: the offset is set either way.
     if untouched && (newborn.contains(&i) || newborn.contains(&j)) {

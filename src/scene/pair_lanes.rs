@@ -168,8 +168,7 @@ pub(super) fn evaluate(
                 put3(&mut stage.ojx, &mut stage.ojy, &mut stage.ojz, l, omega[j]);
                 put3(&mut stage.tx, &mut stage.ty, &mut stage.tz, l, state.tangential);
                 stage.st_prev[l] = state.overlap;
-                let untouched = state.tangential == Vec3::zeros() && state.normal_force == 0.0 && state.overlap == 0.0 && state.offset == 0.0;
-                stage.fresh[l] = if dt > 0.0 && untouched { 1.0 } else { 0.0 };
+                stage.fresh[l] = if dt > 0.0 && state.is_untouched() { 1.0 } else { 0.0 };
                 stage.e_star[l] = law.eff_youngs;
                 stage.g_star[l] = law.eff_shear;
                 stage.beta[l] = law.beta;
