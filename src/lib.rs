@@ -43,6 +43,7 @@ pub mod discrepancy;
 pub mod geometry;
 pub mod insertion;
 pub mod lab;
+pub(crate) mod lanes;
 pub mod machine;
 pub mod material;
 pub mod math;

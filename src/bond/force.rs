@@ -99,13 +99,17 @@ impl Bonds {
     /// energy its dashpots dissipated over the step and the failures of this step. `dt = 0`
     /// refreshes loads without changing any state.
     pub(crate) fn compute(&mut self, p: &Particles, dt: f64, time: f64, results: &mut Vec<BondResult>) -> BondPass {
+        self.compute_in(p, dt, time, results, true)
+    }
+
+    /// [`Self::compute`], with the lanes ([`super::lanes`]) or every bond one at a time.
+    pub(super) fn compute_in(&mut self, p: &Particles, dt: f64, time: f64, results: &mut Vec<BondResult>, use_lanes: bool) -> BondPass {
         const CHUNK: usize = 1024;
         let n = self.len();
         results.resize(n, BondResult::default());
         if self.length.len() != n {
             self.length = self.i.iter().zip(&self.j).map(|(&i, &j)| (p.pos[j as usize] - p.pos[i as usize]).norm()).collect();
         }
-        let (bi, bj, radius, kn, ks, sigma_c, tau_c, family) = (&self.i, &self.j, &self.radius, &self.kn, &self.ks, &self.sigma_c, &self.tau_c, &self.family);
         if self.damper.len() != n && self.laws.iter().any(|l| l.damping_ratio > 0.0) {
             self.damper.resize(n, [Vec3::zeros(); 2]);
         }
@@ -133,7 +137,26 @@ impl Bonds {
         let tan_friction: Vec<f64> = laws.iter().map(|l| l.flat_joint.map_or(0.0, |f| f.friction_angle.tan())).collect();
         // Strain-rate filter weight per family for this step (first-order low pass).
         let filter: Vec<f64> = laws.iter().map(|l| l.rate.map_or(0.0, |r| -(-dt / r.filter_time).exp_m1())).collect();
-        let chunks: Vec<(f64, f64, f64, Vec<BondFailure>)> = results
+        let in_lanes: Vec<bool> = laws.iter().map(|l| use_lanes && super::lanes::takes(l)).collect();
+        let shared = Shared {
+            p,
+            bi: &self.i,
+            bj: &self.j,
+            radius: &self.radius,
+            kn: &self.kn,
+            ks: &self.ks,
+            sigma_c: &self.sigma_c,
+            tau_c: &self.tau_c,
+            family: &self.family,
+            laws,
+            tan_friction: &tan_friction,
+            filter: &filter,
+            jstart,
+            in_lanes: &in_lanes,
+            dt,
+            time,
+        };
+        let chunks: Vec<Chunk> = results
             .par_chunks_mut(CHUNK)
             .zip(self.force_n.par_chunks_mut(CHUNK))
             .zip(self.force_s.par_chunks_mut(CHUNK))
@@ -145,203 +168,310 @@ impl Bonds {
             .zip(dampers.into_par_iter())
             .zip(joint_chunks.into_par_iter())
             .enumerate()
-            .map(|(c, (((((((((res, fnv), fsv), mnv), msv), (nv, len)), alive), rate), prev), (jaxis, jacting, jelements, jbase)))| {
-                let mut energy = 0.0;
-                let mut damped = 0.0;
-                let mut friction = 0.0;
-                let mut failures = Vec::new();
-                let mut element_failures = Vec::new();
-                for k in 0..res.len() {
-                    let b = c * CHUNK + k;
+            .map_init(Box::<super::lanes::Stage>::default, |stage, (c, (((((((((res, force_n), force_s), moment_n), moment_s), (normal, length)), intact), strain_rate), damper), (joint_axis, joint_acting, joint_elements, joint_base)))| {
+                let mut chunk = Chunk {
+                    first: c * CHUNK,
+                    res,
+                    force_n,
+                    force_s,
+                    moment_n,
+                    moment_s,
+                    normal,
+                    length,
+                    intact,
+                    strain_rate,
+                    damper,
+                    joint_axis,
+                    joint_acting,
+                    joint_elements,
+                    joint_base,
+                    energy: 0.0,
+                    damped: 0.0,
+                    friction: 0.0,
+                    failures: Vec::new(),
+                    element_failures: Vec::new(),
+                };
+                // Bonds in order: parallel bonds without a rate law or dashpot wait in the
+                // stage; any other bond first flushes it, so every sum and event keeps bond order.
+                stage.used = 0;
+                for k in 0..chunk.res.len() {
                     // A flat joint acts after its last element broke while its faces touch.
-                    if !alive[k] && !jacting.get(k).copied().unwrap_or(false) {
-                        res[k].active = false;
-                        continue;
-                    }
-                    let (i, j) = (bi[b] as usize, bj[b] as usize);
-                    let d = p.pos[j] - p.pos[i];
-                    let dist = d.norm();
-                    let nrm = d * (1.0 / dist);
-                    let (ri, rj) = (p.radius[i], p.radius[j]);
-                    // Contact point: mid-way across the gap (or overlap) between the surfaces.
-                    let li = ri + 0.5 * (dist - ri - rj);
-                    let lj = dist - li;
-                    let rb = radius[b];
-                    let sec = super::Section::of(rb);
-                    let (area, inertia, polar) = (sec.area, sec.inertia, sec.polar);
-                    // Frame rotation of the stored shear force and bending moment.
-                    let mean_spin = (p.omega[i] + p.omega[j]) * 0.5;
-                    let twist = mean_spin.dot(&nrm) * dt;
-                    let old_n = nv[k];
-                    let turn = FrameTurn::new(&old_n, &nrm, twist);
-                    // Normal displacement over the step: the change of the centre distance.
-                    // (vn Δt instead counts |Δd|²/2d of stretch every step when the pair turns
-                    // — Δd ⊥ d — and a spinning bonded rock then pulls itself in and gains
-                    // kinetic energy from nothing.) A refresh (Δt = 0) changes no state.
-                    let dl = if dt > 0.0 {
-                        let dl = dist - len[k];
-                        len[k] = dist;
-                        dl
-                    } else {
-                        0.0
-                    };
-                    // Relative motion of j with respect to i at the contact point.
-                    let (vrel, wrel) = face_motion(p, i, j, &nrm, li, lj);
-                    let vn = vrel.dot(&nrm);
-                    let vs = vrel - nrm * vn;
-                    let wn = wrel.dot(&nrm);
-                    let ws = wrel - nrm * wn;
-                    let law = &laws[family[b] as usize];
-                    // Strength factor of a rate-dependent family at its filtered strain rate.
-                    let strength = match &law.rate {
-                        Some(r) => {
-                            if dt > 0.0 {
-                                rate[k] += filter[family[b] as usize] * (vrel.norm() / dist - rate[k]);
-                            }
-                            r.factor(rate[k])
+                    if !chunk.intact[k] && !chunk.joint_acting.get(k).copied().unwrap_or(false) {
+                        chunk.res[k].active = false;
+                    } else if shared.in_lanes[shared.family[chunk.first + k] as usize] {
+                        super::lanes::push(stage, k);
+                        if stage.used == super::lanes::BATCH {
+                            super::lanes::flush(stage, &shared, &mut chunk);
                         }
-                        None => 1.0,
-                    };
-                    if let Some(fj) = &law.flat_joint {
-                        nv[k] = nrm;
-                        let e1 = turn.carry(jaxis[k]);
-                        let e1 = e1 * (1.0 / e1.norm());
-                        jaxis[k] = e1;
-                        let motion = super::flat_joint::FaceMotion { normal: nrm, un: dl, us: vs * dt, tn: wn * dt, ts: ws * dt };
-                        let strengths = super::flat_joint::Strengths { radius: radius[b], kn: kn[b], ks: ks[b], tensile: strength * sigma_c[b], cohesion: strength * tau_c[b], tan_friction: tan_friction[family[b] as usize] };
-                        let els = &mut jelements[(jstart[b] - jbase) as usize..(jstart[b + 1] - jbase) as usize];
-                        let load = super::flat_joint::step(fj, &strengths, els, &e1, &motion, &mut element_failures);
-                        let e2 = nrm.cross(&e1);
-                        for f in element_failures.drain(..) {
-                            let el = &els[f.element];
-                            failures.push(BondFailure {
-                                time,
-                                bond: b,
-                                particle_i: p.id[i],
-                                particle_j: p.id[j],
-                                position: p.pos[i] + nrm * li + e1 * el.x + e2 * el.y,
-                                mode: f.mode,
-                                energy: f.released,
-                                sigma_max: f.sigma,
-                                tau_max: f.tau,
-                                strain_rate: rate[k],
-                                element: Some(f.element as u32),
-                            });
-                        }
-                        energy += load.stored;
-                        friction += load.friction;
-                        alive[k] = load.bonded;
-                        jacting[k] = !load.parted;
-                        res[k] = BondResult {
-                            force: load.force,
-                            torque_i: (nrm * li).cross(&load.force) + load.moment,
-                            torque_j: (nrm * lj).cross(&load.force) - load.moment, // (−lj n) × (−F) − M
-                            active: true,
-                        };
-                        continue;
-                    }
-                    fsv[k] = turn.carry(fsv[k]);
-                    msv[k] = turn.carry(msv[k]);
-                    nv[k] = nrm;
-                    // The loads the bond held over the step's first half kick (see the failure below).
-                    let held = (fnv[k], fsv[k], mnv[k], msv[k]);
-                    fnv[k] += kn[b] * area * dl; // eq. 10a (tension > 0), Δun = Δ|d|
-                    fsv[k] += vs * (ks[b] * area * dt); // eq. 10b, force on i
-                    mnv[k] += ks[b] * polar * wn * dt; // eq. 10c, moment on i
-                    msv[k] += ws * (kn[b] * inertia * dt); // eq. 10d
-                    let dashpots = (law.damping_ratio > 0.0).then(|| {
-                        // c = 2ζ̄√(m* k) beside each of the four springs (laws.rs).
-                        let (mi, mj) = (p.mass[i], p.mass[j]);
-                        let (ii, ij) = (p.inertia[i], p.inertia[j]);
-                        let (m_red, i_red) = (mi * mj / (mi + mj), ii * ij / (ii + ij));
-                        let z2 = 2.0 * law.damping_ratio;
-                        [z2 * (m_red * kn[b] * area).sqrt(), z2 * (m_red * ks[b] * area).sqrt(), z2 * (i_red * ks[b] * polar).sqrt(), z2 * (i_red * kn[b] * inertia).sqrt()]
-                    });
-                    if dashpots.is_some() && dt == 0.0 {
-                        // A refreshed force acts in the next first half kick only: the next
-                        // step books that half (below) from these velocities.
-                        prev[k] = [vrel, wrel];
-                    } else if let Some([cn, cs, ct, cb]) = dashpots {
-                        // Velocity Verlet applies the last step's dashpot force in this step's
-                        // first half kick too: book that half of its work now, with the last
-                        // step's relative velocities (frame `old_n`) against this step's
-                        // (second order; see the test of the ring-down at bpm's step).
-                        let [pv, pw] = prev[k];
-                        let (pvn, pwn) = (pv.dot(&old_n), pw.dot(&old_n));
-                        let (pvs, pws) = (pv - old_n * pvn, pw - old_n * pwn);
-                        damped += 0.5 * dt * (cn * pvn * vrel.dot(&old_n) + cs * pvs.dot(&vrel) + ct * pwn * wrel.dot(&old_n) + cb * pws.dot(&wrel));
-                        prev[k] = [vrel, wrel];
-                    }
-                    // eq. 11: σ̄max = F̄n/A + |M̄s| R̄/I ≥ σ̄c, τ̄max = |F̄s|/A + |M̄n| R̄/J ≥ τ̄c, tested
-                    // on squares (no roots) and evaluated only when a bond fails; 1/A = 1/(π R̄²),
-                    // R̄/I = 4/(π R̄³), R̄/J = 2/(π R̄³).
-                    let inv_area = 1.0 / area;
-                    let r_over_i = 4.0 * inv_area / rb;
-                    let tension_margin = strength * sigma_c[b] - fnv[k] * inv_area;
-                    let shear_margin = strength * tau_c[b] - mnv[k].abs() * (0.5 * r_over_i);
-                    let mode = if tension_margin <= 0.0 || msv[k].norm_squared() * (r_over_i * r_over_i) >= tension_margin * tension_margin {
-                        Some(FailureMode::Tension)
-                    } else if shear_margin <= 0.0 || fsv[k].norm_squared() * (inv_area * inv_area) >= shear_margin * shear_margin {
-                        Some(FailureMode::Shear)
                     } else {
-                        None
-                    };
-                    let stored = sec.strain_energy(kn[b], ks[b], fnv[k], &fsv[k], mnv[k], &msv[k]);
-                    if let Some(mode) = mode {
-                        // Released: the mean of the energy before and after this step's
-                        // increment. The failed bond's new load is never applied (no second
-                        // half kick), so the spheres did only half of the increment's work on
-                        // it; booking the whole of it made ½ ΔE out of nothing per failure
-                        // (0.1 mJ for one bond of b90-quick sheared at 10 m/s).
-                        let before = sec.strain_energy(kn[b], ks[b], held.0, &held.1, held.2, &held.3);
-                        let stored = 0.5 * (before + stored);
-                        alive[k] = false;
-                        res[k].active = false;
-                        failures.push(BondFailure {
-                            time,
-                            bond: b,
-                            particle_i: p.id[i],
-                            particle_j: p.id[j],
-                            position: p.pos[i] + nrm * li,
-                            mode,
-                            energy: stored,
-                            sigma_max: fnv[k] * inv_area + msv[k].norm() * r_over_i,
-                            tau_max: fsv[k].norm() * inv_area + mnv[k].abs() * (0.5 * r_over_i),
-                            strain_rate: rate[k],
-                            element: None,
-                        });
-                        continue;
+                        super::lanes::flush(stage, &shared, &mut chunk);
+                        chunk.general(&shared, k);
                     }
-                    energy += stored;
-                    // Loads on i: tension pulls i towards j; shear drags i along with j.
-                    let mut f_i = nrm * fnv[k] + fsv[k];
-                    let mut m_i = nrm * mnv[k] + msv[k];
-                    if let Some([cn, cs, ct, cb]) = dashpots {
-                        f_i += nrm * (cn * vn) + vs * cs;
-                        m_i += nrm * (ct * wn) + ws * cb;
-                        // The first half of this force's work (the second comes next step).
-                        damped += 0.5 * dt * (cn * vn * vn + cs * vs.norm_squared() + ct * wn * wn + cb * ws.norm_squared());
-                    } else if !prev.is_empty() {
-                        prev[k] = [Vec3::zeros(); 2];
-                    }
-                    res[k] = BondResult {
-                        force: f_i,
-                        torque_i: (nrm * li).cross(&f_i) + m_i,
-                        torque_j: (nrm * lj).cross(&f_i) - m_i, // (−lj n) × (−f_i) − m_i
-                        active: true,
-                    };
                 }
-                (energy, damped, friction, failures)
+                super::lanes::flush(stage, &shared, &mut chunk);
+                chunk
             })
             .collect();
         let mut pass = BondPass::default();
-        for (e, d, fr, f) in chunks {
-            pass.stored += e;
-            pass.damped += d;
-            pass.friction += fr;
-            pass.failures.extend(f);
+        for c in chunks {
+            pass.stored += c.energy;
+            pass.damped += c.damped;
+            pass.friction += c.friction;
+            pass.failures.extend(c.failures);
         }
         pass
+    }
+}
+
+/// What every chunk of the bond pass reads: the particles, the bonds' fixed properties and
+/// the step.
+pub(super) struct Shared<'a> {
+    pub p: &'a Particles,
+    pub bi: &'a [u32],
+    pub bj: &'a [u32],
+    pub radius: &'a [f64],
+    pub kn: &'a [f64],
+    pub ks: &'a [f64],
+    pub sigma_c: &'a [f64],
+    pub tau_c: &'a [f64],
+    pub family: &'a [u16],
+    pub laws: &'a [super::BondLaw],
+    pub tan_friction: &'a [f64],
+    pub filter: &'a [f64],
+    pub jstart: &'a [u32],
+    /// Per family: whether its bonds go through the lanes ([`super::lanes::takes`]).
+    pub in_lanes: &'a [bool],
+    pub dt: f64,
+    pub time: f64,
+}
+
+/// One chunk of bonds: its slices of the bond state (index k is bond `first + k`) and what
+/// its bonds add up to.
+pub(super) struct Chunk<'a> {
+    pub first: usize,
+    pub res: &'a mut [BondResult],
+    pub force_n: &'a mut [f64],
+    pub force_s: &'a mut [Vec3],
+    pub moment_n: &'a mut [f64],
+    pub moment_s: &'a mut [Vec3],
+    pub normal: &'a mut [Vec3],
+    pub length: &'a mut [f64],
+    pub intact: &'a mut [bool],
+    pub strain_rate: &'a mut [f64],
+    /// Last step's relative velocity and spin (empty unless a family is damped).
+    pub damper: &'a mut [[Vec3; 2]],
+    pub joint_axis: &'a mut [Vec3],
+    pub joint_acting: &'a mut [bool],
+    pub joint_elements: &'a mut [super::flat_joint::Element],
+    /// Index of the chunk's first flat-joint element.
+    pub joint_base: u32,
+    pub energy: f64,
+    pub damped: f64,
+    pub friction: f64,
+    pub failures: Vec<BondFailure>,
+    element_failures: Vec<super::flat_joint::ElementFailure>,
+}
+
+impl Chunk<'_> {
+    /// Any intact (or still acting) bond k, one at a time: parallel bonds with a rate law or
+    /// dashpots, and flat joints.
+    fn general(&mut self, s: &Shared, k: usize) {
+        let Shared { p, bi, bj, radius, kn, ks, sigma_c, tau_c, family, laws, tan_friction, filter, jstart, dt, time, .. } = *s;
+        let b = self.first + k;
+        let Chunk {
+            res,
+            force_n: fnv,
+            force_s: fsv,
+            moment_n: mnv,
+            moment_s: msv,
+            normal: nv,
+            length: len,
+            intact: alive,
+            strain_rate: rate,
+            damper: prev,
+            joint_axis: jaxis,
+            joint_acting: jacting,
+            joint_elements: jelements,
+            joint_base: jbase,
+            energy,
+            damped,
+            friction,
+            failures,
+            element_failures,
+            ..
+        } = self;
+        let (i, j) = (bi[b] as usize, bj[b] as usize);
+        let d = p.pos[j] - p.pos[i];
+        let dist = d.norm();
+        let nrm = d * (1.0 / dist);
+        let (ri, rj) = (p.radius[i], p.radius[j]);
+        // Contact point: mid-way across the gap (or overlap) between the surfaces.
+        let li = ri + 0.5 * (dist - ri - rj);
+        let lj = dist - li;
+        let rb = radius[b];
+        let sec = super::Section::of(rb);
+        let (area, inertia, polar) = (sec.area, sec.inertia, sec.polar);
+        // Frame rotation of the stored shear force and bending moment.
+        let mean_spin = (p.omega[i] + p.omega[j]) * 0.5;
+        let twist = mean_spin.dot(&nrm) * dt;
+        let old_n = nv[k];
+        let turn = FrameTurn::new(&old_n, &nrm, twist);
+        // Normal displacement over the step: the change of the centre distance.
+        // (vn Δt instead counts |Δd|²/2d of stretch every step when the pair turns
+        // — Δd ⊥ d — and a spinning bonded rock then pulls itself in and gains
+        // kinetic energy from nothing.) A refresh (Δt = 0) changes no state.
+        let dl = if dt > 0.0 {
+            let dl = dist - len[k];
+            len[k] = dist;
+            dl
+        } else {
+            0.0
+        };
+        // Relative motion of j with respect to i at the contact point.
+        let (vrel, wrel) = face_motion(p, i, j, &nrm, li, lj);
+        let vn = vrel.dot(&nrm);
+        let vs = vrel - nrm * vn;
+        let wn = wrel.dot(&nrm);
+        let ws = wrel - nrm * wn;
+        let law = &laws[family[b] as usize];
+        // Strength factor of a rate-dependent family at its filtered strain rate.
+        let strength = match &law.rate {
+            Some(r) => {
+                if dt > 0.0 {
+                    rate[k] += filter[family[b] as usize] * (vrel.norm() / dist - rate[k]);
+                }
+                r.factor(rate[k])
+            }
+            None => 1.0,
+        };
+        if let Some(fj) = &law.flat_joint {
+            nv[k] = nrm;
+            let e1 = turn.carry(jaxis[k]);
+            let e1 = e1 * (1.0 / e1.norm());
+            jaxis[k] = e1;
+            let motion = super::flat_joint::FaceMotion { normal: nrm, un: dl, us: vs * dt, tn: wn * dt, ts: ws * dt };
+            let strengths = super::flat_joint::Strengths { radius: radius[b], kn: kn[b], ks: ks[b], tensile: strength * sigma_c[b], cohesion: strength * tau_c[b], tan_friction: tan_friction[family[b] as usize] };
+            let els = &mut jelements[(jstart[b] - *jbase) as usize..(jstart[b + 1] - *jbase) as usize];
+            let load = super::flat_joint::step(fj, &strengths, els, &e1, &motion, element_failures);
+            let e2 = nrm.cross(&e1);
+            for f in element_failures.drain(..) {
+                let el = &els[f.element];
+                failures.push(BondFailure {
+                    time,
+                    bond: b,
+                    particle_i: p.id[i],
+                    particle_j: p.id[j],
+                    position: p.pos[i] + nrm * li + e1 * el.x + e2 * el.y,
+                    mode: f.mode,
+                    energy: f.released,
+                    sigma_max: f.sigma,
+                    tau_max: f.tau,
+                    strain_rate: rate[k],
+                    element: Some(f.element as u32),
+                });
+            }
+            *energy += load.stored;
+            *friction += load.friction;
+            alive[k] = load.bonded;
+            jacting[k] = !load.parted;
+            res[k] = BondResult {
+                force: load.force,
+                torque_i: (nrm * li).cross(&load.force) + load.moment,
+                torque_j: (nrm * lj).cross(&load.force) - load.moment, // (−lj n) × (−F) − M
+                active: true,
+            };
+            return;
+        }
+        fsv[k] = turn.carry(fsv[k]);
+        msv[k] = turn.carry(msv[k]);
+        nv[k] = nrm;
+        // The loads the bond held over the step's first half kick (see the failure below).
+        let held = (fnv[k], fsv[k], mnv[k], msv[k]);
+        fnv[k] += kn[b] * area * dl; // eq. 10a (tension > 0), Δun = Δ|d|
+        fsv[k] += vs * (ks[b] * area * dt); // eq. 10b, force on i
+        mnv[k] += ks[b] * polar * wn * dt; // eq. 10c, moment on i
+        msv[k] += ws * (kn[b] * inertia * dt); // eq. 10d
+        let dashpots = (law.damping_ratio > 0.0).then(|| {
+            // c = 2ζ̄√(m* k) beside each of the four springs (laws.rs).
+            let (mi, mj) = (p.mass[i], p.mass[j]);
+            let (ii, ij) = (p.inertia[i], p.inertia[j]);
+            let (m_red, i_red) = (mi * mj / (mi + mj), ii * ij / (ii + ij));
+            let z2 = 2.0 * law.damping_ratio;
+            [z2 * (m_red * kn[b] * area).sqrt(), z2 * (m_red * ks[b] * area).sqrt(), z2 * (i_red * ks[b] * polar).sqrt(), z2 * (i_red * kn[b] * inertia).sqrt()]
+        });
+        if dashpots.is_some() && dt == 0.0 {
+            // A refreshed force acts in the next first half kick only: the next
+            // step books that half (below) from these velocities.
+            prev[k] = [vrel, wrel];
+        } else if let Some([cn, cs, ct, cb]) = dashpots {
+            // Velocity Verlet applies the last step's dashpot force in this step's
+            // first half kick too: book that half of its work now, with the last
+            // step's relative velocities (frame `old_n`) against this step's
+            // (second order; see the test of the ring-down at bpm's step).
+            let [pv, pw] = prev[k];
+            let (pvn, pwn) = (pv.dot(&old_n), pw.dot(&old_n));
+            let (pvs, pws) = (pv - old_n * pvn, pw - old_n * pwn);
+            *damped += 0.5 * dt * (cn * pvn * vrel.dot(&old_n) + cs * pvs.dot(&vrel) + ct * pwn * wrel.dot(&old_n) + cb * pws.dot(&wrel));
+            prev[k] = [vrel, wrel];
+        }
+        // eq. 11: σ̄max = F̄n/A + |M̄s| R̄/I ≥ σ̄c, τ̄max = |F̄s|/A + |M̄n| R̄/J ≥ τ̄c, tested
+        // on squares (no roots) and evaluated only when a bond fails; 1/A = 1/(π R̄²),
+        // R̄/I = 4/(π R̄³), R̄/J = 2/(π R̄³).
+        let inv_area = 1.0 / area;
+        let r_over_i = 4.0 * inv_area / rb;
+        let tension_margin = strength * sigma_c[b] - fnv[k] * inv_area;
+        let shear_margin = strength * tau_c[b] - mnv[k].abs() * (0.5 * r_over_i);
+        let mode = if tension_margin <= 0.0 || msv[k].norm_squared() * (r_over_i * r_over_i) >= tension_margin * tension_margin {
+            Some(FailureMode::Tension)
+        } else if shear_margin <= 0.0 || fsv[k].norm_squared() * (inv_area * inv_area) >= shear_margin * shear_margin {
+            Some(FailureMode::Shear)
+        } else {
+            None
+        };
+        let stored = sec.strain_energy(kn[b], ks[b], fnv[k], &fsv[k], mnv[k], &msv[k]);
+        if let Some(mode) = mode {
+            // Released: the mean of the energy before and after this step's
+            // increment. The failed bond's new load is never applied (no second
+            // half kick), so the spheres did only half of the increment's work on
+            // it; booking the whole of it made ½ ΔE out of nothing per failure
+            // (0.1 mJ for one bond of b90-quick sheared at 10 m/s).
+            let before = sec.strain_energy(kn[b], ks[b], held.0, &held.1, held.2, &held.3);
+            let stored = 0.5 * (before + stored);
+            alive[k] = false;
+            res[k].active = false;
+            failures.push(BondFailure {
+                time,
+                bond: b,
+                particle_i: p.id[i],
+                particle_j: p.id[j],
+                position: p.pos[i] + nrm * li,
+                mode,
+                energy: stored,
+                sigma_max: fnv[k] * inv_area + msv[k].norm() * r_over_i,
+                tau_max: fsv[k].norm() * inv_area + mnv[k].abs() * (0.5 * r_over_i),
+                strain_rate: rate[k],
+                element: None,
+            });
+            return;
+        }
+        *energy += stored;
+        // Loads on i: tension pulls i towards j; shear drags i along with j.
+        let mut f_i = nrm * fnv[k] + fsv[k];
+        let mut m_i = nrm * mnv[k] + msv[k];
+        if let Some([cn, cs, ct, cb]) = dashpots {
+            f_i += nrm * (cn * vn) + vs * cs;
+            m_i += nrm * (ct * wn) + ws * cb;
+            // The first half of this force's work (the second comes next step).
+            *damped += 0.5 * dt * (cn * vn * vn + cs * vs.norm_squared() + ct * wn * wn + cb * ws.norm_squared());
+        } else if !prev.is_empty() {
+            prev[k] = [Vec3::zeros(); 2];
+        }
+        res[k] = BondResult {
+            force: f_i,
+            torque_i: (nrm * li).cross(&f_i) + m_i,
+            torque_j: (nrm * lj).cross(&f_i) - m_i, // (−lj n) × (−f_i) − m_i
+            active: true,
+        };
     }
 }
 

@@ -21,6 +21,7 @@
 mod create;
 pub mod flat_joint;
 pub(crate) mod force;
+mod lanes;
 pub mod laws;
 
 pub use create::{cluster_diameters, create_bonds, create_bonds_where, create_family, BondFamily, BondRule, RadiusRule as BondRadius, StrengthScatter};

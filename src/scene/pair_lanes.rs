@@ -39,37 +39,23 @@ pub(super) struct Touching {
 /// No crossing slot.
 pub(super) const NO_SLOT: u32 = u32::MAX;
 
-macro_rules! stage {
-    ($($(#[$doc:meta])* $($name:ident),+;)+) => {
-        /// One array per quantity, one lane per pair of the batch.
-        pub(super) struct Stage {
-            $($(#[$doc])* $(pub $name: [f64; BATCH],)+)+
-            /// Lanes filled; the rest repeat lane 0 and are not written back.
-            used: usize,
-            /// Per lane: its contact state's index in the block.
-            state: [usize; BATCH],
-        }
-        impl Default for Stage {
-            fn default() -> Self {
-                Stage { $($($name: [0.0; BATCH],)+)+ used: 0, state: [0; BATCH] }
-            }
-        }
-    };
-}
-
-stage! {
-    /// Inputs: centre distance vector (j − i), radii, masses, velocities, spins.
-    dx, dy, dz, ri, rj, mi, mj, vix, viy, viz, vjx, vjy, vjz, oix, oiy, oiz, ojx, ojy, ojz;
-    /// Inputs: the stored spring δt and previous St; 1 for a contact new this step.
-    tx, ty, tz, st_prev, fresh;
-    /// Inputs: the law's E*, G*, β, μ, √(St/Sn).
-    e_star, g_star, beta, friction, t_over_n;
-    /// Between the loops: normal, overlap, contact arms, R*, m*, approach speed, tangential
-    /// velocity, the spring turned into the new plane, twist angle and its sine and cosine.
-    nx, ny, nz, overlap, ai, aj, eff_radius, eff_mass, vn, tvx, tvy, tvz, rx, ry, rz, theta, sin, cos;
-    /// Outputs: force on i, torques, energies, the position-based normal force, the new
-    /// spring and St.
-    fx, fy, fz, tix, tiy, tiz, tjx, tjy, tjz, elastic, dissipated, stiffness_work, impact, f_elastic, sx, sy, sz, stiffness;
+crate::lanes::stage! {
+    /// One array per quantity, one lane per pair of the batch; `item` is the pair's contact
+    /// state index in the block.
+    pub(super) struct Stage[BATCH] {
+        /// Inputs: centre distance vector (j − i), radii, masses, velocities, spins.
+        dx, dy, dz, ri, rj, mi, mj, vix, viy, viz, vjx, vjy, vjz, oix, oiy, oiz, ojx, ojy, ojz;
+        /// Inputs: the stored spring δt and previous St; 1 for a contact new this step.
+        tx, ty, tz, st_prev, fresh;
+        /// Inputs: the law's E*, G*, β, μ, √(St/Sn).
+        e_star, g_star, beta, friction, t_over_n;
+        /// Between the loops: normal, overlap, contact arms, R*, m*, approach speed, tangential
+        /// velocity, the spring turned into the new plane, twist angle and its sine and cosine.
+        nx, ny, nz, overlap, ai, aj, eff_radius, eff_mass, vn, tvx, tvy, tvz, rx, ry, rz, theta, sin, cos;
+        /// Outputs: force on i, torques, energies, the position-based normal force, the new
+        /// spring and St.
+        fx, fy, fz, tix, tiy, tiz, tjx, tjy, tjz, elastic, dissipated, stiffness_work, impact, f_elastic, sx, sy, sz, stiffness;
+    }
 }
 
 /// The loads of one set of pending pairs: batched lanes in the stage, the others computed one
@@ -174,7 +160,7 @@ pub(super) fn evaluate(
                 stage.beta[l] = law.beta;
                 stage.friction[l] = law.friction;
                 stage.t_over_n[l] = law.tangential_over_normal;
-                stage.state[l] = t.q as usize;
+                stage.item[l] = t.q as usize;
                 stage.used += 1;
                 out.source.push(l as u32);
             }
@@ -198,35 +184,16 @@ fn put3(x: &mut [f64; BATCH], y: &mut [f64; BATCH], z: &mut [f64; BATCH], l: usi
 
 /// Evaluates the staged lanes and writes their contact states back.
 fn run(s: &mut Stage, states: &mut [ContactState], dt: f64) {
-    // Empty lanes repeat lane 0, so they compute finite numbers that nobody reads.
-    macro_rules! pad {
-        ($($name:ident),+) => { $(let v = s.$name[0]; s.$name[s.used..].fill(v);)+ };
-    }
-    pad!(dx, dy, dz, ri, rj, mi, mj, vix, viy, viz, vjx, vjy, vjz, oix, oiy, oiz, ojx, ojy, ojz, tx, ty, tz, st_prev, fresh, e_star, g_star, beta, friction, t_over_n);
+    s.pad();
     vector_width_dispatch(s, dt);
     for l in 0..s.used {
-        let st = &mut states[s.state[l]];
+        let st = &mut states[s.item[l]];
         st.tangential = Vec3::new(s.sx[l], s.sy[l], s.sz[l]);
         st.overlap = s.stiffness[l];
     }
 }
 
-fn vector_width_dispatch(s: &mut Stage, dt: f64) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has AVX2 (checked just above).
-            return unsafe { lanes_avx2(s, dt) };
-        }
-    }
-    lanes(s, dt)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn lanes_avx2(s: &mut Stage, dt: f64) {
-    lanes(s, dt)
-}
+crate::lanes::widest!(vector_width_dispatch = lanes(s: &mut Stage, dt: f64));
 
 /// `pair_contact`'s arithmetic for every lane (Hertz–Mindlin, no rolling resistance, no
 /// offset), in two vectorisable loops around the twist's sine and cosine.

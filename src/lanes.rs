@@ -1,0 +1,62 @@
+//! Batches of struct-of-arrays "lanes" for the hot kernels (the pair pass's touching contacts,
+//! the bond pass's parallel bonds).
+//!
+//! A kernel gathers a batch of items into a *stage* — one fixed array per quantity, one lane
+//! per item — and runs its arithmetic as straight loops over the lanes, which the compiler
+//! turns into vector code. Branches inside the loops are selects: both sides are computed and
+//! each lane keeps its own. The loops are compiled twice, portable (SSE2 on x86-64) and with
+//! AVX2, and the wider one is taken where the CPU has it (checked at run time, so the build
+//! needs no target flags). Kernels keep the scalar code's IEEE operations in its order (no
+//! fused multiply–add, no reassociation), so both widths give the scalar results bit for bit.
+
+/// Declares a stage: `[f64; N]` per listed quantity, plus `used` (lanes filled) and `item`
+/// (per lane, the index of what it holds), a `Default` and `pad()`.
+macro_rules! stage {
+    ($(#[$sdoc:meta])* $vis:vis struct $stage:ident[$n:expr] { $($(#[$doc:meta])* $($name:ident),+;)+ }) => {
+        $(#[$sdoc])*
+        $vis struct $stage {
+            $($(#[$doc])* $(pub $name: [f64; $n],)+)+
+            /// Lanes filled; after [`Self::pad`] the rest repeat lane 0 and are not written back.
+            pub used: usize,
+            /// Per lane: the index of the item it holds (a contact state, a bond).
+            pub item: [usize; $n],
+        }
+        impl Default for $stage {
+            fn default() -> Self {
+                $stage { $($($name: [0.0; $n],)+)+ used: 0, item: [0; $n] }
+            }
+        }
+        impl $stage {
+            /// Fills the unused lanes with lane 0's values, so they compute finite numbers
+            /// that nobody reads.
+            #[allow(dead_code)]
+            pub fn pad(&mut self) {
+                let used = self.used;
+                $($(let v = self.$name[0]; self.$name[used..].fill(v);)+)+
+            }
+        }
+    };
+}
+pub(crate) use stage;
+
+/// Defines `fn $name(args)`: the kernel `$kernel(args)` (an `#[inline(always)]` fn of straight
+/// lane loops) run with AVX2 where the CPU has it, portable otherwise.
+macro_rules! widest {
+    ($name:ident = $kernel:ident($($arg:ident: $ty:ty),*)) => {
+        fn $name($($arg: $ty),*) {
+            #[cfg(target_arch = "x86_64")]
+            {
+                #[target_feature(enable = "avx2")]
+                fn avx2($($arg: $ty),*) {
+                    $kernel($($arg),*)
+                }
+                if std::arch::is_x86_feature_detected!("avx2") {
+                    // SAFETY: the CPU has AVX2 (checked just above).
+                    return unsafe { avx2($($arg),*) };
+                }
+            }
+            $kernel($($arg),*)
+        }
+    };
+}
+pub(crate) use widest;
