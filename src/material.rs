@@ -58,10 +58,12 @@ impl InteractionTable {
         self.materials.len()
     }
 
+    /// Sets the law between materials a and b: `model` with a's sphere as body i, and the
+    /// same law seen from b's sphere for the pairs whose body i is of material b.
     pub fn set(&mut self, a: usize, b: usize, model: ContactModel) {
         let n = self.n_materials();
-        self.models[a * n + b] = Some(model.clone());
-        self.models[b * n + a] = Some(model);
+        self.models[b * n + a] = Some(model.seen_from_j());
+        self.models[a * n + b] = Some(model);
     }
 
     pub fn get(&self, a: usize, b: usize) -> Option<&ContactModel> {

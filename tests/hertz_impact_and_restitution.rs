@@ -87,3 +87,37 @@ fn walton_braun_restitution_is_sqrt_of_stiffness_ratio() {
         assert!(rel_err(measured, e) < 0.02, "configured {e}, measured {measured}");
     }
 }
+
+/// Walton–Braun between two materials of two sizes (seed 001 eq. A1, A3): 1/Knl = 1/(E_a d_a)
+/// + 1/(E_b d_b) whichever sphere comes first in the particle order. With e = 1 the law is a
+/// linear spring, so the contact lasts π √(m*/Knl).
+#[test]
+fn walton_braun_between_two_materials_is_the_same_seen_from_either_sphere() {
+    use bpm::material::{InteractionTable, Material};
+    let soft = Material { name: "soft".into(), density: 2650.0, youngs_modulus: 5e7, poisson_ratio: 0.25 };
+    let stiff = Material { name: "stiff".into(), density: 7800.0, youngs_modulus: 2e9, poisson_ratio: 0.3 };
+    let mut table = InteractionTable::new(vec![soft.clone(), stiff.clone()]);
+    for (a, b) in [(0, 0), (1, 1), (0, 1)] {
+        let (ma, mb) = (&table.materials[a].clone(), &table.materials[b].clone());
+        table.set(a, b, ContactModel::hysteretic(ma, mb, 1.0, 0.5, 0.0, 0.0));
+    }
+    let (r_soft, r_stiff) = (R, 2.0 * R);
+    let knl = 1.0 / (1.0 / (soft.youngs_modulus * 2.0 * r_soft) + 1.0 / (stiff.youngs_modulus * 2.0 * r_stiff));
+    let mass = |m: &Material, r: f64| m.density * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+    let (m_soft, m_stiff) = (mass(&soft, r_soft), mass(&stiff, r_stiff));
+    let expected = std::f64::consts::PI * (m_soft * m_stiff / (m_soft + m_stiff) / knl).sqrt();
+    for soft_first in [true, false] {
+        let mut p = bpm::particles::Particles::default();
+        let gap = 1e-7;
+        let soft_sphere = (Vec3::new(-r_soft - gap, 0.0, 0.0), Vec3::new(V, 0.0, 0.0), r_soft, &soft, 0u16);
+        let stiff_sphere = (Vec3::new(r_stiff + gap, 0.0, 0.0), Vec3::new(-V, 0.0, 0.0), r_stiff, &stiff, 1u16);
+        let order = if soft_first { [soft_sphere, stiff_sphere] } else { [stiff_sphere, soft_sphere] };
+        for (pos, vel, r, m, mat) in order {
+            p.push(pos, vel, r, m.density, mat, bpm::particles::NO_CLUSTER);
+        }
+        let mut s = bpm::scene::Scene::new(p, vec![], table.clone(), settings(2e-8, Vec3::zeros())).expect("valid scene");
+        let (tc, _) = impact(&mut s, 0, 10_000_000);
+        eprintln!("soft first {soft_first}: t_c = {tc:e} s, π√(m*/Knl) = {expected:e} s");
+        assert!(rel_err(tc, expected) < 0.01, "soft sphere first = {soft_first}: contact time {tc} against {expected}");
+    }
+}

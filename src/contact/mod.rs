@@ -214,6 +214,15 @@ impl ContactModel {
         }
     }
 
+    /// The same law with bodies i and j exchanged: a law with a property per side (Walton–Braun's
+    /// two moduli, seed 001 eq. A3) swaps them; the others are symmetric.
+    pub fn seen_from_j(&self) -> ContactModel {
+        match self {
+            ContactModel::Hysteretic(m) => ContactModel::Hysteretic(WaltonBraun { youngs_i: m.youngs_j, youngs_j: m.youngs_i, ..m.clone() }),
+            other => other.clone(),
+        }
+    }
+
     /// Rolling friction coefficient μr (static dispatch for the hot loop).
     #[inline]
     pub fn rolling_friction(&self) -> f64 {
