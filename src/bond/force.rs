@@ -59,22 +59,27 @@ struct FrameTurn {
     twist: Option<(f64, f64)>,
 }
 
+/// 1/(1 + cos) = ½/(1 − e/2), e = 1 − cos: a series for the small turns of one step
+/// (truncation below 1e-21 for e ≤ 1e-4), the division otherwise; 0 for a reversed normal
+/// (cos = −1), which has no defined turn and is left as it is.
+#[inline(always)]
+pub(super) fn inv_one_plus_cos(cos: f64) -> f64 {
+    let e = 1.0 - cos;
+    if e <= 1e-4 {
+        0.5 * (1.0 + e * (0.5 + e * (0.25 + e * (0.125 + e * 0.0625))))
+    } else if 1.0 + cos > 1e-300 {
+        1.0 / (1.0 + cos)
+    } else {
+        0.0
+    }
+}
+
 impl FrameTurn {
     #[inline]
     fn new(old: &Vec3, new: &Vec3, twist: f64) -> FrameTurn {
         let axis = old.cross(new);
         let cos = old.dot(new);
-        let e = 1.0 - cos;
-        // 1/(1 + cos) = ½/(1 − e/2): a series for the small turns of one step (truncation
-        // below 1e-21 for e ≤ 1e-4), the division otherwise; a reversed normal (cos = −1)
-        // has no defined turn and is left as it is.
-        let inv_one_plus_cos = if e <= 1e-4 {
-            0.5 * (1.0 + e * (0.5 + e * (0.25 + e * (0.125 + e * 0.0625))))
-        } else if 1.0 + cos > 1e-300 {
-            1.0 / (1.0 + cos)
-        } else {
-            0.0
-        };
+        let inv_one_plus_cos = inv_one_plus_cos(cos);
         let (axis, cos) = if inv_one_plus_cos > 0.0 { (axis, cos) } else { (Vec3::zeros(), 1.0) };
         let twist = (twist != 0.0).then(|| crate::math::sin_cos_small(twist));
         FrameTurn { new: *new, axis, cos, inv_one_plus_cos, twist }
@@ -138,6 +143,7 @@ impl Bonds {
         // Strain-rate filter weight per family for this step (first-order low pass).
         let filter: Vec<f64> = laws.iter().map(|l| l.rate.map_or(0.0, |r| -(-dt / r.filter_time).exp_m1())).collect();
         let in_lanes: Vec<bool> = laws.iter().map(|l| use_lanes && super::lanes::takes(l)).collect();
+        let rated: Vec<f64> = laws.iter().map(|l| if l.rate.is_some() { 1.0 } else { 0.0 }).collect();
         let shared = Shared {
             p,
             bi: &self.i,
@@ -153,6 +159,7 @@ impl Bonds {
             filter: &filter,
             jstart,
             in_lanes: &in_lanes,
+            rated: &rated,
             dt,
             time,
         };
@@ -241,6 +248,8 @@ pub(super) struct Shared<'a> {
     pub jstart: &'a [u32],
     /// Per family: whether its bonds go through the lanes ([`super::lanes::takes`]).
     pub in_lanes: &'a [bool],
+    /// Per family: 1 where it has a rate law, 0 otherwise.
+    pub rated: &'a [f64],
     pub dt: f64,
     pub time: f64,
 }

@@ -62,8 +62,8 @@ fn gather(stage: &mut Stage, s: &Shared, chunk: &Chunk) {
     // One length per array, so that one check per bond covers its loads.
     let n = chunk.res.len();
     let bonds = chunk.first..chunk.first + n;
-    let (bi, bj, radius, kn, ks, sigma_c, tau_c) = (&s.bi[bonds.clone()], &s.bj[bonds.clone()], &s.radius[bonds.clone()], &s.kn[bonds.clone()], &s.ks[bonds.clone()], &s.sigma_c[bonds.clone()], &s.tau_c[bonds]);
-    let (normal, length, force_n, force_s, moment_n, moment_s) = (&chunk.normal[..n], &chunk.length[..n], &chunk.force_n[..n], &chunk.force_s[..n], &chunk.moment_n[..n], &chunk.moment_s[..n]);
+    let (bi, bj, radius, kn, ks, sigma_c, tau_c, family) = (&s.bi[bonds.clone()], &s.bj[bonds.clone()], &s.radius[bonds.clone()], &s.kn[bonds.clone()], &s.ks[bonds.clone()], &s.sigma_c[bonds.clone()], &s.tau_c[bonds.clone()], &s.family[bonds]);
+    let (normal, length, force_n, force_s, moment_n, moment_s, strain_rate) = (&chunk.normal[..n], &chunk.length[..n], &chunk.force_n[..n], &chunk.force_s[..n], &chunk.moment_n[..n], &chunk.moment_s[..n], &chunk.strain_rate[..n]);
     let p = s.p;
     let np = p.len();
     let (pos, vel, omega, prad) = (&p.pos[..np], &p.vel[..np], &p.omega[..np], &p.radius[..np]);
@@ -91,10 +91,10 @@ fn gather(stage: &mut Stage, s: &Shared, chunk: &Chunk) {
         stage.ks[l] = ks[k];
         stage.sigma_c[l] = sigma_c[k];
         stage.tau_c[l] = tau_c[k];
-        let family = s.family[chunk.first + k] as usize;
-        stage.rate0[l] = chunk.strain_rate[k];
+        let family = family[k] as usize;
+        stage.rate0[l] = strain_rate[k];
         stage.filter[l] = s.filter[family];
-        stage.rated[l] = if s.laws[family].rate.is_some() { 1.0 } else { 0.0 };
+        stage.rated[l] = s.rated[family];
     }
 }
 
@@ -125,14 +125,16 @@ pub(super) fn flush(stage: &mut Stage, s: &Shared, chunk: &mut Chunk) {
             (stage.sin[l], stage.cos[l]) = stage.theta[l].sin_cos();
         }
     }
-    for l in 0..stage.used {
-        stage.strength[l] = match &s.laws[s.family[chunk.first + stage.item[l]] as usize].rate {
-            Some(r) => r.factor(stage.rate1[l]),
-            None => 1.0,
-        };
+    stage.strength.fill(1.0);
+    if stage.rated.iter().any(|&r| r != 0.0) {
+        for l in 0..stage.used {
+            if let Some(r) = &s.laws[s.family[chunk.first + stage.item[l]] as usize].rate {
+                stage.strength[l] = r.factor(stage.rate1[l]);
+            }
+        }
+        let pad = stage.strength[0];
+        stage.strength[stage.used..].fill(pad);
     }
-    let pad = stage.strength[0];
-    stage.strength[stage.used..].fill(pad);
     loads(stage, s.dt);
     let st = &*stage;
     let n = chunk.res.len();
@@ -218,14 +220,7 @@ fn geometry_lanes(s: &mut Stage, dt: f64) {
         let (onx, ony, onz) = (s.onx[l], s.ony[l], s.onz[l]);
         let (ax, ay, az) = (ony * nz - onz * ny, onz * nx - onx * nz, onx * ny - ony * nx);
         let cos = onx * nx + ony * ny + onz * nz;
-        let e = 1.0 - cos;
-        let inv = if e <= 1e-4 {
-            0.5 * (1.0 + e * (0.5 + e * (0.25 + e * (0.125 + e * 0.0625))))
-        } else if 1.0 + cos > 1e-300 {
-            1.0 / (1.0 + cos)
-        } else {
-            0.0
-        };
+        let inv = super::force::inv_one_plus_cos(cos);
         let turns = inv > 0.0;
         (s.ax[l], s.ay[l], s.az[l]) = if turns { (ax, ay, az) } else { (0.0, 0.0, 0.0) };
         s.turn_cos[l] = if turns { cos } else { 1.0 };
