@@ -7,10 +7,10 @@ use crate::contact::ContactModel;
 use crate::material::{InteractionTable, Material};
 use crate::math::Vec3;
 use crate::output::{self, particle_csv};
-use crate::particles::{Particles, NO_CLUSTER};
-use crate::scene::{PhaseTimes, Scene, Settings, PHASES};
+use crate::particles::{NO_CLUSTER, Particles};
+use crate::scene::{PHASES, PhaseTimes, Scene, Settings};
 use crate::walls::{Motion, Wall};
-use anyhow::{bail, Result};
+use anyhow::{Result, bail};
 use rand::{RngExt, SeedableRng};
 use std::path::PathBuf;
 use std::time::Instant;
@@ -191,7 +191,8 @@ pub fn bonded(opts: &BondedOptions) -> Result<BondedReport> {
                     if p.len() == opts.particles {
                         break 'fill;
                     }
-                    let x = Vec3::new(ix as f64, iy as f64, iz as f64) * (2.0 * r) + Vec3::repeat(r)
+                    let x = Vec3::new(ix as f64, iy as f64, iz as f64) * (2.0 * r)
+                        + Vec3::repeat(r)
                         + Vec3::new(rng.random_range(-1e-5..1e-5), rng.random_range(-1e-5..1e-5), rng.random_range(-1e-5..1e-5));
                     p.push(x, Vec3::zeros(), r, 2650.0, 0, 0);
                 }
@@ -199,10 +200,7 @@ pub fn bonded(opts: &BondedOptions) -> Result<BondedReport> {
         }
         let n = p.len();
         let params = BondParams { normal_stiffness: 1.67e12, shear_stiffness: 6.70e11, tensile_strength: 36e6, shear_strength: 24e6 };
-        let law = crate::bond::BondLaw {
-            flat_joint: opts.flat_joint.then(crate::bond::FlatJoint::default),
-            ..Default::default()
-        };
+        let law = crate::bond::BondLaw { flat_joint: opts.flat_joint.then(crate::bond::FlatJoint::default), ..Default::default() };
         let family = crate::bond::BondFamily { rule: BondRule::ContactRadius(1.05), radius: BondRadius::Multiplier(1.0), params, scatter: StrengthScatter::Weibull { modulus: 5.0 }, law, size: None };
         let bonds = crate::bond::create_family(&p, |_| true, &family, &mut rng);
         let nb = bonds.len();
@@ -339,7 +337,18 @@ pub struct JsonRow {
 
 impl JsonRow {
     #[allow(clippy::too_many_arguments)]
-    pub fn new(bench: &'static str, particles: usize, steps: u64, threads: usize, seconds: f64, particle_steps: f64, contacts_per_particle: f64, peak_memory_bytes: Option<u64>, scene_heap_bytes: usize, phases: &PhaseTimes) -> JsonRow {
+    pub fn new(
+        bench: &'static str,
+        particles: usize,
+        steps: u64,
+        threads: usize,
+        seconds: f64,
+        particle_steps: f64,
+        contacts_per_particle: f64,
+        peak_memory_bytes: Option<u64>,
+        scene_heap_bytes: usize,
+        phases: &PhaseTimes,
+    ) -> JsonRow {
         JsonRow {
             bench,
             commit: source_commit(),

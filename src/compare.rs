@@ -3,8 +3,8 @@
 //! of the product size distribution, power, collision energy spectra and particle counts.
 
 use crate::lab::loading::read_columns;
-use crate::output::plot::{line_plot, Axes, Series};
-use anyhow::{bail, Context, Result};
+use crate::output::plot::{Axes, Series, line_plot};
+use anyhow::{Context, Result, bail};
 use serde_json::Value;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -70,7 +70,13 @@ fn cell(r: &Run, label: &str, path: &[&str]) -> String {
         },
         "breakage model" => match at(s, path) {
             Some(Value::Object(m)) => m.iter().map(|(k, v)| format!("{k}: {}", v.as_str().unwrap_or(""))).collect::<Vec<_>>().join(", "),
-            _ => if s["bonds"]["created"].as_u64().unwrap_or(0) > 0 { "bpm (bonded clusters)".into() } else { "none".into() },
+            _ => {
+                if s["bonds"]["created"].as_u64().unwrap_or(0) > 0 {
+                    "bpm (bonded clusters)".into()
+                } else {
+                    "none".into()
+                }
+            }
         },
         "bond failures" => {
             let t = s["bonds"]["failed_tension"].as_u64().unwrap_or(0) + s["bonds"]["failed_shear"].as_u64().unwrap_or(0);
@@ -128,10 +134,8 @@ pub fn run(dirs: &[PathBuf], out: &Path) -> Result<()> {
     };
     draw("psd.png", "product size distribution", "sieve [mm]", "passing [%]", true, series("psd.csv", "sieve_mm", "product_passing_percent", 1.0, 1.0))?;
     draw("power.png", "mantle power (section)", "time [s]", "F·v power [W]", false, series("crusher.csv", "time", "power_fv_section", 1.0, 1.0))?;
-    let spectra: Vec<(String, Vec<(f64, f64)>)> = series("collision_spectrum.csv", "e_low", "particle_collisions", 1.0, 1.0)
-        .into_iter()
-        .map(|(l, p)| (l, p.into_iter().filter(|(e, n)| *n > 0.0 && *e > 0.0).collect()))
-        .collect();
+    let spectra: Vec<(String, Vec<(f64, f64)>)> =
+        series("collision_spectrum.csv", "e_low", "particle_collisions", 1.0, 1.0).into_iter().map(|(l, p)| (l, p.into_iter().filter(|(e, n)| *n > 0.0 && *e > 0.0).collect())).collect();
     draw("spectrum.png", "particle collisions per energy bin", "impact energy [J]", "collisions", true, spectra)?;
     draw("particles.png", "particles in the scene", "time [s]", "particles", false, series("timeseries.csv", "time", "particles", 1.0, 1.0))?;
     print!("{md}");

@@ -16,7 +16,13 @@ impl RadiusRule {
     pub fn sample(&self, rng: &mut impl Rng) -> f64 {
         match *self {
             RadiusRule::Fixed(r) => r,
-            RadiusRule::Uniform(a, b) => if b > a { rng.random_range(a..b) } else { a },
+            RadiusRule::Uniform(a, b) => {
+                if b > a {
+                    rng.random_range(a..b)
+                } else {
+                    a
+                }
+            }
         }
     }
     pub fn min(&self) -> f64 {
@@ -58,9 +64,10 @@ impl Placer {
             for dy in -1..=1 {
                 for dx in -1..=1 {
                     if let Some(list) = self.cells.get(&[k[0] + dx, k[1] + dy, k[2] + dz])
-                        && list.iter().any(|(q, rq)| (q - p).norm_squared() < (r + rq) * (r + rq)) {
-                            return false;
-                        }
+                        && list.iter().any(|(q, rq)| (q - p).norm_squared() < (r + rq) * (r + rq))
+                    {
+                        return false;
+                    }
                 }
             }
         }

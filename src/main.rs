@@ -384,9 +384,34 @@ fn dispatch(cli: Cli) -> Result<()> {
             mesh.write_stl(&out, 1e-3)?;
             println!("{}: cylinder Ø {diameter_mm} mm × {height_mm} mm, {} triangles", out.display(), mesh.triangles.len());
         }
-        Command::Pack { stl, unit, scale, radius_large_mm, radius_small_mm, number_fraction_large, volume_fraction_large, target_fraction, overlap_tolerance, contact_radius_factor, seed, out, threads } => {
+        Command::Pack {
+            stl,
+            unit,
+            scale,
+            radius_large_mm,
+            radius_small_mm,
+            number_fraction_large,
+            volume_fraction_large,
+            target_fraction,
+            overlap_tolerance,
+            contact_radius_factor,
+            seed,
+            out,
+            threads,
+        } => {
             let opts = bpm::packing::cli::PackOptions {
-                stl, unit, scale, radius_large_mm, radius_small_mm, number_fraction_large, volume_fraction_large, target_fraction, overlap_tolerance, contact_radius_factor, seed, out,
+                stl,
+                unit,
+                scale,
+                radius_large_mm,
+                radius_small_mm,
+                number_fraction_large,
+                volume_fraction_large,
+                target_fraction,
+                overlap_tolerance,
+                contact_radius_factor,
+                seed,
+                out,
             };
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
             let report = pool.install(|| bpm::packing::cli::run(&opts))?;
@@ -426,7 +451,11 @@ fn dispatch(cli: Cli) -> Result<()> {
             println!("bench bonded: {} particles, {} bonds, {} steps, {} thread(s)", r.particles, r.bonds, r.steps, threads);
             println!("time: {:.3} s", r.seconds);
             println!("particle-steps/s: {:.4e}", r.particle_steps_per_s);
-            println!("bond-steps/s: {:.4e} ({model}; bond pass {:.1} ns per bond-step)", r.bonds as f64 * r.steps as f64 / r.seconds, r.phases.get(bpm::scene::profile::Phase::Bonds) * 1e9 / (r.bonds as f64 * r.steps as f64));
+            println!(
+                "bond-steps/s: {:.4e} ({model}; bond pass {:.1} ns per bond-step)",
+                r.bonds as f64 * r.steps as f64 / r.seconds,
+                r.phases.get(bpm::scene::profile::Phase::Bonds) * 1e9 / (r.bonds as f64 * r.steps as f64)
+            );
             println!("bonds broken while timing: {}", r.broken);
             println!("scene heap: {:.1} MB ({:.0} B/particle)", r.scene_heap_bytes as f64 / 1e6, r.scene_heap_bytes as f64 / r.particles as f64);
             if let Some(m) = r.peak_memory_bytes {
@@ -434,7 +463,25 @@ fn dispatch(cli: Cli) -> Result<()> {
             }
             print!("{}", bench::phase_table(&r.phases, particle_steps, r.seconds));
         }
-        Command::Psd { input, method, mode, out, px_per_mm, direction, density, packing_density, sigma_px, threshold, lower_cut_mm, compensation_mm, view_mm, cluster_column, frame_interval, sieve_base_mm, sieve_ratio } => {
+        Command::Psd {
+            input,
+            method,
+            mode,
+            out,
+            px_per_mm,
+            direction,
+            density,
+            packing_density,
+            sigma_px,
+            threshold,
+            lower_cut_mm,
+            compensation_mm,
+            view_mm,
+            cluster_column,
+            frame_interval,
+            sieve_base_mm,
+            sieve_ratio,
+        } => {
             let out = out.unwrap_or_else(|| input.parent().map(|p| p.join("psd")).unwrap_or_else(|| PathBuf::from("psd")));
             let opts = bpm::psd::cli::PsdOptions {
                 input,
@@ -470,8 +517,22 @@ fn dispatch(cli: Cli) -> Result<()> {
                 println!("{}", serde_json::to_string(&row)?);
                 return Ok(());
             }
-            println!("bench crusher: {} after {warmup} s: {} particles, {} intact bonds, {} mantle contacts, {} wall contacts", scenario.display(), r.particles, r.bonds, r.mantle_contacts, r.wall_contacts);
-            println!("{steps} steps of {:.3e} s in {:.3} s ({} thread(s)): {:.1} steps/s, {:.1} s wall per simulated s", r.time_step, r.seconds, threads, r.steps_per_s, 1.0 / (r.steps_per_s * r.time_step));
+            println!(
+                "bench crusher: {} after {warmup} s: {} particles, {} intact bonds, {} mantle contacts, {} wall contacts",
+                scenario.display(),
+                r.particles,
+                r.bonds,
+                r.mantle_contacts,
+                r.wall_contacts
+            );
+            println!(
+                "{steps} steps of {:.3e} s in {:.3} s ({} thread(s)): {:.1} steps/s, {:.1} s wall per simulated s",
+                r.time_step,
+                r.seconds,
+                threads,
+                r.steps_per_s,
+                1.0 / (r.steps_per_s * r.time_step)
+            );
             println!("particle-steps/s: {:.4e}", r.particle_steps_per_s);
             if let Some(m) = r.peak_memory_bytes {
                 println!("peak memory: {:.1} MB", m as f64 / 1e6);
@@ -510,7 +571,20 @@ fn discrepancy(cmd: DiscrepancyCommand) -> Result<()> {
         DiscrepancyCommand::Suite { suite, out, threads, quiet } => {
             let out = out.unwrap_or_else(|| suite.parent().unwrap_or(std::path::Path::new(".")).join("out"));
             let s = d::suite::run(&suite, &out, threads, !quiet)?;
-            println!("suite {}: correct names {}/{}, controls {}/{} (false names {}), shrink ≥ 80 % {}/{}, parameters within 15 % {}/{}, {:.0} s", s["suite"].as_str().unwrap_or(""), s["correct_names"]["correct"], s["correct_names"]["of"], s["controls"]["correct"], s["controls"]["of"], s["controls"]["false_names"], s["shrink_at_least_80_percent"]["count"], s["shrink_at_least_80_percent"]["of"], s["parameters_within_15_percent"]["count"], s["parameters_within_15_percent"]["of"], s["wall_time_s"].as_f64().unwrap_or(0.0));
+            println!(
+                "suite {}: correct names {}/{}, controls {}/{} (false names {}), shrink ≥ 80 % {}/{}, parameters within 15 % {}/{}, {:.0} s",
+                s["suite"].as_str().unwrap_or(""),
+                s["correct_names"]["correct"],
+                s["correct_names"]["of"],
+                s["controls"]["correct"],
+                s["controls"]["of"],
+                s["controls"]["false_names"],
+                s["shrink_at_least_80_percent"]["count"],
+                s["shrink_at_least_80_percent"]["of"],
+                s["parameters_within_15_percent"]["count"],
+                s["parameters_within_15_percent"]["of"],
+                s["wall_time_s"].as_f64().unwrap_or(0.0)
+            );
             println!("  wrote {}/report.md, suite.csv, summary.json", out.display());
         }
         DiscrepancyCommand::Effects => print!("{}", d::effects::describe()),

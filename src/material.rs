@@ -24,14 +24,12 @@ impl Material {
 
 /// Effective Young's modulus of two bodies, `1/E* = (1−ν1²)/E1 + (1−ν2²)/E2` (DESIGN §4.1).
 pub fn effective_youngs(a: &Material, b: &Material) -> f64 {
-    1.0 / ((1.0 - a.poisson_ratio.powi(2)) / a.youngs_modulus
-        + (1.0 - b.poisson_ratio.powi(2)) / b.youngs_modulus)
+    1.0 / ((1.0 - a.poisson_ratio.powi(2)) / a.youngs_modulus + (1.0 - b.poisson_ratio.powi(2)) / b.youngs_modulus)
 }
 
 /// Effective shear modulus, `1/G* = 2(2−ν1)(1+ν1)/E1 + 2(2−ν2)(1+ν2)/E2` (DESIGN §4.1).
 pub fn effective_shear(a: &Material, b: &Material) -> f64 {
-    1.0 / (2.0 * (2.0 - a.poisson_ratio) * (1.0 + a.poisson_ratio) / a.youngs_modulus
-        + 2.0 * (2.0 - b.poisson_ratio) * (1.0 + b.poisson_ratio) / b.youngs_modulus)
+    1.0 / (2.0 * (2.0 - a.poisson_ratio) * (1.0 + a.poisson_ratio) / a.youngs_modulus + 2.0 * (2.0 - b.poisson_ratio) * (1.0 + b.poisson_ratio) / b.youngs_modulus)
 }
 
 /// Symmetric table of contact models indexed by material pair.
@@ -75,10 +73,7 @@ impl InteractionTable {
         for (k, &a) in used.iter().enumerate() {
             for &b in &used[k..] {
                 if self.get(a, b).is_none() {
-                    return Err(MissingPair {
-                        a: self.materials[a].name.clone(),
-                        b: self.materials[b].name.clone(),
-                    });
+                    return Err(MissingPair { a: self.materials[a].name.clone(), b: self.materials[b].name.clone() });
                 }
             }
         }
@@ -87,9 +82,6 @@ impl InteractionTable {
 
     /// Dense lookup copy used by the hot loop (no Option checks there).
     pub fn dense(&self) -> Vec<ContactModel> {
-        self.models
-            .iter()
-            .map(|m| m.clone().unwrap_or(ContactModel::None))
-            .collect()
+        self.models.iter().map(|m| m.clone().unwrap_or(ContactModel::None)).collect()
     }
 }

@@ -101,7 +101,6 @@ impl Particles {
 
     /// Approximate heap bytes held (for memory reports).
     pub fn heap_bytes(&self) -> usize {
-        self.len()
-            * (8 + 5 * std::mem::size_of::<Vec3>() + 3 * 8 + 2 + 4 + 1)
+        self.len() * (8 + 5 * std::mem::size_of::<Vec3>() + 3 * 8 + 2 + 4 + 1)
     }
 }

@@ -6,7 +6,7 @@ use crate::config::{self, Built, InletRunner, LoadedScenario};
 use crate::machine::{Control, Machine};
 use crate::output::{self, particle_csv, timeseries::SeriesWriter, vtk};
 use crate::scene::{EnergyReport, Scene, SceneState};
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -109,8 +109,20 @@ pub struct BondSummary {
 /// `element`: the flat-joint element that failed (empty for a parallel bond).
 const FAILURE_HEADER: [&str; 13] = ["time", "bond", "particle_i", "particle_j", "x", "y", "z", "mode", "energy", "sigma_max", "tau_max", "strain_rate", "element"];
 const TS_HEADER: [&str; 15] = [
-    "time", "particles", "particle_contacts", "wall_contacts", "kinetic_translational", "kinetic_rotational",
-    "gravitational", "elastic", "dissipated", "wall_work", "inserted", "energy_residual", "relative_residual", "max_speed",
+    "time",
+    "particles",
+    "particle_contacts",
+    "wall_contacts",
+    "kinetic_translational",
+    "kinetic_rotational",
+    "gravitational",
+    "elastic",
+    "dissipated",
+    "wall_work",
+    "inserted",
+    "energy_residual",
+    "relative_residual",
+    "max_speed",
     "intact_bonds",
 ];
 const WALL_HEADER: [&str; 11] = ["time", "wall", "fx", "fy", "fz", "tx", "ty", "tz", "power", "work", "contacts"];
@@ -264,10 +276,7 @@ fn drive(
 
     let bar = if opts.progress {
         let b = indicatif::ProgressBar::new(total_steps);
-        b.set_style(
-            indicatif::ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} steps  ETA {eta}  {msg}")
-                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-        );
+        b.set_style(indicatif::ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} steps  ETA {eta}  {msg}").unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()));
         b.set_position(scene.steps);
         b
     } else {
@@ -366,14 +375,7 @@ fn drive(
     let walls = scene
         .walls
         .iter()
-        .map(|w| WallSummary {
-            name: w.name.clone(),
-            force: w.load.force.into(),
-            torque: w.load.torque.into(),
-            power: w.load.power,
-            work: w.work,
-            contacts: w.load.contacts,
-        })
+        .map(|w| WallSummary { name: w.name.clone(), force: w.load.force.into(), torque: w.load.torque.into(), power: w.load.power, work: w.work, contacts: w.load.contacts })
         .collect();
     let bonds = bond_summary(scene, &out.join("bond_failures.csv"))?;
     Ok(Summary {

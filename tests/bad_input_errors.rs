@@ -54,10 +54,7 @@ fn case(name: &str, text: &str) -> (PathBuf, std::process::Output, PathBuf) {
     let file = d.join(format!("{name}.toml"));
     std::fs::write(&file, text).unwrap();
     let out = d.join("out");
-    let o = Command::new(env!("CARGO_BIN_EXE_bpm"))
-        .args(["run", file.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"])
-        .output()
-        .unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_bpm")).args(["run", file.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]).output().unwrap();
     (file, o, out)
 }
 

@@ -5,9 +5,9 @@
 //! a size-dependent family scales each cluster's strengths by (D/D_ref)^−α; bad keys are named.
 
 mod common;
+use bpm::Vec3;
 use bpm::bond::{BondLaw, RateForm, RateStrength, SizeStrength};
 use bpm::scene::Scene;
-use bpm::Vec3;
 use common::*;
 
 const R: f64 = 1e-3;
@@ -15,13 +15,7 @@ const GAP: f64 = 1e-5;
 
 fn pair(density: f64, params: &bpm::bond::BondParams, dt: f64) -> Scene {
     let x = R + 0.5 * GAP;
-    bonded_scene(
-        &[(Vec3::new(-x, 0.0, 0.0), Vec3::zeros(), R), (Vec3::new(x, 0.0, 0.0), Vec3::zeros(), R)],
-        density,
-        params,
-        2.0 * GAP,
-        settings(dt, Vec3::zeros()),
-    )
+    bonded_scene(&[(Vec3::new(-x, 0.0, 0.0), Vec3::zeros(), R), (Vec3::new(x, 0.0, 0.0), Vec3::zeros(), R)], density, params, 2.0 * GAP, settings(dt, Vec3::zeros()))
 }
 
 /// Normal stiffness k̄nA and reduced mass of the pair.
@@ -120,7 +114,13 @@ fn production_step_run(zeta: f64) -> (Scene, f64) {
     s.run_steps(20_000);
     let e = s.energy_report();
     let share = e.residual.abs() / s.energy.dissipated_bond_damping;
-    eprintln!("ζ = {zeta} at Δt = {dt:.3e} s: residual {:.3e} J = {:.2} % of the dashpots' {:.4e} J, bond force {:.3e} N", e.residual, 100.0 * share, s.energy.dissipated_bond_damping, s.bonds.force_n[0]);
+    eprintln!(
+        "ζ = {zeta} at Δt = {dt:.3e} s: residual {:.3e} J = {:.2} % of the dashpots' {:.4e} J, bond force {:.3e} N",
+        e.residual,
+        100.0 * share,
+        s.energy.dissipated_bond_damping,
+        s.bonds.force_n[0]
+    );
     assert!(s.find_non_finite().is_none());
     (s, share)
 }
@@ -186,7 +186,7 @@ fn rate_dependent_bond_fails_at_its_dynamic_strength() {
 
 #[test]
 fn size_dependent_family_scales_each_clusters_strength() {
-    use bpm::bond::{create_family, BondFamily, BondRadius, BondRule, StrengthScatter};
+    use bpm::bond::{BondFamily, BondRadius, BondRule, StrengthScatter, create_family};
     use rand::SeedableRng;
     // Two bonded pairs, radii 1 mm and 2 mm, clusters 0 and 1.
     let mut p = particles(

@@ -60,7 +60,14 @@ fn dropped_bonded_rock_breaks_and_accounts_for_mass_and_energy() {
     let total: f64 = masses.iter().sum();
     let p = std::fs::read_to_string(out.join("particles.csv")).unwrap();
     let n = p.lines().count() - 1;
-    let rock_mass: f64 = p.lines().skip(1).map(|l| { let r: f64 = l.split(',').nth(4).unwrap().parse().unwrap(); 2650.0 * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3) }).sum();
+    let rock_mass: f64 = p
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let r: f64 = l.split(',').nth(4).unwrap().parse().unwrap();
+            2650.0 * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3)
+        })
+        .sum();
     assert!((total - rock_mass).abs() < 1e-9 * rock_mass, "{total} vs {rock_mass} over {n} spheres");
     // The bonds file has every bond as a line with its state.
     let last = std::fs::read_to_string(out.join("bonds.pvd")).unwrap();
@@ -113,9 +120,7 @@ fn flat_jointed_run_resumes_to_the_identical_state() {
 
 fn resumes_identically(tag: &str, edit: impl Fn(String) -> String) {
     let text = std::fs::read_to_string(repo().join("scenarios/bonded-drop.toml")).unwrap();
-    let text = edit(text
-        .replace("../rocks/", &format!("{}/rocks/", repo().display()))
-        .replace("vtk_interval = 0.0002", "vtk_interval = 0.0002\ncheckpoint_interval = 0.0005"));
+    let text = edit(text.replace("../rocks/", &format!("{}/rocks/", repo().display())).replace("vtk_interval = 0.0002", "vtk_interval = 0.0002\ncheckpoint_interval = 0.0005"));
     let file = std::env::temp_dir().join(format!("bpm-drop-resume-{tag}-{}.toml", std::process::id()));
     std::fs::write(&file, &text).unwrap();
     let base = std::env::temp_dir().join(format!("bpm-drop-resume-out-{tag}-{}", std::process::id()));

@@ -2,12 +2,12 @@
 //! (seed 001 eq. A5–A11, table 3 copper ore), drop-weight threshold (seed 002 eq. 2–3, table 3);
 //! the progeny's mass and momentum balance; a DEM impact series; bad input naming the key.
 
+use bpm::breakage::Outcome;
 use bpm::breakage::ab_t10::AbT10;
-use bpm::breakage::drop_weight::{DropWeight, DOLOMITE, SILICA};
+use bpm::breakage::drop_weight::{DOLOMITE, DropWeight, SILICA};
 use bpm::breakage::progeny::{fragment, place, sphere_mass};
 use bpm::breakage::tavares::Tavares;
 use bpm::breakage::tfamily::{Row, TFamily};
-use bpm::breakage::Outcome;
 use bpm::math::Vec3;
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -244,7 +244,10 @@ fn impact_series_run(e: f64, extra: &str) -> (serde_json::Value, PathBuf, usize)
     let out = std::env::temp_dir().join(format!("bpm-dropweight-{e}-{}-{}", extra.len(), std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
     std::fs::create_dir_all(&out).unwrap();
-    let text = std::fs::read_to_string(repo().join("scenarios/drop-weight-tavares.toml")).unwrap().replace("restitution = 0.5\n", &format!("restitution = {e}\n")).replace("model = \"tavares\"\n", &format!("model = \"tavares\"\n{extra}"));
+    let text = std::fs::read_to_string(repo().join("scenarios/drop-weight-tavares.toml"))
+        .unwrap()
+        .replace("restitution = 0.5\n", &format!("restitution = {e}\n"))
+        .replace("model = \"tavares\"\n", &format!("model = \"tavares\"\n{extra}"));
     let scn = out.join("scenario.toml");
     std::fs::write(&scn, text).unwrap();
     let o = std::process::Command::new(env!("CARGO_BIN_EXE_bpm")).args(["run", scn.to_str().unwrap(), "--out", out.join("run").to_str().unwrap(), "--quiet"]).output().unwrap();

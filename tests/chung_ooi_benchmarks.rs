@@ -25,12 +25,12 @@
 //! Ψ2 = Ψ1 − (1 + e)(1 + mR²/I)χ (= Ψ1 − 7χ for e = 1, Maw's Ψ1 − 4κ).
 
 mod common;
+use bpm::Vec3;
 use bpm::contact::{ContactModel, LinearSpringDashpot, WaltonBraun};
-use bpm::material::{effective_shear, effective_youngs, InteractionTable, Material};
-use bpm::particles::{Particles, NO_CLUSTER};
+use bpm::material::{InteractionTable, Material, effective_shear, effective_youngs};
+use bpm::particles::{NO_CLUSTER, Particles};
 use bpm::scene::Scene;
 use bpm::walls::{Motion, Wall};
-use bpm::Vec3;
 use common::{rel_err, settings};
 
 fn material(name: &str, e: f64, nu: f64, rho: f64) -> Material {

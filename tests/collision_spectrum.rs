@@ -2,8 +2,8 @@
 //! once, in the particle–particle or particle–wall histogram, in the right log bin.
 
 mod common;
-use bpm::walls::{Motion, Wall};
 use bpm::Vec3;
+use bpm::walls::{Motion, Wall};
 use common::*;
 
 #[test]
@@ -11,7 +11,12 @@ fn wall_and_pair_impacts_book_their_kinetic_energy_once() {
     let r = 1e-3;
     // A sphere falling onto a plane at 1.3 m/s (no gravity): one wall collision of ½ m v².
     let v = 1.3;
-    let mut s = scene(&[(Vec3::new(0.0, 0.0, r + 1e-6), Vec3::new(0.0, 0.0, -v), r)], vec![Wall::plane("floor", Vec3::zeros(), Vec3::z(), 0, Motion::Fixed)], hertz_table(0.6, 0.3, 0.0), settings(1e-8, Vec3::zeros()));
+    let mut s = scene(
+        &[(Vec3::new(0.0, 0.0, r + 1e-6), Vec3::new(0.0, 0.0, -v), r)],
+        vec![Wall::plane("floor", Vec3::zeros(), Vec3::z(), 0, Motion::Fixed)],
+        hertz_table(0.6, 0.3, 0.0),
+        settings(1e-8, Vec3::zeros()),
+    );
     let m = s.particles.mass[0];
     impact(&mut s, 0, 200_000);
     let (pp, pw) = s.collisions.total();

@@ -4,10 +4,10 @@
 //! torque power equals the F·v power for radial forces and differs by the transverse work
 //! otherwise (seed 001 §2).
 
+use bpm::Vec3;
 use bpm::crusher::liner::Profile;
 use bpm::crusher::{Chamber, HeadSpin, Nutation};
 use bpm::walls::{Eccentric, RigidMotion};
-use bpm::Vec3;
 use std::f64::consts::{PI, TAU};
 
 fn b90(css: f64, throw: f64) -> Chamber {

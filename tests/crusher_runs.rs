@@ -212,7 +212,10 @@ fn short_bonded_run_breaks_discharges_conserves_mass_and_resumes() {
     let map_normal: f64 = map.lines().skip(1).map(|l| l.split(',').nth(7).unwrap().parse::<f64>().unwrap()).sum::<f64>() / scale;
     let after: Vec<&Vec<f64>> = rs.iter().filter(|r| r[0] > 0.0).collect();
     let rows_normal = after.windows(2).map(|w| w[1][8] * (w[1][0] - w[0][0])).sum::<f64>() / (after.last().unwrap()[0] - after[0][0]);
-    eprintln!("mean mantle normal force: map {map_normal:.3} N, rows {rows_normal:.3} N; loaded-area pressure {} Pa over {} % of the mantle", c["mantle_pressure_loaded_pa"], c["mantle_loaded_area_percent"]);
+    eprintln!(
+        "mean mantle normal force: map {map_normal:.3} N, rows {rows_normal:.3} N; loaded-area pressure {} Pa over {} % of the mantle",
+        c["mantle_pressure_loaded_pa"], c["mantle_loaded_area_percent"]
+    );
     assert!((map_normal - rows_normal).abs() < 0.2 * rows_normal, "map {map_normal} vs rows {rows_normal}");
     let (p_mean, p_loaded, share) = (c["mantle_pressure_mean_pa"].as_f64().unwrap(), c["mantle_pressure_loaded_pa"].as_f64().unwrap(), c["mantle_loaded_area_percent"].as_f64().unwrap());
     assert!(share > 0.0 && share < 100.0 && p_loaded > p_mean, "loaded-area pressure {p_loaded} vs mean {p_mean}, share {share} %");
@@ -424,8 +427,7 @@ fn density_correction_weighs_rocks_by_their_shape_and_reports_the_flow_both_ways
     let case = Case { duration: 0.08, count: 4, ..small_bonded_case("cube.csv") };
     let scn = scenario(&d, &case);
     let with_gravity = |t: String| t.replace("time_step_safety = 0.3\n", "time_step_safety = 0.3\ngravity = [0.0, 0.0, -9.81]\n");
-    let text = with_gravity(std::fs::read_to_string(&scn).unwrap())
-        + "mass_correction = \"density\"\n[crusher.feed.continuous]\nlevel_height = 14.0\nzone_depth = 8.0\ncheck_interval = 0.005\n";
+    let text = with_gravity(std::fs::read_to_string(&scn).unwrap()) + "mass_correction = \"density\"\n[crusher.feed.continuous]\nlevel_height = 14.0\nzone_depth = 8.0\ncheck_interval = 0.005\n";
     std::fs::write(&scn, &text).unwrap();
     let out = d.join("out");
     let o = run(&scn, &out, &[]);

@@ -33,7 +33,18 @@ fn tiny_dem_twin_with_a_hidden_rate_law_is_named_and_its_gap_shrinks() {
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let o = Command::new(env!("CARGO_BIN_EXE_bpm"))
-        .args(["discrepancy", "run", study.to_str().unwrap(), "--data", d.join("twin/measured.csv").to_str().unwrap(), "--out", d.join("run").to_str().unwrap(), "--cache", cache.to_str().unwrap(), "--quiet"])
+        .args([
+            "discrepancy",
+            "run",
+            study.to_str().unwrap(),
+            "--data",
+            d.join("twin/measured.csv").to_str().unwrap(),
+            "--out",
+            d.join("run").to_str().unwrap(),
+            "--cache",
+            cache.to_str().unwrap(),
+            "--quiet",
+        ])
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));

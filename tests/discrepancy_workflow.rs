@@ -168,7 +168,21 @@ fn a_ratio_change_is_detected_by_the_contrast_across_tests() {
 fn effects_lists_the_library() {
     let o = bpm(&["discrepancy", "effects"]);
     let t = String::from_utf8_lossy(&o.stdout);
-    for e in ["rate_strength", "size_strength", "bond_damping", "strength_scatter", "rolling_resistance", "restitution", "head_spin", "rock_density", "css_offset", "idle_power", "motor_efficiency", "psd_bias", "trend"] {
+    for e in [
+        "rate_strength",
+        "size_strength",
+        "bond_damping",
+        "strength_scatter",
+        "rolling_resistance",
+        "restitution",
+        "head_spin",
+        "rock_density",
+        "css_offset",
+        "idle_power",
+        "motor_efficiency",
+        "psd_bias",
+        "trend",
+    ] {
         assert!(t.contains(e), "{e} missing");
     }
 }
@@ -210,7 +224,10 @@ fn bad_input_is_refused_with_file_row_column_or_key() {
     refused(&variant(&d, id, &good.replacen("test,platen_speed", "test,temperature", 1)), &["column `temperature`", "condition"]);
     // A condition column mapped to no key for a test.
     let d = dir("bad-unmapped");
-    refused(&variant(&d, |s| s.replace("keys = { ucs = \"ucs.platen_speed\", brazilian = \"brazilian.platen_speed\" }", "keys = { ucs = \"ucs.platen_speed\" }"), &good), &["row 4", "`platen_speed`", "mapped to no scenario key", "brazilian"]);
+    refused(
+        &variant(&d, |s| s.replace("keys = { ucs = \"ucs.platen_speed\", brazilian = \"brazilian.platen_speed\" }", "keys = { ucs = \"ucs.platen_speed\" }"), &good),
+        &["row 4", "`platen_speed`", "mapped to no scenario key", "brazilian"],
+    );
     // A split that leaves nothing to fit.
     let d = dir("bad-split");
     refused(&variant(&d, |s| s.replace("heldout = { platen_speed = [0.025] }", "heldout = { platen_speed = [0.025, 0.05, 0.1, 0.2, 0.4] }"), &good), &["split.heldout", "nothing to fit"]);

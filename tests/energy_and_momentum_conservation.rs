@@ -3,8 +3,8 @@
 //! (with friction too: contact forces act at one contact point, equal and opposite).
 
 mod common;
-use bpm::walls::{Motion, Wall};
 use bpm::Vec3;
+use bpm::walls::{Motion, Wall};
 use common::*;
 use rand::{RngExt, SeedableRng};
 

@@ -6,10 +6,10 @@
 //! of a bonded block broken on a plane.
 
 mod common;
+use bpm::Vec3;
 use bpm::bond::{BondFamily, BondLaw, BondParams, BondRadius, BondRule, FlatJoint, StrengthScatter};
 use bpm::contact::ContactModel;
 use bpm::scene::Scene;
-use bpm::Vec3;
 use common::*;
 
 const R: f64 = 1e-3;

@@ -3,10 +3,10 @@
 //! and the measured restitution against the configured e for each law.
 
 mod common;
+use bpm::Vec3;
 use bpm::contact::{ContactModel, LinearSpringDashpot};
 use bpm::material::effective_youngs;
 use bpm::walls::{Motion, Wall};
-use bpm::Vec3;
 use common::*;
 
 const R: f64 = 1e-3;
@@ -41,10 +41,7 @@ fn hertz_contact_time_two_spheres() {
     let m = rock();
     let mass = m.density * 4.0 / 3.0 * std::f64::consts::PI * R.powi(3);
     let expected = hertz_time(mass / 2.0, R / 2.0, effective_youngs(&m, &m), 2.0 * V);
-    let spheres = [
-        (Vec3::new(-R - 1e-6, 0.0, 0.0), Vec3::new(V, 0.0, 0.0), R),
-        (Vec3::new(R + 1e-6, 0.0, 0.0), Vec3::new(-V, 0.0, 0.0), R),
-    ];
+    let spheres = [(Vec3::new(-R - 1e-6, 0.0, 0.0), Vec3::new(V, 0.0, 0.0), R), (Vec3::new(R + 1e-6, 0.0, 0.0), Vec3::new(-V, 0.0, 0.0), R)];
     let mut s = scene(&spheres, vec![], hertz_table(1.0, 0.0, 0.0), settings(1e-7, Vec3::zeros()));
     let (tc, v) = impact(&mut s, 0, 1_000_000);
     eprintln!("sphere–sphere: t_c = {tc:e} s, t_H = {expected:e} s, ratio {:.5}", tc / expected);

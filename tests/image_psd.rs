@@ -3,11 +3,11 @@
 //! spheres and ellipsoid clusters in the right sieve classes, border removal, overlap
 //! merging in the discharged scene, mass conservation of the exact PSD, bad CSV input.
 
-use bpm::psd::cli::{exact, image_discharged, image_singulated, read_clusters, PsdOptions};
-use bpm::psd::regions::{regions, Threshold};
-use bpm::psd::render::{render, View};
-use bpm::psd::{passing_above, percentile_size, sqrt2_classes};
 use bpm::Vec3;
+use bpm::psd::cli::{PsdOptions, exact, image_discharged, image_singulated, read_clusters};
+use bpm::psd::regions::{Threshold, regions};
+use bpm::psd::render::{View, render};
+use bpm::psd::{passing_above, percentile_size, sqrt2_classes};
 use image::{GrayImage, Luma};
 use std::path::PathBuf;
 
@@ -204,7 +204,16 @@ fn a_frame_rate_from_the_discharge_rate_keeps_overlaps_rare() {
     let (slow, _, _) = image_discharged_frames(&clusters, Some(&times), &per_cycle);
     let (fast, _, _) = image_discharged_frames(&clusters, Some(&times), &chosen);
     let (p_slow, p_fast) = (p80(&slow), p80(&fast));
-    eprintln!("exact P80 {:.3} mm; one frame per 0.1 s (coverage {:.0} %): {:.3} mm ({} regions); frame {:.4} s: {:.3} mm ({} regions)", exact_p80 * 1e3, 100.0 * coverage, p_slow * 1e3, slow.len(), frame, p_fast * 1e3, fast.len());
+    eprintln!(
+        "exact P80 {:.3} mm; one frame per 0.1 s (coverage {:.0} %): {:.3} mm ({} regions); frame {:.4} s: {:.3} mm ({} regions)",
+        exact_p80 * 1e3,
+        100.0 * coverage,
+        p_slow * 1e3,
+        slow.len(),
+        frame,
+        p_fast * 1e3,
+        fast.len()
+    );
     assert!(coverage > 0.2, "the test field must be crowded at one frame per cycle");
     assert!((frame / 0.1 - 0.02 / coverage).abs() < 1e-9, "interval scaled to 2 % coverage");
     assert!(p_slow > 1.1 * exact_p80, "merged regions read coarse ({p_slow} vs {exact_p80})");

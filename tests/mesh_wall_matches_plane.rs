@@ -3,9 +3,9 @@
 //! slides across many triangles (tangential history carried from triangle to triangle).
 
 mod common;
+use bpm::Vec3;
 use bpm::geometry::TriMesh;
 use bpm::walls::{Motion, Wall};
-use bpm::Vec3;
 use common::*;
 
 const R: f64 = 1e-3;
@@ -58,11 +58,8 @@ fn closed_box_mesh_contains_a_sphere_like_planes() {
     let mesh = TriMesh::cuboid(Vec3::zeros(), Vec3::repeat(0.01));
     let x0 = Vec3::new(R + 2e-5, R + 3e-5, R + 1e-5);
     let v = Vec3::new(-0.2, -0.1, -0.3);
-    let planes = vec![
-        Wall::plane("z", Vec3::zeros(), Vec3::z(), 0, Motion::Fixed),
-        Wall::plane("x", Vec3::zeros(), Vec3::x(), 0, Motion::Fixed),
-        Wall::plane("y", Vec3::zeros(), Vec3::y(), 0, Motion::Fixed),
-    ];
+    let planes =
+        vec![Wall::plane("z", Vec3::zeros(), Vec3::z(), 0, Motion::Fixed), Wall::plane("x", Vec3::zeros(), Vec3::x(), 0, Motion::Fixed), Wall::plane("y", Vec3::zeros(), Vec3::y(), 0, Motion::Fixed)];
     let mut a = scene(&[(x0, v, R)], planes, hertz_table(0.6, 0.4, 0.0), settings(2e-7, Vec3::new(0.0, 0.0, -9.81)));
     let mut b = scene(&[(x0, v, R)], vec![Wall::mesh("box", mesh, R, 0, Motion::Fixed)], hertz_table(0.6, 0.4, 0.0), settings(2e-7, Vec3::new(0.0, 0.0, -9.81)));
     let mut worst: f64 = 0.0;

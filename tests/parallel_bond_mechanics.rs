@@ -3,8 +3,8 @@
 //! released at failure.
 
 mod common;
-use bpm::scene::Scene;
 use bpm::Vec3;
+use bpm::scene::Scene;
 use common::*;
 
 const R: f64 = 1e-3;
@@ -15,13 +15,7 @@ const DT: f64 = 1e-7;
 
 fn pair(params: &bpm::bond::BondParams) -> Scene {
     let x = R + 0.5 * GAP;
-    bonded_scene(
-        &[(Vec3::new(-x, 0.0, 0.0), Vec3::zeros(), R), (Vec3::new(x, 0.0, 0.0), Vec3::zeros(), R)],
-        HEAVY,
-        params,
-        2.0 * GAP,
-        settings(DT, Vec3::zeros()),
-    )
+    bonded_scene(&[(Vec3::new(-x, 0.0, 0.0), Vec3::zeros(), R), (Vec3::new(x, 0.0, 0.0), Vec3::zeros(), R)], HEAVY, params, 2.0 * GAP, settings(DT, Vec3::zeros()))
 }
 
 fn strong() -> bpm::bond::BondParams {
@@ -138,9 +132,7 @@ fn rigidly_moving_bonded_cluster_builds_no_bond_load() {
     assert_eq!(s.bonds.len(), 6);
     move_rigidly(&mut s, &x0, 100_000, 1e-6);
     let failure_load = 24e6 * std::f64::consts::PI * R * R;
-    let worst = (0..6)
-        .map(|b| s.bonds.force_n[b].abs().max(s.bonds.force_s[b].norm()).max((s.bonds.moment_n[b].abs() + s.bonds.moment_s[b].norm()) / R))
-        .fold(0.0, f64::max);
+    let worst = (0..6).map(|b| s.bonds.force_n[b].abs().max(s.bonds.force_s[b].norm()).max((s.bonds.moment_n[b].abs() + s.bonds.moment_s[b].norm()) / R)).fold(0.0, f64::max);
     eprintln!("rigid motion: worst bond load {worst:e} N vs failure load {failure_load:e} N");
     assert!(worst < 1e-9 * failure_load);
     assert_eq!(s.bonds.intact_count(), 6);
@@ -152,13 +144,8 @@ fn undamped_bonded_pair_conserves_energy_and_failure_releases_stored_energy() {
     let x = R + 0.5 * GAP;
     let m = 2650.0;
     // Relative axial, shear and rotational motion, free (no prescribed kinematics).
-    let mut s = bonded_scene(
-        &[(Vec3::new(-x, 0.0, 0.0), Vec3::new(-0.01, 0.004, 0.0), R), (Vec3::new(x, 0.0, 0.0), Vec3::new(0.01, -0.004, 0.002), R)],
-        m,
-        &p,
-        2.0 * GAP,
-        settings(2e-9, Vec3::zeros()),
-    );
+    let mut s =
+        bonded_scene(&[(Vec3::new(-x, 0.0, 0.0), Vec3::new(-0.01, 0.004, 0.0), R), (Vec3::new(x, 0.0, 0.0), Vec3::new(0.01, -0.004, 0.002), R)], m, &p, 2.0 * GAP, settings(2e-9, Vec3::zeros()));
     s.particles.omega[0] = Vec3::new(3.0, 0.0, 5.0);
     s.prepare();
     let total = |s: &Scene| {

@@ -2,10 +2,10 @@
 //! of a non-convex shape keeps every centre inside, meets its reported bounds, and is the same
 //! for the same seed; bad shapes and size parameters are rejected with clear errors.
 
+use bpm::geometry::TriMesh;
 use bpm::geometry::inside::{contains, winding_number};
 use bpm::geometry::rock::RockSpec;
-use bpm::geometry::TriMesh;
-use bpm::packing::{pack, Mix, PackSpec};
+use bpm::packing::{Mix, PackSpec, pack};
 use std::path::Path;
 
 fn l_prism() -> TriMesh {

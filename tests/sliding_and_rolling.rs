@@ -4,8 +4,8 @@
 //! damping leaves a sphere at rest undamped (sign(0) = 0, as PFC).
 
 mod common;
-use bpm::walls::{Motion, Wall};
 use bpm::Vec3;
+use bpm::walls::{Motion, Wall};
 use common::*;
 
 const R: f64 = 1e-3;

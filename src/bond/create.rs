@@ -1,10 +1,10 @@
 //! Bond creation after packing (DESIGN §4.2): every pair of spheres of the same cluster whose
 //! centres are close enough by the chosen rule gets a stress-free bond.
 
-use super::laws::{equivalent_diameter, BondLaw, SizeStrength};
+use super::laws::{BondLaw, SizeStrength, equivalent_diameter};
 use super::{BondParams, Bonds};
 use crate::neighbours::grid::pairs_within;
-use crate::particles::{Particles, NO_CLUSTER};
+use crate::particles::{NO_CLUSTER, Particles};
 use rand::RngExt;
 use serde::{Deserialize, Serialize};
 
@@ -32,9 +32,13 @@ pub enum RadiusRule {
 pub enum StrengthScatter {
     None,
     /// Normal with this coefficient of variation, truncated at zero.
-    Normal { cov: f64 },
+    Normal {
+        cov: f64,
+    },
     /// Weibull with this shape modulus m, scaled so the mean is the given strength.
-    Weibull { modulus: f64 },
+    Weibull {
+        modulus: f64,
+    },
 }
 
 fn draw(mean: f64, scatter: StrengthScatter, rng: &mut impl rand::Rng) -> f64 {
@@ -58,27 +62,12 @@ fn draw(mean: f64, scatter: StrengthScatter, rng: &mut impl rand::Rng) -> f64 {
 
 /// Bonds all pairs of spheres in the same cluster (cluster ≠ NO_CLUSTER) selected by `rule`,
 /// in (i, j) order; strengths drawn from `rng` in that order (reproducible).
-pub fn create_bonds(
-    p: &Particles,
-    rule: BondRule,
-    radius: RadiusRule,
-    params: &BondParams,
-    scatter: StrengthScatter,
-    rng: &mut impl rand::Rng,
-) -> Bonds {
+pub fn create_bonds(p: &Particles, rule: BondRule, radius: RadiusRule, params: &BondParams, scatter: StrengthScatter, rng: &mut impl rand::Rng) -> Bonds {
     create_bonds_where(p, |_| true, rule, radius, params, scatter, rng)
 }
 
 /// As [`create_bonds`], restricted to the spheres for which `include` holds (e.g. one material).
-pub fn create_bonds_where(
-    p: &Particles,
-    include: impl Fn(usize) -> bool,
-    rule: BondRule,
-    radius: RadiusRule,
-    params: &BondParams,
-    scatter: StrengthScatter,
-    rng: &mut impl rand::Rng,
-) -> Bonds {
+pub fn create_bonds_where(p: &Particles, include: impl Fn(usize) -> bool, rule: BondRule, radius: RadiusRule, params: &BondParams, scatter: StrengthScatter, rng: &mut impl rand::Rng) -> Bonds {
     let family = BondFamily { rule, radius, params: params.clone(), scatter, law: BondLaw::default(), size: None };
     create_family(p, include, &family, rng)
 }

@@ -175,49 +175,52 @@ impl Bonds {
             .zip(dampers.into_par_iter())
             .zip(joint_chunks.into_par_iter())
             .enumerate()
-            .map_init(Box::<super::lanes::Stage>::default, |stage, (c, (((((((((res, force_n), force_s), moment_n), moment_s), (normal, length)), intact), strain_rate), damper), (joint_axis, joint_acting, joint_elements, joint_base)))| {
-                let mut chunk = Chunk {
-                    first: c * CHUNK,
-                    res,
-                    force_n,
-                    force_s,
-                    moment_n,
-                    moment_s,
-                    normal,
-                    length,
-                    intact,
-                    strain_rate,
-                    damper,
-                    joint_axis,
-                    joint_acting,
-                    joint_elements,
-                    joint_base,
-                    energy: 0.0,
-                    damped: 0.0,
-                    friction: 0.0,
-                    failures: Vec::new(),
-                    element_failures: Vec::new(),
-                };
-                // Bonds in order: parallel bonds without a rate law or dashpot wait in the
-                // stage; any other bond first flushes it, so every sum and event keeps bond order.
-                stage.used = 0;
-                for k in 0..chunk.res.len() {
-                    // A flat joint acts after its last element broke while its faces touch.
-                    if !chunk.intact[k] && !chunk.joint_acting.get(k).copied().unwrap_or(false) {
-                        chunk.res[k].active = false;
-                    } else if shared.in_lanes[shared.family[chunk.first + k] as usize] {
-                        super::lanes::push(stage, k);
-                        if stage.used == super::lanes::BATCH {
+            .map_init(
+                Box::<super::lanes::Stage>::default,
+                |stage, (c, (((((((((res, force_n), force_s), moment_n), moment_s), (normal, length)), intact), strain_rate), damper), (joint_axis, joint_acting, joint_elements, joint_base)))| {
+                    let mut chunk = Chunk {
+                        first: c * CHUNK,
+                        res,
+                        force_n,
+                        force_s,
+                        moment_n,
+                        moment_s,
+                        normal,
+                        length,
+                        intact,
+                        strain_rate,
+                        damper,
+                        joint_axis,
+                        joint_acting,
+                        joint_elements,
+                        joint_base,
+                        energy: 0.0,
+                        damped: 0.0,
+                        friction: 0.0,
+                        failures: Vec::new(),
+                        element_failures: Vec::new(),
+                    };
+                    // Bonds in order: parallel bonds without a rate law or dashpot wait in the
+                    // stage; any other bond first flushes it, so every sum and event keeps bond order.
+                    stage.used = 0;
+                    for k in 0..chunk.res.len() {
+                        // A flat joint acts after its last element broke while its faces touch.
+                        if !chunk.intact[k] && !chunk.joint_acting.get(k).copied().unwrap_or(false) {
+                            chunk.res[k].active = false;
+                        } else if shared.in_lanes[shared.family[chunk.first + k] as usize] {
+                            super::lanes::push(stage, k);
+                            if stage.used == super::lanes::BATCH {
+                                super::lanes::flush(stage, &shared, &mut chunk);
+                            }
+                        } else {
                             super::lanes::flush(stage, &shared, &mut chunk);
+                            chunk.general(&shared, k);
                         }
-                    } else {
-                        super::lanes::flush(stage, &shared, &mut chunk);
-                        chunk.general(&shared, k);
                     }
-                }
-                super::lanes::flush(stage, &shared, &mut chunk);
-                chunk
-            })
+                    super::lanes::flush(stage, &shared, &mut chunk);
+                    chunk
+                },
+            )
             .collect();
         let mut pass = BondPass::default();
         for c in chunks {
@@ -359,7 +362,8 @@ impl Chunk<'_> {
             let e1 = e1 * (1.0 / e1.norm());
             jaxis[k] = e1;
             let motion = super::flat_joint::FaceMotion { normal: nrm, un: dl, us: vs * dt, tn: wn * dt, ts: ws * dt };
-            let strengths = super::flat_joint::Strengths { radius: radius[b], kn: kn[b], ks: ks[b], tensile: strength * sigma_c[b], cohesion: strength * tau_c[b], tan_friction: tan_friction[family[b] as usize] };
+            let strengths =
+                super::flat_joint::Strengths { radius: radius[b], kn: kn[b], ks: ks[b], tensile: strength * sigma_c[b], cohesion: strength * tau_c[b], tan_friction: tan_friction[family[b] as usize] };
             let els = &mut jelements[(jstart[b] - *jbase) as usize..(jstart[b + 1] - *jbase) as usize];
             let load = super::flat_joint::step(fj, &strengths, els, &e1, &motion, element_failures);
             let e2 = nrm.cross(&e1);

@@ -62,8 +62,10 @@ fn gather(stage: &mut Stage, s: &Shared, chunk: &Chunk) {
     // One length per array, so that one check per bond covers its loads.
     let n = chunk.res.len();
     let bonds = chunk.first..chunk.first + n;
-    let (bi, bj, radius, kn, ks, sigma_c, tau_c, family) = (&s.bi[bonds.clone()], &s.bj[bonds.clone()], &s.radius[bonds.clone()], &s.kn[bonds.clone()], &s.ks[bonds.clone()], &s.sigma_c[bonds.clone()], &s.tau_c[bonds.clone()], &s.family[bonds]);
-    let (normal, length, force_n, force_s, moment_n, moment_s, strain_rate) = (&chunk.normal[..n], &chunk.length[..n], &chunk.force_n[..n], &chunk.force_s[..n], &chunk.moment_n[..n], &chunk.moment_s[..n], &chunk.strain_rate[..n]);
+    let (bi, bj, radius, kn, ks, sigma_c, tau_c, family) =
+        (&s.bi[bonds.clone()], &s.bj[bonds.clone()], &s.radius[bonds.clone()], &s.kn[bonds.clone()], &s.ks[bonds.clone()], &s.sigma_c[bonds.clone()], &s.tau_c[bonds.clone()], &s.family[bonds]);
+    let (normal, length, force_n, force_s, moment_n, moment_s, strain_rate) =
+        (&chunk.normal[..n], &chunk.length[..n], &chunk.force_n[..n], &chunk.force_s[..n], &chunk.moment_n[..n], &chunk.moment_s[..n], &chunk.strain_rate[..n]);
     let p = s.p;
     let np = p.len();
     let (pos, vel, omega, prad) = (&p.pos[..np], &p.vel[..np], &p.omega[..np], &p.radius[..np]);
@@ -185,12 +187,7 @@ pub(super) fn flush(stage: &mut Stage, s: &Shared, chunk: &mut Chunk) {
         if !chunk.damper.is_empty() {
             chunk.damper[k] = [Vec3::zeros(); 2];
         }
-        res[k] = BondResult {
-            force: get3(&st.fx, &st.fy, &st.fz, l),
-            torque_i: get3(&st.tix, &st.tiy, &st.tiz, l),
-            torque_j: get3(&st.tjx, &st.tjy, &st.tjz, l),
-            active: true,
-        };
+        res[k] = BondResult { force: get3(&st.fx, &st.fy, &st.fz, l), torque_i: get3(&st.tix, &st.tiy, &st.tiz, l), torque_j: get3(&st.tjx, &st.tjy, &st.tjz, l), active: true };
     }
     stage.used = 0;
 }
@@ -291,7 +288,13 @@ fn load_lanes(s: &mut Stage, dt: f64) {
         let fs2 = fsx * fsx + fsy * fsy + fsz * fsz;
         let tension = tension_margin <= 0.0 || ms2 * (r_over_i * r_over_i) >= tension_margin * tension_margin;
         let sheared = shear_margin <= 0.0 || fs2 * (inv_area * inv_area) >= shear_margin * shear_margin;
-        s.mode[l] = if tension { 1.0 } else if sheared { 2.0 } else { 0.0 };
+        s.mode[l] = if tension {
+            1.0
+        } else if sheared {
+            2.0
+        } else {
+            0.0
+        };
         s.stored[l] = fn1 * fn1 / (2.0 * kn * area) + fs2 / (2.0 * ks * area) + mn1 * mn1 / (2.0 * ks * polar) + ms2 / (2.0 * kn * inertia);
         // Loads on i: tension pulls i towards j; shear drags i along with j.
         let (fx, fy, fz) = (nx * fn1 + fsx, ny * fn1 + fsy, nz * fn1 + fsz);
@@ -357,7 +360,13 @@ mod tests {
             bonds.moment_n[b] = rng.random_range(-1.0..1.0) * 10e6 * area * rb;
             bonds.moment_s[b] = in_plane(unit(&mut rng)) * rng.random_range(0.0..5e6) * area * rb;
             let u = rng.random_range(0.0..1.0);
-            bonds.family[b] = if mixed && u < 0.3 { 1 } else if u > 0.6 { 2 } else { 0 };
+            bonds.family[b] = if mixed && u < 0.3 {
+                1
+            } else if u > 0.6 {
+                2
+            } else {
+                0
+            };
             bonds.strain_rate[b] = rng.random_range(0.0..10.0);
         }
         bonds.laws = vec![
@@ -430,7 +439,10 @@ mod tests {
         macro_rules! copy {
             ($($name:ident),+) => { $(b.$name = a.$name;)+ };
         }
-        copy!(dx, dy, dz, ri, rj, vix, viy, viz, vjx, vjy, vjz, oix, oiy, oiz, ojx, ojy, ojz, onx, ony, onz, length, fn0, fsx, fsy, fsz, mn0, msx, msy, msz, rb, kn, ks, sigma_c, tau_c, rate0, filter, rated, strength);
+        copy!(
+            dx, dy, dz, ri, rj, vix, viy, viz, vjx, vjy, vjz, oix, oiy, oiz, ojx, ojy, ojz, onx, ony, onz, length, fn0, fsx, fsy, fsz, mn0, msx, msy, msz, rb, kn, ks, sigma_c, tau_c, rate0, filter,
+            rated, strength
+        );
         geometry_lanes(&mut a, 1e-6);
         load_lanes(&mut a, 1e-6);
         geometry(&mut b, 1e-6);

@@ -24,10 +24,10 @@ pub(crate) mod force;
 mod lanes;
 pub mod laws;
 
-pub use create::{cluster_diameters, create_bonds, create_bonds_where, create_family, BondFamily, BondRule, RadiusRule as BondRadius, StrengthScatter};
+pub use create::{BondFamily, BondRule, RadiusRule as BondRadius, StrengthScatter, cluster_diameters, create_bonds, create_bonds_where, create_family};
 pub use flat_joint::FlatJoint;
-pub use laws::{BondLaw, RateForm, RateStrength, SizeStrength};
 pub use force::{BondFailure, FailureMode};
+pub use laws::{BondLaw, RateForm, RateStrength, SizeStrength};
 
 use crate::math::Vec3;
 use serde::{Deserialize, Serialize};

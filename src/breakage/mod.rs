@@ -13,9 +13,9 @@
 
 pub mod ab_t10;
 pub mod config;
-pub mod replace;
 pub mod drop_weight;
 pub mod progeny;
+pub mod replace;
 pub mod tavares;
 pub mod tfamily;
 

@@ -74,10 +74,14 @@ pub fn place(x: Vec3, r: f64, v: Vec3, omega: Vec3, diameters: &[f64], max_overl
                     break x + q * room;
                 }
             };
-            let ov = pos.iter().zip(diameters).map(|(p, dj)| {
-                let rj = 0.5 * dj;
-                ((ri + rj - (c - p).norm()) / ri.min(rj)).max(0.0)
-            }).fold(0.0, f64::max);
+            let ov = pos
+                .iter()
+                .zip(diameters)
+                .map(|(p, dj)| {
+                    let rj = 0.5 * dj;
+                    ((ri + rj - (c - p).norm()) / ri.min(rj)).max(0.0)
+                })
+                .fold(0.0, f64::max);
             if ov < best.0 {
                 best = (ov, c);
             }

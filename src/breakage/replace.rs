@@ -14,11 +14,11 @@
 //! models measure it, and not on the part that survives the contact's damping on the way in
 //! (≈ 55 % at e = 0.5).
 
+use super::Outcome;
 use super::config::{LoadingEnergy, MaterialBreakage, Model};
 use super::progeny::{fragment, place};
 use super::tavares::Strength;
 use super::tfamily::TFamily;
-use super::Outcome;
 use crate::math::Vec3;
 use crate::particles::{NO_CLUSTER, PROGENY_CLUSTER_BASE};
 use crate::scene::Scene;
@@ -91,10 +91,7 @@ pub struct ReplacementSummary {
 
 impl Replacement {
     pub fn new(models: Vec<Option<MaterialBreakage>>, seed: u64) -> Replacement {
-        Replacement {
-            models,
-            state: ReplacementState { tracked: BTreeMap::new(), rng: Xoshiro256PlusPlus::seed_from_u64(seed ^ 0xB4EA_4A6E), events: Vec::new(), fines_mass: BTreeMap::new() },
-        }
+        Replacement { models, state: ReplacementState { tracked: BTreeMap::new(), rng: Xoshiro256PlusPlus::seed_from_u64(seed ^ 0xB4EA_4A6E), events: Vec::new(), fines_mass: BTreeMap::new() } }
     }
 
     /// `held`: specific contact energy held now; `spec`: the loading's energy now (held, or
@@ -247,7 +244,7 @@ impl Replacement {
     /// t10 against the specific energy of the events of the first parent's size, with the
     /// model's own t10 law at that size (breakage.png): the single-particle test's curve.
     pub fn write_plot(&self, path: &std::path::Path) -> anyhow::Result<()> {
-        use crate::output::plot::{line_plot, Axes, Series};
+        use crate::output::plot::{Axes, Series, line_plot};
         // Events of the first parent's size only: t10 depends on the size through E50.
         let Some(first) = self.state.events.first() else { return Ok(()) };
         let (d, material) = (first.diameter, first.material);

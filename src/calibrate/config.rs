@@ -253,7 +253,9 @@ pub fn load(file: &Path) -> Result<Calibration, ConfigError> {
     let bad = |key: String, msg: String| ConfigError::invalid(file, key, msg);
     let mut targets = Vec::new();
     for (k, t) in raw.targets.iter().enumerate() {
-        let unc = t.uncertainty.ok_or_else(|| bad(format!("target[{k}].uncertainty"), format!("missing: each target needs its standard uncertainty (same unit as value) to weight the objective; {} has none", t.property.name())))?;
+        let unc = t.uncertainty.ok_or_else(|| {
+            bad(format!("target[{k}].uncertainty"), format!("missing: each target needs its standard uncertainty (same unit as value) to weight the objective; {} has none", t.property.name()))
+        })?;
         if !(unc > 0.0 && unc.is_finite()) {
             return Err(bad(format!("target[{k}].uncertainty"), format!("must be positive (got {unc})")));
         }

@@ -122,7 +122,20 @@ pub fn surrogate_objective(cal: &Calibration, s: &BTreeMap<Property, Surface>, u
 /// Minimises the surrogate over [0, 1]^n: a grid (or many random points in higher
 /// dimensions), then coordinate-wise refinement with shrinking steps.
 pub fn minimise(cal: &Calibration, s: &BTreeMap<Property, Surface>, n: usize, seed: u64) -> Vec<f64> {
-    let candidates = if n <= 3 { factorial(if n == 1 { 201 } else if n == 2 { 41 } else { 17 }, n) } else { latin_hypercube(4000, n, seed) };
+    let candidates = if n <= 3 {
+        factorial(
+            if n == 1 {
+                201
+            } else if n == 2 {
+                41
+            } else {
+                17
+            },
+            n,
+        )
+    } else {
+        latin_hypercube(4000, n, seed)
+    };
     let f = |u: &[f64]| surrogate_objective(cal, s, u);
     let mut best = candidates.into_iter().min_by(|a, b| f(a).total_cmp(&f(b))).unwrap_or_else(|| vec![0.5; n]);
     let mut step = 0.05;

@@ -4,7 +4,7 @@
 
 use super::config::{Calibration, Property, Test};
 use crate::runner::{self, RunOptions};
-use anyhow::{anyhow, Context, Result};
+use anyhow::{Context, Result, anyhow};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;

@@ -8,10 +8,10 @@ pub mod design;
 pub mod evaluate;
 mod report;
 
-pub use config::{load, Calibration, Property};
+pub use config::{Calibration, Property, load};
 use evaluate::{Evaluation, Evaluator};
 
-use anyhow::{anyhow, Result};
+use anyhow::{Result, anyhow};
 use argmin::core::{CostFunction, Error as ArgminError, Executor, State};
 use argmin::solver::neldermead::NelderMead;
 use argmin::solver::particleswarm::ParticleSwarm;
@@ -96,10 +96,13 @@ pub fn run(cal: &Calibration, out: &Path, progress: bool) -> Result<Outcome> {
     let mut optimiser_stop = None;
     if let Some(opt) = &cal.optimiser {
         let start_u = ev.best().map(|b| b.u).unwrap_or_else(|| vec![0.5; n]);
-        let problem = Problem { ev: &ev, stage: match opt.method {
-            config::Method::NelderMead => "nelder-mead",
-            config::Method::ParticleSwarm => "particle-swarm",
-        } };
+        let problem = Problem {
+            ev: &ev,
+            stage: match opt.method {
+                config::Method::NelderMead => "nelder-mead",
+                config::Method::ParticleSwarm => "particle-swarm",
+            },
+        };
         let before = ev.history.lock().unwrap().len();
         let stop = match opt.method {
             config::Method::NelderMead => {

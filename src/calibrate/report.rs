@@ -3,12 +3,12 @@
 //! objective.png, targets.png, the best set's curves, report.md and summary.json (written last:
 //! its presence means the calibration finished).
 
+use super::Outcome;
 use super::config::{Calibration, Property};
 use super::design::Surface;
 use super::evaluate::{self, Evaluation};
-use super::Outcome;
 use crate::lab::loading::read_columns;
-use crate::output::plot::{line_plot, Axes, Series};
+use crate::output::plot::{Axes, Series, line_plot};
 use anyhow::Result;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -35,7 +35,20 @@ fn bond_values(cal: &Calibration, e: &Evaluation) -> Result<toml::Table> {
     {
         // With a flat-joint bond its model and element keys too, so that the set includes as
         // it was calibrated.
-        for k in ["normal_stiffness", "shear_stiffness", "tensile_strength", "shear_strength", "radius_multiplier", "model", "elements_radial", "elements_angular", "friction_angle", "residual_friction", "slit_fraction", "installation_gap"] {
+        for k in [
+            "normal_stiffness",
+            "shear_stiffness",
+            "tensile_strength",
+            "shear_strength",
+            "radius_multiplier",
+            "model",
+            "elements_radial",
+            "elements_angular",
+            "friction_angle",
+            "residual_friction",
+            "slit_fraction",
+            "installation_gap",
+        ] {
             if let Some(v) = b.get(k) {
                 out.insert(k.into(), v.clone());
             }
@@ -82,7 +95,16 @@ pub fn write(out: &Path, cal: &Calibration, history: &[Evaluation], o: &Outcome)
     writeln!(c, "# in the scenario's [[bond]] win). χ² = {:.4} after {} parameter sets.", best.objective, o.evaluations)?;
     for t in &cal.targets {
         let s = best.props[&t.property];
-        writeln!(c, "# {}: {} ± {} over {} replicate(s); target {} ± {}", t.property.name(), fmt(t.property, s.mean), fmt(t.property, s.sd), s.n, fmt(t.property, t.value), fmt(t.property, t.uncertainty))?;
+        writeln!(
+            c,
+            "# {}: {} ± {} over {} replicate(s); target {} ± {}",
+            t.property.name(),
+            fmt(t.property, s.mean),
+            fmt(t.property, s.sd),
+            s.n,
+            fmt(t.property, t.value),
+            fmt(t.property, t.uncertainty)
+        )?;
     }
     let mut doc = toml::Table::new();
     doc.insert("bond".into(), toml::Value::Table(bond.clone()));
@@ -110,11 +132,8 @@ pub fn write(out: &Path, cal: &Calibration, history: &[Evaluation], o: &Outcome)
         &Axes { title: "calibration: objective per evaluation", x_label: "evaluation", y_label: "log10 χ²", log_x: false },
         &[Series { label: "χ²", points: obj }, Series { label: "best so far", points: best_so_far }],
     )?;
-    let series: Vec<(String, Vec<(f64, f64)>)> = cal
-        .targets
-        .iter()
-        .map(|t| (t.property.name().to_string(), history.iter().filter_map(|e| e.props.get(&t.property).map(|s| (e.index as f64, s.mean / t.value))).collect()))
-        .collect();
+    let series: Vec<(String, Vec<(f64, f64)>)> =
+        cal.targets.iter().map(|t| (t.property.name().to_string(), history.iter().filter_map(|e| e.props.get(&t.property).map(|s| (e.index as f64, s.mean / t.value))).collect())).collect();
     let mut ss: Vec<Series> = series.iter().map(|(l, p)| Series { label: l, points: p.clone() }).collect();
     ss.push(Series { label: "target", points: vec![(0.0, 1.0), (history.len().max(1) as f64 - 1.0, 1.0)] });
     line_plot(&out.join("targets.png"), &Axes { title: "simulated / target per evaluation", x_label: "evaluation", y_label: "simulated / target", log_x: false }, &ss)?;
@@ -126,7 +145,8 @@ pub fn write(out: &Path, cal: &Calibration, history: &[Evaluation], o: &Outcome)
             let dir = &best.runs[k];
             k += 1;
             let Ok((_, c)) = read_columns(&dir.join(format!("{}.csv", test.machine))) else { continue };
-            let pts: Vec<(f64, f64)> = if test.machine == "ucs" { c[7].iter().zip(&c[5]).map(|(e, s)| (e * 1e3, s * 1e-6)).collect() } else { c[1].iter().zip(&c[5]).map(|(d, s)| (d * 1e3, s * 1e-6)).collect() };
+            let pts: Vec<(f64, f64)> =
+                if test.machine == "ucs" { c[7].iter().zip(&c[5]).map(|(e, s)| (e * 1e3, s * 1e-6)).collect() } else { c[1].iter().zip(&c[5]).map(|(d, s)| (d * 1e3, s * 1e-6)).collect() };
             s.push((format!("replicate {}", r + 1), pts));
         }
         let name = format!("curves_test{}_{}.png", t + 1, test.machine);
@@ -146,7 +166,17 @@ pub fn write(out: &Path, cal: &Calibration, history: &[Evaluation], o: &Outcome)
     writeln!(m, "| property | target | simulated (mean ± sd) | replicates | deviation |\n|---|---|---|---|---|")?;
     for t in &cal.targets {
         let s = best.props[&t.property];
-        writeln!(m, "| {} | {} ± {} | {} ± {} | {} | {:+.2} % |", t.property.name(), fmt(t.property, t.value), fmt(t.property, t.uncertainty), fmt(t.property, s.mean), fmt(t.property, s.sd), s.n, 100.0 * (s.mean / t.value - 1.0))?;
+        writeln!(
+            m,
+            "| {} | {} ± {} | {} ± {} | {} | {:+.2} % |",
+            t.property.name(),
+            fmt(t.property, t.value),
+            fmt(t.property, t.uncertainty),
+            fmt(t.property, s.mean),
+            fmt(t.property, s.sd),
+            s.n,
+            100.0 * (s.mean / t.value - 1.0)
+        )?;
     }
     let untargeted: Vec<(&Property, &evaluate::Stat)> = best.props.iter().filter(|(p, _)| !cal.targets.iter().any(|t| t.property == **p)).collect();
     if !untargeted.is_empty() {
@@ -160,11 +190,19 @@ pub fn write(out: &Path, cal: &Calibration, history: &[Evaluation], o: &Outcome)
         writeln!(m, "| {} | {:e} … {:e} ({:?}) | {:.5e} |", p.name, p.lower, p.upper, p.scale, v)?;
     }
     writeln!(m, "\nBond set written to `calibrated.toml`: {}", toml::to_string(&bond)?.replace('\n', "; "))?;
-    writeln!(m, "\n## Cost\n\n{} parameter sets, {} simulations run and {} taken from the cache, {:.1} s wall time on {} parallel simulation(s).", o.evaluations, o.simulations_run, o.simulations_cached, o.wall_time_s, cal.parallel)?;
+    writeln!(
+        m,
+        "\n## Cost\n\n{} parameter sets, {} simulations run and {} taken from the cache, {:.1} s wall time on {} parallel simulation(s).",
+        o.evaluations, o.simulations_run, o.simulations_cached, o.wall_time_s, cal.parallel
+    )?;
     if let Some(stop) = &o.optimiser_stop {
         writeln!(m, "The optimiser stopped: {stop}.")?;
     }
-    writeln!(m, "\n## Identifiability\n\nElasticities d ln(property) / d ln(parameter) at the result ({}):\n", if cal.doe.is_some() { "from the response surfaces" } else { "one-sided steps of 0.1 in the normalised parameters" })?;
+    writeln!(
+        m,
+        "\n## Identifiability\n\nElasticities d ln(property) / d ln(parameter) at the result ({}):\n",
+        if cal.doe.is_some() { "from the response surfaces" } else { "one-sided steps of 0.1 in the normalised parameters" }
+    )?;
     write!(m, "| property |")?;
     for p in &cal.parameters {
         write!(m, " {} |", p.name)?;
@@ -177,12 +215,19 @@ pub fn write(out: &Path, cal: &Calibration, history: &[Evaluation], o: &Outcome)
         }
         writeln!(m)?;
     }
-    writeln!(m, "\nA parameter moves a target when its elasticity is large (|e| ≳ 0.2); one that moves no target is not identifiable from these tests and stays where the optimiser left it; two parameters that move the targets in fixed proportion are identifiable only in combination.")?;
+    writeln!(
+        m,
+        "\nA parameter moves a target when its elasticity is large (|e| ≳ 0.2); one that moves no target is not identifiable from these tests and stays where the optimiser left it; two parameters that move the targets in fixed proportion are identifiable only in combination."
+    )?;
     for (i, p) in cal.parameters.iter().enumerate() {
         let moved: Vec<&str> = o.elasticities.iter().filter(|(_, r)| r[i].abs() >= 0.2).map(|(q, _)| q.name()).collect();
         writeln!(m, "- {}: {}", p.name, if moved.is_empty() { "moves no target: not identifiable here".to_string() } else { format!("moves {}", moved.join(", ")) })?;
     }
-    writeln!(m, "\n## Files\n\n`history.csv` (every evaluation), `objective.png`, `targets.png`, {}, `calibrated.toml`, `summary.json`; simulations under `runs/`, cached results under `cache/`.", curves.iter().map(|c| format!("`{c}`")).collect::<Vec<_>>().join(", "))?;
+    writeln!(
+        m,
+        "\n## Files\n\n`history.csv` (every evaluation), `objective.png`, `targets.png`, {}, `calibrated.toml`, `summary.json`; simulations under `runs/`, cached results under `cache/`.",
+        curves.iter().map(|c| format!("`{c}`")).collect::<Vec<_>>().join(", ")
+    )?;
     std::fs::write(out.join("report.md"), m)?;
     let tmp = out.join("summary.json.tmp");
     std::fs::write(&tmp, serde_json::to_string_pretty(o)?)?;

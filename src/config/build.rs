@@ -6,9 +6,9 @@ use crate::contact::{ContactModel, LinearSpringDashpot};
 use crate::geometry::TriMesh;
 use crate::insertion::{Placer, RadiusRule};
 use crate::material::{InteractionTable, Material};
-use crate::math::{vec3, Vec3};
+use crate::math::{Vec3, vec3};
 use crate::output::particle_csv;
-use crate::particles::{Particles, NO_CLUSTER};
+use crate::particles::{NO_CLUSTER, Particles};
 use crate::scene::{Scene, Settings};
 use crate::walls::{Motion, Wall};
 use rand::SeedableRng;
@@ -148,11 +148,7 @@ pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
     let s = &loaded.scenario;
     let file = loaded.file.as_path();
     let base = loaded.base_dir();
-    let materials: Vec<Material> = s
-        .materials
-        .iter()
-        .map(|m| Material { name: m.name.clone(), density: m.density, youngs_modulus: m.youngs_modulus, poisson_ratio: m.poisson_ratio })
-        .collect();
+    let materials: Vec<Material> = s.materials.iter().map(|m| Material { name: m.name.clone(), density: m.density, youngs_modulus: m.youngs_modulus, poisson_ratio: m.poisson_ratio }).collect();
     let mut table = InteractionTable::new(materials.clone());
     let names: Vec<String> = materials.iter().map(|m| m.name.clone()).collect();
     let idx = |name: &str| names.iter().position(|n| n == name).expect("validated material") as u16;
@@ -161,9 +157,7 @@ pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
         let (ia, ib) = (idx(a) as usize, idx(b) as usize);
         let (ma, mb) = (&materials[ia], &materials[ib]);
         let model = match it {
-            Interaction::HertzMindlin { restitution, friction, rolling_friction, .. } => {
-                ContactModel::hertz_mindlin(ma, mb, *restitution, *friction, *rolling_friction)
-            }
+            Interaction::HertzMindlin { restitution, friction, rolling_friction, .. } => ContactModel::hertz_mindlin(ma, mb, *restitution, *friction, *rolling_friction),
             Interaction::Linear { normal_stiffness, tangential_stiffness, restitution, friction, rolling_friction, .. } => {
                 ContactModel::Linear(LinearSpringDashpot::new(*normal_stiffness, *tangential_stiffness, *restitution, *friction, *rolling_friction))
             }
@@ -186,8 +180,7 @@ pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
     let mut particles = Particles::default();
     for (k, c) in s.csv.iter().enumerate() {
         let path = base.join(&c.file);
-        let spheres = particle_csv::read(&path)
-            .map_err(|e| ConfigError::invalid(file, format!("particles_csv[{k}].file"), e.to_string()))?;
+        let spheres = particle_csv::read(&path).map_err(|e| ConfigError::invalid(file, format!("particles_csv[{k}].file"), e.to_string()))?;
         let m = idx(&c.material);
         for sp in spheres {
             let vel = c.velocity.map(vec3).unwrap_or(sp.vel);
@@ -210,7 +203,11 @@ pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
         let mut rocks_placed = Placer::new(2.0 * bound);
         for placed in 0..rc.count {
             let at = rocks_placed.try_place(&lo, &hi, bound, &mut rng, 5000).ok_or_else(|| {
-                ConfigError::invalid(file, format!("rock[{k}].count"), format!("only {placed} of {} rocks (bounding radius {bound:.4e} m) fit into the region; enlarge it or lower the count", rc.count))
+                ConfigError::invalid(
+                    file,
+                    format!("rock[{k}].count"),
+                    format!("only {placed} of {} rocks (bounding radius {bound:.4e} m) fit into the region; enlarge it or lower the count", rc.count),
+                )
             })?;
             let rot = if rc.random_orientation { random_rotation(&mut rng) } else { nalgebra::UnitQuaternion::identity() };
             for sp in &spheres {
@@ -250,11 +247,7 @@ pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
         for placed in 0..ins.count {
             let r = rule.sample(&mut rng);
             let p = placer.try_place(&lo, &hi, r, &mut rng, 2000).ok_or_else(|| {
-                ConfigError::invalid(
-                    file,
-                    format!("insert[{k}].count"),
-                    format!("only {placed} of {} spheres fit into the region without overlap; enlarge the region or lower the count", ins.count),
-                )
+                ConfigError::invalid(file, format!("insert[{k}].count"), format!("only {placed} of {} spheres fit into the region without overlap; enlarge the region or lower the count", ins.count))
             })?;
             particles.push(p, vec3(ins.velocity), r, materials[m as usize].density, m, ins.cluster.unwrap_or(NO_CLUSTER));
         }
@@ -290,12 +283,9 @@ pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
             }
             WallCfg::Mesh { name, file: f, unit, offset, closed, material, motion: mo } => {
                 let path = base.join(f);
-                let mut mesh = TriMesh::load_stl(&path, unit.metres())
-                    .map_err(|e| ConfigError::invalid(file, format!("wall[{k}].file"), e.to_string()))?;
+                let mut mesh = TriMesh::load_stl(&path, unit.metres()).map_err(|e| ConfigError::invalid(file, format!("wall[{k}].file"), e.to_string()))?;
                 if *closed {
-                    mesh.validate_closed(&path).map_err(|e| {
-                        ConfigError::invalid(file, format!("wall[{k}].file"), format!("{e} (set `closed = false` for an open surface)"))
-                    })?;
+                    mesh.validate_closed(&path).map_err(|e| ConfigError::invalid(file, format!("wall[{k}].file"), format!("{e} (set `closed = false` for an open surface)")))?;
                 }
                 for v in &mut mesh.vertices {
                     *v += vec3(*offset);
@@ -307,13 +297,7 @@ pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
                 let base_name = name.clone().unwrap_or_else(|| format!("wall{k}"));
                 let (lo, hi) = (vec3(*min), vec3(*max));
                 let m = idx(material);
-                let mut faces = vec![
-                    ("floor", lo, Vec3::z()),
-                    ("x_min", lo, Vec3::x()),
-                    ("x_max", hi, -Vec3::x()),
-                    ("y_min", lo, Vec3::y()),
-                    ("y_max", hi, -Vec3::y()),
-                ];
+                let mut faces = vec![("floor", lo, Vec3::z()), ("x_min", lo, Vec3::x()), ("x_max", hi, -Vec3::x()), ("y_min", lo, Vec3::y()), ("y_max", hi, -Vec3::y())];
                 if !open_top {
                     faces.push(("lid", hi, -Vec3::z()));
                 }
@@ -331,7 +315,11 @@ pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
     });
     // A lab test's platen material, by name.
     let platen = |table: &str, name: &str| -> Result<u16, ConfigError> {
-        names.iter().position(|n| n == name).map(|m| m as u16).ok_or_else(|| ConfigError::invalid(file, format!("{table}.platen_material"), format!("unknown material \"{name}\"; defined materials: {names:?}")))
+        names
+            .iter()
+            .position(|n| n == name)
+            .map(|m| m as u16)
+            .ok_or_else(|| ConfigError::invalid(file, format!("{table}.platen_material"), format!("unknown material \"{name}\"; defined materials: {names:?}")))
     };
     let brazilian = match &s.brazilian {
         Some(bc) => {
@@ -399,12 +387,7 @@ pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
             ScatterCfg::Normal => StrengthScatter::Normal { cov: b.strength_cov.expect("validated") },
             ScatterCfg::Weibull => StrengthScatter::Weibull { modulus: b.weibull_modulus.expect("validated") },
         };
-        let params = crate::bond::BondParams {
-            normal_stiffness: b.normal_stiffness,
-            shear_stiffness: b.shear_stiffness,
-            tensile_strength: b.tensile_strength,
-            shear_strength: b.shear_strength,
-        };
+        let params = crate::bond::BondParams { normal_stiffness: b.normal_stiffness, shear_stiffness: b.shear_stiffness, tensile_strength: b.tensile_strength, shear_strength: b.shear_strength };
         let family = crate::bond::BondFamily {
             rule,
             radius,
@@ -448,7 +431,9 @@ pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
             return Err(ConfigError::invalid(
                 file,
                 "simulation.time_step",
-                format!("{dt:e} s is above the critical time step {critical:e} s estimated for these materials, sizes and bonds (an explicit step is not scaled by time_step_safety); give at most that, or leave time_step out and set time_step_safety < 1, or set simulation.allow_time_step_above_critical = true to run it anyway"),
+                format!(
+                    "{dt:e} s is above the critical time step {critical:e} s estimated for these materials, sizes and bonds (an explicit step is not scaled by time_step_safety); give at most that, or leave time_step out and set time_step_safety < 1, or set simulation.allow_time_step_above_critical = true to run it anyway"
+                ),
             ));
         }
         Some(dt) => dt,
@@ -510,7 +495,11 @@ fn replacement_models(s: &Scenario, file: &std::path::Path, names: &[String], pa
             }
         }
         if largest > 0.0 && model.min_size >= largest {
-            return Err(ConfigError::invalid(file, format!("breakage[{k}].min_size"), format!("{:.4e} m is not below the largest feed sphere of \"{}\" ({largest:.4e} m): no progeny could ever be made", model.min_size, b.material)));
+            return Err(ConfigError::invalid(
+                file,
+                format!("breakage[{k}].min_size"),
+                format!("{:.4e} m is not below the largest feed sphere of \"{}\" ({largest:.4e} m): no progeny could ever be made", model.min_size, b.material),
+            ));
         }
         models[m] = Some(model);
     }

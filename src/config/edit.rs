@@ -31,9 +31,7 @@ fn node_mut<'a>(doc: &'a mut toml::Table, path: &str) -> Result<(&'a mut toml::T
                 }
                 let found = match pick.parse::<usize>() {
                     Ok(i) => items.get_mut(i),
-                    Err(_) => items.iter_mut().find(|v| {
-                        v.as_table().is_some_and(|t| [t.get("name"), t.get("material")].iter().any(|x| x.and_then(|x| x.as_str()) == Some(pick)))
-                    }),
+                    Err(_) => items.iter_mut().find(|v| v.as_table().is_some_and(|t| [t.get("name"), t.get("material")].iter().any(|x| x.and_then(|x| x.as_str()) == Some(pick)))),
                 };
                 walked = format!("{walked}.{pick}");
                 match found {

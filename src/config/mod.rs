@@ -7,7 +7,7 @@ pub mod edit;
 mod schema;
 mod validate;
 
-pub use build::{build, random_rotation, time_step_estimate, Built, InletRunner, InletState};
+pub use build::{Built, InletRunner, InletState, build, random_rotation, time_step_estimate};
 pub use schema::*;
 
 use std::path::{Path, PathBuf};
@@ -83,8 +83,7 @@ pub(crate) fn resolve_bond_includes(doc: &mut toml::Table, file: &Path) -> Resul
 }
 
 pub fn load(file: &Path) -> Result<LoadedScenario, ConfigError> {
-    let text = std::fs::read_to_string(file)
-        .map_err(|e| ConfigError::Io { file: file.to_path_buf(), message: e.to_string() })?;
+    let text = std::fs::read_to_string(file).map_err(|e| ConfigError::Io { file: file.to_path_buf(), message: e.to_string() })?;
     parse(&text, file)
 }
 

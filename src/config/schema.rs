@@ -205,7 +205,6 @@ pub struct Output {
     pub checkpoint_interval: Option<f64>,
 }
 
-
 #[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct MaterialCfg {
@@ -253,9 +252,7 @@ pub enum Interaction {
 impl Interaction {
     pub fn materials(&self) -> &[String; 2] {
         match self {
-            Interaction::HertzMindlin { materials, .. }
-            | Interaction::Linear { materials, .. }
-            | Interaction::Hysteretic { materials, .. } => materials,
+            Interaction::HertzMindlin { materials, .. } | Interaction::Linear { materials, .. } | Interaction::Hysteretic { materials, .. } => materials,
         }
     }
 }

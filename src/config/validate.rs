@@ -1,7 +1,7 @@
 //! Range checks with errors that name the key and what is allowed.
 
-use super::schema::*;
 use super::ConfigError;
+use super::schema::*;
 use std::collections::HashSet;
 use std::path::Path;
 
@@ -41,11 +41,7 @@ impl Check<'_> {
     fn region(&self, key: &str, r: &Region) -> Result<(), ConfigError> {
         self.finite3(&format!("{key}.min"), &r.min)?;
         self.finite3(&format!("{key}.max"), &r.max)?;
-        if (0..3).all(|k| r.max[k] > r.min[k]) {
-            Ok(())
-        } else {
-            Err(self.err(key, format!("max must exceed min on every axis (min {:?}, max {:?})", r.min, r.max)))
-        }
+        if (0..3).all(|k| r.max[k] > r.min[k]) { Ok(()) } else { Err(self.err(key, format!("max must exceed min on every axis (min {:?}, max {:?})", r.min, r.max))) }
     }
     fn radius(&self, key: &str, r: Option<f64>, rmin: Option<f64>, rmax: Option<f64>) -> Result<(), ConfigError> {
         match (r, rmin, rmax) {

@@ -7,7 +7,7 @@
 //! - `Fn_d = −2 √(5/6) β √(Sn m*) vn`                (vn: approach speed, so Fn_d resists approach)
 //! - `St = 8 G* √(R* δn)`, `Ft = −St δt`, `Ft_d = 2 √(5/6) β √(St m*) vt`, `|Ft| ≤ μs Fn`
 
-use super::{tangential_spring, ContactGeometry, ContactLaw, ContactOutput, ContactState};
+use super::{ContactGeometry, ContactLaw, ContactOutput, ContactState, tangential_spring};
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct HertzMindlin {
@@ -28,14 +28,7 @@ pub(crate) const SQRT_5_6: f64 = 0.912_870_929_175_276_9;
 
 impl HertzMindlin {
     pub fn new(eff_youngs: f64, eff_shear: f64, restitution: f64, friction: f64, rolling_friction: f64) -> Self {
-        HertzMindlin {
-            eff_youngs,
-            eff_shear,
-            beta: super::damping_beta(restitution),
-            friction,
-            rolling_friction,
-            tangential_over_normal: (4.0 * eff_shear / eff_youngs).sqrt(),
-        }
+        HertzMindlin { eff_youngs, eff_shear, beta: super::damping_beta(restitution), friction, rolling_friction, tangential_over_normal: (4.0 * eff_shear / eff_youngs).sqrt() }
     }
 }
 

@@ -10,7 +10,7 @@
 //!   (checked by the bounce test, tests/hertz_impact_and_restitution.rs).
 //! - Tangential (eq. 13–14): linear spring `Kτ = kk Knl` with the Coulomb limit.
 
-use super::{tangential_spring, ContactGeometry, ContactLaw, ContactOutput, ContactState};
+use super::{ContactGeometry, ContactLaw, ContactOutput, ContactState, tangential_spring};
 
 /// Rocky's stabilisation constant λ (seed 001, after eq. 12).
 pub const LAMBDA: f64 = 0.001;
@@ -45,11 +45,7 @@ impl ContactLaw for WaltonBraun {
         let s = g.overlap;
         let ds = s - state.overlap;
         let f_prev = state.normal_force;
-        let f = if ds >= 0.0 {
-            (knl * s).min(f_prev + knu * ds)
-        } else {
-            (f_prev + knu * ds).max(LAMBDA * knl * s)
-        };
+        let f = if ds >= 0.0 { (knl * s).min(f_prev + knu * ds) } else { (f_prev + knu * ds).max(LAMBDA * knl * s) };
         // Energy: work put in over the step minus the change of recoverable energy F²/(2Knu).
         let work = 0.5 * (f_prev + f) * ds;
         let normal_loss = work - (f * f - f_prev * f_prev) / (2.0 * knu);
@@ -58,14 +54,7 @@ impl ContactLaw for WaltonBraun {
 
         let kt = self.tangential_stiffness_ratio * knl;
         let (ft, spring_energy, t_loss) = tangential_spring(g, state, dt, kt, 0.0, self.friction, f);
-        ContactOutput {
-            force: -g.normal * f + ft,
-            normal_force: f,
-            elastic_energy: f * f / (2.0 * knu) + spring_energy,
-            dissipated: normal_loss + t_loss,
-            stiffness_work: 0.0,
-            conservative_normal: f,
-        }
+        ContactOutput { force: -g.normal * f + ft, normal_force: f, elastic_energy: f * f / (2.0 * knu) + spring_energy, dissipated: normal_loss + t_loss, stiffness_work: 0.0, conservative_normal: f }
     }
     fn rolling_friction(&self) -> f64 {
         self.rolling_friction

@@ -3,7 +3,7 @@
 //! `Fn = kn δn + cn vn`, `cn = −2 β √(kn m*)`, `Ft = −kt δt − ct vt`, `ct = −2 β √(kt m*)`,
 //! `|Ft| ≤ μs Fn`, with β = ln e / √(ln² e + π²) so that a free collision restitutes exactly e.
 
-use super::{tangential_spring, ContactGeometry, ContactLaw, ContactOutput, ContactState};
+use super::{ContactGeometry, ContactLaw, ContactOutput, ContactState, tangential_spring};
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct LinearSpringDashpot {
@@ -18,13 +18,7 @@ pub struct LinearSpringDashpot {
 
 impl LinearSpringDashpot {
     pub fn new(kn: f64, kt: f64, restitution: f64, friction: f64, rolling_friction: f64) -> Self {
-        LinearSpringDashpot {
-            normal_stiffness: kn,
-            tangential_stiffness: kt,
-            beta: super::damping_beta(restitution),
-            friction,
-            rolling_friction,
-        }
+        LinearSpringDashpot { normal_stiffness: kn, tangential_stiffness: kt, beta: super::damping_beta(restitution), friction, rolling_friction }
     }
 }
 

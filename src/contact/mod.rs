@@ -145,13 +145,7 @@ pub fn damping_beta(restitution: f64) -> f64 {
 /// spring displacement is rescaled so the spring alone holds the limit. Returns the force and
 /// whether the contact slides.
 #[inline]
-pub fn coulomb_limit(
-    trial_force: Vec3,
-    spring_stiffness: f64,
-    friction: f64,
-    normal_force: f64,
-    state: &mut ContactState,
-) -> (Vec3, bool) {
+pub fn coulomb_limit(trial_force: Vec3, spring_stiffness: f64, friction: f64, normal_force: f64, state: &mut ContactState) -> (Vec3, bool) {
     let limit = friction * normal_force.max(0.0);
     let mag2 = trial_force.norm_squared();
     if mag2 <= limit * limit {
@@ -250,38 +244,12 @@ impl ContactLaw for NoLaw {
 
 impl ContactModel {
     /// Hertz–Mindlin between two materials (E*, G* from DESIGN §4.1).
-    pub fn hertz_mindlin(
-        a: &crate::material::Material,
-        b: &crate::material::Material,
-        restitution: f64,
-        friction: f64,
-        rolling_friction: f64,
-    ) -> ContactModel {
-        ContactModel::HertzMindlin(HertzMindlin::new(
-            crate::material::effective_youngs(a, b),
-            crate::material::effective_shear(a, b),
-            restitution,
-            friction,
-            rolling_friction,
-        ))
+    pub fn hertz_mindlin(a: &crate::material::Material, b: &crate::material::Material, restitution: f64, friction: f64, rolling_friction: f64) -> ContactModel {
+        ContactModel::HertzMindlin(HertzMindlin::new(crate::material::effective_youngs(a, b), crate::material::effective_shear(a, b), restitution, friction, rolling_friction))
     }
 
     /// Walton–Braun hysteretic spring between two materials (seed 001 eq. A1–A4).
-    pub fn hysteretic(
-        a: &crate::material::Material,
-        b: &crate::material::Material,
-        restitution: f64,
-        tangential_stiffness_ratio: f64,
-        friction: f64,
-        rolling_friction: f64,
-    ) -> ContactModel {
-        ContactModel::Hysteretic(WaltonBraun {
-            youngs_i: a.youngs_modulus,
-            youngs_j: b.youngs_modulus,
-            restitution,
-            tangential_stiffness_ratio,
-            friction,
-            rolling_friction,
-        })
+    pub fn hysteretic(a: &crate::material::Material, b: &crate::material::Material, restitution: f64, tangential_stiffness_ratio: f64, friction: f64, rolling_friction: f64) -> ContactModel {
+        ContactModel::Hysteretic(WaltonBraun { youngs_i: a.youngs_modulus, youngs_j: b.youngs_modulus, restitution, tangential_stiffness_ratio, friction, rolling_friction })
     }
 }

@@ -11,15 +11,7 @@ use crate::math::Vec3;
 
 /// Rolling-resistance torques (on i, on j).
 #[inline]
-pub fn rolling_torques(
-    rolling_friction: f64,
-    normal_force: f64,
-    radius_i: f64,
-    radius_j: f64,
-    rel_omega: &Vec3,
-    eff_inertia: f64,
-    dt: f64,
-) -> (Vec3, Vec3) {
+pub fn rolling_torques(rolling_friction: f64, normal_force: f64, radius_i: f64, radius_j: f64, rel_omega: &Vec3, eff_inertia: f64, dt: f64) -> (Vec3, Vec3) {
     let w = rel_omega.norm();
     if rolling_friction <= 0.0 || w <= 0.0 || normal_force <= 0.0 {
         return (Vec3::zeros(), Vec3::zeros());

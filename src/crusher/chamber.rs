@@ -88,15 +88,7 @@ impl Chamber {
     }
 
     /// Solves γ from the throw and the concave height from the CSS, then checks the chamber.
-    pub fn new(
-        mantle: Profile,
-        concave: Profile,
-        pivot_height: f64,
-        css: f64,
-        throw: f64,
-        css_height: Option<f64>,
-        exit_height: Option<f64>,
-    ) -> Result<Chamber, ChamberError> {
+    pub fn new(mantle: Profile, concave: Profile, pivot_height: f64, css: f64, throw: f64, css_height: Option<f64>, exit_height: Option<f64>) -> Result<Chamber, ChamberError> {
         if !(css > 0.0 && css.is_finite()) {
             return fail("crusher.css", format!("must be positive (got {} mm)", css * 1e3));
         }
@@ -114,10 +106,7 @@ impl Chamber {
             let z = (lo + (hi - lo) * k as f64 / 200.0).clamp(lo, hi);
             let (rm, rc) = (mantle.radius_at(z).unwrap(), concave.radius_at(z).unwrap());
             if rc <= rm {
-                return fail(
-                    "crusher.concave_profile",
-                    format!("the mantle and concave profiles cross at z = {:.2} mm (mantle r = {:.2} mm, concave r = {:.2} mm)", z * 1e3, rm * 1e3, rc * 1e3),
-                );
+                return fail("crusher.concave_profile", format!("the mantle and concave profiles cross at z = {:.2} mm (mantle r = {:.2} mm, concave r = {:.2} mm)", z * 1e3, rm * 1e3, rc * 1e3));
             }
         }
         let exit = exit_height.unwrap_or(c0);
@@ -157,12 +146,18 @@ impl Chamber {
         // Concave height: raising it narrows the gap where the concave widens upwards.
         let closed_of = |shift: f64| Self::extreme_gaps(&mantle, &concave.shifted(shift), pivot, gamma, zc).map(|g| g.0);
         if let Some(g) = closed_of(0.0)
-            && g <= 0.0 {
-                return fail(
-                    "crusher.throw",
-                    format!("a throw of {:.3} mm closes the gap at css_height {:.2} mm (closed-side gap {:.3} mm with the profiles as given); reduce the throw or widen the profiles", throw * 1e3, zc * 1e3, g * 1e3),
-                );
-            }
+            && g <= 0.0
+        {
+            return fail(
+                "crusher.throw",
+                format!(
+                    "a throw of {:.3} mm closes the gap at css_height {:.2} mm (closed-side gap {:.3} mm with the profiles as given); reduce the throw or widen the profiles",
+                    throw * 1e3,
+                    zc * 1e3,
+                    g * 1e3
+                ),
+            );
+        }
         let span = (c1 - c0).max(m1 - m0);
         let samples: Vec<(f64, f64)> = (-200..=200)
             .filter_map(|k| {
@@ -171,15 +166,9 @@ impl Chamber {
             })
             .collect();
         // The bracket nearest to zero shift where the closed gap crosses the CSS.
-        let bracket = samples
-            .windows(2)
-            .filter(|w| (w[0].1 - css) * (w[1].1 - css) <= 0.0)
-            .min_by(|a, b| a[0].0.abs().total_cmp(&b[0].0.abs()));
+        let bracket = samples.windows(2).filter(|w| (w[0].1 - css) * (w[1].1 - css) <= 0.0).min_by(|a, b| a[0].0.abs().total_cmp(&b[0].0.abs()));
         let Some(w) = bracket else {
-            return fail(
-                "crusher.css",
-                format!("{:.3} mm cannot be set by moving the concave up or down with these profiles at css_height {:.2} mm", css * 1e3, zc * 1e3),
-            );
+            return fail("crusher.css", format!("{:.3} mm cannot be set by moving the concave up or down with these profiles at css_height {:.2} mm", css * 1e3, zc * 1e3));
         };
         let (mut s_lo, mut s_hi) = (w[0].0, w[1].0);
         let f_lo = closed_of(s_lo).unwrap() - css;
@@ -202,12 +191,13 @@ impl Chamber {
         for k in 0..=100 {
             let z = lo + (hi - lo) * k as f64 / 100.0;
             if let Some(g) = chamber.gap_for_pose(&r, &c, closed, z)
-                && g <= 0.0 {
-                    return fail(
-                        "crusher.throw",
-                        format!("with a throw of {:.3} mm the mantle closes the gap at z = {:.2} mm (gap {:.3} mm); reduce the throw or widen the profiles", throw * 1e3, z * 1e3, g * 1e3),
-                    );
-                }
+                && g <= 0.0
+            {
+                return fail(
+                    "crusher.throw",
+                    format!("with a throw of {:.3} mm the mantle closes the gap at z = {:.2} mm (gap {:.3} mm); reduce the throw or widen the profiles", throw * 1e3, z * 1e3, g * 1e3),
+                );
+            }
         }
         Ok(chamber)
     }
@@ -264,4 +254,3 @@ impl Chamber {
         if v.is_empty() { 0.0 } else { v.iter().sum::<f64>() / v.len() as f64 }
     }
 }
-

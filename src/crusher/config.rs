@@ -230,18 +230,12 @@ impl CrusherCfg {
         match (&self.liner, &self.mantle_profile, &self.concave_profile) {
             (Some(l), None, None) => {
                 let path = base.join(l);
-                let text = std::fs::read_to_string(&path)
-                    .map_err(|e| ConfigError::invalid(file, "crusher.liner", format!("cannot read {}: {e}", path.display())))?;
-                let lf: LinerFile = toml::from_str(&text)
-                    .map_err(|e| ConfigError::invalid(file, "crusher.liner", format!("{}: {}", path.display(), e.to_string().trim_end())))?;
+                let text = std::fs::read_to_string(&path).map_err(|e| ConfigError::invalid(file, "crusher.liner", format!("cannot read {}: {e}", path.display())))?;
+                let lf: LinerFile = toml::from_str(&text).map_err(|e| ConfigError::invalid(file, "crusher.liner", format!("{}: {}", path.display(), e.to_string().trim_end())))?;
                 Ok(none(conv(&lf.mantle_profile, lf.length_unit), conv(&lf.concave_profile, lf.length_unit)))
             }
             (None, Some(m), Some(c)) => Ok(none(conv(m, self.length_unit), conv(c, self.length_unit))),
-            _ => Err(ConfigError::invalid(
-                file,
-                "crusher.liner",
-                "give either `liner` (a liner file), both `mantle_profile` and `concave_profile`, or both `mantle_stl` and `concave_stl`, not a mix",
-            )),
+            _ => Err(ConfigError::invalid(file, "crusher.liner", "give either `liner` (a liner file), both `mantle_profile` and `concave_profile`, or both `mantle_stl` and `concave_stl`, not a mix")),
         }
     }
 

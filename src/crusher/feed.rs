@@ -6,11 +6,11 @@
 //! level is filled with rocks wherever they fit. Each check draws from its own seeded stream,
 //! so a resumed run inserts exactly the rocks of an uninterrupted one.
 
-use super::{chamber, Chamber, Nutation};
+use super::{Chamber, Nutation, chamber};
 use crate::bond::{BondFamily, Bonds};
+use crate::insertion::Placer;
 use crate::math::{Mat3, Vec3};
 use crate::particles::Particles;
-use crate::insertion::Placer;
 use rand::{Rng, RngExt, SeedableRng};
 
 /// Random placement in the section wedge between the liners, clear of the section walls.
@@ -114,8 +114,7 @@ impl ContinuousFeed {
     /// in flight from the hopper does not read as a full chamber), m; −∞ without feed. Only
     /// spheres up to the zone's top count: anything higher was thrown up, it is not bed.
     pub fn level(&self, p: &Particles) -> f64 {
-        let mut zm: Vec<(f64, f64)> =
-            (0..p.len()).filter(|&k| p.material[k] == self.material && p.pos[k].z <= self.zone_top).map(|k| (p.pos[k].z, p.mass[k])).collect();
+        let mut zm: Vec<(f64, f64)> = (0..p.len()).filter(|&k| p.material[k] == self.material && p.pos[k].z <= self.zone_top).map(|k| (p.pos[k].z, p.mass[k])).collect();
         zm.sort_by(|a, b| b.0.total_cmp(&a.0));
         let w: usize = self.templates.iter().map(|t| t.weight).sum();
         let rock = self.templates.iter().map(|t| t.mass * t.weight as f64).sum::<f64>() / w.max(1) as f64;
@@ -148,7 +147,18 @@ impl ContinuousFeed {
         let mut out = Vec::new();
         loop {
             let mut pick = rng.random_range(0..total.max(1));
-            let tpl = self.templates.iter().find(|t| if pick < t.weight { true } else { pick -= t.weight; false }).unwrap_or(&self.templates[0]);
+            let tpl = self
+                .templates
+                .iter()
+                .find(|t| {
+                    if pick < t.weight {
+                        true
+                    } else {
+                        pick -= t.weight;
+                        false
+                    }
+                })
+                .unwrap_or(&self.templates[0]);
             let Some(at) = wedge.place(&mut rng, &mut placer, self.level_height, self.zone_top, tpl.bound, 400) else { break };
             let rot = crate::config::random_rotation(&mut rng);
             out.push(NewRock { spheres: tpl.spheres.iter().map(|(x, r)| (at + rot * x, *r)).collect(), size: tpl.size, mass: tpl.mass, mass_scale: tpl.mass_scale });

@@ -20,7 +20,7 @@ pub mod steady;
 pub use chamber::Chamber;
 pub use config::CrusherCfg;
 pub use nutation::{HeadSpin, Nutation, SpinState};
-pub use setup::{build, CrusherBuild};
+pub use setup::{CrusherBuild, build};
 
 use crate::bond::BondFailure;
 use crate::clusters;
@@ -163,8 +163,22 @@ pub fn bond_power_w(work_index: f64, machine_constant: f64, flow: f64, p80: f64,
 }
 
 pub const CRUSHER_HEADER: [&str; 16] = [
-    "time", "feed_mass", "discharged_mass", "chamber_mass", "mass_flow_section", "power_fv_section", "power_radial_section", "power_eccentric_section",
-    "mantle_normal_force", "mantle_pressure", "mantle_contacts", "head_spin_rate", "closed_side_deg", "intact_bonds", "feed_level", "rocks_fed",
+    "time",
+    "feed_mass",
+    "discharged_mass",
+    "chamber_mass",
+    "mass_flow_section",
+    "power_fv_section",
+    "power_radial_section",
+    "power_eccentric_section",
+    "mantle_normal_force",
+    "mantle_pressure",
+    "mantle_contacts",
+    "head_spin_rate",
+    "closed_side_deg",
+    "intact_bonds",
+    "feed_level",
+    "rocks_fed",
 ];
 
 impl Crusher {
@@ -282,10 +296,9 @@ impl Crusher {
         s += &match self.mass_correction {
             config::MassCorrection::None if self.replaced => "\nmass correction: none".to_string(),
             config::MassCorrection::None => "\nmass correction: none (the rocks weigh their fraction spheres)".to_string(),
-            config::MassCorrection::Density => format!(
-                "\nmass correction: density (sphere masses × 1/φ; packing solid fractions φ {})",
-                self.solid_fractions.iter().map(|f| format!("{f:.3}")).collect::<Vec<_>>().join(", ")
-            ),
+            config::MassCorrection::Density => {
+                format!("\nmass correction: density (sphere masses × 1/φ; packing solid fractions φ {})", self.solid_fractions.iter().map(|f| format!("{f:.3}")).collect::<Vec<_>>().join(", "))
+            }
         };
         s
     }

@@ -24,7 +24,11 @@ pub enum HeadSpin {
     Ratio(f64),
     /// I φ̈ = T_axis − T_bearing, with a Coulomb bearing torque `friction_torque` (N·m) and a
     /// viscous one `viscous · φ̇` (N·m·s).
-    Free { inertia: f64, friction_torque: f64, viscous: f64 },
+    Free {
+        inertia: f64,
+        friction_torque: f64,
+        viscous: f64,
+    },
 }
 
 /// φ(t) = angle + rate · (t − since).

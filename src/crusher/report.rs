@@ -2,9 +2,9 @@
 //! §4.8), P80/F80, mass flow, power (F·v and radial torque), specific energy, pressure; the
 //! summary section, CSV files and PNG plots.
 
-use super::{Crusher, CRUSHER_HEADER};
+use super::{CRUSHER_HEADER, Crusher};
+use crate::output::plot::{Axes, Series, line_plot};
 use crate::psd::{passing, percentile_size, sqrt2_classes};
-use crate::output::plot::{line_plot, Axes, Series};
 use anyhow::{Context, Result};
 use serde::Serialize;
 use std::path::Path;
@@ -222,13 +222,23 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
 
     let mut w = csv::Writer::from_path(out.join("psd.csv"))?;
     w.write_record([
-        "sieve_mm", "product_passing_percent", "feed_passing_percent", "clusters_exact_passing_percent", "clusters_image_singulated_passing_percent",
-        "clusters_image_discharged_passing_percent", "clusters_image_one_frame_per_cycle_passing_percent",
+        "sieve_mm",
+        "product_passing_percent",
+        "feed_passing_percent",
+        "clusters_exact_passing_percent",
+        "clusters_image_singulated_passing_percent",
+        "clusters_image_discharged_passing_percent",
+        "clusters_image_one_frame_per_cycle_passing_percent",
     ])?;
     for k in 0..sieves.len() {
         w.write_record([
-            format!("{:.4}", sieves[k] * 1e3), pass[k].to_string(), feed_pass[k].to_string(), clusters_exact[k].to_string(), clusters_sing[k].to_string(),
-            clusters_disc[k].to_string(), clusters_disc_cycle[k].to_string(),
+            format!("{:.4}", sieves[k] * 1e3),
+            pass[k].to_string(),
+            feed_pass[k].to_string(),
+            clusters_exact[k].to_string(),
+            clusters_sing[k].to_string(),
+            clusters_disc[k].to_string(),
+            clusters_disc_cycle[k].to_string(),
         ])?;
     }
     w.flush()?;
@@ -237,8 +247,18 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
     for (k, d) in st.discharged.iter().enumerate() {
         let rock = if d.rock == u32::MAX { "-1".to_string() } else { d.rock.to_string() };
         w.write_record([
-            d.time.to_string(), k.to_string(), rock, scene.interactions.materials[d.material as usize].name.clone(), d.fractions.to_string(), d.mass.to_string(),
-            d.extents[0].to_string(), d.extents[1].to_string(), d.extents[2].to_string(), d.centroid[0].to_string(), d.centroid[1].to_string(), d.centroid[2].to_string(),
+            d.time.to_string(),
+            k.to_string(),
+            rock,
+            scene.interactions.materials[d.material as usize].name.clone(),
+            d.fractions.to_string(),
+            d.mass.to_string(),
+            d.extents[0].to_string(),
+            d.extents[1].to_string(),
+            d.extents[2].to_string(),
+            d.centroid[0].to_string(),
+            d.centroid[1].to_string(),
+            d.centroid[2].to_string(),
         ])?;
     }
     w.flush()?;

@@ -1,14 +1,14 @@
 //! Building a crusher from its `[crusher]` table: chamber, nutation, feed rocks placed in the
 //! wedge above the gate, choke spheres, and the walls (mantle, concave, section panels, gate).
 
-use super::{config, liner, Chamber, Crusher, CrusherCfg, CrusherState, HeadSpin, Nutation};
+use super::{Chamber, Crusher, CrusherCfg, CrusherState, HeadSpin, Nutation, config, liner};
 use crate::clusters;
 use crate::config::ConfigError;
 use crate::geometry::TriMesh;
 use crate::insertion::Placer;
 use crate::math::Vec3;
 use crate::output::particle_csv;
-use crate::particles::{Particles, NO_CLUSTER};
+use crate::particles::{NO_CLUSTER, Particles};
 use crate::walls::{Eccentric, Motion, Wall};
 use std::path::Path;
 
@@ -49,8 +49,8 @@ pub fn build<R: rand::Rng>(
     if !(cfg.eccentric_speed_hz > 0.0 && cfg.eccentric_speed_hz.is_finite()) {
         return Err(err(file, "crusher.eccentric_speed_hz", format!("must be positive (got {})", cfg.eccentric_speed_hz)));
     }
-    let chamber = Chamber::new(mantle, concave, cfg.pivot_height * u, cfg.css * u, cfg.throw * u, cfg.css_height.map(|z| z * u), cfg.exit_height.map(|z| z * u))
-        .map_err(|e| err(file, e.key, e.message))?;
+    let chamber =
+        Chamber::new(mantle, concave, cfg.pivot_height * u, cfg.css * u, cfg.throw * u, cfg.css_height.map(|z| z * u), cfg.exit_height.map(|z| z * u)).map_err(|e| err(file, e.key, e.message))?;
     let omega = std::f64::consts::TAU * cfg.eccentric_speed_hz;
     // Closed side at azimuth θc at t = 0: θc = α0 + π/2 for R = Rz(α0) Rx(γ) Rz(−α0).
     let phase = cfg.initial_closed_side_deg.to_radians() - std::f64::consts::FRAC_PI_2;
@@ -92,7 +92,11 @@ pub fn build<R: rand::Rng>(
     }
     let (_, c_top) = chamber.concave.z_range();
     if gate + fill > c_top {
-        return Err(err(file, "crusher.feed.fill_height", format!("the feed region reaches {:.2} mm, above the concave's top ({:.2} mm): extend the concave profile upwards (a hopper) or lower fill_height", (gate + fill) * 1e3, c_top * 1e3)));
+        return Err(err(
+            file,
+            "crusher.feed.fill_height",
+            format!("the feed region reaches {:.2} mm, above the concave's top ({:.2} mm): extend the concave profile upwards (a hopper) or lower fill_height", (gate + fill) * 1e3, c_top * 1e3),
+        ));
     }
     let opening = chamber.open_gap(gate).unwrap_or(0.0);
     let half = 0.5 * a.to_radians();
@@ -139,14 +143,7 @@ pub fn build<R: rand::Rng>(
         }
         let c = clusters::measure(&one, (0..one.len()).collect());
         let rock_mass = c.mass * mass_scale;
-        templates.push(super::feed::RockTemplate {
-            spheres: spheres.iter().map(|s| (s.pos - centroid, s.radius)).collect(),
-            bound,
-            size: c.extents[1],
-            mass: rock_mass,
-            weight: fr.count,
-            mass_scale,
-        });
+        templates.push(super::feed::RockTemplate { spheres: spheres.iter().map(|s| (s.pos - centroid, s.radius)).collect(), bound, size: c.extents[1], mass: rock_mass, weight: fr.count, mass_scale });
         if c.extents[1] >= opening {
             return Err(err(
                 file,
@@ -157,7 +154,11 @@ pub fn build<R: rand::Rng>(
         for placed in 0..fr.count {
             let at = place_in_wedge(rng, gate, gate + fill, bound);
             let Some(at) = at else {
-                return Err(err(file, &format!("crusher.feed.rocks[{k}].count"), format!("only {placed} of {} rocks (bounding radius {:.2} mm) fit above the gate in the section; raise fill_height or lower the count", fr.count, bound * 1e3)));
+                return Err(err(
+                    file,
+                    &format!("crusher.feed.rocks[{k}].count"),
+                    format!("only {placed} of {} rocks (bounding radius {:.2} mm) fit above the gate in the section; raise fill_height or lower the count", fr.count, bound * 1e3),
+                ));
             };
             let rot = crate::config::random_rotation(rng);
             let first = particles.len();
@@ -252,10 +253,17 @@ pub fn build<R: rand::Rng>(
     let gate_index = walls.len();
     walls.push(Wall::plane("gate", Vec3::new(0.0, 0.0, gate), Vec3::z(), concave_mat, Motion::Fixed));
     // Mantle area in the section, for the pressure: lateral area of the frustum pieces.
-    let mantle_area = chamber.mantle.points.windows(2).map(|w| {
-        let ((r0, z0), (r1, z1)) = (w[0], w[1]);
-        std::f64::consts::PI * (r0 + r1) * ((r1 - r0).powi(2) + (z1 - z0).powi(2)).sqrt()
-    }).sum::<f64>() * a / 360.0;
+    let mantle_area = chamber
+        .mantle
+        .points
+        .windows(2)
+        .map(|w| {
+            let ((r0, z0), (r1, z1)) = (w[0], w[1]);
+            std::f64::consts::PI * (r0 + r1) * ((r1 - r0).powi(2) + (z1 - z0).powi(2)).sqrt()
+        })
+        .sum::<f64>()
+        * a
+        / 360.0;
     let discharge_depth = cfg.discharge_depth.map_or(3e-3, |d| d * u);
     let discharge_interval = cfg.discharge_interval.unwrap_or(1e-4);
     if !(discharge_interval > 0.0) {
@@ -268,7 +276,11 @@ pub fn build<R: rand::Rng>(
             let big = templates.iter().map(|t| t.bound).fold(0.0, f64::max);
             let depth = cc.zone_depth.map_or(4.0 * big, |d| d * u);
             if !(level > chamber.exit_height && level < c_top) {
-                return Err(err(file, "crusher.feed.continuous.level_height", format!("must lie above the exit and below the concave's top ({:.2}..{:.2} mm)", chamber.exit_height * 1e3, c_top * 1e3)));
+                return Err(err(
+                    file,
+                    "crusher.feed.continuous.level_height",
+                    format!("must lie above the exit and below the concave's top ({:.2}..{:.2} mm)", chamber.exit_height * 1e3, c_top * 1e3),
+                ));
             }
             if !(depth >= 2.0 * big) || level + depth > c_top + 1e-12 {
                 return Err(err(
@@ -366,7 +378,14 @@ fn solid_fraction(file: &Path, base: &Path, k: usize, fr: &config::FeedRock, mod
         None => {
             let summary = base.join(&fr.file).with_file_name("summary.json");
             let text = std::fs::read_to_string(&summary).map_err(|e| {
-                err(file, &key, format!("mass_correction = \"density\" needs the packing's solid fraction: give solid_fraction, or keep the summary.json of `bpm pack` beside the packing ({}: {e})", summary.display()))
+                err(
+                    file,
+                    &key,
+                    format!(
+                        "mass_correction = \"density\" needs the packing's solid fraction: give solid_fraction, or keep the summary.json of `bpm pack` beside the packing ({}: {e})",
+                        summary.display()
+                    ),
+                )
             })?;
             let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| err(file, &key, format!("{}: {e}", summary.display())))?;
             v.get("solid_fraction").and_then(|x| x.as_f64()).ok_or_else(|| err(file, &key, format!("{} has no numeric solid_fraction", summary.display())))?
@@ -393,4 +412,3 @@ fn fraction_resolution(rocks: &[Vec<particle_csv::CsvSphere>], css: f64) -> supe
         spheres_per_rock: spheres as f64 / rocks.len().max(1) as f64,
     }
 }
-

@@ -94,10 +94,12 @@ pub struct NotSteady {
 /// means of each signal (equal lengths), `t0` the start of cycle 0.
 pub fn find(signals: &[(&str, Vec<f64>)], t0: f64, cycle: f64, rule: SteadyRule) -> Result<SteadyWindow, NotSteady> {
     let n = signals.iter().map(|s| s.1.len()).min().unwrap_or(0);
-    let steady = |first: usize| signals.iter().all(|(_, v)| {
-        let (d, se) = drift(&v[first..n]);
-        d.abs() - 2.0 * se <= rule.max_drift
-    });
+    let steady = |first: usize| {
+        signals.iter().all(|(_, v)| {
+            let (d, se) = drift(&v[first..n]);
+            d.abs() - 2.0 * se <= rule.max_drift
+        })
+    };
     if n >= rule.min_cycles.max(3) {
         if let Some(first) = (0..=n - rule.min_cycles.max(3)).find(|&k| steady(k)) {
             return Ok(SteadyWindow {

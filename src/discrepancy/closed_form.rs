@@ -16,7 +16,7 @@ use super::data::{Defaults, Point};
 use super::simulator::{Job, Record, Simulator};
 use super::study::{BaseParam, Study, TestSpec};
 use crate::calibrate::config::Scale;
-use anyhow::{anyhow, Result};
+use anyhow::{Result, anyhow};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 pub const MODELS: [&str; 2] = ["lab", "crusher"];

@@ -8,7 +8,7 @@
 
 use super::observable::Observable;
 use super::study::Study;
-use anyhow::{anyhow, bail, Context, Result};
+use anyhow::{Context, Result, anyhow, bail};
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -86,7 +86,11 @@ pub fn read(path: &Path, study: &Study, defaults: &Defaults) -> Result<Vec<Datum
             continue;
         }
         let Some(c) = study.conditions.iter().position(|c| &c.name == h) else {
-            bail!("{file}: column `{h}` is neither a standard column ({}) nor a condition of the study ({})", FIXED_COLUMNS.join(", "), study.conditions.iter().map(|c| c.name.as_str()).collect::<Vec<_>>().join(", "));
+            bail!(
+                "{file}: column `{h}` is neither a standard column ({}) nor a condition of the study ({})",
+                FIXED_COLUMNS.join(", "),
+                study.conditions.iter().map(|c| c.name.as_str()).collect::<Vec<_>>().join(", ")
+            );
         };
         cond_cols.push((k, c));
     }
@@ -102,9 +106,12 @@ pub fn read(path: &Path, study: &Study, defaults: &Defaults) -> Result<Vec<Datum
             }
         };
         let tname = get("test").ok_or_else(|| anyhow!("{file}: row {row}, column `test`: empty"))?;
-        let test = study.test_index(tname).ok_or_else(|| anyhow!("{file}: row {row}, column `test`: unknown test \"{tname}\"; the study's tests: {}", study.tests.iter().map(|t| t.name.as_str()).collect::<Vec<_>>().join(", ")))?;
+        let test = study
+            .test_index(tname)
+            .ok_or_else(|| anyhow!("{file}: row {row}, column `test`: unknown test \"{tname}\"; the study's tests: {}", study.tests.iter().map(|t| t.name.as_str()).collect::<Vec<_>>().join(", ")))?;
         let oname = get("observable").ok_or_else(|| anyhow!("{file}: row {row}, column `observable`: empty"))?;
-        let observable = Observable::parse(oname).ok_or_else(|| anyhow!("{file}: row {row}, column `observable`: unknown observable \"{oname}\"; allowed: {}", Observable::ALL.map(|o| o.name()).join(", ")))?;
+        let observable =
+            Observable::parse(oname).ok_or_else(|| anyhow!("{file}: row {row}, column `observable`: unknown observable \"{oname}\"; allowed: {}", Observable::ALL.map(|o| o.name()).join(", ")))?;
         if study.observables_listed && !study.observables.contains_key(&observable) {
             bail!("{file}: row {row}, column `observable`: {oname} is not one of the study's [[observable]] ({})", study.observables.keys().map(|o| o.name()).collect::<Vec<_>>().join(", "));
         }

@@ -18,7 +18,7 @@ use super::effects::{Kind, PointInfo};
 use super::observable::Transform;
 use super::simulator::{Job, Record, Simulator};
 use super::study::Study;
-use anyhow::{bail, Result};
+use anyhow::{Result, bail};
 use nalgebra::{DMatrix, DVector};
 use rand::{RngExt, SeedableRng};
 use std::collections::BTreeMap;
@@ -80,7 +80,11 @@ impl Plan {
             }
             let (null, typ) = (c.null()[0], c.typical[0]);
             let two_sided = c.lower[0] < null && c.upper[0] > null;
-            let l = if two_sided { vec![(null + (typ - null)).clamp(c.lower[0], c.upper[0]), (null - (typ - null)).clamp(c.lower[0], c.upper[0])] } else { vec![typ, (null + 2.0 * (typ - null)).clamp(c.lower[0], c.upper[0])] };
+            let l = if two_sided {
+                vec![(null + (typ - null)).clamp(c.lower[0], c.upper[0]), (null - (typ - null)).clamp(c.lower[0], c.upper[0])]
+            } else {
+                vec![typ, (null + 2.0 * (typ - null)).clamp(c.lower[0], c.upper[0])]
+            };
             let mut l: Vec<f64> = l.into_iter().filter(|v| *v != null).take(study.design.effect_levels).collect();
             l.dedup();
             levels.push((k, l));
@@ -316,7 +320,8 @@ pub fn surrogates(study: &Study, plan: &Plan, recs: &Records, data: &[Datum]) ->
                     if runs.iter().any(|r| r.error.is_some()) {
                         return None;
                     }
-                    let dev: Vec<f64> = runs.iter().zip(&plan.jitter).filter_map(|(r, j)| Some(observe(r, d, t)? - features(j, quadratic).iter().zip(&coef).map(|(f, c)| f * c).sum::<f64>())).collect();
+                    let dev: Vec<f64> =
+                        runs.iter().zip(&plan.jitter).filter_map(|(r, j)| Some(observe(r, d, t)? - features(j, quadratic).iter().zip(&coef).map(|(f, c)| f * c).sum::<f64>())).collect();
                     if dev.is_empty() {
                         return None;
                     }

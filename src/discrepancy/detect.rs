@@ -62,7 +62,14 @@ pub fn detect(s: &Surrogate, fit: Fit, screened: &[Screened], alpha: f64) -> Det
     abs.sort_by(|a, b| b.total_cmp(a));
     if n >= 2 {
         let i2 = abs[1];
-        checks.push(Check { name: "implausibility I₂".into(), statistic: i2, p: stats::second_largest_tail(i2, n), p_holm: 1.0, fired: false, detail: format!("second-largest |z| = {i2:.2} (> 3: no base parameter set matches)") });
+        checks.push(Check {
+            name: "implausibility I₂".into(),
+            statistic: i2,
+            p: stats::second_largest_tail(i2, n),
+            p_holm: 1.0,
+            fired: false,
+            detail: format!("second-largest |z| = {i2:.2} (> 3: no base parameter set matches)"),
+        });
     }
     // Per observable: mean z (sign pattern) and trends against each condition.
     let mut obs: Vec<_> = s.used.iter().map(|&i| s.data[i].observable).collect();
@@ -74,7 +81,14 @@ pub fn detect(s: &Surrogate, fit: Fit, screened: &[Screened], alpha: f64) -> Det
         let zm = idx.iter().map(|&k| z[k]).sum::<f64>() / idx.len() as f64;
         means.push((zm, idx.len() as f64));
         let stat = zm * (idx.len() as f64).sqrt();
-        checks.push(Check { name: format!("mean z of {}", o.name()), statistic: stat, p: stats::normal_two_sided(stat), p_holm: 1.0, fired: false, detail: format!("mean z = {zm:+.2} over {} data", idx.len()) });
+        checks.push(Check {
+            name: format!("mean z of {}", o.name()),
+            statistic: stat,
+            p: stats::normal_two_sided(stat),
+            p_holm: 1.0,
+            fired: false,
+            detail: format!("mean z = {zm:+.2} over {} data", idx.len()),
+        });
         for (c, cond) in study.conditions.iter().enumerate() {
             let pts: Vec<(f64, f64)> = idx.iter().filter_map(|&k| s.data[s.used[k]].conditions[c].map(|v| (cond.t(v), z[k]))).collect();
             let mut levels: Vec<f64> = pts.iter().map(|p| p.0).collect();
@@ -88,13 +102,27 @@ pub fn detect(s: &Surrogate, fit: Fit, screened: &[Screened], alpha: f64) -> Det
             let y: Vec<f64> = pts.iter().map(|p| p.1).collect();
             if let Some((coef, se)) = stats::regression(&x, &y, false) {
                 let t = coef[1] / se[1];
-                checks.push(Check { name: format!("slope of z({}) on {}", o.name(), cond.name), statistic: t, p: stats::normal_two_sided(t), p_holm: 1.0, fired: false, detail: format!("dz/d{} = {:+.3} ± {:.3}", scale_name(cond), coef[1], se[1]) });
+                checks.push(Check {
+                    name: format!("slope of z({}) on {}", o.name(), cond.name),
+                    statistic: t,
+                    p: stats::normal_two_sided(t),
+                    p_holm: 1.0,
+                    fired: false,
+                    detail: format!("dz/d{} = {:+.3} ± {:.3}", scale_name(cond), coef[1], se[1]),
+                });
             }
             if levels.len() >= 3
                 && let Some((coef, se)) = stats::regression(&x, &y, true)
             {
                 let t = coef[2] / se[2];
-                checks.push(Check { name: format!("curvature of z({}) on {}", o.name(), cond.name), statistic: t, p: stats::normal_two_sided(t), p_holm: 1.0, fired: false, detail: format!("d²z/d{}² = {:+.3} ± {:.3}", scale_name(cond), 2.0 * coef[2], 2.0 * se[2]) });
+                checks.push(Check {
+                    name: format!("curvature of z({}) on {}", o.name(), cond.name),
+                    statistic: t,
+                    p: stats::normal_two_sided(t),
+                    p_holm: 1.0,
+                    fired: false,
+                    detail: format!("d²z/d{}² = {:+.3} ± {:.3}", scale_name(cond), 2.0 * coef[2], 2.0 * se[2]),
+                });
             }
         }
     }
@@ -106,7 +134,14 @@ pub fn detect(s: &Surrogate, fit: Fit, screened: &[Screened], alpha: f64) -> Det
         for (b, ob) in obs.iter().enumerate().skip(a + 1) {
             let ((za, na), (zb, nb)) = (means[a], means[b]);
             let stat = (za - zb) / (1.0 / na + 1.0 / nb).sqrt();
-            checks.push(Check { name: format!("contrast of {} against {}", oa.name(), ob.name()), statistic: stat, p: stats::normal_two_sided(stat), p_holm: 1.0, fired: false, detail: format!("mean z {za:+.2} against {zb:+.2}") });
+            checks.push(Check {
+                name: format!("contrast of {} against {}", oa.name(), ob.name()),
+                statistic: stat,
+                p: stats::normal_two_sided(stat),
+                p_holm: 1.0,
+                fired: false,
+                detail: format!("mean z {za:+.2} against {zb:+.2}"),
+            });
         }
     }
     let drift = drift_map(s, &fit.x);

@@ -34,7 +34,7 @@ pub mod study;
 pub mod suite;
 pub mod twin;
 
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result, bail};
 use simulator::Simulator;
 use std::path::{Path, PathBuf};
 
@@ -124,7 +124,21 @@ pub fn run(args: &RunArgs) -> Result<serde_json::Value> {
     });
     let shown = show::show(&s, sim.as_ref(), &plan, &det.fit.x, chosen.as_ref().map(|(sp, x)| (*sp, x.as_slice())), &held)?;
     let (run, cached) = sim.counts();
-    let summary = report::write(out, &report::Inputs { study: &study, measured: &measured, s: &s, plan: &plan, det: &det, screen: &scr, naming: &naming, shown: &shown, simulations: (run, cached), wall_time_s: start.elapsed().as_secs_f64() })?;
+    let summary = report::write(
+        out,
+        &report::Inputs {
+            study: &study,
+            measured: &measured,
+            s: &s,
+            plan: &plan,
+            det: &det,
+            screen: &scr,
+            naming: &naming,
+            shown: &shown,
+            simulations: (run, cached),
+            wall_time_s: start.elapsed().as_secs_f64(),
+        },
+    )?;
     Ok(summary)
 }
 

@@ -234,10 +234,8 @@ pub fn name(s: &Surrogate, survivors: &[usize], seed: u64) -> Naming {
         m.gain_se = se;
     }
     bootstrap(s, &mut models, seed);
-    let inclusion: Vec<(String, f64)> = survivors
-        .iter()
-        .map(|&k| (study.candidates[k].name().to_string(), models.iter().filter(|m| m.spec.effects.contains(&k)).map(|m| m.bootstrap_wins).sum()))
-        .collect();
+    let inclusion: Vec<(String, f64)> =
+        survivors.iter().map(|&k| (study.candidates[k].name().to_string(), models.iter().filter(|m| m.spec.effects.contains(&k)).map(|m| m.bootstrap_wins).sum())).collect();
     // Clearly better: a gain beyond its paired standard error and a few nats, or a decisive
     // gain whatever the (heavy-tailed, few-fold) standard error says: an effect that lives in
     // the conditions at the edges concentrates its gain in a few data.

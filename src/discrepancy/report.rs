@@ -10,7 +10,7 @@ use super::name::Naming;
 use super::screen::Screened;
 use super::show::Shown;
 use super::study::Study;
-use crate::output::plot::{line_plot, Axes, Series};
+use crate::output::plot::{Axes, Series, line_plot};
 use anyhow::Result;
 use serde_json::json;
 use std::fmt::Write as _;
@@ -175,12 +175,28 @@ fn report_md(i: &Inputs, verdict: &str, plots: &[String]) -> Result<String> {
     let mut r = String::new();
     writeln!(r, "# Discrepancy study: {}\n", study.name)?;
     writeln!(r, "**Verdict: {}** — {verdict}\n", i.naming.verdict)?;
-    writeln!(r, "Measured data: `{}` ({} fit data at {} points, {} held-out data). Study `{}`. Simulations: {} run, {} from the cache (budget {}). Wall time {:.0} s.\n", i.measured.display(), s.used.len(), i.plan.points.len(), i.shown.heldout.n, study.file.display(), i.simulations.0, i.simulations.1, study.budget, i.wall_time_s)?;
+    writeln!(
+        r,
+        "Measured data: `{}` ({} fit data at {} points, {} held-out data). Study `{}`. Simulations: {} run, {} from the cache (budget {}). Wall time {:.0} s.\n",
+        i.measured.display(),
+        s.used.len(),
+        i.plan.points.len(),
+        i.shown.heldout.n,
+        study.file.display(),
+        i.simulations.0,
+        i.simulations.1,
+        study.budget,
+        i.wall_time_s
+    )?;
     writeln!(r, "## Base fit (fit conditions only)\n\n| parameter | base point | fitted |\n|---|---|---|")?;
     for (p, x) in study.params.iter().zip(&i.det.fit.x) {
         writeln!(r, "| {} | {:.4e} | {:.4e} |", p.name, p.value, p.at(*x))?;
     }
-    writeln!(r, "\nχ² = {:.2} on {} degrees of freedom. Per-datum variance = lab sd² + the response surface's estimation error (one run's scatter about it, its leave-one-out error, times the leverage), plus one signature's scatter per effect, plus one packing offset per test and observable with prior sd = replicate spread/√n (every prediction uses the same packings); residuals.csv has each part.\n", i.det.chi2, i.det.dof)?;
+    writeln!(
+        r,
+        "\nχ² = {:.2} on {} degrees of freedom. Per-datum variance = lab sd² + the response surface's estimation error (one run's scatter about it, its leave-one-out error, times the leverage), plus one signature's scatter per effect, plus one packing offset per test and observable with prior sd = replicate spread/√n (every prediction uses the same packings); residuals.csv has each part.\n",
+        i.det.chi2, i.det.dof
+    )?;
     writeln!(r, "## Detection (Holm-corrected at α = {})\n\n| check | statistic | p | p (Holm) | fired | detail |\n|---|---|---|---|---|---|", study.rules.alpha)?;
     for c in &i.det.checks {
         writeln!(r, "| {} | {:.3} | {} | {} | {} | {} |", c.name, c.statistic, fmt_p(c.p), fmt_p(c.p_holm), if c.fired { "**yes**" } else { "no" }, c.detail)?;
@@ -191,17 +207,48 @@ fn report_md(i: &Inputs, verdict: &str, plots: &[String]) -> Result<String> {
             writeln!(r, "- {}", d.sentence)?;
         }
     }
-    writeln!(r, "\n## Screen: what each candidate could explain, and what these data can see\n\n| effect | visible | score T | dof | p | absorbability | detectability (typical) | smallest detectable | survivor | note |\n|---|---|---|---|---|---|---|---|---|---|")?;
+    writeln!(
+        r,
+        "\n## Screen: what each candidate could explain, and what these data can see\n\n| effect | visible | score T | dof | p | absorbability | detectability (typical) | smallest detectable | survivor | note |\n|---|---|---|---|---|---|---|---|---|---|"
+    )?;
     for x in i.screen {
-        writeln!(r, "| {} | {} | {:.2} | {} | {} | {:.2} | {:.2} | {:.3e} | {} | {} |", x.effect, x.visible, x.score, x.dof, fmt_p(x.p), x.absorbability, x.detectability, x.min_detectable, if x.survivor { "**yes**" } else { "no" }, x.note)?;
+        writeln!(
+            r,
+            "| {} | {} | {:.2} | {} | {} | {:.2} | {:.2} | {:.3e} | {} | {} |",
+            x.effect,
+            x.visible,
+            x.score,
+            x.dof,
+            fmt_p(x.p),
+            x.absorbability,
+            x.detectability,
+            x.min_detectable,
+            if x.survivor { "**yes**" } else { "no" },
+            x.note
+        )?;
     }
     if !i.naming.models.is_empty() {
-        writeln!(r, "\n## Evidence per candidate model\n\nleave-one-condition-out log predictive density (elpd), gain over the base with its paired standard error, Laplace log evidence, bootstrap wins.\n\n| model | χ² | parameters | elpd | gain ± se | ln Z | bootstrap | effect parameters (90 %) |\n|---|---|---|---|---|---|---|---|")?;
+        writeln!(
+            r,
+            "\n## Evidence per candidate model\n\nleave-one-condition-out log predictive density (elpd), gain over the base with its paired standard error, Laplace log evidence, bootstrap wins.\n\n| model | χ² | parameters | elpd | gain ± se | ln Z | bootstrap | effect parameters (90 %) |\n|---|---|---|---|---|---|---|---|"
+        )?;
         let mut models = i.naming.models.clone();
         models.sort_by(|a, b| b.elpd.total_cmp(&a.elpd));
         for m in &models {
             let ep: Vec<String> = m.effect_parameters.iter().map(|(n, v, lo, hi, pinned)| format!("{n} = {v:.4} [{lo:.4}, {hi:.4}]{}", if *pinned { " pinned" } else { "" })).collect();
-            writeln!(r, "| {} | {:.2} | {} | {:.2} | {:+.2} ± {:.2} | {:.2} | {:.0} % | {} |", m.model, m.chi2, m.parameters, m.elpd, m.gain, m.gain_se, m.log_evidence, 100.0 * m.bootstrap_wins, ep.join("; "))?;
+            writeln!(
+                r,
+                "| {} | {:.2} | {} | {:.2} | {:+.2} ± {:.2} | {:.2} | {:.0} % | {} |",
+                m.model,
+                m.chi2,
+                m.parameters,
+                m.elpd,
+                m.gain,
+                m.gain_se,
+                m.log_evidence,
+                100.0 * m.bootstrap_wins,
+                ep.join("; ")
+            )?;
         }
     }
     if !i.naming.reasons.is_empty() {
@@ -215,7 +262,14 @@ fn report_md(i: &Inputs, verdict: &str, plots: &[String]) -> Result<String> {
     }
     writeln!(r, "\n## Refit by real simulation\n")?;
     for rf in std::iter::once(&i.shown.base).chain(i.shown.named.iter()) {
-        writeln!(r, "- {}: real χ² per iterate {:?}; base {}; effects {}", rf.model, rf.chi2_real.iter().map(|c| format!("{c:.2}")).collect::<Vec<_>>(), rf.base_parameters.iter().map(|(n, v)| format!("{n} = {v:.4e}")).collect::<Vec<_>>().join(", "), rf.effect_parameters.iter().map(|(n, v)| format!("{n} = {v:.4}")).collect::<Vec<_>>().join(", "))?;
+        writeln!(
+            r,
+            "- {}: real χ² per iterate {:?}; base {}; effects {}",
+            rf.model,
+            rf.chi2_real.iter().map(|c| format!("{c:.2}")).collect::<Vec<_>>(),
+            rf.base_parameters.iter().map(|(n, v)| format!("{n} = {v:.4e}")).collect::<Vec<_>>().join(", "),
+            rf.effect_parameters.iter().map(|(n, v)| format!("{n} = {v:.4}")).collect::<Vec<_>>().join(", ")
+        )?;
     }
     for (n, b, a, rel) in &i.shown.moved {
         writeln!(r, "- base parameter {n} moved {b:.4e} → {a:.4e} ({:+.1} %) when the effect was added", 100.0 * rel)?;
@@ -225,14 +279,34 @@ fn report_md(i: &Inputs, verdict: &str, plots: &[String]) -> Result<String> {
     if h.n == 0 {
         writeln!(r, "No held-out data.")?;
     } else {
-        writeln!(r, "Excess misfit g = √max(χ²/n − 1, 0) over {} data: before {}, after {}; shrink {}.\n", h.n, h.misfit_before.map_or("–".into(), |v| format!("{v:.3}")), h.misfit_after.map_or("–".into(), |v| format!("{v:.3}")), h.shrink.map_or("–".into(), |v| format!("{:.1} %", 100.0 * v)))?;
+        writeln!(
+            r,
+            "Excess misfit g = √max(χ²/n − 1, 0) over {} data: before {}, after {}; shrink {}.\n",
+            h.n,
+            h.misfit_before.map_or("–".into(), |v| format!("{v:.3}")),
+            h.misfit_after.map_or("–".into(), |v| format!("{v:.3}")),
+            h.shrink.map_or("–".into(), |v| format!("{:.1} %", 100.0 * v))
+        )?;
         writeln!(r, "| row | test | conditions | observable | measured | before | after |\n|---|---|---|---|---|---|---|")?;
         for d in &h.data {
             let inv = |y: f64| if d.transform == "log" { y.exp() } else { y };
-            writeln!(r, "| {} | {} | {} | {} | {:.4e} | {:.4e} | {} |", d.row, d.test, d.conditions.iter().map(|(k, v)| format!("{k} = {v}")).collect::<Vec<_>>().join(", "), d.observable, d.measured, inv(d.before), d.after.map_or("–".into(), |a| format!("{:.4e}", inv(a))))?;
+            writeln!(
+                r,
+                "| {} | {} | {} | {} | {:.4e} | {:.4e} | {} |",
+                d.row,
+                d.test,
+                d.conditions.iter().map(|(k, v)| format!("{k} = {v}")).collect::<Vec<_>>().join(", "),
+                d.observable,
+                d.measured,
+                inv(d.before),
+                d.after.map_or("–".into(), |a| format!("{:.4e}", inv(a)))
+            )?;
         }
     }
-    writeln!(r, "\n## Files\n\n- `residuals.csv`: every datum, z before and after, its variance parts\n- `effects.toml`: the refitted base and the named effects, includable by `[[bond]] include = \"…/effects.toml\"`")?;
+    writeln!(
+        r,
+        "\n## Files\n\n- `residuals.csv`: every datum, z before and after, its variance parts\n- `effects.toml`: the refitted base and the named effects, includable by `[[bond]] include = \"…/effects.toml\"`"
+    )?;
     for p in plots {
         writeln!(r, "- `{p}`")?;
     }
@@ -249,7 +323,11 @@ fn write_effects_toml(out: &Path, i: &Inputs) -> Result<()> {
         Some(r) => (r, r.spec.clone()),
         None => (&i.shown.base, Spec::base()),
     };
-    writeln!(t, "# {}\n# Include the [bond] table with `[[bond]] include = \"…/effects.toml\"`.\n", if spec.effects.is_empty() { "No effect named: the refitted base parameters." } else { "The named effects with the base refitted alongside." })?;
+    writeln!(
+        t,
+        "# {}\n# Include the [bond] table with `[[bond]] include = \"…/effects.toml\"`.\n",
+        if spec.effects.is_empty() { "No effect named: the refitted base parameters." } else { "The named effects with the base refitted alongside." }
+    )?;
     let mut bond = toml::Table::new();
     if let Some(cal) = &study.base {
         let p = study.params.len();

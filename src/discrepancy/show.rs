@@ -5,9 +5,9 @@
 //! shrink = 1 − g_after/g_before; how far the base parameters moved.
 
 use super::data::{Datum, Point};
-use super::design::{observe, part_key, DatumModel, Plan};
+use super::design::{DatumModel, Plan, observe, part_key};
 use super::effects::{Kind, PointInfo};
-use super::model::{finish_datum, Spec, Surrogate};
+use super::model::{Spec, Surrogate, finish_datum};
 use super::simulator::{Job, Record, Simulator};
 use super::stats;
 use super::study::Study;
@@ -184,7 +184,10 @@ pub fn refit(s: &Surrogate, sim: &dyn Simulator, plan: &Plan, models: &[(Spec, V
                 model: spec.name(study),
                 spec: spec.clone(),
                 base_parameters: study.params.iter().zip(&x[..p]).map(|(b, v)| (b.name.clone(), b.at(*v))).collect(),
-                effect_parameters: effect_values(study, spec, &x).iter().flat_map(|(c, v)| c.effect.parameters().iter().zip(v).map(|(pp, val)| (format!("{}.{}", c.name(), pp.name), *val)).collect::<Vec<_>>()).collect(),
+                effect_parameters: effect_values(study, spec, &x)
+                    .iter()
+                    .flat_map(|(c, v)| c.effect.parameters().iter().zip(v).map(|(pp, val)| (format!("{}.{}", c.name(), pp.name), *val)).collect::<Vec<_>>())
+                    .collect(),
                 x,
                 chi2_real,
                 fit_predictions: pred.iter().map(|p| p.unwrap_or(f64::NAN)).collect(),
@@ -212,13 +215,15 @@ fn held_predictions(s: &Surrogate, sim: &dyn Simulator, refits: &[&Refit], held:
     let jobs: Vec<Job> = refits
         .iter()
         .flat_map(|r| {
-            jit.iter().flat_map(|j| {
-                let mut x = r.x.clone();
-                for (k, v) in j.iter().enumerate().take(p) {
-                    x[k] += v;
-                }
-                jobs_at(study, &r.spec, &x, &points, &[0])
-            }).collect::<Vec<_>>()
+            jit.iter()
+                .flat_map(|j| {
+                    let mut x = r.x.clone();
+                    for (k, v) in j.iter().enumerate().take(p) {
+                        x[k] += v;
+                    }
+                    jobs_at(study, &r.spec, &x, &points, &[0])
+                })
+                .collect::<Vec<_>>()
         })
         .collect();
     let all = super::simulator::all_ok(sim.run(&jobs)?)?;

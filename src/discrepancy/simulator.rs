@@ -8,7 +8,7 @@ use super::data::Point;
 use super::effects::{self, Effect};
 use super::observable::Observable;
 use super::study::{Candidate, Study};
-use anyhow::{anyhow, Context, Result};
+use anyhow::{Context, Result, anyhow};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -259,10 +259,12 @@ fn read_psd(path: &Path) -> Vec<(f64, f64)> {
     let Ok(mut r) = csv::Reader::from_path(path) else { return Vec::new() };
     let Ok(h) = r.headers() else { return Vec::new() };
     let (Some(s), Some(p)) = (h.iter().position(|x| x == "sieve_mm"), h.iter().position(|x| x == "product_passing_percent")) else { return Vec::new() };
-    r.records().filter_map(|x| {
-        let x = x.ok()?;
-        Some((x.get(s)?.parse().ok()?, x.get(p)?.parse::<f64>().ok()? / 100.0))
-    }).collect()
+    r.records()
+        .filter_map(|x| {
+            let x = x.ok()?;
+            Some((x.get(s)?.parse().ok()?, x.get(p)?.parse::<f64>().ok()? / 100.0))
+        })
+        .collect()
 }
 
 impl Simulator for Dem<'_> {

@@ -6,7 +6,7 @@
 
 use super::effects::{self, Effect};
 use super::observable::{Observable, Transform};
-use crate::calibrate::config::{load_base, Machines, Parameter, Scale, Test};
+use crate::calibrate::config::{Machines, Parameter, Scale, Test, load_base};
 use crate::config::ConfigError;
 use serde::Deserialize;
 use std::collections::BTreeMap;
@@ -502,7 +502,9 @@ pub fn load(file: &Path) -> Result<Study, ConfigError> {
                     truth_seeds: raw.twin.seeds.get(&t.name).cloned().unwrap_or_default(),
                 });
             }
-            for (table, keys) in [("twin.packings", raw.twin.packings.keys().collect::<Vec<_>>()), ("twin.seeds", raw.twin.seeds.keys().collect()), ("replicates.seeds", raw.replicates.seeds.keys().collect())] {
+            for (table, keys) in
+                [("twin.packings", raw.twin.packings.keys().collect::<Vec<_>>()), ("twin.seeds", raw.twin.seeds.keys().collect()), ("replicates.seeds", raw.replicates.seeds.keys().collect())]
+            {
                 for k in keys {
                     if !tests.iter().any(|t| &t.name == k) {
                         return Err(bad(&format!("{table}.{k}"), format!("no test is called \"{k}\"; tests: {:?}", tests.iter().map(|t| &t.name).collect::<Vec<_>>())));
@@ -590,7 +592,8 @@ pub fn load(file: &Path) -> Result<Study, ConfigError> {
     }
     let mut observables = BTreeMap::new();
     for (k, o) in raw.observables.iter().enumerate() {
-        let obs = Observable::parse(&o.name).ok_or_else(|| bad(&format!("observable[{k}].name"), format!("unknown observable \"{}\"; allowed: {}", o.name, Observable::ALL.map(|o| o.name()).join(", "))))?;
+        let obs =
+            Observable::parse(&o.name).ok_or_else(|| bad(&format!("observable[{k}].name"), format!("unknown observable \"{}\"; allowed: {}", o.name, Observable::ALL.map(|o| o.name()).join(", "))))?;
         if !tests.iter().any(|t| t.machine == obs.machine() || (obs.machine() == "breakage")) {
             return Err(bad(&format!("observable[{k}].name"), format!("{} is measured by a {} test, and no test is one", o.name, obs.machine())));
         }
@@ -609,7 +612,8 @@ pub fn load(file: &Path) -> Result<Study, ConfigError> {
         if raw.effects.is_empty() { effects::library().iter().map(|e| (e.name().to_string(), None)).collect() } else { raw.effects.iter().map(|e| (e.name.clone(), Some(e))).collect() };
     for (k, (name, cfg)) in chosen.iter().enumerate() {
         let key = |f: &str| format!("effect[{k}].{f}");
-        let effect = effects::find(name).ok_or_else(|| bad(&key("name"), format!("unknown effect \"{name}\"; the library: {}", effects::library().iter().map(|e| e.name()).collect::<Vec<_>>().join(", "))))?;
+        let effect =
+            effects::find(name).ok_or_else(|| bad(&key("name"), format!("unknown effect \"{name}\"; the library: {}", effects::library().iter().map(|e| e.name()).collect::<Vec<_>>().join(", "))))?;
         if candidates.iter().any(|c: &Candidate| c.name() == effect.name()) {
             return Err(bad(&key("name"), format!("\"{name}\" is listed twice")));
         }

@@ -4,9 +4,9 @@
 //! the noise-free truth, recovered parameters against the hidden equivalent, wall time.
 //! All cases share one simulation cache, so the design of a study is simulated once.
 
-use super::twin::TwinArgs;
 use super::RunArgs;
-use anyhow::{anyhow, bail, Context, Result};
+use super::twin::TwinArgs;
+use anyhow::{Context, Result, anyhow, bail};
 use serde::Deserialize;
 use serde_json::json;
 use std::fmt::Write as _;
@@ -95,7 +95,10 @@ pub fn run(file: &Path, out: &Path, threads: Option<usize>, progress: bool) -> R
         }
         let wants_effects = c.expect == "named" || c.expect == "indistinguishable";
         if wants_effects == c.effects.is_empty() {
-            bail!("{}: key `case[{k}].effects`: give the expected effects exactly when expect = \"named\" (all of them) or \"indistinguishable\" (the hidden ones, which must be among the look-alikes)", file.display());
+            bail!(
+                "{}: key `case[{k}].effects`: give the expected effects exactly when expect = \"named\" (all of them) or \"indistinguishable\" (the hidden ones, which must be among the look-alikes)",
+                file.display()
+            );
         }
         if !dir.join(&c.study).is_file() {
             bail!("{}: key `case[{k}].study`: {} does not exist", file.display(), dir.join(&c.study).display());
@@ -115,7 +118,16 @@ pub fn run(file: &Path, out: &Path, threads: Option<usize>, progress: bool) -> R
             if progress {
                 eprintln!("[{}/{total}] {} seed {seed}", scored.len() + 1, c.name);
             }
-            let truth = super::twin::twin(&TwinArgs { study: study.clone(), hide: c.hide.clone(), shift: c.shift.clone(), seed, out: case_dir.join("twin"), cache: Some(cache.clone()), threads, progress: false })?;
+            let truth = super::twin::twin(&TwinArgs {
+                study: study.clone(),
+                hide: c.hide.clone(),
+                shift: c.shift.clone(),
+                seed,
+                out: case_dir.join("twin"),
+                cache: Some(cache.clone()),
+                threads,
+                progress: false,
+            })?;
             let summary = super::run(&RunArgs { study, data: Some(case_dir.join("twin/measured.csv")), out: case_dir.join("run"), threads, cache: Some(cache.clone()), progress: false })?;
             scored.push(score(c, seed, &truth, &summary, t0.elapsed().as_secs_f64()));
         }
@@ -170,11 +182,7 @@ fn score(c: &Case, seed: u64, truth: &serde_json::Value, s: &serde_json::Value, 
             continue;
         }
         let vals: Vec<f64> = effect.parameters().iter().map(|p| s["parameters"][format!("{name}.{}", p.name)]["value"].as_f64().unwrap_or(f64::NAN)).collect();
-        let ctx = super::effects::EquivCtx {
-            points: held_points(truth),
-            failure_rates: vec![],
-            cluster_diameters: vec![],
-        };
+        let ctx = super::effects::EquivCtx { points: held_points(truth), failure_rates: vec![], cluster_diameters: vec![] };
         let defaults = |k: &str| effect.settings().iter().find(|x| x.0 == k).map_or(f64::NAN, |x| x.1);
         let got = effect.headline(&vals, &ctx, &defaults);
         if let [p] = &effect.parameters()[..] {
@@ -213,7 +221,8 @@ fn held_points(truth: &serde_json::Value) -> Vec<super::effects::PointInfo> {
         .into_iter()
         .flatten()
         .map(|d| {
-            let conditions: std::collections::BTreeMap<String, f64> = d["conditions"].as_object().map(|o| o.iter().filter_map(|(k, v)| v.as_f64().map(|v| (k.clone(), v))).collect()).unwrap_or_default();
+            let conditions: std::collections::BTreeMap<String, f64> =
+                d["conditions"].as_object().map(|o| o.iter().filter_map(|(k, v)| v.as_f64().map(|v| (k.clone(), v))).collect()).unwrap_or_default();
             let keys = conditions.iter().filter(|(k, _)| k.as_str() == "eccentric_speed_hz").map(|(_, v)| ("crusher.eccentric_speed_hz".to_string(), *v)).collect();
             super::effects::PointInfo { conditions, keys }
         })

@@ -19,9 +19,9 @@
 
 use super::data::{self, Datum, Point};
 use super::effects::{EquivCtx, Kind, PointInfo};
-use super::simulator::{bare_candidate, Job, Record};
+use super::simulator::{Job, Record, bare_candidate};
 use super::study::Candidate;
-use anyhow::{anyhow, bail, Context, Result};
+use anyhow::{Context, Result, anyhow, bail};
 use rand::SeedableRng;
 use serde_json::json;
 use std::fmt::Write as _;
@@ -80,7 +80,11 @@ pub fn twin(args: &TwinArgs) -> Result<serde_json::Value> {
     let mut base: Vec<f64> = study.params.iter().map(|p| p.value * (study.twin.nuisance * super::stats::gauss(&mut rng)).exp()).collect();
     for sh in &args.shift {
         let (name, v) = parse_assign(sh, "--shift")?;
-        let k = study.params.iter().position(|p| p.name == name).ok_or_else(|| anyhow!("--shift {name}: not a base parameter of the study ({})", study.params.iter().map(|p| p.name.as_str()).collect::<Vec<_>>().join(", ")))?;
+        let k = study
+            .params
+            .iter()
+            .position(|p| p.name == name)
+            .ok_or_else(|| anyhow!("--shift {name}: not a base parameter of the study ({})", study.params.iter().map(|p| p.name.as_str()).collect::<Vec<_>>().join(", ")))?;
         if v.len() != 1 || !(v[0] > 0.0) {
             bail!("--shift {name}: give one positive factor");
         }

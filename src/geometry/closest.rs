@@ -68,11 +68,7 @@ pub fn closest_point_on_triangle(p: &Vec3, a: &Vec3, b: &Vec3, c: &Vec3) -> (Vec
     // Inside by Ericson's test but outside by the tolerant one cannot happen for a
     // non-degenerate triangle; a degenerate one falls back to its nearest vertex.
     let candidates = [(*a, 0u8), (*b, 1), (*c, 2)];
-    let (q, k) = candidates
-        .iter()
-        .min_by(|x, y| (p - x.0).norm_squared().total_cmp(&(p - y.0).norm_squared()))
-        .copied()
-        .unwrap();
+    let (q, k) = candidates.iter().min_by(|x, y| (p - x.0).norm_squared().total_cmp(&(p - y.0).norm_squared())).copied().unwrap();
     (q, Feature::Vertex(k))
 }
 

@@ -37,16 +37,8 @@ impl TriMesh {
         if indexed.faces.is_empty() {
             return Err(MeshError::Empty { path: path.to_path_buf() });
         }
-        let vertices = indexed
-            .vertices
-            .iter()
-            .map(|v| Vec3::new(v.0[0] as f64, v.0[1] as f64, v.0[2] as f64) * scale)
-            .collect();
-        let triangles = indexed
-            .faces
-            .iter()
-            .map(|f| [f.vertices[0] as u32, f.vertices[1] as u32, f.vertices[2] as u32])
-            .collect();
+        let vertices = indexed.vertices.iter().map(|v| Vec3::new(v.0[0] as f64, v.0[1] as f64, v.0[2] as f64) * scale).collect();
+        let triangles = indexed.faces.iter().map(|f| [f.vertices[0] as u32, f.vertices[1] as u32, f.vertices[2] as u32]).collect();
         Ok(TriMesh { vertices, triangles })
     }
 
@@ -202,9 +194,7 @@ impl TriMesh {
 
     /// Closed axis-aligned box with outward normals (12 triangles).
     pub fn cuboid(lo: Vec3, hi: Vec3) -> TriMesh {
-        let v = |x: usize, y: usize, z: usize| {
-            Vec3::new(if x == 0 { lo.x } else { hi.x }, if y == 0 { lo.y } else { hi.y }, if z == 0 { lo.z } else { hi.z })
-        };
+        let v = |x: usize, y: usize, z: usize| Vec3::new(if x == 0 { lo.x } else { hi.x }, if y == 0 { lo.y } else { hi.y }, if z == 0 { lo.z } else { hi.z });
         let mut m = TriMesh::default();
         for z in 0..2 {
             for y in 0..2 {

@@ -7,5 +7,5 @@ pub mod inside;
 pub mod mesh;
 pub mod rock;
 
-pub use closest::{closest_point_on_triangle, Feature};
+pub use closest::{Feature, closest_point_on_triangle};
 pub use mesh::{MeshError, TriMesh};

@@ -2,7 +2,7 @@
 //! polyhedron generator, DESIGN §4.4), with size, aspect ratios, corner count, roughness and
 //! seed. Real scans can be brought as STL instead.
 
-use super::{hull::convex_hull, TriMesh};
+use super::{TriMesh, hull::convex_hull};
 use crate::math::Vec3;
 use rand::{RngExt, SeedableRng};
 

@@ -5,12 +5,12 @@
 //! peak (or at `max_closure` without failure); the platen-force imbalance at the peak and the
 //! kinetic energy against the platens' work say whether the loading was quasi-static.
 
+use super::loading::{LoadingState, StopRule, read_columns, require_positive, specimen_bounds};
 use crate::config::{ConfigError, LengthUnit};
-use super::loading::{read_columns, require_positive, specimen_bounds, LoadingState, StopRule};
-use crate::machine::{Control, Machine};
 use crate::geometry::TriMesh;
+use crate::machine::{Control, Machine};
 use crate::math::Vec3;
-use crate::output::plot::{line_plot, Axes, Series};
+use crate::output::plot::{Axes, Series, line_plot};
 use crate::particles::Particles;
 use crate::scene::Scene;
 use crate::walls::{Motion, Wall};
@@ -102,7 +102,14 @@ impl Brazilian {
         if (ext.x - d).abs() > 0.1 * d || (ext.y - d).abs() > 0.1 * d || (ext.z - t).abs() > 0.15 * t {
             return Err(bad(
                 "diameter",
-                format!("the specimen measures {:.3} × {:.3} × {:.3} mm (x, y, z); a disc of D = {:.3} mm, t = {:.3} mm with its axis along z is expected", ext.x * 1e3, ext.y * 1e3, ext.z * 1e3, d * 1e3, t * 1e3),
+                format!(
+                    "the specimen measures {:.3} × {:.3} × {:.3} mm (x, y, z); a disc of D = {:.3} mm, t = {:.3} mm with its axis along z is expected",
+                    ext.x * 1e3,
+                    ext.y * 1e3,
+                    ext.z * 1e3,
+                    d * 1e3,
+                    t * 1e3
+                ),
             ));
         }
         let v = 0.5 * cfg.platen_speed;

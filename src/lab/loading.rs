@@ -23,13 +23,7 @@ impl StopRule {
     /// The rule from a test table's keys: `stop_fraction` in (0, 1), the `max_key` limit in
     /// (0, 0.5) and `recovery_window` in [0, limit), both as fractions of `scale` (the length
     /// the closure is measured against). `bad` names the table's key in the error.
-    pub fn checked(
-        bad: impl Fn(&str, String) -> crate::config::ConfigError,
-        fraction: f64,
-        (max_key, max): (&str, f64),
-        window: f64,
-        scale: f64,
-    ) -> Result<StopRule, crate::config::ConfigError> {
+    pub fn checked(bad: impl Fn(&str, String) -> crate::config::ConfigError, fraction: f64, (max_key, max): (&str, f64), window: f64, scale: f64) -> Result<StopRule, crate::config::ConfigError> {
         if !(fraction > 0.0 && fraction < 1.0) {
             return Err(bad("stop_fraction", format!("must be in (0, 1) (got {fraction})")));
         }

@@ -7,11 +7,11 @@
 //! displacements in the middle part of the height, u_z = ε_z (z − z̄) and u_r = ε_r r, so
 //! the compliance of the platen contacts does not enter E (the platen strain is reported too).
 
-use super::loading::{first_crossing, read_columns, require_positive, specimen_bounds, LoadingState, StopRule};
+use super::loading::{LoadingState, StopRule, first_crossing, read_columns, require_positive, specimen_bounds};
 use crate::config::{ConfigError, LengthUnit};
 use crate::machine::{Control, Machine};
 use crate::math::Vec3;
-use crate::output::plot::{line_plot, Axes, Series};
+use crate::output::plot::{Axes, Series, line_plot};
 use crate::particles::Particles;
 use crate::scene::Scene;
 use crate::walls::{Motion, Wall};
@@ -74,10 +74,7 @@ pub struct UcsSummary {
     pub end: String,
 }
 
-pub const HEADER: [&str; 11] = [
-    "time", "closure", "force_bottom", "force_top", "force", "stress", "strain_platen", "strain_axial", "strain_lateral",
-    "bond_failures", "kinetic_energy",
-];
+pub const HEADER: [&str; 11] = ["time", "closure", "force_bottom", "force_top", "force", "stress", "strain_platen", "strain_axial", "strain_lateral", "bond_failures", "kinetic_energy"];
 
 impl Ucs {
     pub fn build(cfg: &UcsCfg, file: &Path, particles: &Particles, platen_material: u16) -> Result<(Ucs, Vec<Wall>), ConfigError> {
@@ -99,7 +96,14 @@ impl Ucs {
         if (ext.x - d).abs() > 0.1 * d || (ext.y - d).abs() > 0.1 * d || (ext.z - h).abs() > 0.1 * h {
             return Err(bad(
                 "diameter",
-                format!("the specimen measures {:.3} × {:.3} × {:.3} mm (x, y, z); a cylinder of D = {:.3} mm, H = {:.3} mm with its axis along z is expected", ext.x * 1e3, ext.y * 1e3, ext.z * 1e3, d * 1e3, h * 1e3),
+                format!(
+                    "the specimen measures {:.3} × {:.3} × {:.3} mm (x, y, z); a cylinder of D = {:.3} mm, H = {:.3} mm with its axis along z is expected",
+                    ext.x * 1e3,
+                    ext.y * 1e3,
+                    ext.z * 1e3,
+                    d * 1e3,
+                    h * 1e3
+                ),
             ));
         }
         let centre = 0.5 * (lo + hi);
@@ -220,11 +224,7 @@ impl Machine for Ucs {
         line_plot(
             &out.join("ucs.png"),
             &Axes { title: "UCS test: axial stress vs strain", x_label: "strain [1e-3]", y_label: "stress [MPa]", log_x: false },
-            &[
-                Series { label: "axial (gauge)", points: mpa(axial) },
-                Series { label: "axial (platens)", points: mpa(platen) },
-                Series { label: "lateral (gauge)", points: mpa(lateral) },
-            ],
+            &[Series { label: "axial (gauge)", points: mpa(axial) }, Series { label: "axial (platens)", points: mpa(platen) }, Series { label: "lateral (gauge)", points: mpa(lateral) }],
         )?;
         let s = UcsSummary {
             diameter_m: self.diameter,

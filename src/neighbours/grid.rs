@@ -23,9 +23,7 @@ pub fn pairs_within(pos: &[Vec3], radius: &[f64], skin: f64) -> (Vec<u32>, Vec<u
         cell *= 1.25;
     }
     let dims = [0, 1, 2].map(|k| (extent[k] / cell).floor() as usize + 1);
-    let cell_of = |p: &Vec3| -> [usize; 3] {
-        [0, 1, 2].map(|k| (((p[k] - lo[k]) / cell) as usize).min(dims[k] - 1))
-    };
+    let cell_of = |p: &Vec3| -> [usize; 3] { [0, 1, 2].map(|k| (((p[k] - lo[k]) / cell) as usize).min(dims[k] - 1)) };
     let flat = |c: [usize; 3]| (c[2] * dims[1] + c[1]) * dims[0] + c[0];
     let ncell = dims[0] * dims[1] * dims[2];
     let keys: Vec<u32> = pos.par_iter().map(|p| flat(cell_of(p)) as u32).collect();

@@ -47,9 +47,7 @@ impl PairList {
             return true;
         }
         let limit2 = self.rebuild_distance2();
-        pos.par_iter()
-            .zip(self.ref_pos.par_iter())
-            .any(|(p, r)| (p - r).norm_squared() > limit2)
+        pos.par_iter().zip(self.ref_pos.par_iter()).any(|(p, r)| (p - r).norm_squared() > limit2)
     }
 
     /// Squared displacement from the last build beyond which the list must be rebuilt: (skin/2)².
@@ -97,10 +95,7 @@ impl PairList {
 
     /// Pairs with a non-trivial history (for checkpoints).
     pub fn active_states(&self) -> Vec<(u32, u32, ContactState)> {
-        (0..self.len())
-            .filter(|&p| self.state[p] != ContactState::default())
-            .map(|p| (self.i[p], self.j[p], self.state[p]))
-            .collect()
+        (0..self.len()).filter(|&p| self.state[p] != ContactState::default()).map(|p| (self.i[p], self.j[p], self.state[p])).collect()
     }
 
     fn build_adjacency(&mut self, n: usize) {
@@ -113,11 +108,7 @@ impl PairList {
     }
 
     pub fn heap_bytes(&self) -> usize {
-        self.i.capacity() * 4
-            + self.j.capacity() * 4
-            + self.state.capacity() * std::mem::size_of::<ContactState>()
-            + self.layout.heap_bytes()
-            + self.ref_pos.capacity() * 24
+        self.i.capacity() * 4 + self.j.capacity() * 4 + self.state.capacity() * std::mem::size_of::<ContactState>() + self.layout.heap_bytes() + self.ref_pos.capacity() * 24
     }
 }
 

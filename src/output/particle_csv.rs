@@ -1,8 +1,8 @@
 //! Particle CSV interchange: header row with at least `x,y,z,radius` (metres), optional
 //! `cluster`, `vx,vy,vz`; extra columns are ignored on input.
 
-use crate::particles::{Particles, NO_CLUSTER};
 use crate::math::Vec3;
+use crate::particles::{NO_CLUSTER, Particles};
 use std::path::Path;
 
 #[derive(Clone, Debug, PartialEq)]
@@ -44,10 +44,7 @@ pub fn read_grouped_by(path: &Path, cluster_column: &str) -> Result<Vec<CsvSpher
         let rec = rec.map_err(|e| err(format!("line {line}: {e}")))?;
         let num = |i: usize, name: &str| -> Result<f64, CsvError> {
             let s = rec.get(i).unwrap_or("");
-            s.parse::<f64>()
-                .ok()
-                .filter(|v| v.is_finite())
-                .ok_or_else(|| err(format!("line {line}, column `{name}`: not a finite number: {s:?}")))
+            s.parse::<f64>().ok().filter(|v| v.is_finite()).ok_or_else(|| err(format!("line {line}, column `{name}`: not a finite number: {s:?}")))
         };
         let pos = Vec3::new(num(idx[0], "x")?, num(idx[1], "y")?, num(idx[2], "z")?);
         let radius = num(idx[3], "radius")?;
@@ -63,11 +60,7 @@ pub fn read_grouped_by(path: &Path, cluster_column: &str) -> Result<Vec<CsvSpher
         let cluster = match cluster_idx {
             Some(i) => {
                 let s = rec.get(i).unwrap_or("");
-                if s.is_empty() || s == "-1" {
-                    NO_CLUSTER
-                } else {
-                    s.parse::<u32>().map_err(|_| err(format!("line {line}, column `{cluster_column}`: not a non-negative integer: {s:?}")))?
-                }
+                if s.is_empty() || s == "-1" { NO_CLUSTER } else { s.parse::<u32>().map_err(|_| err(format!("line {line}, column `{cluster_column}`: not a non-negative integer: {s:?}")))? }
             }
             None => NO_CLUSTER,
         };
@@ -90,10 +83,16 @@ pub fn write(path: &Path, p: &Particles, fragments: Option<&[usize]>) -> std::io
         let (x, v, o) = (p.pos[i], p.vel[i], p.omega[i]);
         w.write_record(&[
             p.id[i].to_string(),
-            x.x.to_string(), x.y.to_string(), x.z.to_string(),
+            x.x.to_string(),
+            x.y.to_string(),
+            x.z.to_string(),
             p.radius[i].to_string(),
-            v.x.to_string(), v.y.to_string(), v.z.to_string(),
-            o.x.to_string(), o.y.to_string(), o.z.to_string(),
+            v.x.to_string(),
+            v.y.to_string(),
+            v.z.to_string(),
+            o.x.to_string(),
+            o.y.to_string(),
+            o.z.to_string(),
             p.material[i].to_string(),
             c,
             fragments.map_or("-1".to_string(), |f| f[i].to_string()),

@@ -63,10 +63,7 @@ pub fn line_plot(path: &Path, axes: &Axes, series: &[Series]) -> anyhow::Result<
                 for (k, s) in series.iter().enumerate() {
                     let c = COLOURS[k % COLOURS.len()];
                     let pts: Vec<(f64, f64)> = s.points.iter().cloned().filter(|p| p.0.is_finite() && p.1.is_finite() && (!axes.log_x || p.0 > 0.0)).collect();
-                    chart
-                        .draw_series(LineSeries::new(pts.clone(), c.stroke_width(2)))?
-                        .label(s.label)
-                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+                    chart.draw_series(LineSeries::new(pts.clone(), c.stroke_width(2)))?.label(s.label).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
                     if pts.len() <= 60 {
                         chart.draw_series(pts.iter().map(|p| Circle::new(*p, 3, c.filled())))?;
                     }

@@ -2,7 +2,7 @@
 //! read them. Written directly: the format needed here (points with arrays, triangles) is a
 //! few lines of XML, so no dependency is added for it.
 
-use crate::particles::{Particles, NO_CLUSTER};
+use crate::particles::{NO_CLUSTER, Particles};
 use crate::walls::Wall;
 use std::fmt::Write as _;
 use std::path::Path;

@@ -1,11 +1,11 @@
 //! `bpm pack`: pack an STL shape and write the packing, its VTK and a summary; an identical
 //! earlier packing in the output folder is reused (so a crusher run need not re-pack a rock).
 
-use super::{pack, Mix, PackSpec};
+use super::{Mix, PackSpec, pack};
 use crate::geometry::TriMesh;
 use crate::output::{self, vtk};
 use crate::particles::Particles;
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 
@@ -98,23 +98,19 @@ pub fn run(o: &PackOptions) -> Result<String> {
     let out = o.out.clone().unwrap_or_else(|| PathBuf::from("rocks/packed").join(format!("{stem}-{}", o.seed)));
     if let Ok(text) = std::fs::read_to_string(out.join("summary.json"))
         && let Ok(old) = serde_json::from_str::<PackSummary>(&text)
-            && old.key == key && out.join("packing.csv").exists() {
-                return Ok(format!("{}: cached packing reused ({} spheres, solid fraction {:.3})", out.display(), old.spheres, old.solid_fraction));
-            }
+        && old.key == key
+        && out.join("packing.csv").exists()
+    {
+        return Ok(format!("{}: cached packing reused ({} spheres, solid fraction {:.3})", out.display(), old.spheres, old.solid_fraction));
+    }
     let mix = match (o.number_fraction_large, o.volume_fraction_large) {
         (Some(f), None) => Mix::NumberFractionLarge(f),
         (None, Some(q)) => Mix::VolumeFractionLarge(q),
         (None, None) => Mix::NumberFractionLarge(0.5),
         (Some(_), Some(_)) => bail!("give --number-fraction-large or --volume-fraction-large, not both"),
     };
-    let spec = PackSpec {
-        radius_large: o.radius_large_mm * 1e-3,
-        radius_small: o.radius_small_mm * 1e-3,
-        mix,
-        target_fraction: o.target_fraction,
-        overlap_tolerance: o.overlap_tolerance,
-        seed: o.seed,
-    };
+    let spec =
+        PackSpec { radius_large: o.radius_large_mm * 1e-3, radius_small: o.radius_small_mm * 1e-3, mix, target_fraction: o.target_fraction, overlap_tolerance: o.overlap_tolerance, seed: o.seed };
     let p = pack(&mesh, &spec)?;
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
     let _ = std::fs::remove_file(out.join("summary.json"));

@@ -6,14 +6,14 @@
 pub mod cli;
 
 use crate::contact::ContactModel;
-use crate::geometry::{inside, TriMesh};
+use crate::geometry::{TriMesh, inside};
 use crate::insertion::Placer;
 use crate::material::{InteractionTable, Material};
 use crate::math::Vec3;
 use crate::particles::Particles;
 use crate::scene::{Scene, Settings};
 use crate::walls::{Motion, Wall};
-use rand::{seq::SliceRandom, RngExt, SeedableRng};
+use rand::{RngExt, SeedableRng, seq::SliceRandom};
 use serde::Serialize;
 
 /// How the two sizes are mixed.
@@ -99,7 +99,11 @@ pub fn pack(mesh: &TriMesh, spec: &PackSpec) -> Result<Packing, PackError> {
     let number_large = match spec.mix {
         Mix::NumberFractionLarge(f) => f,
         Mix::VolumeFractionLarge(q) => {
-            if q >= 1.0 { 1.0 } else { (q / vl) / (q / vl + (1.0 - q) / vs) }
+            if q >= 1.0 {
+                1.0
+            } else {
+                (q / vl) / (q / vl + (1.0 - q) / vs)
+            }
         }
     };
     let mean_volume = number_large * vl + (1.0 - number_large) * vs;
@@ -125,10 +129,7 @@ pub fn pack(mesh: &TriMesh, spec: &PackSpec) -> Result<Packing, PackError> {
                 break;
             }
         }
-        let p = placed.ok_or(PackError::Invalid {
-            key: "target_fraction",
-            message: format!("could not seed {n} spheres inside the shape; lower target_fraction or the radii"),
-        })?;
+        let p = placed.ok_or(PackError::Invalid { key: "target_fraction", message: format!("could not seed {n} spheres inside the shape; lower target_fraction or the radii") })?;
         centres.push(p);
     }
 

@@ -2,14 +2,14 @@
 //! `discharged_particles.csv`, a packing, or clusters exported from another DEM code as
 //! `x,y,z,radius,cluster`), with the image method's bias per size class.
 
-use super::regions::{regions, single_region, Region, Threshold};
-use super::render::{render, View};
+use super::regions::{Region, Threshold, regions, single_region};
+use super::render::{View, render};
 use super::{passing_above, percentile_size};
 use crate::math::Vec3;
 use crate::output::particle_csv;
-use crate::output::plot::{line_plot, Axes, Series};
-use crate::particles::{Particles, NO_CLUSTER};
-use anyhow::{bail, Context, Result};
+use crate::output::plot::{Axes, Series, line_plot};
+use crate::particles::{NO_CLUSTER, Particles};
+use anyhow::{Context, Result, bail};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -257,10 +257,13 @@ pub fn frame_interval_for(clusters: &[Vec<(Vec3, f64)>], times: &[f64], directio
         _ => return (longest, 0.0),
     };
     // Each cluster's projection as the ellipse in its bounding box.
-    let area: f64 = clusters.iter().map(|c| {
-        let (w, h) = bbox(c);
-        std::f64::consts::FRAC_PI_4 * w * h
-    }).sum();
+    let area: f64 = clusters
+        .iter()
+        .map(|c| {
+            let (w, h) = bbox(c);
+            std::f64::consts::FRAC_PI_4 * w * h
+        })
+        .sum();
     if !(fw * fh > 0.0) {
         return (longest, 0.0);
     }
@@ -322,9 +325,10 @@ fn check(o: &PsdOptions) -> Result<()> {
         bail!("--direction must be a non-zero vector");
     }
     if let Some([u0, v0, u1, v1]) = o.view_mm
-        && !(u1 > u0 && v1 > v0) {
-            bail!("--view-mm: need u_max > u_min and v_max > v_min (got {u0}, {v0}, {u1}, {v1})");
-        }
+        && !(u1 > u0 && v1 > v0)
+    {
+        bail!("--view-mm: need u_max > u_min and v_max > v_min (got {u0}, {v0}, {u1}, {v1})");
+    }
     Ok(())
 }
 
@@ -336,9 +340,10 @@ pub fn run(o: &PsdOptions) -> Result<PsdSummary> {
         bail!("{}: --frame-interval needs a `time` column", o.input.display());
     }
     if let Some(f) = o.frame_interval
-        && !(f > 0.0) {
-            bail!("--frame-interval must be positive (got {f})");
-        }
+        && !(f > 0.0)
+    {
+        bail!("--frame-interval must be positive (got {f})");
+    }
     std::fs::create_dir_all(&o.out).with_context(|| format!("cannot create {}", o.out.display()))?;
     let exact_items = exact(&clusters, o.density);
     let exact_mass: f64 = exact_items.iter().map(|s| s.mass).sum();
@@ -403,11 +408,7 @@ pub fn run(o: &PsdOptions) -> Result<PsdSummary> {
     }
     let mm = |c: &[f64]| -> Vec<(f64, f64)> { sieves.iter().zip(c).map(|(s, p)| (s * 1e3, *p)).collect() };
     let series: Vec<Series> = results.iter().zip(&curves).map(|(r, c)| Series { label: &r.0, points: mm(c) }).collect();
-    line_plot(
-        &o.out.join("psd.png"),
-        &Axes { title: "Cluster size distribution: exact vs image-based", x_label: "sieve size [mm]", y_label: "cumulative passing [%]", log_x: true },
-        &series,
-    )?;
+    line_plot(&o.out.join("psd.png"), &Axes { title: "Cluster size distribution: exact vs image-based", x_label: "sieve size [mm]", y_label: "cumulative passing [%]", log_x: true }, &series)?;
     let summary = PsdSummary {
         input: o.input.display().to_string(),
         clusters: clusters.len(),

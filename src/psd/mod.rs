@@ -36,10 +36,7 @@ pub fn sieve_series(lower: f64, upper: f64, base: f64, ratio: f64) -> Vec<f64> {
 /// (liberated fraction spheres) pass every sieve. (`+ 0.0` turns an empty sum's −0 into 0.)
 pub fn passing(items: &[(f64, f64)], sieves: &[f64]) -> Vec<f64> {
     let total: f64 = items.iter().map(|i| i.1).sum();
-    sieves
-        .iter()
-        .map(|&s| if total > 0.0 { 100.0 * items.iter().filter(|i| i.0 < s).map(|i| i.1).sum::<f64>() / total + 0.0 } else { 0.0 })
-        .collect()
+    sieves.iter().map(|&s| if total > 0.0 { 100.0 * items.iter().filter(|i| i.0 < s).map(|i| i.1).sum::<f64>() / total + 0.0 } else { 0.0 }).collect()
 }
 
 /// Size at which `pct` % passes, interpolated linearly in log size between sieves; None when

@@ -5,7 +5,7 @@
 //! unit pixel's own moment), `major, minor = 2√2 √(uxx + uyy ± √((uxx − uyy)² + 4uxy²))`.
 
 use image::{GrayImage, Luma};
-use imageproc::region_labelling::{connected_components, Connectivity};
+use imageproc::region_labelling::{Connectivity, connected_components};
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Threshold {

@@ -3,7 +3,7 @@
 //! local damping, energy brought in by inserted particles). Their balance is a check on the
 //! integration and on every law's own accounting.
 
-use crate::math::{Vec3, REDUCE_CHUNK};
+use crate::math::{REDUCE_CHUNK, Vec3};
 use crate::particles::Particles;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -103,7 +103,13 @@ pub struct EnergyReport {
 
 impl EnergyLedger {
     pub fn total_dissipated(&self) -> f64 {
-        self.dissipated_particle + self.dissipated_wall.iter().sum::<f64>() + self.dissipated_local_damping + self.dissipated_bond_damping + self.dissipated_joint_friction + self.released_bond_failure + self.released_breakage
+        self.dissipated_particle
+            + self.dissipated_wall.iter().sum::<f64>()
+            + self.dissipated_local_damping
+            + self.dissipated_bond_damping
+            + self.dissipated_joint_friction
+            + self.released_bond_failure
+            + self.released_breakage
     }
 }
 
@@ -131,7 +137,17 @@ pub fn report(p: &Particles, gravity: &Vec3, ledger: &EnergyLedger, wall_work: f
     let current = kt + kr + g + elastic;
     let expected = ledger.initial + ledger.inserted - ledger.removed + wall_work + ledger.stiffness_work + ledger.half_step_correction - dissipated;
     let residual = current - expected;
-    let scale = kt + kr + g.abs() + elastic + dissipated + wall_work.abs() + ledger.initial.abs() + ledger.inserted.abs() + ledger.removed.abs() + ledger.stiffness_work.abs() + ledger.half_step_correction.abs();
+    let scale = kt
+        + kr
+        + g.abs()
+        + elastic
+        + dissipated
+        + wall_work.abs()
+        + ledger.initial.abs()
+        + ledger.inserted.abs()
+        + ledger.removed.abs()
+        + ledger.stiffness_work.abs()
+        + ledger.half_step_correction.abs();
     EnergyReport {
         kinetic_translational: kt,
         kinetic_rotational: kr,

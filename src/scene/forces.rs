@@ -5,12 +5,12 @@
 //! wall contacts, gravity and local damping. No two threads write the same memory, and every
 //! sum is formed in an order independent of the thread count.
 
+use super::pair_lanes::{self, NO_SLOT, Touching};
 use super::profile::{Laps, Phase};
 use super::{Scene, WallContact};
-use crate::contact::{rolling::rolling_torques, ContactGeometry, ContactModel, ContactState};
-use crate::math::{Vec3, REDUCE_CHUNK};
+use crate::contact::{ContactGeometry, ContactModel, ContactState, rolling::rolling_torques};
+use crate::math::{REDUCE_CHUNK, Vec3};
 use crate::neighbours::BLOCK;
-use super::pair_lanes::{self, Touching, NO_SLOT};
 
 /// Touching pairs a block evaluates together.
 const PENDING: usize = pair_lanes::BATCH;
@@ -226,11 +226,7 @@ impl Scene {
             .zip(on_walls.par_chunks_mut(REDUCE_CHUNK))
             .enumerate()
             .map(|(c, ((((fs, ts), wcs), hs), ws))| {
-                let mut s = ChunkSums {
-                    dissipated_wall: vec![0.0; nw],
-                    loads: vec![WallLoad::default(); nw],
-                    ..Default::default()
-                };
+                let mut s = ChunkSums { dissipated_wall: vec![0.0; nw], loads: vec![WallLoad::default(); nw], ..Default::default() };
                 let mut hits: Vec<WallHit> = Vec::new();
                 let mut hit_walls: Vec<u16> = Vec::new();
                 let mut scratch: Vec<MeshHit> = Vec::new();
@@ -295,7 +291,15 @@ impl Scene {
                     if alpha > 0.0 {
                         // sign(0) = 0 as in PFC: a component at rest is not damped (f64::signum
                         // gives +1 for +0.0).
-                        let sign = |x: f64| if x > 0.0 { 1.0 } else if x < 0.0 { -1.0 } else { 0.0 };
+                        let sign = |x: f64| {
+                            if x > 0.0 {
+                                1.0
+                            } else if x < 0.0 {
+                                -1.0
+                            } else {
+                                0.0
+                            }
+                        };
                         for d in 0..3 {
                             let fd = -alpha * f[d].abs() * sign(p.vel[k][d]);
                             s.local_damping -= fd * p.vel[k][d] * dt;
@@ -411,11 +415,7 @@ impl Scene {
         let (walls, p, margin) = (&self.walls, &self.particles, self.pairs.skin);
         self.wall_candidates = (0..p.len())
             .into_par_iter()
-            .map_init(Vec::new, |scratch, k| {
-                walls.iter().enumerate().fold(0u64, |mask, (w, wall)| {
-                    if wall.may_touch(&p.pos[k], p.radius[k], margin, scratch) { mask | (1 << w) } else { mask }
-                })
-            })
+            .map_init(Vec::new, |scratch, k| walls.iter().enumerate().fold(0u64, |mask, (w, wall)| if wall.may_touch(&p.pos[k], p.radius[k], margin, scratch) { mask | (1 << w) } else { mask }))
             .collect();
         self.wall_candidates_key = key;
     }
@@ -468,16 +468,8 @@ pub(super) fn pair_contact(
     let (mi, mj) = (p.mass[i], p.mass[j]);
     // R* = ri rj / (ri + rj) and m* = mi mj / (mi + mj) with one division.
     let inv = 1.0 / (sum * (mi + mj));
-    let g = ContactGeometry {
-        normal: n,
-        overlap,
-        eff_radius: ri * rj * (mi + mj) * inv,
-        eff_mass: mi * mj * sum * inv,
-        normal_speed: vn,
-        tangential_velocity: vrel - n * vn,
-        radius_i: ri,
-        radius_j: rj,
-    };
+    let g =
+        ContactGeometry { normal: n, overlap, eff_radius: ri * rj * (mi + mj) * inv, eff_mass: mi * mj * sum * inv, normal_speed: vn, tangential_velocity: vrel - n * vn, radius_i: ri, radius_j: rj };
     state.rotate_into_plane(&n);
     state.twist_with(&n, &((p.omega[i] + p.omega[j]) * 0.5), dt);
     let model = &models[p.material[i] as usize * n_mat + p.material[j] as usize];
@@ -577,16 +569,7 @@ impl WallPass<'_> {
                     continue;
                 }
             }
-            let g = ContactGeometry {
-                normal: n,
-                overlap,
-                eff_radius: r,
-                eff_mass: m,
-                normal_speed: vn,
-                tangential_velocity: vrel - n * vn,
-                radius_i: r,
-                radius_j: f64::INFINITY,
-            };
+            let g = ContactGeometry { normal: n, overlap, eff_radius: r, eff_mass: m, normal_speed: vn, tangential_velocity: vrel - n * vn, radius_i: r, radius_j: f64::INFINITY };
             state.rotate_into_plane(&n);
             state.twist_with(&n, &((w + wall.angular_velocity) * 0.5), dt);
             let model = &self.models[p.material[k] as usize * self.n_mat + wall.material as usize];

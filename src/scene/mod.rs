@@ -9,14 +9,14 @@ pub mod profile;
 pub mod spectrum;
 
 pub use energy::{EnergyLedger, EnergyReport};
-pub use profile::{Phase, PhaseTimes, PHASES};
-pub use spectrum::CollisionSpectrum;
 use profile::Laps;
+pub use profile::{PHASES, Phase, PhaseTimes};
+pub use spectrum::CollisionSpectrum;
 
 use crate::bond::{BondFailure, Bonds};
 use crate::contact::{ContactModel, ContactState};
 use crate::material::{InteractionTable, MissingPair};
-use crate::math::{Vec3, REDUCE_CHUNK};
+use crate::math::{REDUCE_CHUNK, Vec3};
 use crate::neighbours::PairList;
 use crate::particles::Particles;
 use crate::walls::Wall;
@@ -72,7 +72,6 @@ pub struct SceneState {
     #[serde(default)]
     pub accounted_fines: std::collections::BTreeMap<u16, f64>,
 }
-
 
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
@@ -143,12 +142,7 @@ pub struct Scene {
 }
 
 impl Scene {
-    pub fn new(
-        particles: Particles,
-        walls: Vec<Wall>,
-        interactions: InteractionTable,
-        settings: Settings,
-    ) -> Result<Scene, SceneError> {
+    pub fn new(particles: Particles, walls: Vec<Wall>, interactions: InteractionTable, settings: Settings) -> Result<Scene, SceneError> {
         if !(settings.dt > 0.0 && settings.dt.is_finite()) {
             return Err(SceneError::TimeStep(settings.dt));
         }
@@ -201,10 +195,7 @@ impl Scene {
         for w in &self.walls {
             for &m in &used {
                 if self.interactions.get(m, w.material as usize).is_none() {
-                    return Err(MissingPair {
-                        a: self.interactions.materials[m].name.clone(),
-                        b: self.interactions.materials[w.material as usize].name.clone(),
-                    });
+                    return Err(MissingPair { a: self.interactions.materials[m].name.clone(), b: self.interactions.materials[w.material as usize].name.clone() });
                 }
             }
         }
@@ -256,10 +247,11 @@ impl Scene {
             self.wall_energy.push(0.0);
         }
         if self.particles.material[..k].iter().all(|&m| m != material)
-            && let Err(e) = self.check_materials() {
-                self.remove_last();
-                return Err(e);
-            }
+            && let Err(e) = self.check_materials()
+        {
+            self.remove_last();
+            return Err(e);
+        }
         let m = self.particles.mass[k];
         self.energy.inserted += 0.5 * m * vel.norm_squared() - m * self.settings.gravity.dot(&pos);
         self.forces_valid = false;
@@ -298,9 +290,7 @@ impl Scene {
         for (k, &r) in remove.iter().enumerate() {
             if r {
                 let p = &self.particles;
-                self.energy.removed += 0.5 * p.mass[k] * p.vel[k].norm_squared()
-                    + 0.5 * p.inertia[k] * p.omega[k].norm_squared()
-                    - p.mass[k] * g.dot(&p.pos[k]);
+                self.energy.removed += 0.5 * p.mass[k] * p.vel[k].norm_squared() + 0.5 * p.inertia[k] * p.omega[k].norm_squared() - p.mass[k] * g.dot(&p.pos[k]);
             } else {
                 new_index[k] = next;
                 next += 1;
@@ -500,12 +490,7 @@ impl Scene {
 
     pub fn restore_state(&mut self, s: SceneState) -> Result<(), SceneError> {
         if s.wall_work.len() != self.walls.len() || s.wall_contacts.len() != s.particles.len() {
-            return Err(SceneError::Checkpoint(format!(
-                "{} walls and {} particles in the checkpoint, {} walls in the scene",
-                s.wall_work.len(),
-                s.particles.len(),
-                self.walls.len()
-            )));
+            return Err(SceneError::Checkpoint(format!("{} walls and {} particles in the checkpoint, {} walls in the scene", s.wall_work.len(), s.particles.len(), self.walls.len())));
         }
         self.particles = s.particles;
         self.time = s.time;

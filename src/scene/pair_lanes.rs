@@ -365,13 +365,20 @@ mod tests {
             let mut scalar = state;
             let expected = crate::scene::forces::pair_contact(&p, &models, 2, i, j, &mut scalar, dt, &(0..0)).unwrap();
             let f_normal = -expected.force.dot(&dir);
-            let mu = if p.material[i] + p.material[j] == 0 { 0.5 } else if p.material[i] + p.material[j] == 1 { 0.3 } else { 0.7 };
-            if (expected.force + dir * f_normal).norm() >= 0.999 * mu * f_normal { slid += 1 } else { stuck += 1 }
-            let pending = [
-                Touching { q: 0, i: i as u32, j: j as u32, slot: NO_SLOT },
-                Touching { q: 1, i: j as u32, j: i as u32, slot: NO_SLOT },
-                Touching { q: 2, i: i as u32, j: j as u32, slot: NO_SLOT },
-            ];
+            let mu = if p.material[i] + p.material[j] == 0 {
+                0.5
+            } else if p.material[i] + p.material[j] == 1 {
+                0.3
+            } else {
+                0.7
+            };
+            if (expected.force + dir * f_normal).norm() >= 0.999 * mu * f_normal {
+                slid += 1
+            } else {
+                stuck += 1
+            }
+            let pending =
+                [Touching { q: 0, i: i as u32, j: j as u32, slot: NO_SLOT }, Touching { q: 1, i: j as u32, j: i as u32, slot: NO_SLOT }, Touching { q: 2, i: i as u32, j: j as u32, slot: NO_SLOT }];
             let mut st = vec![state, ContactState::default(), state];
             evaluate(&p, &models, &lane_laws(&models), 2, &pending, &mut st, dt, &(0..0), &mut out);
             let got: Vec<PairLoad> = (0..3).map(|k| out.load(k).unwrap()).collect();

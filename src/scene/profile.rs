@@ -22,8 +22,7 @@ pub enum Phase {
     Reduce,
 }
 
-pub const PHASES: [Phase; N_PHASES] =
-    [Phase::Integrate, Phase::RebuildCheck, Phase::NeighbourBuild, Phase::Pairs, Phase::Bonds, Phase::Particles, Phase::Reduce];
+pub const PHASES: [Phase; N_PHASES] = [Phase::Integrate, Phase::RebuildCheck, Phase::NeighbourBuild, Phase::Pairs, Phase::Bonds, Phase::Particles, Phase::Reduce];
 
 const N_PHASES: usize = 7;
 

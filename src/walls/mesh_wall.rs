@@ -7,7 +7,7 @@
 //! triangles (a sphere right above a shared edge or vertex) are merged into one contact. A
 //! sphere on a finely triangulated flat mesh therefore feels exactly the plane's force.
 
-use crate::geometry::{closest_point_on_triangle, Feature, TriMesh};
+use crate::geometry::{Feature, TriMesh, closest_point_on_triangle};
 use crate::math::Vec3;
 use std::collections::HashMap;
 
@@ -107,10 +107,7 @@ impl MeshWall {
                 Feature::Face => true,
                 Feature::Edge(k) => Self::edge_active(kinds[k as usize], positive),
                 // A vertex can touch where one of its two edges in this triangle can.
-                Feature::Vertex(k) => {
-                    Self::edge_active(kinds[k as usize], positive)
-                        || Self::edge_active(kinds[(k as usize + 2) % 3], positive)
-                }
+                Feature::Vertex(k) => Self::edge_active(kinds[k as usize], positive) || Self::edge_active(kinds[(k as usize + 2) % 3], positive),
             };
             if !ok {
                 continue;
@@ -347,7 +344,14 @@ mod tests {
         }
         // A real corner (90°) keeps both contacts.
         let corner = TriMesh {
-            vertices: vec![Vec3::new(0.0, -0.005, 0.0), Vec3::new(0.01, -0.005, 0.0), Vec3::new(0.01, 0.005, 0.0), Vec3::new(0.0, 0.005, 0.0), Vec3::new(0.0, -0.005, 0.01), Vec3::new(0.0, 0.005, 0.01)],
+            vertices: vec![
+                Vec3::new(0.0, -0.005, 0.0),
+                Vec3::new(0.01, -0.005, 0.0),
+                Vec3::new(0.01, 0.005, 0.0),
+                Vec3::new(0.0, 0.005, 0.0),
+                Vec3::new(0.0, -0.005, 0.01),
+                Vec3::new(0.0, 0.005, 0.01),
+            ],
             triangles: vec![[0, 1, 2], [0, 2, 3], [0, 3, 5], [0, 5, 4]],
         };
         let m = MeshWall::new(corner, 1e-3);
@@ -369,10 +373,8 @@ mod tests {
         let (h, w) = (0.01, 0.005);
         let (dz, dx) = (h * s.sin(), h * s.cos());
         let v = |x: f64, y: f64, z: f64| Vec3::new(x, y, z);
-        let mesh = TriMesh {
-            vertices: vec![v(-dx, -w, -dz), v(0.0, -w, 0.0), v(0.0, w, 0.0), v(-dx, w, -dz), v(dx, -w, -dz), v(dx, w, -dz)],
-            triangles: vec![[0, 1, 2], [0, 2, 3], [1, 4, 5], [1, 5, 2]],
-        };
+        let mesh =
+            TriMesh { vertices: vec![v(-dx, -w, -dz), v(0.0, -w, 0.0), v(0.0, w, 0.0), v(-dx, w, -dz), v(dx, -w, -dz), v(dx, w, -dz)], triangles: vec![[0, 1, 2], [0, 2, 3], [1, 4, 5], [1, 5, 2]] };
         let m = MeshWall::new(mesh, 1e-3);
         let r = 0.5e-3;
         let mut hits = Vec::new();

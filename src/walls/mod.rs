@@ -14,7 +14,10 @@ use crate::math::{Mat3, Vec3};
 #[derive(Clone, Debug)]
 pub enum WallShape {
     /// Half-space boundary: particles live on the side `normal` points to.
-    Plane { point: Vec3, normal: Vec3 },
+    Plane {
+        point: Vec3,
+        normal: Vec3,
+    },
     Mesh(Box<MeshWall>),
 }
 
@@ -245,10 +248,7 @@ impl Wall {
                 m.triangles = vec![[0, 1, 2], [0, 2, 3]];
                 m
             }
-            WallShape::Mesh(mw) => TriMesh {
-                vertices: mw.mesh.vertices.iter().map(|p| self.to_world(p)).collect(),
-                triangles: mw.mesh.triangles.clone(),
-            },
+            WallShape::Mesh(mw) => TriMesh { vertices: mw.mesh.vertices.iter().map(|p| self.to_world(p)).collect(), triangles: mw.mesh.triangles.clone() },
         }
     }
 }

@@ -27,11 +27,20 @@ pub trait RigidMotion: Send + Sync + std::fmt::Debug {
 pub enum Motion {
     Fixed,
     /// Constant velocity translation, m/s.
-    Translate { velocity: Vec3 },
+    Translate {
+        velocity: Vec3,
+    },
     /// Rotation at a constant rate (rad/s) about the axis through `point` along `axis`.
-    Rotate { point: Vec3, axis: Vec3, rate: f64 },
+    Rotate {
+        point: Vec3,
+        axis: Vec3,
+        rate: f64,
+    },
     /// Sinusoidal translation `c(t) = amplitude · sin(2π f t)`.
-    Oscillate { amplitude: Vec3, frequency: f64 },
+    Oscillate {
+        amplitude: Vec3,
+        frequency: f64,
+    },
     Custom(Arc<dyn RigidMotion>),
 }
 
@@ -44,9 +53,7 @@ impl Motion {
                 let r = Rotation3::from_axis_angle(&Unit::new_normalize(*axis), rate * t).into_inner();
                 (r, point - r * point)
             }
-            Motion::Oscillate { amplitude, frequency } => {
-                (Mat3::identity(), amplitude * (2.0 * std::f64::consts::PI * frequency * t).sin())
-            }
+            Motion::Oscillate { amplitude, frequency } => (Mat3::identity(), amplitude * (2.0 * std::f64::consts::PI * frequency * t).sin()),
             Motion::Custom(m) => m.pose(t),
         }
     }

@@ -1,12 +1,12 @@
 //! Shared builders for the physics tests.
 #![allow(dead_code)]
 
+use bpm::Vec3;
 use bpm::contact::ContactModel;
 use bpm::material::{InteractionTable, Material};
-use bpm::particles::{Particles, NO_CLUSTER};
+use bpm::particles::{NO_CLUSTER, Particles};
 use bpm::scene::{Scene, Settings};
 use bpm::walls::Wall;
-use bpm::Vec3;
 
 pub fn rock() -> Material {
     Material { name: "rock".into(), density: 2650.0, youngs_modulus: 5e7, poisson_ratio: 0.25 }
@@ -69,13 +69,7 @@ pub fn seed_bond_params(sigma_c: f64, tau_c: f64) -> bpm::bond::BondParams {
 }
 
 /// A scene of spheres (all in cluster 0) bonded by the gap rule, no gravity unless given.
-pub fn bonded_scene(
-    spheres: &[(Vec3, Vec3, f64)],
-    density: f64,
-    params: &bpm::bond::BondParams,
-    gap: f64,
-    s: Settings,
-) -> Scene {
+pub fn bonded_scene(spheres: &[(Vec3, Vec3, f64)], density: f64, params: &bpm::bond::BondParams, gap: f64, s: Settings) -> Scene {
     let mut m = rock();
     m.density = density;
     let table = table_with(m, |a, b| ContactModel::hertz_mindlin(a, b, 0.5, 0.5, 0.0));
@@ -93,12 +87,7 @@ pub fn bonded_scene(
 
 /// Four sphere centres at the corners of a regular tetrahedron of edge d.
 pub fn tetrahedron(d: f64) -> [Vec3; 4] {
-    [
-        Vec3::new(0.0, 0.0, 0.0),
-        Vec3::new(d, 0.0, 0.0),
-        Vec3::new(0.5 * d, 0.75f64.sqrt() * d, 0.0),
-        Vec3::new(0.5 * d, 0.75f64.sqrt() * d / 3.0, (2.0f64 / 3.0).sqrt() * d),
-    ]
+    [Vec3::new(0.0, 0.0, 0.0), Vec3::new(d, 0.0, 0.0), Vec3::new(0.5 * d, 0.75f64.sqrt() * d, 0.0), Vec3::new(0.5 * d, 0.75f64.sqrt() * d / 3.0, (2.0f64 / 3.0).sqrt() * d)]
 }
 
 /// Moves the spheres (starting at `x0`) as one rigid body for `steps` of `dt`: translating at

@@ -4,7 +4,7 @@
 //! element of Cundall & Strack (1979) applied to the bond; physics and energy booking in
 //! `bond/laws.rs`, `bond/force.rs`.
 
-use super::{each_bond, Effect, EffectParam, Kind};
+use super::{Effect, EffectParam, Kind, each_bond};
 use crate::discrepancy::observable::Observable;
 
 pub struct BondDamping;

@@ -2,7 +2,7 @@
 //! setting's calibration; seed 004 §3: "the variance from calibrating and measuring the CSS").
 //! `crusher.css` + Δ, in the crusher table's length unit (mm in the shipped scenarios).
 
-use super::{float, Effect, EffectParam, Kind};
+use super::{Effect, EffectParam, Kind, float};
 use crate::discrepancy::observable::Observable;
 
 pub struct CssOffset;

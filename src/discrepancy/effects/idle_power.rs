@@ -3,17 +3,15 @@
 //! depending on the speed"). The twin's truth uses P₀·(f/f_ref)^1.5 (a bearing loss growing
 //! faster than the speed) instead.
 
-use super::{line_fit, Effect, EffectParam, EquivCtx, Kind, PointInfo};
+use super::{Effect, EffectParam, EquivCtx, Kind, PointInfo, line_fit};
 use crate::discrepancy::observable::Observable;
 
 pub struct IdlePower;
 
 const SPEED: &str = "crusher.eccentric_speed_hz";
 
-const PARAMS: &[EffectParam] = &[
-    EffectParam { name: "a", unit: "W", lower: -5000.0, upper: 5000.0, null: 0.0, typical: 300.0 },
-    EffectParam { name: "b", unit: "W/Hz", lower: -300.0, upper: 300.0, null: 0.0, typical: 40.0 },
-];
+const PARAMS: &[EffectParam] =
+    &[EffectParam { name: "a", unit: "W", lower: -5000.0, upper: 5000.0, null: 0.0, typical: 300.0 }, EffectParam { name: "b", unit: "W/Hz", lower: -300.0, upper: 300.0, null: 0.0, typical: 40.0 }];
 
 impl Effect for IdlePower {
     fn name(&self) -> &'static str {

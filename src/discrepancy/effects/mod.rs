@@ -159,7 +159,10 @@ pub fn describe() -> String {
         }
         let _ = writeln!(t, "  twin form: {}\n  source: {}\n", e.truth_form(), e.citation());
     }
-    let _ = writeln!(t, "trend (always fitted alongside)\n  the catch-all: a free level and a slope on every condition variable per observable (transformed scales); a physical effect must beat it to be named, else the verdict is `unexplained`\n");
+    let _ = writeln!(
+        t,
+        "trend (always fitted alongside)\n  the catch-all: a free level and a slope on every condition variable per observable (transformed scales); a physical effect must beat it to be named, else the verdict is `unexplained`\n"
+    );
     let _ = writeln!(t, "Decoys (in no library; only for negative controls of `bpm discrepancy twin`):");
     for e in decoys::all() {
         let _ = writeln!(t, "  {}: {}", e.name(), e.summary());

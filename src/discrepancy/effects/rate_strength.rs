@@ -4,7 +4,7 @@
 //! instead, so that the library never fits the very form that made the data. Physics in
 //! `bond/laws.rs`.
 
-use super::{each_bond, Effect, EffectParam, EquivCtx, Kind};
+use super::{Effect, EffectParam, EquivCtx, Kind, each_bond};
 use crate::discrepancy::observable::Observable;
 
 pub struct RateStrength;

@@ -2,7 +2,7 @@
 //! interaction shifted by Δe (kept within [0.05, 0.95]); the dashpot then follows
 //! β = ln e/√(ln²e + π²) (DESIGN §4.1, Tsuji et al. 1992, Powder Technol. 71, 239–250).
 
-use super::{each_rock_interaction, float, Effect, EffectParam, Kind};
+use super::{Effect, EffectParam, Kind, each_rock_interaction, float};
 use crate::discrepancy::observable::Observable;
 
 pub struct Restitution;

@@ -2,7 +2,7 @@
 //! "the meta-particles have an initial packing density of around 0.8", which skews the mass
 //! flow). Every rock material's density × (1 + δ).
 
-use super::{float, rock_materials, Effect, EffectParam, Kind};
+use super::{Effect, EffectParam, Kind, float, rock_materials};
 use crate::discrepancy::observable::Observable;
 
 pub struct RockDensity;

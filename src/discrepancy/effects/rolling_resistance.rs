@@ -2,7 +2,7 @@
 //! EDEM's type C constant directional torque, τr = −μr |Fn| R ω̂ (Ai et al. 2011, Powder
 //! Technol. 206, 269–282, model A), on every rock–rock interaction.
 
-use super::{each_rock_interaction, Effect, EffectParam, Kind};
+use super::{Effect, EffectParam, Kind, each_rock_interaction};
 use crate::discrepancy::observable::Observable;
 
 pub struct RollingResistance;

@@ -3,7 +3,7 @@
 //! truth uses Bažant's size effect law √((1 + D_ref/D₀)/(1 + D/D₀)) (Bažant 1984, J. Eng.
 //! Mech. 110, 518–535) instead. Physics in `bond/laws.rs`.
 
-use super::{each_bond, line_fit, Effect, EffectParam, EquivCtx, Kind};
+use super::{Effect, EffectParam, EquivCtx, Kind, each_bond, line_fit};
 use crate::discrepancy::observable::Observable;
 
 pub struct SizeStrength;

@@ -3,7 +3,7 @@
 //! strengths, Weibull 1939 the distribution). The twin's truth draws from a normal
 //! distribution of the same coefficient of variation instead.
 
-use super::{each_bond, Effect, EffectParam, Kind};
+use super::{Effect, EffectParam, Kind, each_bond};
 use crate::discrepancy::observable::Observable;
 
 pub struct StrengthScatter;
