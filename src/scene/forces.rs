@@ -400,24 +400,50 @@ impl Scene {
 }
 
 impl Scene {
-    /// Finds, once per neighbour build, which walls each particle may touch before the next
-    /// build: a particle moves less than half the skin in between, so a fixed wall further than
-    /// `r + skin` cannot be reached (moving walls are always tested).
+    /// Finds which walls each particle may touch until the candidates are found again: at each
+    /// neighbour build, and when a moving wall has travelled a skin since they were found.
+    /// Between builds a particle moves less than half the skin from where it was at the build
+    /// (so less than a skin from where it was at any later search): a fixed wall further than
+    /// `r + skin` cannot be reached, nor a moving wall further than `r + 2 skin` before it has
+    /// travelled a skin. A candidate set larger than the contacts changes no result.
     fn update_wall_candidates(&mut self) {
         let key = (self.pairs.generation, self.walls.len());
         if self.walls.len() > 64 {
             self.wall_candidates.clear();
             return;
         }
-        if self.walls.is_empty() || (key == self.wall_candidates_key && self.wall_candidates.len() == self.particles.len()) {
+        let skin = self.pairs.skin;
+        let current = key == self.wall_candidates_key && self.wall_candidates.len() == self.particles.len() && self.wall_candidates_pose.len() == self.walls.len();
+        // Moving planes are cheap to test: every particle keeps them.
+        let tracked = |w: &crate::walls::Wall| !w.motion.is_fixed() && w.is_mesh();
+        let moved = || self.walls.iter().zip(&self.wall_candidates_pose).any(|(w, then)| tracked(w) && !(w.travel_since(then) < skin));
+        if self.walls.is_empty() || (current && !moved()) {
             return;
         }
-        let (walls, p, margin) = (&self.walls, &self.particles, self.pairs.skin);
+        let (walls, p) = (&self.walls, &self.particles);
+        let margins: Vec<Option<f64>> = walls
+            .iter()
+            .map(|w| {
+                if w.motion.is_fixed() {
+                    Some(skin)
+                } else if tracked(w) {
+                    Some(2.0 * skin)
+                } else {
+                    None
+                }
+            })
+            .collect();
         self.wall_candidates = (0..p.len())
             .into_par_iter()
-            .map_init(Vec::new, |scratch, k| walls.iter().enumerate().fold(0u64, |mask, (w, wall)| if wall.may_touch(&p.pos[k], p.radius[k], margin, scratch) { mask | (1 << w) } else { mask }))
+            .map_init(Vec::new, |scratch, k| {
+                walls.iter().zip(&margins).enumerate().fold(0u64, |mask, (w, (wall, margin))| match margin {
+                    Some(m) if !wall.may_touch(&p.pos[k], p.radius[k], *m, scratch) => mask,
+                    _ => mask | (1 << w),
+                })
+            })
             .collect();
         self.wall_candidates_key = key;
+        self.wall_candidates_pose = walls.iter().map(|w| w.pose()).collect();
     }
 }
 

@@ -138,6 +138,9 @@ pub struct Scene {
     wall_candidates: Vec<u64>,
     /// Pair-list generation and wall count the candidates were found for.
     wall_candidates_key: (u64, usize),
+    /// Each wall's pose when the candidates were found (a moving wall's candidates hold while
+    /// it has travelled less than the skin since).
+    wall_candidates_pose: Vec<(crate::math::Mat3, Vec3)>,
     bond_results: Vec<crate::bond::force::BondResult>,
 }
 
@@ -176,6 +179,7 @@ impl Scene {
             pair_elastic: Vec::new(),
             wall_candidates: Vec::new(),
             wall_candidates_key: (0, 0),
+            wall_candidates_pose: Vec::new(),
             bonds: Bonds::default(),
             failures: Vec::new(),
             failure_counts: (0, 0),

@@ -40,6 +40,8 @@ pub struct MeshWall {
     bounds: Vec<(Vec3, f64)>,
     edge_kind: Vec<[EdgeKind; 3]>,
     grid: TriangleGrid,
+    /// Largest distance of a vertex from the body origin, m.
+    body_radius: f64,
 }
 
 impl MeshWall {
@@ -56,11 +58,18 @@ impl MeshWall {
                 (centre, (a - centre).norm().max((b - centre).norm()).max((c - centre).norm()))
             })
             .collect();
-        MeshWall { mesh, normals, bounds, edge_kind, grid }
+        let body_radius = mesh.vertices.iter().map(|v| v.norm()).fold(0.0, f64::max);
+        MeshWall { mesh, normals, bounds, edge_kind, grid, body_radius }
     }
 
     pub fn reach(&self) -> f64 {
         self.grid.reach
+    }
+
+    /// Largest distance of a vertex from the body origin, m (bounds how far the surface moves
+    /// when the wall turns).
+    pub fn body_radius(&self) -> f64 {
+        self.body_radius
     }
 
     fn edge_active(kind: EdgeKind, positive_side: bool) -> bool {

@@ -215,13 +215,11 @@ impl Wall {
         }
     }
 
-    /// Whether a sphere at `x` (radius `r`) could touch this wall before it has moved by
-    /// `margin`: false only for a fixed wall whose surface is further than `r + margin`
-    /// (moving walls always may). Used to cull wall tests between neighbour-list builds.
+    /// Whether a sphere at `x` (radius `r`) comes within `margin` of this wall's surface at its
+    /// current pose. Used to cull wall tests between neighbour-list builds: a fixed wall is
+    /// tested with the skin as the margin, a moving one with the skin plus the travel it is
+    /// allowed before the candidates are found again ([`Wall::travel_since`]).
     pub fn may_touch(&self, x: &Vec3, r: f64, margin: f64, scratch: &mut Vec<MeshHit>) -> bool {
-        if !self.motion.is_fixed() {
-            return true;
-        }
         match &self.shape {
             WallShape::Plane { .. } => {
                 let (p, n) = self.plane_world;
@@ -232,6 +230,29 @@ impl Wall {
                 m.contacts(&self.to_body(x), r + margin, scratch);
                 !scratch.is_empty()
             }
+        }
+    }
+
+    pub fn is_mesh(&self) -> bool {
+        matches!(self.shape, WallShape::Mesh(_))
+    }
+
+    /// The pose (rotation, translation) the wall has now.
+    pub fn pose(&self) -> (Mat3, Vec3) {
+        (self.rotation, self.translation)
+    }
+
+    /// An upper bound on how far any point of the wall's surface has moved since it had pose
+    /// `then`: |Δc| + 2 sin(θ/2) ρ, θ the angle of the relative rotation and ρ the largest
+    /// distance of a mesh vertex from the body origin (2 sin(θ/2) = ‖R R₀ᵀ − I‖_F / √2, exact
+    /// and free of the cancellation in 1 − cos θ). A plane that has turned is unbounded.
+    pub fn travel_since(&self, then: &(Mat3, Vec3)) -> f64 {
+        let shift = (self.translation - then.1).norm();
+        let chord = (self.rotation * then.0.transpose() - Mat3::identity()).norm() * std::f64::consts::FRAC_1_SQRT_2;
+        match &self.shape {
+            WallShape::Plane { .. } if chord > 0.0 => f64::INFINITY,
+            WallShape::Plane { .. } => shift,
+            WallShape::Mesh(m) => shift + chord * m.body_radius(),
         }
     }
 
@@ -250,5 +271,38 @@ impl Wall {
             }
             WallShape::Mesh(mw) => TriMesh { vertices: mw.mesh.vertices.iter().map(|p| self.to_world(p)).collect(), triangles: mw.mesh.triangles.clone() },
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The travel bound of a turning, translating mesh holds every vertex's displacement and is
+    /// reached by the farthest vertex when it turns square to the axis.
+    #[test]
+    fn travel_bound_holds_every_point_of_a_turning_mesh() {
+        let mesh = TriMesh::cuboid(Vec3::new(-0.3, -0.1, -0.05), Vec3::new(0.3, 0.1, 0.05));
+        let body: Vec<Vec3> = mesh.vertices.clone();
+        let motion = Motion::Rotate { point: Vec3::new(0.02, -0.01, 0.0), axis: Vec3::new(0.2, 0.1, 1.0), rate: 40.0 };
+        let mut w = Wall::mesh("turning", mesh, 0.01, 0, motion);
+        w.update(0.001);
+        let then = w.pose();
+        for t in [0.001, 0.0011, 0.0015, 0.003, 0.02, 0.08] {
+            w.update(t);
+            let bound = w.travel_since(&then);
+            let moved = body.iter().map(|b| (w.to_world(b) - (then.0 * b + then.1)).norm()).fold(0.0, f64::max);
+            assert!(moved <= bound * (1.0 + 1e-12) + 1e-15, "t = {t}: a vertex moved {moved} m, bound {bound} m");
+            assert!(bound <= 2.0 * moved + 1e-15, "t = {t}: bound {bound} m far above the motion {moved} m");
+        }
+        // A pure translation: the bound is the shift; a turned plane is unbounded.
+        let mut p = Wall::plane("platen", Vec3::zeros(), Vec3::z(), 0, Motion::Translate { velocity: Vec3::new(0.0, 0.0, -0.5) });
+        let then = p.pose();
+        p.update(0.01);
+        assert!((p.travel_since(&then) - 0.005).abs() < 1e-15);
+        let mut q = Wall::plane("tilting", Vec3::zeros(), Vec3::z(), 0, Motion::Rotate { point: Vec3::zeros(), axis: Vec3::x(), rate: 1.0 });
+        let then = q.pose();
+        q.update(0.01);
+        assert!(q.travel_since(&then).is_infinite());
     }
 }
