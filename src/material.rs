@@ -32,7 +32,8 @@ pub fn effective_shear(a: &Material, b: &Material) -> f64 {
     1.0 / (2.0 * (2.0 - a.poisson_ratio) * (1.0 + a.poisson_ratio) / a.youngs_modulus + 2.0 * (2.0 - b.poisson_ratio) * (1.0 + b.poisson_ratio) / b.youngs_modulus)
 }
 
-/// Symmetric table of contact models indexed by material pair.
+/// Table of contact models indexed by material pair (a, b), body i of material a; (b, a) holds
+/// the same law seen from the other side ([`InteractionTable::set`]).
 #[derive(Clone, Debug)]
 pub struct InteractionTable {
     pub materials: Vec<Material>,

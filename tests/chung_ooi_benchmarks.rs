@@ -8,11 +8,12 @@
 //!    a linear spring k: tc = π√(m*/k), δmax = v√(m*/k));
 //! 3. normal impacts at restitutions 0.1–0.9: the rebound against the configured e;
 //! 4. oblique impacts on a plane at one speed and incident angles 5–85°, 5. at one normal
-//!    speed and tangential speeds 0.1–5 m/s, 6. at one normal speed and initial spins:
-//!    where the contact slides throughout, the rigid-body impulse result (Δv_t = −μ J_n/m,
-//!    Δω = arm · μ J_n / I); where it sticks, the Mindlin no-slip spring with the Coulomb cap
-//!    of the same law integrated as a two-degree-of-freedom model (contact-point slip ξ and
-//!    overlap δ: m δ̈ = −Fn(δ), u̇ = (1/m + R²/I) Ft, Ft = −kt(δ) ξ capped at μ Fn);
+//!    speed and tangential speeds 0.1–30 m/s, 6. at one normal speed and initial spins
+//!    1–300 rad/s (each series covers both regimes): where the contact slides throughout, the
+//!    rigid-body impulse result (Δv_t = −μ J_n/m, Δω = arm · μ J_n / I); where it sticks,
+//!    the Mindlin no-slip spring with the Coulomb cap of the same law integrated as a
+//!    two-degree-of-freedom model (contact-point slip ξ and overlap δ: m δ̈ = −Fn(δ),
+//!    u̇ = (1/m + R²/I) Ft, Ft = −kt(δ) ξ capped at μ Fn);
 //! 7. two identical spheres, 8. two spheres of different sizes, at one normal speed and
 //!    spins 0.5–500 rad/s: the sliding impulse results and angular momentum about the origin
 //!    conserved to round-off.
@@ -278,8 +279,8 @@ fn reference(normal: &Normal, chi: f64, m: f64, k_t: f64, mu: f64, vn: f64, u1: 
 
 /// An oblique impact of an aluminium sphere on the plane (tests 4–6): normal speed vn,
 /// tangential speed vt along x, spin w about y. Checks the sliding or sticking result and
-/// returns (Ψ1, Ψ2).
-fn oblique(which: Law, vn: f64, vt: f64, w: f64, label: &str) -> (f64, f64) {
+/// returns whether the contact slid throughout.
+fn oblique(which: Law, vn: f64, vt: f64, w: f64, label: &str) -> bool {
     let (r, mu) = (0.1, 0.4);
     let a = aluminium();
     let plane = rigid(&a);
@@ -306,7 +307,8 @@ fn oblique(which: Law, vn: f64, vt: f64, w: f64, label: &str) -> (f64, f64) {
         let dw = w2 - w;
         let expected_w = mu * jn * r / inertia * u1.signum();
         assert!(rel_err(dw, expected_w) < 5e-3, "{label} {which:?}: sliding Δω {dw} against μ J_n R/I = {expected_w}");
-        eprintln!("{label} {which:?}: Ψ1 = {psi1:7.3}, Ψ2 = {psi2:7.3} (sliding throughout: Ψ1 − 7χ = {:7.3})", psi1 - 7.0 * x);
+        eprintln!("{label} {which:?}: Ψ1 = {psi1:7.3}, Ψ2 = {psi2:7.3} (sliding throughout: Ψ1 − 7χ sgn Ψ1 = {:7.3})", psi1 - 7.0 * x * psi1.signum());
+        true
     } else {
         let (vn2, u_ref) = reference(&normal, x, m, 1.0 / m + r * r / inertia, mu, vn, u1, dt / 10.0);
         let psi_ref = x * u_ref / (mu * vn);
@@ -314,42 +316,39 @@ fn oblique(which: Law, vn: f64, vt: f64, w: f64, label: &str) -> (f64, f64) {
         assert!(rel_err(v2.z, vn2) < 2e-3, "{label} {which:?}: normal rebound {} against the reference's {vn2}", v2.z);
         // The reference keeps the lever arm R and ignores the spring's turn with the spin.
         assert!((psi2 - psi_ref).abs() < 0.02 * psi1.abs().max(1.0), "{label} {which:?}: Ψ2 = {psi2} against the reference's {psi_ref} (Ψ1 = {psi1})");
+        false
     }
-    (psi1, psi2)
 }
 
-/// Test 4: constant speed 3.9 m/s at incident angles 5–85° from the normal.
+/// Runs a series of oblique impacts per law and checks that it covers both regimes.
+fn series(label: &str, cases: &[(f64, f64, f64)]) {
+    for which in LAWS {
+        let slid = cases.iter().filter(|&&(vn, vt, w)| oblique(which, vn, vt, w, &format!("{label} (vn {vn:.3}, vt {vt:.3} m/s, ω {w} rad/s)"))).count();
+        assert!(slid >= 1 && slid < cases.len(), "{label} {which:?}: {slid} of {} impacts slid throughout; the series must cover sliding and sticking", cases.len());
+    }
+}
+
+/// Test 4: constant speed 3.9 m/s at incident angles 5–85° from the normal (it slides
+/// throughout beyond tan θ ≈ 2.9, 71°).
 #[test]
 fn test_4_oblique_impacts_at_one_speed_and_many_angles() {
-    for which in LAWS {
-        let mut last = f64::NEG_INFINITY;
-        for deg in [5.0_f64, 10.0, 15.0, 20.0, 30.0, 40.0, 50.0, 60.0, 70.0, 85.0] {
-            let t = deg.to_radians();
-            let (psi1, _) = oblique(which, 3.9 * t.cos(), 3.9 * t.sin(), 0.0, &format!("test 4 ({deg}°)"));
-            assert!(psi1 > last);
-            last = psi1;
-        }
-    }
+    let cases: Vec<(f64, f64, f64)> =
+        [5.0_f64, 10.0, 15.0, 20.0, 30.0, 40.0, 50.0, 60.0, 70.0, 75.0, 80.0, 85.0].iter().map(|d| (3.9 * d.to_radians().cos(), 3.9 * d.to_radians().sin(), 0.0)).collect();
+    series("test 4", &cases);
 }
 
-/// Test 5: constant normal speed 5 m/s, tangential speeds 0.1–5 m/s, no spin.
+/// Test 5: constant normal speed 5 m/s, tangential speeds 0.1–30 m/s, no spin (sliding
+/// throughout beyond ≈ 14 m/s).
 #[test]
 fn test_5_oblique_impacts_at_one_normal_speed_and_many_tangential_speeds() {
-    for which in LAWS {
-        for vt in [0.1, 0.5, 1.0, 2.0, 3.0, 5.0] {
-            oblique(which, 5.0, vt, 0.0, &format!("test 5 (vt = {vt} m/s)"));
-        }
-    }
+    series("test 5", &[0.1, 0.5, 1.0, 2.0, 3.0, 5.0, 10.0, 20.0, 30.0].map(|vt| (5.0, vt, 0.0)));
 }
 
-/// Test 6: constant normal speed 5 m/s, no tangential speed, initial spins 1–100 rad/s.
+/// Test 6: constant normal speed 5 m/s, no tangential speed, initial spins 1–300 rad/s
+/// (sliding throughout beyond ≈ 140 rad/s at R = 0.1 m).
 #[test]
 fn test_6_oblique_impacts_of_spinning_spheres() {
-    for which in LAWS {
-        for w in [1.0, 5.0, 10.0, 30.0, 100.0] {
-            oblique(which, 5.0, 0.0, w, &format!("test 6 (ω = {w} rad/s)"));
-        }
-    }
+    series("test 6", &[1.0, 5.0, 10.0, 30.0, 100.0, 200.0, 300.0].map(|w| (5.0, 0.0, w)));
 }
 
 /// Tests 7 and 8: two aluminium spheres (equal, then R and 2R) meeting at 0.2 m/s each along

@@ -102,7 +102,8 @@ impl FrameTurn {
 impl Bonds {
     /// Updates every intact bond over Δt and returns the per-bond loads, the stored energy, the
     /// energy its dashpots dissipated over the step and the failures of this step. `dt = 0`
-    /// refreshes loads without changing any state.
+    /// refreshes the loads with no increment (the stored loads are only carried into the
+    /// current frame).
     pub(crate) fn compute(&mut self, p: &Particles, dt: f64, time: f64, results: &mut Vec<BondResult>) -> BondPass {
         self.compute_in(p, dt, time, results, true)
     }
@@ -200,8 +201,8 @@ impl Bonds {
                         failures: Vec::new(),
                         element_failures: Vec::new(),
                     };
-                    // Bonds in order: parallel bonds without a rate law or dashpot wait in the
-                    // stage; any other bond first flushes it, so every sum and event keeps bond order.
+                    // Bonds in order: parallel bonds without dashpots wait in the stage; any other
+                    // bond first flushes it, so every sum and event keeps bond order.
                     stage.used = 0;
                     for k in 0..chunk.res.len() {
                         // A flat joint acts after its last element broke while its faces touch.
@@ -285,8 +286,8 @@ pub(super) struct Chunk<'a> {
 }
 
 impl Chunk<'_> {
-    /// Any intact (or still acting) bond k, one at a time: parallel bonds with a rate law or
-    /// dashpots, and flat joints.
+    /// Any intact (or still acting) bond k, one at a time: parallel bonds with dashpots, flat
+    /// joints (and every bond when the lanes are switched off).
     fn general(&mut self, s: &Shared, k: usize) {
         let Shared { p, bi, bj, radius, kn, ks, sigma_c, tau_c, family, laws, tan_friction, filter, jstart, dt, time, .. } = *s;
         let b = self.first + k;
