@@ -494,12 +494,9 @@ pub(super) fn pair_contact(
     let (mi, mj) = (p.mass[i], p.mass[j]);
     // R* = ri rj / (ri + rj) and m* = mi mj / (mi + mj) with one division.
     let inv = 1.0 / (sum * (mi + mj));
-    let g =
-        ContactGeometry { normal: n, overlap, eff_radius: ri * rj * (mi + mj) * inv, eff_mass: mi * mj * sum * inv, normal_speed: vn, tangential_velocity: vrel - n * vn, radius_i: ri, radius_j: rj };
-    state.rotate_into_plane(&n);
-    state.twist_with(&n, &((p.omega[i] + p.omega[j]) * 0.5), dt);
+    let (eff_radius, eff_mass) = (ri * rj * (mi + mj) * inv, mi * mj * sum * inv);
     let model = &models[p.material[i] as usize * n_mat + p.material[j] as usize];
-    let out = model.compute(&g, state, dt);
+    let out = apply_law(model, ri, rj, n, overlap, vrel, (eff_radius, eff_mass), &((p.omega[i] + p.omega[j]) * 0.5), state, dt);
     let nxf = n.cross(&out.force);
     let mut torque_i = nxf * ai;
     let mut torque_j = nxf * aj;
@@ -512,8 +509,32 @@ pub(super) fn pair_contact(
         torque_j += tj;
         dissipated -= (ti.dot(&p.omega[i]) + tj.dot(&p.omega[j])) * dt;
     }
-    let impact = if fresh { 0.5 * g.eff_mass * vn * vn } else { 0.0 };
+    let impact = if fresh { 0.5 * eff_mass * vn * vn } else { 0.0 };
     Some(PairLoad { force: out.force, torque_i, torque_j, elastic: out.elastic_energy, dissipated, stiffness_work: out.stiffness_work, impact, conservative: -n * out.conservative_normal })
+}
+
+/// The contact law on one contact, sphere–sphere or sphere–wall (radius_j = ∞): the geometry
+/// (normal n from i towards j, overlap, velocity of i's contact point relative to j's, R*, m*),
+/// the stored spring turned into the contact plane and twisted with the mean spin, then the law.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn apply_law(
+    model: &ContactModel,
+    radius_i: f64,
+    radius_j: f64,
+    n: Vec3,
+    overlap: f64,
+    vrel: Vec3,
+    (eff_radius, eff_mass): (f64, f64),
+    mean_spin: &Vec3,
+    state: &mut ContactState,
+    dt: f64,
+) -> crate::contact::ContactOutput {
+    let vn = vrel.dot(&n);
+    let g = ContactGeometry { normal: n, overlap, eff_radius, eff_mass, normal_speed: vn, tangential_velocity: vrel - n * vn, radius_i, radius_j };
+    state.rotate_into_plane(&n);
+    state.twist_with(&n, mean_spin, dt);
+    model.compute(&g, state, dt)
 }
 
 /// Sphere–wall contacts of particle k: match each hit with the previous step's history (same
@@ -595,11 +616,8 @@ impl WallPass<'_> {
                     continue;
                 }
             }
-            let g = ContactGeometry { normal: n, overlap, eff_radius: r, eff_mass: m, normal_speed: vn, tangential_velocity: vrel - n * vn, radius_i: r, radius_j: f64::INFINITY };
-            state.rotate_into_plane(&n);
-            state.twist_with(&n, &((w + wall.angular_velocity) * 0.5), dt);
             let model = &self.models[p.material[k] as usize * self.n_mat + wall.material as usize];
-            let out = model.compute(&g, &mut state, dt);
+            let out = apply_law(model, r, f64::INFINITY, n, overlap, vrel, (r, m), &((w + wall.angular_velocity) * 0.5), &mut state, dt);
             let mut tq = n.cross(&out.force) * a;
             let mut dissipated = out.dissipated;
             let mu_r = model.rolling_friction();
