@@ -29,7 +29,6 @@ macro_rules! stage {
         impl $stage {
             /// Fills the unused lanes with lane 0's values, so they compute finite numbers
             /// that nobody reads.
-            #[allow(dead_code)]
             pub fn pad(&mut self) {
                 let used = self.used;
                 $($(let v = self.$name[0]; self.$name[used..].fill(v);)+)+
