@@ -84,6 +84,30 @@ fn hidden_rate_law_is_named_shrinks_and_is_recovered() {
 }
 
 #[test]
+fn max_t_family_names_the_hidden_rate_law_as_holm_does() {
+    // The same twin under `family = "max_t"`: the bootstrap's adjusted p are reported, the
+    // detection fires and the verdict is the same.
+    let d = dir("maxt-rate");
+    let study = repo().join("analysis/discrepancy/closed-form/lab.toml");
+    let text = std::fs::read_to_string(&study).unwrap().replace("lab-template.csv", repo().join("analysis/discrepancy/closed-form/lab-template.csv").to_str().unwrap());
+    let f = d.join("study.toml");
+    std::fs::write(&f, text.replace("[twin]", "[rules]\nfamily = \"max_t\"\nnull_draws = 500\n\n[twin]")).unwrap();
+    let tw = d.join("twin");
+    ok(&["discrepancy", "twin", f.to_str().unwrap(), "--hide", "rate_strength=0.05", "--seed", "1", "--out", tw.to_str().unwrap(), "--quiet"]);
+    let run = d.join("run");
+    ok(&["discrepancy", "run", f.to_str().unwrap(), "--data", tw.join("measured.csv").to_str().unwrap(), "--out", run.to_str().unwrap(), "--quiet"]);
+    let s = json(&run.join("summary.json"));
+    assert!(s["detection"]["correction"].as_str().unwrap().starts_with("max-T"), "{}", s["detection"]["correction"]);
+    let checks = s["detection"]["checks"].as_array().unwrap();
+    // The smallest adjusted p is the bootstrap's resolution, 1/(500 + 1).
+    let min_adj = checks.iter().map(|c| c["p_adjusted"].as_f64().unwrap()).fold(1.0, f64::min);
+    assert!((min_adj - 1.0 / 501.0).abs() < 1e-12, "{min_adj}");
+    assert!(checks.iter().all(|c| c["p_adjusted"].as_f64().unwrap() <= 1.0));
+    assert_eq!(s["verdict"], "named");
+    assert_eq!(s["effects"], serde_json::json!(["rate_strength"]));
+}
+
+#[test]
 fn two_hidden_effects_are_both_named() {
     let (s, _) = twin_and_run("crusher.toml", "idle-density", &["idle_power=600", "rock_density=0.3"], &[], 1);
     assert_eq!(s["verdict"], "named");
@@ -230,6 +254,11 @@ fn bad_input_is_refused_with_file_row_column_or_key() {
     let o = bpm(&["discrepancy", "twin", f.to_str().unwrap(), "--hide", "moon_phase=1", "--seed", "1", "--out", d.join("tw").to_str().unwrap()]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success() && err.contains("moon_phase") && err.contains("decoy_modulus_rate_softening"), "{err}");
+    // The family correction: a known method and enough null draws.
+    let d = dir("bad-family");
+    refused(&variant(&d, |s| s.replace("[twin]", "[rules]\nfamily = \"bonferroni\"\n\n[twin]"), &good), &["study.toml", "family", "holm", "max_t"]);
+    let d = dir("bad-null-draws");
+    refused(&variant(&d, |s| s.replace("[twin]", "[rules]\nfamily = \"max_t\"\nnull_draws = 20\n\n[twin]"), &good), &["rules.null_draws", "at least 100"]);
     // The budget is checked before anything runs.
     let d = dir("bad-budget");
     refused(&variant(&d, |s| s.replace("budget = 2000", "budget = 10"), &good), &["study.budget", "needs"]);

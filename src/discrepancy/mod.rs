@@ -6,8 +6,8 @@
 //! 1. [`design`]: simulations around the base point (base parameters and every candidate's
 //!    signature), cached; a surrogate per datum with its variance (lab, replicate spread,
 //!    leave-one-out surrogate error);
-//! 2. [`detect`]: the base fit on the fit conditions, standardised residuals, a Holm-corrected
-//!    family of misfit tests, the drift map;
+//! 2. [`detect`]: the base fit on the fit conditions, standardised residuals, a family of misfit
+//!    tests corrected by max-T over a parametric bootstrap of the base model (or Holm), the drift map;
 //! 3. [`screen`] and [`name`]: signatures with what the base can mimic projected out, score
 //!    tests, then the survivors (and pairs) fitted and ranked by leave-one-condition-out
 //!    predictive density and Laplace evidence, bootstrap inclusion, the decision rules;
@@ -109,13 +109,21 @@ pub fn run(args: &RunArgs) -> Result<serde_json::Value> {
     let base_fit = s.fit(&model::Spec::base(), &s.used);
     let failed = design::failed_effects(&study, &plan, &records);
     let scr = screen::screen(&s, &base_fit.x, &failed);
-    let det = detect::detect(&s, base_fit, &scr, study.rules.alpha);
+    let det = detect::detect(&s, base_fit, &scr, &study.rules, study.seed, &failed);
     say(format!("detection: {} (χ² = {:.2} on {} dof)", if det.fired { "fired" } else { "nothing fired" }, det.chi2, det.dof));
     let survivors: Vec<usize> = scr.iter().enumerate().filter(|(_, x)| x.survivor).map(|(k, _)| k).collect();
     let naming = if det.fired {
         name::name(&s, &survivors, study.seed)
     } else {
-        name::Naming { verdict: "none".into(), effects: vec![], models: vec![], inclusion: vec![], next_test: None, reasons: vec!["no detection test fired (Holm-corrected)".into()], chosen: None }
+        name::Naming {
+            verdict: "none".into(),
+            effects: vec![],
+            models: vec![],
+            inclusion: vec![],
+            next_test: None,
+            reasons: vec![format!("no detection test fired ({})", det.correction)],
+            chosen: None,
+        }
     };
     say(format!("verdict: {} {:?}", naming.verdict, naming.effects));
     let chosen = naming.chosen.as_ref().map(|spec| {

@@ -64,6 +64,7 @@ pub struct OffsetGroup {
 }
 
 /// The fit data with their surrogates and standardisation.
+#[derive(Clone)]
 pub struct Surrogate<'a> {
     pub study: &'a Study,
     pub data: Vec<Datum>,

@@ -154,7 +154,7 @@ pub fn write(out: &Path, i: &Inputs) -> Result<serde_json::Value> {
         },
         "named_refit": i.shown.named,
         "base_parameters_moved": i.shown.moved.iter().map(|(n, b, a, r)| json!({ "name": n, "base_fit": b, "with_effect": a, "relative_change": r })).collect::<Vec<_>>(),
-        "detection": { "fired": i.det.fired, "alpha": study.rules.alpha, "checks": i.det.checks, "drift": i.det.drift },
+        "detection": { "fired": i.det.fired, "alpha": study.rules.alpha, "correction": i.det.correction, "checks": i.det.checks, "drift": i.det.drift },
         "screen": i.screen,
         "models": i.naming.models,
         "inclusion": i.naming.inclusion,
@@ -197,9 +197,9 @@ fn report_md(i: &Inputs, verdict: &str, plots: &[String]) -> Result<String> {
         "\nχ² = {:.2} on {} degrees of freedom. Per-datum variance = lab sd² + the response surface's estimation error (one run's scatter about it, its leave-one-out error, times the leverage), plus one signature's scatter per effect, plus one packing offset per test and observable with prior sd = replicate spread/√n (every prediction uses the same packings); residuals.csv has each part.\n",
         i.det.chi2, i.det.dof
     )?;
-    writeln!(r, "## Detection (Holm-corrected at α = {})\n\n| check | statistic | p | p (Holm) | fired | detail |\n|---|---|---|---|---|---|", study.rules.alpha)?;
+    writeln!(r, "## Detection (family-wise α = {}; {})\n\n| check | statistic | p | p (adjusted) | fired | detail |\n|---|---|---|---|---|---|", study.rules.alpha, i.det.correction)?;
     for c in &i.det.checks {
-        writeln!(r, "| {} | {:.3} | {} | {} | {} | {} |", c.name, c.statistic, fmt_p(c.p), fmt_p(c.p_holm), if c.fired { "**yes**" } else { "no" }, c.detail)?;
+        writeln!(r, "| {} | {:.3} | {} | {} | {} | {} |", c.name, c.statistic, fmt_p(c.p), fmt_p(c.p_adjusted), if c.fired { "**yes**" } else { "no" }, c.detail)?;
     }
     if !i.det.drift.is_empty() {
         writeln!(r, "\nDrift map:\n")?;

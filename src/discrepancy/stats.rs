@@ -99,18 +99,56 @@ pub fn holm(p: &[f64]) -> Vec<f64> {
     adj
 }
 
-/// Weighted regression y = a + b x (+ c x²), weights 1/σ² with σ = 1 (standardised
-/// residuals): coefficients and their standard errors.
-pub fn regression(x: &[f64], y: &[f64], quadratic: bool) -> Option<(Vec<f64>, Vec<f64>)> {
+/// Westfall–Young step-down minP adjusted p-values (Westfall & Young 1993, *Resampling-based
+/// multiple testing*, Algorithm 2.8): with the observed p sorted ascending, p̃₍ₖ₎ = the share of
+/// null draws whose smallest p over the checks ranked k and after is ≤ p₍ₖ₎, made monotone.
+/// Each draw's p-values come from the same nominal formulas as the observed ones, so the
+/// formulas need only order a check's values, not be calibrated: the draws calibrate them,
+/// with the checks' correlation kept. The share is (count + 1)/(draws + 1), so the smallest
+/// adjusted p is 1/(draws + 1).
+pub fn step_down_min_p(observed: &[f64], draws: &[Vec<f64>]) -> Vec<f64> {
+    let m = observed.len();
+    let mut order: Vec<usize> = (0..m).collect();
+    order.sort_by(|&a, &b| observed[a].total_cmp(&observed[b]));
+    let mut count = vec![0usize; m];
+    for d in draws {
+        // Successive minima from the least significant check up.
+        let mut running = f64::INFINITY;
+        for rank in (0..m).rev() {
+            running = running.min(d[order[rank]]);
+            if running <= observed[order[rank]] {
+                count[rank] += 1;
+            }
+        }
+    }
+    let mut adj = vec![1.0; m];
+    let mut running: f64 = 0.0;
+    for (rank, &k) in order.iter().enumerate() {
+        running = running.max((count[rank] + 1) as f64 / (draws.len() + 1) as f64);
+        adj[k] = running.min(1.0);
+    }
+    adj
+}
+
+/// The linear map of an unweighted regression y = a + b x (+ c x²) with unit-variance
+/// errors: row k gives coefficient k as a combination of the y's; and the coefficients'
+/// standard errors.
+pub fn regression_map(x: &[f64], quadratic: bool) -> Option<(DMatrix<f64>, Vec<f64>)> {
     let nf = if quadratic { 3 } else { 2 };
     if x.len() <= nf {
         return None;
     }
     let a = DMatrix::from_fn(x.len(), nf, |r, c| x[r].powi(c as i32));
-    let ata = a.transpose() * &a;
-    let inv = ata.clone().try_inverse()?;
-    let coef = &inv * a.transpose() * DVector::from_column_slice(y);
+    let inv = (a.transpose() * &a).try_inverse()?;
     let se = (0..nf).map(|k| inv[(k, k)].max(0.0).sqrt()).collect();
+    Some((&inv * a.transpose(), se))
+}
+
+/// Weighted regression y = a + b x (+ c x²), weights 1/σ² with σ = 1 (standardised
+/// residuals): coefficients and their standard errors.
+pub fn regression(x: &[f64], y: &[f64], quadratic: bool) -> Option<(Vec<f64>, Vec<f64>)> {
+    let (map, se) = regression_map(x, quadratic)?;
+    let coef = map * DVector::from_column_slice(y);
     Some((coef.iter().copied().collect(), se))
 }
 
@@ -266,6 +304,34 @@ mod tests {
         // Half the variance estimated on 1 dof: ν_eff = 4; none estimated: ∞.
         assert!((welch_satterthwaite(2.0, 1.0, 1.0) - 4.0).abs() < 1e-12);
         assert!(welch_satterthwaite(2.0, 0.0, 1.0).is_infinite());
+    }
+
+    #[test]
+    fn step_down_min_p_knows_how_its_checks_correlate() {
+        use rand::SeedableRng;
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(7);
+        let b = 20000;
+        // Five independent checks: the smallest p is adjusted as Šidák's 1 − (1 − p)⁵ …
+        let indep: Vec<Vec<f64>> = (0..b).map(|_| (0..5).map(|_| normal_two_sided(gauss(&mut rng))).collect()).collect();
+        let obs = [0.002, 0.3, 0.5, 0.7, 0.9];
+        let a = step_down_min_p(&obs, &indep);
+        let sidak = 1.0 - (1.0f64 - 0.002).powi(5);
+        assert!((a[0] - sidak).abs() < 0.003, "{} against Šidák {sidak}", a[0]);
+        // … and never below Holm's bound by more than the draws' resolution where they are
+        // independent (step-down: the second is adjusted over four, not five).
+        assert!((a[1] - (1.0 - 0.7f64.powi(4))).abs() < 0.02, "{}", a[1]);
+        // Five copies of one check: no multiplicity at all, the adjusted p is the raw p.
+        let same: Vec<Vec<f64>> = (0..b).map(|_| vec![normal_two_sided(gauss(&mut rng)); 5]).collect();
+        let c = step_down_min_p(&[0.002, 0.002, 0.002, 0.002, 0.002], &same);
+        assert!(c.iter().all(|v| (v - 0.002).abs() < 0.0015), "{c:?}");
+        // A nominal formula that is conservative (the true null sd is 0.5, not 1) is
+        // calibrated by the draws: |z| = 1.5 has nominal p 0.134 but true p 0.0027.
+        let narrow: Vec<Vec<f64>> = (0..b).map(|_| vec![normal_two_sided(0.5 * gauss(&mut rng))]).collect();
+        let d = step_down_min_p(&[normal_two_sided(1.5)], &narrow);
+        assert!((d[0] - 0.0027).abs() < 0.0015, "{}", d[0]);
+        // Monotone in the observed order; resolution 1/(draws + 1).
+        assert!(a.windows(2).all(|w| w[0] <= w[1]));
+        assert!(step_down_min_p(&[0.0], &indep)[0] >= 1.0 / (b as f64 + 1.0));
     }
 
     #[test]

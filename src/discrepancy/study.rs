@@ -159,9 +159,21 @@ impl Default for DesignCfg {
 #[derive(Clone, Debug, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Rules {
-    /// Family-wise level of the detection tests (Holm).
+    /// Family-wise level of the detection tests.
     #[serde(default = "alpha")]
     pub alpha: f64,
+    /// How the detection family is corrected: `holm` (Holm's step-down, as DESIGN §4.10 asks:
+    /// valid whatever the checks' dependence, conservative — 0.65 % false alarms measured at
+    /// α = 0.01) or `max_t` (Westfall–Young step-down minP over a parametric bootstrap of the
+    /// base model: aware of the checks' correlation and of the residuals' reduced variance,
+    /// its adjusted p 1.7× smaller than Holm's at the margin, 1.45 % ± 0.27 % measured at
+    /// α = 0.01; see
+    /// `detect.rs`).
+    #[serde(default)]
+    pub family: FamilyCorrection,
+    /// Null draws of the max-T correction (its adjusted p resolves to 1/(draws + 1)).
+    #[serde(default = "null_draws")]
+    pub null_draws: usize,
     /// Level of the per-candidate score test of the screen (uncorrected: a screen keeps too
     /// many rather than too few).
     #[serde(default = "screen_alpha")]
@@ -191,6 +203,17 @@ pub struct Rules {
 fn alpha() -> f64 {
     0.01
 }
+fn null_draws() -> usize {
+    1000
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FamilyCorrection {
+    #[default]
+    Holm,
+    MaxT,
+}
 fn screen_alpha() -> f64 {
     0.05
 }
@@ -212,7 +235,18 @@ fn one_f() -> f64 {
 
 impl Default for Rules {
     fn default() -> Self {
-        Rules { alpha: alpha(), screen_alpha: screen_alpha(), max_candidates: four(), bootstrap: bootstrap(), clear_se: two(), clear_nats: two(), decisive_nats: five(), tie_nats: one_f() }
+        Rules {
+            alpha: alpha(),
+            family: FamilyCorrection::Holm,
+            null_draws: null_draws(),
+            screen_alpha: screen_alpha(),
+            max_candidates: four(),
+            bootstrap: bootstrap(),
+            clear_se: two(),
+            clear_nats: two(),
+            decisive_nats: five(),
+            tie_nats: one_f(),
+        }
     }
 }
 
@@ -676,6 +710,9 @@ pub fn load(file: &Path) -> Result<Study, ConfigError> {
         if !(v > lo && v <= hi) {
             return Err(bad(k, format!("must be in ({lo}, {hi}] (got {v})")));
         }
+    }
+    if r.family == FamilyCorrection::MaxT && r.null_draws < 100 {
+        return Err(bad("rules.null_draws", format!("the max-T correction needs at least 100 null draws (got {}); 1000 resolve α = 0.01", r.null_draws)));
     }
     if r.max_candidates == 0 {
         return Err(bad("rules.max_candidates", "must be at least 1".into()));
