@@ -268,7 +268,7 @@ pub fn crusher(opts: &CrusherOptions) -> Result<CrusherReport> {
         let loaded = crate::config::load(&opts.scenario)?;
         let built = crate::config::build(&loaded)?;
         let mut scene = built.scene;
-        let Some(mut machine) = built.crusher else {
+        let Some(mut machine) = built.machine.and_then(|m| m.into_any().downcast::<crate::crusher::Crusher>().ok()) else {
             anyhow::bail!("{}: no [crusher] table; `bench crusher` needs a crusher scenario", opts.scenario.display());
         };
         scene.prepare();

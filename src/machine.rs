@@ -34,4 +34,12 @@ pub trait Machine: Send {
     /// Writes the machine's result files into `out` (its time series is already flushed) and
     /// returns its summary section.
     fn finish(&self, scene: &Scene, out: &Path) -> anyhow::Result<serde_json::Value>;
+    /// What `bpm check` says about the machine beyond the scene's counts (e.g. the crusher's
+    /// feed against its chamber).
+    fn check_report(&self) -> Option<String> {
+        None
+    }
+    /// The machine as its own type, for a tool that needs more than the trait (the crusher
+    /// benchmark's step hook, tests of a machine's geometry).
+    fn into_any(self: Box<Self>) -> Box<dyn std::any::Any>;
 }

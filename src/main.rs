@@ -460,8 +460,8 @@ fn dispatch(cli: Cli) -> Result<()> {
                 built.scene.settings.dt,
                 built.critical_time_step
             );
-            if let Some(c) = &built.crusher {
-                println!("{}", c.feed_report());
+            if let Some(report) = built.machine.as_ref().and_then(|m| m.check_report()) {
+                println!("{report}");
             }
         }
         Command::Rock { out, size_mm, aspect, corners, roughness, seed } => {

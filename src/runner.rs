@@ -140,14 +140,7 @@ pub fn run(loaded: &LoadedScenario, opts: &RunOptions) -> Result<Summary> {
 
 fn run_in_pool(loaded: &LoadedScenario, opts: &RunOptions, threads: usize) -> Result<Summary> {
     // Everything that can fail on bad input fails here, before any output exists.
-    let Built { mut scene, mut inlets, critical_time_step, crusher, brazilian, ucs, triaxial, mut breakage } = config::build(loaded)?;
-    let mut machine: Option<Box<dyn Machine>> = match (crusher, brazilian, ucs, triaxial) {
-        (Some(c), _, _, _) => Some(Box::new(c)),
-        (_, Some(b), _, _) => Some(Box::new(b)),
-        (_, _, Some(u), _) => Some(Box::new(u)),
-        (_, _, _, Some(t)) => Some(Box::new(t)),
-        _ => None,
-    };
+    let Built { mut scene, mut inlets, critical_time_step, mut machine, mut breakage } = config::build(loaded)?;
     let out = &opts.out;
     let hash = output::fnv1a(&loaded.text);
     let ck_path = out.join("checkpoint.json");

@@ -340,7 +340,7 @@ fn stl_liners_give_the_chamber_of_their_profiles() {
     let liner_line = text.lines().find(|l| l.starts_with("liner = ")).unwrap().to_string();
     let stl = d.join("stl.toml");
     std::fs::write(&stl, text.replace(&liner_line, "mantle_stl = \"mantle.stl\"\nconcave_stl = \"concave.stl\"")).unwrap();
-    let build = |p: &Path| bpm::config::build(&bpm::config::load(p).unwrap()).unwrap().crusher.unwrap();
+    let build = |p: &Path| bpm::config::build(&bpm::config::load(p).unwrap()).unwrap().machine.unwrap().into_any().downcast::<bpm::crusher::Crusher>().unwrap();
     let (a, b) = (build(&from_profiles), build(&stl));
     eprintln!("γ {:.9}° vs {:.9}°, concave shift {:.6} vs {:.6} mm", a.chamber.gamma.to_degrees(), b.chamber.gamma.to_degrees(), a.chamber.concave_shift * 1e3, b.chamber.concave_shift * 1e3);
     assert!((a.chamber.gamma - b.chamber.gamma).abs() < 1e-6 * a.chamber.gamma);

@@ -21,14 +21,9 @@ pub struct Built {
     pub inlets: InletRunner,
     /// Critical-step estimate before the safety factor, s.
     pub critical_time_step: f64,
-    /// The cone crusher machine, for a scenario with a `[crusher]` table.
-    pub crusher: Option<crate::crusher::Crusher>,
-    /// The Brazilian test machine, for a scenario with a `[brazilian]` table.
-    pub brazilian: Option<crate::lab::Brazilian>,
-    /// The UCS test machine, for a scenario with a `[ucs]` table.
-    pub ucs: Option<crate::lab::Ucs>,
-    /// The triaxial test machine, for a scenario with a `[triaxial]` table.
-    pub triaxial: Option<crate::lab::Triaxial>,
+    /// The machine the scenario runs on (`[crusher]`, `[brazilian]`, `[ucs]`, `[triaxial]`), if
+    /// any: the run drives it through the `Machine` trait only.
+    pub machine: Option<Box<dyn crate::machine::Machine>>,
     /// Replacement breakage, for a scenario with `[[breakage]]` tables.
     pub breakage: Option<crate::breakage::replace::Replacement>,
 }
@@ -470,7 +465,15 @@ pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
     if let Some(c) = crusher.as_ref().filter(|c| !c.replaced) {
         c.resolution.check().map_err(|m| ConfigError::invalid(file, "crusher.feed.rocks", m))?;
     }
-    Ok(Built { scene, inlets: InletRunner { inlets, rng }, critical_time_step: critical, crusher, brazilian, ucs, triaxial, breakage })
+    // At most one machine (checked above).
+    let machine: Option<Box<dyn crate::machine::Machine>> = match (crusher, brazilian, ucs, triaxial) {
+        (Some(c), ..) => Some(Box::new(c)),
+        (_, Some(b), ..) => Some(Box::new(b)),
+        (_, _, Some(u), _) => Some(Box::new(u)),
+        (.., Some(t)) => Some(Box::new(t)),
+        _ => None,
+    };
+    Ok(Built { scene, inlets: InletRunner { inlets, rng }, critical_time_step: critical, machine, breakage })
 }
 
 /// First cluster id above every rock's (progeny and free spheres excluded).

@@ -454,6 +454,12 @@ impl crate::machine::Machine for Crusher {
     fn finish(&self, scene: &Scene, out: &std::path::Path) -> anyhow::Result<serde_json::Value> {
         Ok(serde_json::to_value(report::finish(self, scene, out)?)?)
     }
+    fn into_any(self: Box<Self>) -> Box<dyn std::any::Any> {
+        self
+    }
+    fn check_report(&self) -> Option<String> {
+        Some(self.feed_report())
+    }
 }
 
 #[cfg(test)]

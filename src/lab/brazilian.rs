@@ -260,4 +260,7 @@ impl Machine for Brazilian {
         };
         Ok(serde_json::to_value(s)?)
     }
+    fn into_any(self: Box<Self>) -> Box<dyn std::any::Any> {
+        self
+    }
 }

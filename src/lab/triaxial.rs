@@ -412,4 +412,7 @@ impl Machine for Triaxial {
         };
         Ok(serde_json::to_value(s)?)
     }
+    fn into_any(self: Box<Self>) -> Box<dyn std::any::Any> {
+        self
+    }
 }

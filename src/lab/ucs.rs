@@ -245,4 +245,7 @@ impl Machine for Ucs {
         };
         Ok(serde_json::to_value(s)?)
     }
+    fn into_any(self: Box<Self>) -> Box<dyn std::any::Any> {
+        self
+    }
 }
