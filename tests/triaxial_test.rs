@@ -235,7 +235,11 @@ fn bad_triaxial_input_names_the_key() {
         ("cell", triaxial_table(1.0e6, "membrane_cell = 0.2\n"), "triaxial.membrane_cell"),
         ("speed", triaxial_table(1.0e6, "").replace("platen_speed = 0.1", "platen_speed = 0.0"), "triaxial.platen_speed"),
         ("fraction", triaxial_table(1.0e6, "").replace("stop_fraction = 0.7", "stop_fraction = 1.5"), "triaxial.stop_fraction"),
-        ("two", format!("{}\n[ucs]\nlength_unit = \"mm\"\ndiameter = 4.0\nheight = 8.0\nplaten_material = \"steel\"\nplaten_speed = 0.1\n", triaxial_table(1.0e6, "")), "one machine"),
+        (
+            "two",
+            format!("{}\n[ucs]\nlength_unit = \"mm\"\ndiameter = 4.0\nheight = 8.0\nplaten_material = \"steel\"\nplaten_speed = 0.1\n", triaxial_table(1.0e6, "")),
+            "not several (found [ucs], [triaxial])",
+        ),
     ];
     for (name, table, key) in cases {
         let file = scenario(&d, name, &table);

@@ -320,35 +320,21 @@ pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
             .ok_or_else(|| ConfigError::invalid(file, format!("{table}.platen_material"), format!("unknown material \"{name}\"; defined materials: {names:?}")))
     };
     let brazilian = match &s.brazilian {
-        Some(bc) => {
-            let (mut b, w) = crate::lab::Brazilian::build(bc, file, &particles, platen("brazilian", &bc.platen_material)?)?;
-            b.place_walls(walls.len());
-            walls.extend(w);
-            Some(b)
-        }
+        Some(bc) => Some(crate::lab::Brazilian::build(bc, file, &particles, platen("brazilian", &bc.platen_material)?, &mut walls)?),
         None => None,
     };
     let ucs = match &s.ucs {
-        Some(uc) => {
-            let (mut t, w) = crate::lab::Ucs::build(uc, file, &particles, platen("ucs", &uc.platen_material)?)?;
-            t.place_walls(walls.len());
-            walls.extend(w);
-            Some(t)
-        }
+        Some(uc) => Some(crate::lab::Ucs::build(uc, file, &particles, platen("ucs", &uc.platen_material)?, &mut walls)?),
         None => None,
     };
     let triaxial = match &s.triaxial {
-        Some(tc) => {
-            let (mut t, w) = crate::lab::Triaxial::build(tc, file, &particles, platen("triaxial", &tc.platen_material)?)?;
-            t.place_walls(walls.len());
-            walls.extend(w);
-            Some(t)
-        }
+        Some(tc) => Some(crate::lab::Triaxial::build(tc, file, &particles, platen("triaxial", &tc.platen_material)?, &mut walls)?),
         None => None,
     };
-    let machines = [s.crusher.is_some(), s.brazilian.is_some(), s.ucs.is_some(), s.triaxial.is_some()].iter().filter(|m| **m).count();
-    if machines > 1 {
-        return Err(ConfigError::invalid(file, "ucs", "a scenario runs one machine: [crusher], [brazilian], [ucs] or [triaxial], not several"));
+    let machines: Vec<&str> =
+        [("crusher", s.crusher.is_some()), ("brazilian", s.brazilian.is_some()), ("ucs", s.ucs.is_some()), ("triaxial", s.triaxial.is_some())].into_iter().filter(|m| m.1).map(|m| m.0).collect();
+    if machines.len() > 1 {
+        return Err(ConfigError::invalid(file, machines[1], format!("a scenario runs one machine: [crusher], [brazilian], [ucs] or [triaxial], not several (found [{}])", machines.join("], ["))));
     }
     if walls.len() > u16::MAX as usize {
         return Err(ConfigError::invalid(file, "wall", format!("at most {} walls", u16::MAX)));

@@ -87,7 +87,9 @@ pub const HEADER: [&str; 8] = ["time", "closure", "force_left", "force_right", "
 impl Brazilian {
     /// Checks the table against the specimen and returns the machine and its two platens
     /// (touching the outermost spheres along x).
-    pub fn build(cfg: &BrazilianCfg, file: &Path, particles: &Particles, platen_material: u16) -> Result<(Brazilian, Vec<Wall>), ConfigError> {
+    /// Checks the `[brazilian]` table against the specimen, adds the platens (or jaws) to
+    /// `walls` and keeps their indices.
+    pub fn build(cfg: &BrazilianCfg, file: &Path, particles: &Particles, platen_material: u16, walls: &mut Vec<Wall>) -> Result<Brazilian, ConfigError> {
         let u = cfg.length_unit.metres();
         let (d, t) = (cfg.diameter * u, cfg.thickness * u);
         let bad = |key: &str, msg: String| ConfigError::invalid(file, format!("brazilian.{key}"), msg);
@@ -115,7 +117,7 @@ impl Brazilian {
         let v = 0.5 * cfg.platen_speed;
         let left = Motion::Translate { velocity: Vec3::new(v, 0.0, 0.0) };
         let right = Motion::Translate { velocity: Vec3::new(-v, 0.0, 0.0) };
-        let walls = match cfg.jaws {
+        let jaws = match cfg.jaws {
             Jaws::Flat => vec![
                 Wall::plane("platen.left", Vec3::new(lo.x, 0.0, 0.0), Vec3::x(), platen_material, left),
                 Wall::plane("platen.right", Vec3::new(hi.x, 0.0, 0.0), -Vec3::x(), platen_material, right),
@@ -138,13 +140,9 @@ impl Brazilian {
                 ]
             }
         };
-        let m = Brazilian { diameter: d, thickness: t, speed: cfg.platen_speed, rule, left: 0, right: 1, state: LoadingState::default() };
-        Ok((m, walls))
-    }
-
-    pub fn place_walls(&mut self, first: usize) {
-        self.left += first;
-        self.right += first;
+        let left = walls.len();
+        walls.extend(jaws);
+        Ok(Brazilian { diameter: d, thickness: t, speed: cfg.platen_speed, rule, left, right: left + 1, state: LoadingState::default() })
     }
 
     /// Platen forces (compressive, N): left, right.

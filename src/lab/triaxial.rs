@@ -232,7 +232,7 @@ pub const HEADER: [&str; 17] = [
 ];
 
 impl Triaxial {
-    pub fn build(cfg: &TriaxialCfg, file: &Path, particles: &Particles, platen_material: u16) -> Result<(Triaxial, Vec<Wall>), ConfigError> {
+    pub fn build(cfg: &TriaxialCfg, file: &Path, particles: &Particles, platen_material: u16, walls: &mut Vec<Wall>) -> Result<Triaxial, ConfigError> {
         let bad = |key: &str, msg: String| ConfigError::invalid(file, format!("triaxial.{key}"), msg);
         if !(cfg.confining_stress >= 0.0 && cfg.confining_stress.is_finite()) {
             return Err(bad("confining_stress", format!("must be a stress ≥ 0 in Pa (got {})", cfg.confining_stress)));
@@ -253,7 +253,7 @@ impl Triaxial {
             gauge_length: cfg.gauge_length,
         };
         // The UCS machine checks the shared keys; its errors name them under [triaxial].
-        let (ucs, walls) = Ucs::build(&ucs_cfg, file, particles, platen_material).map_err(|e| match e {
+        let ucs = Ucs::build(&ucs_cfg, file, particles, platen_material, walls).map_err(|e| match e {
             ConfigError::Invalid { file, key, message } => ConfigError::Invalid { file, key: key.replacen("ucs.", "triaxial.", 1), message },
             other => other,
         })?;
@@ -274,11 +274,7 @@ impl Triaxial {
             ));
         }
         let state = TriaxialState { coverage_min: coverage, ..Default::default() };
-        Ok((Triaxial { ucs, confining: cfg.confining_stress, membrane, faces: (lo.z, hi.z), state }, walls))
-    }
-
-    pub fn place_walls(&mut self, first: usize) {
-        self.ucs.place_walls(first);
+        Ok(Triaxial { ucs, confining: cfg.confining_stress, membrane, faces: (lo.z, hi.z), state })
     }
 
     /// Platen faces now (bottom, top), m.

@@ -77,7 +77,9 @@ pub struct UcsSummary {
 pub const HEADER: [&str; 11] = ["time", "closure", "force_bottom", "force_top", "force", "stress", "strain_platen", "strain_axial", "strain_lateral", "bond_failures", "kinetic_energy"];
 
 impl Ucs {
-    pub fn build(cfg: &UcsCfg, file: &Path, particles: &Particles, platen_material: u16) -> Result<(Ucs, Vec<Wall>), ConfigError> {
+    /// Checks the `[ucs]` table against the specimen, adds the two platens to `walls` and keeps
+    /// their indices.
+    pub fn build(cfg: &UcsCfg, file: &Path, particles: &Particles, platen_material: u16, walls: &mut Vec<Wall>) -> Result<Ucs, ConfigError> {
         let u = cfg.length_unit.metres();
         let (d, h) = (cfg.diameter * u, cfg.height * u);
         let bad = |key: &str, msg: String| ConfigError::invalid(file, format!("ucs.{key}"), msg);
@@ -118,17 +120,12 @@ impl Ucs {
             return Err(bad("gauge_length", format!("only {} spheres lie in the gauge length; make it longer", gauge.iter().filter(|g| **g).count())));
         }
         let v = 0.5 * cfg.platen_speed;
-        let walls = vec![
+        let bottom = walls.len();
+        walls.extend([
             Wall::plane("platen.bottom", Vec3::new(0.0, 0.0, lo.z), Vec3::z(), platen_material, Motion::Translate { velocity: Vec3::new(0.0, 0.0, v) }),
             Wall::plane("platen.top", Vec3::new(0.0, 0.0, hi.z), -Vec3::z(), platen_material, Motion::Translate { velocity: Vec3::new(0.0, 0.0, -v) }),
-        ];
-        let m = Ucs { diameter: d, height: h, speed: cfg.platen_speed, rule, bottom: 0, top: 1, reference, gauge, state: LoadingState::default() };
-        Ok((m, walls))
-    }
-
-    pub fn place_walls(&mut self, first: usize) {
-        self.bottom += first;
-        self.top += first;
+        ]);
+        Ok(Ucs { diameter: d, height: h, speed: cfg.platen_speed, rule, bottom, top: bottom + 1, reference, gauge, state: LoadingState::default() })
     }
 
     pub fn area(&self) -> f64 {
