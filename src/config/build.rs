@@ -166,6 +166,14 @@ pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
         table.set(ia, ib, model);
     }
 
+    // The machine (at most one), built in the stages of `machine::build`.
+    let tables = crate::machine::tables(s);
+    if tables.len() > 1 {
+        let found: Vec<&str> = tables.iter().map(|t| t.0).collect();
+        return Err(ConfigError::invalid(file, found[1], format!("a scenario runs one machine: [crusher], [brazilian], [ucs] or [triaxial], not several (found [{}])", found.join("], ["))));
+    }
+    let densities: Vec<f64> = materials.iter().map(|m| m.density).collect();
+
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(s.simulation.seed);
     let nmat = materials.len();
     let mut min_radius: Vec<Option<f64>> = vec![None; nmat];
@@ -217,18 +225,17 @@ pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
             next_cluster += 1;
         }
     }
-    // The crusher's feed (and choke spheres) and walls.
-    let mut crusher_build = None;
-    if let Some(cc) = &s.crusher {
-        let lookup = |name: &str| names.iter().position(|n| n == name).map(|k| k as u16);
-        let densities: Vec<f64> = materials.iter().map(|m| m.density).collect();
+    // The machine's own spheres (the crusher's feed and choke).
+    let mut walls = Vec::new();
+    let mut staged = Vec::new();
+    for (_, cfg) in &tables {
         let first = particles.len();
-        let b = crate::crusher::build(cc, file, &base, &lookup, &densities, &mut particles, &mut next_cluster, &mut rng)?;
+        let mut w = crate::machine::Workshop { file, base: &base, names: &names, densities: &densities, particles: &mut particles, next_cluster: &mut next_cluster, rng: &mut rng, walls: &mut walls };
+        staged.push(cfg.start(&mut w)?);
         for k in first..particles.len() {
             note_radius(particles.material[k] as usize, particles.radius[k]);
             max_radius = max_radius.max(particles.radius[k]);
         }
-        crusher_build = Some(b);
     }
     let mut placer_cell: f64 = particles.max_radius();
     for ins in &s.inserts {
@@ -271,8 +278,7 @@ pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
         });
     }
 
-    // Walls.
-    let mut walls = Vec::new();
+    // Walls: the scenario's, then the machine's.
     for (k, w) in s.walls.iter().enumerate() {
         match w {
             WallCfg::Plane { name, point, normal, material, motion: mo } => {
@@ -305,36 +311,10 @@ pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
             }
         }
     }
-    let mut crusher = crusher_build.map(|b| {
-        let mut c = b.crusher;
-        c.place_walls(walls.len());
-        walls.extend(b.walls);
-        c
-    });
-    // A lab test's platen material, by name.
-    let platen = |table: &str, name: &str| -> Result<u16, ConfigError> {
-        names
-            .iter()
-            .position(|n| n == name)
-            .map(|m| m as u16)
-            .ok_or_else(|| ConfigError::invalid(file, format!("{table}.platen_material"), format!("unknown material \"{name}\"; defined materials: {names:?}")))
-    };
-    let brazilian = match &s.brazilian {
-        Some(bc) => Some(crate::lab::Brazilian::build(bc, file, &particles, platen("brazilian", &bc.platen_material)?, &mut walls)?),
-        None => None,
-    };
-    let ucs = match &s.ucs {
-        Some(uc) => Some(crate::lab::Ucs::build(uc, file, &particles, platen("ucs", &uc.platen_material)?, &mut walls)?),
-        None => None,
-    };
-    let triaxial = match &s.triaxial {
-        Some(tc) => Some(crate::lab::Triaxial::build(tc, file, &particles, platen("triaxial", &tc.platen_material)?, &mut walls)?),
-        None => None,
-    };
-    let machines: Vec<&str> =
-        [("crusher", s.crusher.is_some()), ("brazilian", s.brazilian.is_some()), ("ucs", s.ucs.is_some()), ("triaxial", s.triaxial.is_some())].into_iter().filter(|m| m.1).map(|m| m.0).collect();
-    if machines.len() > 1 {
-        return Err(ConfigError::invalid(file, machines[1], format!("a scenario runs one machine: [crusher], [brazilian], [ucs] or [triaxial], not several (found [{}])", machines.join("], ["))));
+    let mut walled = Vec::new();
+    for stage in staged {
+        let mut w = crate::machine::Workshop { file, base: &base, names: &names, densities: &densities, particles: &mut particles, next_cluster: &mut next_cluster, rng: &mut rng, walls: &mut walls };
+        walled.push(stage.add_walls(&mut w)?);
     }
     if walls.len() > u16::MAX as usize {
         return Err(ConfigError::invalid(file, "wall", format!("at most {} walls", u16::MAX)));
@@ -345,10 +325,7 @@ pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
     used.extend(s.inlets.iter().map(|i| idx(&i.material) as usize));
     used.extend(s.csv.iter().map(|c| idx(&c.material) as usize));
     used.extend(s.rocks.iter().map(|c| idx(&c.material) as usize));
-    if let Some(cc) = &s.crusher {
-        used.push(idx(&cc.feed.material) as usize);
-        used.extend(cc.choke.iter().map(|c| idx(&c.material) as usize));
-    }
+    used.extend(walled.iter().flat_map(|m| m.materials()).map(|m| m as usize));
     used.sort_unstable();
     used.dedup();
     table.check_pairs(&used).map_err(|e| ConfigError::invalid(file, "interaction", e.to_string()))?;
@@ -363,6 +340,7 @@ pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
 
     // Bonds between spheres of the same cluster, per [[bond]] table (strengths seeded).
     let mut bonds = crate::bond::Bonds::default();
+    let mut families = Vec::new();
     for b in &s.bonds {
         use crate::bond::{BondRadius, BondRule, StrengthScatter};
         let m = idx(&b.material);
@@ -392,16 +370,7 @@ pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
         // Only spheres of this material take part.
         let created = crate::bond::create_family(&particles, |k| particles.material[k] == m, &family, &mut rng);
         bonds.append(&created);
-        // Rocks the crusher adds during the run are bonded by the same tables.
-        if let Some(cf) = crusher.as_mut().and_then(|c| c.continuous.as_mut().filter(|cf| cf.material == m)) {
-            cf.families.push(family.clone());
-        }
-    }
-    if let Some(c) = crusher.as_mut() {
-        c.state.next_cluster = next_cluster_after(&particles);
-        if let Some(cf) = c.continuous.as_mut() {
-            cf.seed = s.simulation.seed;
-        }
+        families.push((m, family));
     }
 
     // Progeny down to a model's min_size must be stable with the run's fixed step.
@@ -444,27 +413,9 @@ pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
     if !bonds.is_empty() {
         scene.set_bonds(bonds);
     }
-    if let (Some(c), Some(b)) = (crusher.as_mut(), breakage.as_ref()) {
-        c.replaced = b.models.get(c.feed_material as usize).is_some_and(|m| m.is_some());
-    }
-    // Fraction spheres (not a replacement model's whole rocks) must be finer than the CSS.
-    if let Some(c) = crusher.as_ref().filter(|c| !c.replaced) {
-        c.resolution.check().map_err(|m| ConfigError::invalid(file, "crusher.feed.rocks", m))?;
-    }
-    // At most one machine (checked above).
-    let machine: Option<Box<dyn crate::machine::Machine>> = match (crusher, brazilian, ucs, triaxial) {
-        (Some(c), ..) => Some(Box::new(c)),
-        (_, Some(b), ..) => Some(Box::new(b)),
-        (_, _, Some(u), _) => Some(Box::new(u)),
-        (.., Some(t)) => Some(Box::new(t)),
-        _ => None,
-    };
+    let finish = crate::machine::Finish { file, seed: s.simulation.seed, particles: &scene.particles, families: &families, breakage: breakage.as_ref() };
+    let machine = walled.into_iter().next().map(|m| m.finish(&finish)).transpose()?;
     Ok(Built { scene, inlets: InletRunner { inlets, rng }, critical_time_step: critical, machine, breakage })
-}
-
-/// First cluster id above every rock's (progeny and free spheres excluded).
-fn next_cluster_after(p: &crate::particles::Particles) -> u32 {
-    p.cluster.iter().filter(|&&c| c < crate::particles::PROGENY_CLUSTER_BASE).map(|&c| c + 1).max().unwrap_or(0)
 }
 
 /// The `[[breakage]]` models by material; a bonded material cannot also be replaced, and the

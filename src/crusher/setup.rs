@@ -412,3 +412,64 @@ fn fraction_resolution(rocks: &[Vec<particle_csv::CsvSphere>], css: f64) -> supe
         spheres_per_rock: spheres as f64 / rocks.len().max(1) as f64,
     }
 }
+
+/// The `[crusher]` table as a machine of the scenario builder: its feed and choke spheres come
+/// after the scenario's CSV particles and rocks; its walls (mantle, concave, panels, gate) after
+/// the scenario's.
+impl crate::machine::MachineCfg for CrusherCfg {
+    fn brings_particles(&self) -> bool {
+        true
+    }
+
+    fn start<'a>(&'a self, w: &mut crate::machine::Workshop) -> Result<Box<dyn crate::machine::MachineBuild + 'a>, ConfigError> {
+        let names = w.names;
+        let lookup = |name: &str| names.iter().position(|n| n == name).map(|k| k as u16);
+        let built = build(self, w.file, w.base, &lookup, w.densities, w.particles, w.next_cluster, w.rng)?;
+        // Materials of the spheres it brings now and feeds later (validated names).
+        let mut materials: Vec<u16> = std::iter::once(&self.feed.material).chain(self.choke.iter().map(|c| &c.material)).filter_map(|m| lookup(m)).collect();
+        materials.dedup();
+        Ok(Box::new(Staged { built, materials }))
+    }
+}
+
+struct Staged {
+    built: CrusherBuild,
+    materials: Vec<u16>,
+}
+
+impl crate::machine::MachineBuild for Staged {
+    fn add_walls(self: Box<Self>, w: &mut crate::machine::Workshop) -> Result<Box<dyn crate::machine::MachineFinish>, ConfigError> {
+        let Staged { built: CrusherBuild { mut crusher, walls }, materials } = *self;
+        crusher.place_walls(w.walls.len());
+        w.walls.extend(walls);
+        Ok(Box::new(Walled { crusher, materials }))
+    }
+}
+
+struct Walled {
+    crusher: Crusher,
+    materials: Vec<u16>,
+}
+
+impl crate::machine::MachineFinish for Walled {
+    fn materials(&self) -> Vec<u16> {
+        self.materials.clone()
+    }
+
+    fn finish(self: Box<Self>, f: &crate::machine::Finish) -> Result<Box<dyn crate::machine::Machine>, ConfigError> {
+        let mut c = self.crusher;
+        // Rocks fed during the run are bonded by the same [[bond]] tables, in their order.
+        if let Some(cf) = c.continuous.as_mut() {
+            cf.families.extend(f.families.iter().filter(|(m, _)| *m == cf.material).map(|(_, fam)| fam.clone()));
+            cf.seed = f.seed;
+        }
+        // First cluster id above every rock's (progeny and free spheres excluded).
+        c.state.next_cluster = f.particles.cluster.iter().filter(|&&k| k < crate::particles::PROGENY_CLUSTER_BASE).map(|&k| k + 1).max().unwrap_or(0);
+        c.replaced = f.breakage.is_some_and(|b| b.models.get(c.feed_material as usize).is_some_and(|m| m.is_some()));
+        // Fraction spheres (not a replacement model's whole rocks) must be finer than the CSS.
+        if !c.replaced {
+            c.resolution.check().map_err(|m| ConfigError::invalid(f.file, "crusher.feed.rocks", m))?;
+        }
+        Ok(Box::new(c))
+    }
+}

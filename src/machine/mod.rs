@@ -3,6 +3,9 @@
 //! stop the run), write one row of their own time series per output time, are checkpointed
 //! with the run, and add a section of results to summary.json.
 
+mod build;
+pub use build::{Finish, MachineBuild, MachineCfg, MachineFinish, Workshop, tables};
+
 use crate::bond::BondFailure;
 use crate::scene::Scene;
 use std::path::Path;

@@ -1,0 +1,93 @@
+//! How a machine plugs into the scenario builder (`config::build`): its table is a
+//! [`MachineCfg`], found through [`tables`] (the registry: one line per machine), and is built
+//! in three stages that follow the builder's own order —
+//! 1. [`MachineCfg::start`], after the scenario's CSV particles and rocks and before its
+//!    inserts: the spheres the machine brings (the crusher's feed and choke);
+//! 2. [`MachineBuild::add_walls`], after the scenario's walls: its walls, whose indices it
+//!    keeps (no fix-ups afterwards);
+//! 3. [`MachineFinish::finish`], once the bonds, the replacement models and the scene exist:
+//!    the machine the run drives.
+//!
+//! Each stage sees the scenario being built through a [`Workshop`] (or, last, a [`Finish`]),
+//! so a machine names its own keys in its errors and needs nothing of the builder's locals.
+
+use super::Machine;
+use crate::bond::BondFamily;
+use crate::breakage::replace::Replacement;
+use crate::config::{ConfigError, Scenario};
+use crate::particles::Particles;
+use crate::walls::Wall;
+use rand_xoshiro::Xoshiro256PlusPlus;
+use std::path::Path;
+
+/// The scenario being built, as a machine's first two stages see it.
+pub struct Workshop<'a> {
+    /// The scenario file (for errors) and the directory its paths are relative to.
+    pub file: &'a Path,
+    pub base: &'a Path,
+    /// Material names and densities, by index.
+    pub names: &'a [String],
+    pub densities: &'a [f64],
+    pub particles: &'a mut Particles,
+    /// The next free cluster id.
+    pub next_cluster: &'a mut u32,
+    /// The scenario's generator (its draws are part of the run's reproducibility).
+    pub rng: &'a mut Xoshiro256PlusPlus,
+    pub walls: &'a mut Vec<Wall>,
+}
+
+impl Workshop<'_> {
+    /// A material by name; an unknown one is refused with `key`.
+    pub fn material(&self, key: &str, name: &str) -> Result<u16, ConfigError> {
+        self.names.iter().position(|n| n == name).map(|m| m as u16).ok_or_else(|| ConfigError::invalid(self.file, key, format!("unknown material \"{name}\"; defined materials: {:?}", self.names)))
+    }
+}
+
+/// What the last stage sees: the bond families of the `[[bond]]` tables (with the material each
+/// bonds, in table order), the replacement models, the built scene's particles.
+pub struct Finish<'a> {
+    pub file: &'a Path,
+    pub seed: u64,
+    pub particles: &'a Particles,
+    pub families: &'a [(u16, BondFamily)],
+    pub breakage: Option<&'a Replacement>,
+}
+
+/// A machine's scenario table.
+pub trait MachineCfg {
+    /// Whether the machine brings spheres of its own (a scenario needs no other then).
+    fn brings_particles(&self) -> bool {
+        false
+    }
+    /// Stage 1: the spheres it brings.
+    fn start<'a>(&'a self, w: &mut Workshop) -> Result<Box<dyn MachineBuild + 'a>, ConfigError>;
+}
+
+/// A machine between its first two stages.
+pub trait MachineBuild {
+    /// Stage 2: its walls, after the scenario's.
+    fn add_walls(self: Box<Self>, w: &mut Workshop) -> Result<Box<dyn MachineFinish>, ConfigError>;
+}
+
+/// A machine with its walls, waiting for the scene.
+pub trait MachineFinish {
+    /// Materials of the spheres it brings or will bring: each needs a contact law with every
+    /// other sphere material and every wall.
+    fn materials(&self) -> Vec<u16> {
+        Vec::new()
+    }
+    /// Stage 3: the machine the run drives.
+    fn finish(self: Box<Self>, f: &Finish) -> Result<Box<dyn Machine>, ConfigError>;
+}
+
+/// The registry: every machine table the scenario has, with its name (`[crusher]`, …). A
+/// new machine is its folder plus one line here (and its field in the schema).
+pub fn tables(s: &Scenario) -> Vec<(&'static str, &dyn MachineCfg)> {
+    let all: [(&'static str, Option<&dyn MachineCfg>); 4] = [
+        ("crusher", s.crusher.as_ref().map(|c| c as &dyn MachineCfg)),
+        ("brazilian", s.brazilian.as_ref().map(|c| c as &dyn MachineCfg)),
+        ("ucs", s.ucs.as_ref().map(|c| c as &dyn MachineCfg)),
+        ("triaxial", s.triaxial.as_ref().map(|c| c as &dyn MachineCfg)),
+    ];
+    all.into_iter().filter_map(|(n, c)| c.map(|c| (n, c))).collect()
+}
