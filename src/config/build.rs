@@ -143,6 +143,12 @@ pub fn random_rotation(rng: &mut impl rand::Rng) -> nalgebra::UnitQuaternion<f64
 }
 
 pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
+    build_with(loaded, None)
+}
+
+/// As [`build`], with a machine given by code (`extra`) beside the scenario's tables: how a
+/// machine is tried out before it has a table of its own (tests/machine_plugin.rs).
+pub fn build_with(loaded: &LoadedScenario, extra: Option<&dyn crate::machine::MachineCfg>) -> Result<Built, ConfigError> {
     let s = &loaded.scenario;
     let file = loaded.file.as_path();
     let base = loaded.base_dir();
@@ -167,9 +173,10 @@ pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
     }
 
     // The machine (at most one), built in the stages of `machine::build`.
-    let tables = crate::machine::tables(s);
+    let mut tables = crate::machine::tables(s);
+    tables.extend(extra);
     if tables.len() > 1 {
-        let found: Vec<&str> = tables.iter().map(|t| t.0).collect();
+        let found: Vec<&str> = tables.iter().map(|t| t.section()).collect();
         return Err(ConfigError::invalid(file, found[1], format!("a scenario runs one machine: [crusher], [brazilian], [ucs] or [triaxial], not several (found [{}])", found.join("], ["))));
     }
     let densities: Vec<f64> = materials.iter().map(|m| m.density).collect();
@@ -228,7 +235,7 @@ pub fn build(loaded: &LoadedScenario) -> Result<Built, ConfigError> {
     // The machine's own spheres (the crusher's feed and choke).
     let mut walls = Vec::new();
     let mut staged = Vec::new();
-    for (_, cfg) in &tables {
+    for cfg in &tables {
         let first = particles.len();
         let mut w = crate::machine::Workshop { file, base: &base, names: &names, densities: &densities, particles: &mut particles, next_cluster: &mut next_cluster, rng: &mut rng, walls: &mut walls };
         staged.push(cfg.start(&mut w)?);

@@ -7,7 +7,7 @@ pub mod edit;
 mod schema;
 mod validate;
 
-pub use build::{Built, InletRunner, InletState, build, random_rotation, time_step_estimate};
+pub use build::{Built, InletRunner, InletState, build, build_with, random_rotation, time_step_estimate};
 pub use schema::*;
 
 use std::path::{Path, PathBuf};

@@ -242,7 +242,7 @@ pub(super) fn validate(s: &Scenario, file: &Path) -> Result<(), ConfigError> {
             }
         }
     }
-    if s.inserts.is_empty() && s.inlets.is_empty() && s.csv.is_empty() && s.rocks.is_empty() && !crate::machine::tables(s).iter().any(|(_, m)| m.brings_particles()) {
+    if s.inserts.is_empty() && s.inlets.is_empty() && s.csv.is_empty() && s.rocks.is_empty() && !crate::machine::tables(s).iter().any(|m| m.brings_particles()) {
         return Err(c.err("insert", "the scenario creates no particles: add an [[insert]], [[inlet]], [[particles_csv]] or [[rock]]".into()));
     }
     Ok(())

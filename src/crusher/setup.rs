@@ -417,6 +417,10 @@ fn fraction_resolution(rocks: &[Vec<particle_csv::CsvSphere>], css: f64) -> supe
 /// after the scenario's CSV particles and rocks; its walls (mantle, concave, panels, gate) after
 /// the scenario's.
 impl crate::machine::MachineCfg for CrusherCfg {
+    fn section(&self) -> &'static str {
+        "crusher"
+    }
+
     fn brings_particles(&self) -> bool {
         true
     }

@@ -266,6 +266,10 @@ impl Machine for Brazilian {
 /// The `[brazilian]` table as a machine of the scenario builder: no spheres of its own; its
 /// platens (or curved jaws) go after the scenario's walls.
 impl crate::machine::MachineCfg for BrazilianCfg {
+    fn section(&self) -> &'static str {
+        "brazilian"
+    }
+
     fn start<'a>(&'a self, _: &mut crate::machine::Workshop) -> Result<Box<dyn crate::machine::MachineBuild + 'a>, ConfigError> {
         Ok(Box::new(Walls(self)))
     }
@@ -277,11 +281,5 @@ impl crate::machine::MachineBuild for Walls<'_> {
     fn add_walls(self: Box<Self>, w: &mut crate::machine::Workshop) -> Result<Box<dyn crate::machine::MachineFinish>, ConfigError> {
         let platen = w.material("brazilian.platen_material", &self.0.platen_material)?;
         Ok(Box::new(Brazilian::build(self.0, w.file, w.particles, platen, w.walls)?))
-    }
-}
-
-impl crate::machine::MachineFinish for Brazilian {
-    fn finish(self: Box<Self>, _: &crate::machine::Finish) -> Result<Box<dyn Machine>, ConfigError> {
-        Ok(self)
     }
 }

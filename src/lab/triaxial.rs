@@ -416,6 +416,10 @@ impl Machine for Triaxial {
 /// The `[triaxial]` table as a machine of the scenario builder: no spheres of its own; its
 /// two platens go after the scenario's walls.
 impl crate::machine::MachineCfg for TriaxialCfg {
+    fn section(&self) -> &'static str {
+        "triaxial"
+    }
+
     fn start<'a>(&'a self, _: &mut crate::machine::Workshop) -> Result<Box<dyn crate::machine::MachineBuild + 'a>, ConfigError> {
         Ok(Box::new(Walls(self)))
     }
@@ -427,11 +431,5 @@ impl crate::machine::MachineBuild for Walls<'_> {
     fn add_walls(self: Box<Self>, w: &mut crate::machine::Workshop) -> Result<Box<dyn crate::machine::MachineFinish>, ConfigError> {
         let platen = w.material("triaxial.platen_material", &self.0.platen_material)?;
         Ok(Box::new(Triaxial::build(self.0, w.file, w.particles, platen, w.walls)?))
-    }
-}
-
-impl crate::machine::MachineFinish for Triaxial {
-    fn finish(self: Box<Self>, _: &crate::machine::Finish) -> Result<Box<dyn Machine>, ConfigError> {
-        Ok(self)
     }
 }

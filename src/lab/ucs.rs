@@ -250,6 +250,10 @@ impl Machine for Ucs {
 /// The `[ucs]` table as a machine of the scenario builder: no spheres of its own; its
 /// two platens go after the scenario's walls.
 impl crate::machine::MachineCfg for UcsCfg {
+    fn section(&self) -> &'static str {
+        "ucs"
+    }
+
     fn start<'a>(&'a self, _: &mut crate::machine::Workshop) -> Result<Box<dyn crate::machine::MachineBuild + 'a>, ConfigError> {
         Ok(Box::new(Walls(self)))
     }
@@ -261,11 +265,5 @@ impl crate::machine::MachineBuild for Walls<'_> {
     fn add_walls(self: Box<Self>, w: &mut crate::machine::Workshop) -> Result<Box<dyn crate::machine::MachineFinish>, ConfigError> {
         let platen = w.material("ucs.platen_material", &self.0.platen_material)?;
         Ok(Box::new(Ucs::build(self.0, w.file, w.particles, platen, w.walls)?))
-    }
-}
-
-impl crate::machine::MachineFinish for Ucs {
-    fn finish(self: Box<Self>, _: &crate::machine::Finish) -> Result<Box<dyn Machine>, ConfigError> {
-        Ok(self)
     }
 }

@@ -55,6 +55,8 @@ pub struct Finish<'a> {
 
 /// A machine's scenario table.
 pub trait MachineCfg {
+    /// Its table's name (`crusher`, …): the key its errors start with.
+    fn section(&self) -> &'static str;
     /// Whether the machine brings spheres of its own (a scenario needs no other then).
     fn brings_particles(&self) -> bool {
         false
@@ -80,14 +82,22 @@ pub trait MachineFinish {
     fn finish(self: Box<Self>, f: &Finish) -> Result<Box<dyn Machine>, ConfigError>;
 }
 
-/// The registry: every machine table the scenario has, with its name (`[crusher]`, …). A
-/// new machine is its folder plus one line here (and its field in the schema).
-pub fn tables(s: &Scenario) -> Vec<(&'static str, &dyn MachineCfg)> {
-    let all: [(&'static str, Option<&dyn MachineCfg>); 4] = [
-        ("crusher", s.crusher.as_ref().map(|c| c as &dyn MachineCfg)),
-        ("brazilian", s.brazilian.as_ref().map(|c| c as &dyn MachineCfg)),
-        ("ucs", s.ucs.as_ref().map(|c| c as &dyn MachineCfg)),
-        ("triaxial", s.triaxial.as_ref().map(|c| c as &dyn MachineCfg)),
+/// A machine that needs nothing more once its walls are in is its own last stage.
+impl<M: Machine + 'static> MachineFinish for M {
+    fn finish(self: Box<Self>, _: &Finish) -> Result<Box<dyn Machine>, ConfigError> {
+        Ok(self)
+    }
+}
+
+/// The registry: every machine table the scenario has. A new machine is its folder plus one
+/// line here (and its field in the schema); a machine built by code rather than from a table
+/// goes through `config::build_with`.
+pub fn tables(s: &Scenario) -> Vec<&dyn MachineCfg> {
+    let all: [Option<&dyn MachineCfg>; 4] = [
+        s.crusher.as_ref().map(|c| c as &dyn MachineCfg),
+        s.brazilian.as_ref().map(|c| c as &dyn MachineCfg),
+        s.ucs.as_ref().map(|c| c as &dyn MachineCfg),
+        s.triaxial.as_ref().map(|c| c as &dyn MachineCfg),
     ];
-    all.into_iter().filter_map(|(n, c)| c.map(|c| (n, c))).collect()
+    all.into_iter().flatten().collect()
 }

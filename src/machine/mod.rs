@@ -28,10 +28,15 @@ pub trait Machine: Send {
     fn row(&mut self, scene: &Scene) -> Vec<f64>;
     /// Bond failures since the last call.
     fn observe_failures(&mut self, _failures: &[BondFailure]) {}
-    /// Dynamic state for a checkpoint.
-    fn save(&self) -> serde_json::Value;
+    /// Dynamic state for a checkpoint (none by default: a machine whose state is all in the
+    /// scene).
+    fn save(&self) -> serde_json::Value {
+        serde_json::Value::Null
+    }
     /// Restores a checkpointed state; called before the scene's own state is restored.
-    fn restore(&mut self, state: serde_json::Value) -> anyhow::Result<()>;
+    fn restore(&mut self, _state: serde_json::Value) -> anyhow::Result<()> {
+        Ok(())
+    }
     /// Re-applies machine state to the scene after it was restored (walls switched off, …).
     fn sync(&self, _scene: &mut Scene) {}
     /// Writes the machine's result files into `out` (its time series is already flushed) and
