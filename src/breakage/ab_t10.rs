@@ -13,6 +13,24 @@ pub struct AbT10 {
     pub selection: f64,
 }
 
+/// Breaks the moment the loading's energy reaches a threshold drawn from the selection
+/// function when the loading starts (for one impact: with probability P(E_peak)).
+impl super::BreakageLaw for AbT10 {
+    fn name(&self) -> &'static str {
+        "ab_t10"
+    }
+    fn during(&self, memory: &mut super::Loading, spec: f64, _mass: f64, _d: f64, u: &mut dyn FnMut() -> f64) -> Option<f64> {
+        let thr = *memory.threshold.get_or_insert_with(|| self.threshold(u()));
+        (spec >= thr).then(|| AbT10::t10(self, spec))
+    }
+    fn at_end(&self, _: &mut super::Loading, _peak: f64, _mass: f64, _d: f64) -> Option<f64> {
+        None
+    }
+    fn t10(&self, e: f64, _d: f64) -> f64 {
+        AbT10::t10(self, e)
+    }
+}
+
 /// J/kg per kWh/t.
 pub const J_PER_KG_PER_KWH_PER_T: f64 = 3600.0;
 

@@ -1,8 +1,9 @@
 //! `[[breakage]]` tables: a replacement model for one material (a material without one breaks
 //! by its bonds, if it has any). Every key is checked; errors name `breakage[k].key`.
 
+use super::BreakageLaw;
 use super::ab_t10::AbT10;
-use super::drop_weight::DropWeight;
+use super::drop_weight::{DropWeight, DropWeightLaw};
 use super::tavares::Tavares;
 use super::tfamily::{Row, TFamily, TFamilyError};
 use crate::config::ConfigError;
@@ -61,14 +62,6 @@ struct DropWeightCfg {
     max_overlap: Option<f64>,
 }
 
-#[derive(Clone, Debug)]
-pub enum Model {
-    AbT10(AbT10),
-    Tavares(Tavares),
-    /// With the Ab–t10 law that sizes its progeny.
-    DropWeight(DropWeight, AbT10),
-}
-
 /// What a loading's energy is (DESIGN §4.9).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum LoadingEnergy {
@@ -84,7 +77,7 @@ pub enum LoadingEnergy {
 
 #[derive(Clone, Debug)]
 pub struct MaterialBreakage {
-    pub model: Model,
+    pub law: std::sync::Arc<dyn BreakageLaw>,
     pub loading_energy: LoadingEnergy,
     pub t_family: TFamily,
     /// Progeny finer than this are accounted fines, m.
@@ -95,11 +88,7 @@ pub struct MaterialBreakage {
 
 impl MaterialBreakage {
     pub fn name(&self) -> &'static str {
-        match self.model {
-            Model::AbT10(_) => "ab_t10",
-            Model::Tavares(_) => "tavares",
-            Model::DropWeight(..) => "drop_weight",
-        }
+        self.law.name()
     }
 }
 
@@ -127,7 +116,8 @@ pub fn parse(cfg: &BreakageCfg, k: usize, file: &Path) -> Result<MaterialBreakag
         let v = v.unwrap_or(0.5);
         if (0.0..1.0).contains(&v) { Ok(v) } else { Err(bad("max_overlap", format!("must be in [0, 1) of the smaller radius (got {v})"))) }
     };
-    let (model, rows, min_size, max_overlap) = match cfg.model.as_str() {
+    // The registry of laws: one arm per model.
+    let (law, rows, min_size, max_overlap): (std::sync::Arc<dyn BreakageLaw>, _, _, _) = match cfg.model.as_str() {
         "tavares" => {
             let c: TavaresCfg = table.try_into().map_err(typed)?;
             for (n, v) in [("e_inf", c.e_inf), ("d0", c.d0), ("phi", c.phi), ("sigma", c.sigma), ("gamma", c.gamma), ("b_prime", c.b_prime)] {
@@ -138,14 +128,14 @@ pub fn parse(cfg: &BreakageCfg, k: usize, file: &Path) -> Result<MaterialBreakag
                 return Err(bad("e_max_ratio", format!("Emax/E50 must be > 1 (got {})", c.e_max_ratio)));
             }
             let m = Tavares { e_inf: c.e_inf, d0: c.d0, phi: c.phi, sigma: c.sigma, e_max_ratio: c.e_max_ratio, gamma: c.gamma, a: c.a, b_prime: c.b_prime };
-            (Model::Tavares(m), c.t_family, c.min_size, c.max_overlap)
+            (std::sync::Arc::new(m), c.t_family, c.min_size, c.max_overlap)
         }
         "ab_t10" => {
             let c: AbT10Cfg = table.try_into().map_err(typed)?;
             percent("a", c.a)?;
             positive("b", c.b)?;
             positive("selection", c.selection)?;
-            (Model::AbT10(AbT10 { a: c.a, b: c.b, selection: c.selection }), c.t_family, c.min_size, c.max_overlap)
+            (std::sync::Arc::new(AbT10 { a: c.a, b: c.b, selection: c.selection }), c.t_family, c.min_size, c.max_overlap)
         }
         "drop_weight" => {
             let c: DropWeightCfg = table.try_into().map_err(typed)?;
@@ -153,10 +143,11 @@ pub fn parse(cfg: &BreakageCfg, k: usize, file: &Path) -> Result<MaterialBreakag
                 positive(n, v)?;
             }
             percent("t10_a", c.t10_a)?;
-            (Model::DropWeight(DropWeight { a: c.a, b: c.b, c: c.c, d: c.d }, AbT10 { a: c.t10_a, b: c.t10_b, selection: 1.0 }), c.t_family, c.min_size, c.max_overlap)
+            let law = DropWeightLaw { weight: DropWeight { a: c.a, b: c.b, c: c.c, d: c.d }, sizes: AbT10 { a: c.t10_a, b: c.t10_b, selection: 1.0 } };
+            (std::sync::Arc::new(law), c.t_family, c.min_size, c.max_overlap)
         }
         other => return Err(bad("model", format!("unknown model \"{other}\"; allowed: ab_t10, tavares, drop_weight (bonded breakage needs no [[breakage]] table)"))),
     };
     positive("min_size", min_size)?;
-    Ok(MaterialBreakage { model, loading_energy, t_family: family(&rows)?, min_size, max_overlap: overlap(max_overlap)? })
+    Ok(MaterialBreakage { law, loading_energy, t_family: family(&rows)?, min_size, max_overlap: overlap(max_overlap)? })
 }

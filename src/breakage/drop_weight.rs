@@ -51,3 +51,34 @@ impl DropWeight {
         u < self.probability(mass, e, *count)
     }
 }
+
+/// The drop-weight law as a replacement model: the threshold and impact-count probability
+/// decide whether a particle breaks, the Ab–t10 law `sizes` how finely (its selection unused).
+#[derive(Clone, Debug, PartialEq)]
+pub struct DropWeightLaw {
+    pub weight: DropWeight,
+    pub sizes: super::ab_t10::AbT10,
+}
+
+/// Breaks the moment the loading's energy reaches the breaking energy drawn for this loading
+/// (its probability after the impacts above the threshold so far); a loading above the
+/// threshold that did not break it counts.
+impl super::BreakageLaw for DropWeightLaw {
+    fn name(&self) -> &'static str {
+        "drop_weight"
+    }
+    fn during(&self, memory: &mut super::Loading, spec: f64, mass: f64, _d: f64, u: &mut dyn FnMut() -> f64) -> Option<f64> {
+        let n = memory.count + 1;
+        let thr = *memory.threshold.get_or_insert_with(|| self.weight.breaking_energy(mass, n, u()) / mass);
+        (spec >= thr).then(|| self.sizes.t10(spec))
+    }
+    fn at_end(&self, memory: &mut super::Loading, peak: f64, mass: f64, _d: f64) -> Option<f64> {
+        if peak * mass > self.weight.threshold(mass) {
+            memory.count += 1;
+        }
+        None
+    }
+    fn t10(&self, e: f64, _d: f64) -> f64 {
+        self.sizes.t10(e)
+    }
+}

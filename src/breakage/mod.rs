@@ -19,6 +19,35 @@ pub mod replace;
 pub mod tavares;
 pub mod tfamily;
 
+/// What a law remembers of one particle between steps.
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
+pub struct Loading {
+    /// Tavares: the particle's fracture energy, drawn when it is first loaded.
+    pub strength: Option<tavares::Strength>,
+    /// Ab–t10 and drop-weight: the specific energy at which the current loading breaks the
+    /// particle, drawn when the loading starts (J/kg).
+    pub threshold: Option<f64>,
+    /// Drop-weight: loadings above its threshold energy so far.
+    pub count: u32,
+}
+
+/// A replacement-breakage law (DESIGN §4.9): how the loadings of one particle are judged. The
+/// replacement step ([`replace`]) tracks each loading episode (its energy now and its peak) and
+/// asks the law twice — while the energy rises, and when the episode ends. A new law is one
+/// file with this trait and one line in [`config::parse`].
+pub trait BreakageLaw: std::fmt::Debug + Send + Sync {
+    /// The `model` name of its `[[breakage]]` table.
+    fn name(&self) -> &'static str;
+    /// During a loading whose specific energy is now `spec` (J/kg), of a particle of `mass`
+    /// (kg) and diameter `d` (m): the t10 (%) of a break now, if it breaks. `u` draws a
+    /// uniform number when the law needs one.
+    fn during(&self, memory: &mut Loading, spec: f64, mass: f64, d: f64, u: &mut dyn FnMut() -> f64) -> Option<f64>;
+    /// When the loading has ended at `peak` (J/kg): the t10 of a break, if it broke.
+    fn at_end(&self, memory: &mut Loading, peak: f64, mass: f64, d: f64) -> Option<f64>;
+    /// The t10 (%) of a break at specific energy `e` (J/kg) of a particle of diameter `d`.
+    fn t10(&self, e: f64, d: f64) -> f64;
+}
+
 /// A model's verdict on one impact of one particle.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Outcome {

@@ -14,10 +14,9 @@
 //! models measure it, and not on the part that survives the contact's damping on the way in
 //! (≈ 55 % at e = 0.5).
 
-use super::Outcome;
-use super::config::{LoadingEnergy, MaterialBreakage, Model};
+use super::Loading;
+use super::config::{LoadingEnergy, MaterialBreakage};
 use super::progeny::{fragment, place};
-use super::tavares::Strength;
 use super::tfamily::TFamily;
 use crate::math::Vec3;
 use crate::particles::{NO_CLUSTER, PROGENY_CLUSTER_BASE};
@@ -27,9 +26,9 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
+/// One particle's loading episode and what its law remembers.
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 struct Tracked {
-    strength: Option<Strength>,
     /// Peak specific energy of the current loading episode (the judged one), J/kg.
     peak: f64,
     /// Peak of the held contact energy alone in the episode, J/kg: the episode ends when the
@@ -37,11 +36,9 @@ struct Tracked {
     /// held energy builds up after).
     #[serde(default)]
     held_peak: f64,
-    /// Episodes above the drop-weight threshold.
-    count: u32,
-    /// Ab–t10 and drop-weight: the specific energy at which this loading breaks the particle,
-    /// drawn from the model's probability when the loading starts (J/kg).
-    threshold: Option<f64>,
+    /// The law's memory (flattened: the checkpoint's fields stay where they were).
+    #[serde(flatten)]
+    law: Loading,
 }
 
 /// One replacement, as written to breakage.csv.
@@ -101,30 +98,12 @@ impl Replacement {
             t.peak = spec;
         }
         t.held_peak = t.held_peak.max(held);
-        if let Model::Tavares(m) = &model.model {
-            let s = t.strength.get_or_insert_with(|| m.sample(d, rng.random::<f64>()));
-            if spec >= s.current {
-                return Some((spec, m.t10(spec, d)));
-            }
-        }
-        // Ab–t10 and drop-weight break the moment the held energy reaches the loading's
-        // threshold: for one impact that is their probability at the peak energy, and a slow
-        // squeeze between liners breaks the particle too instead of jamming it.
-        match &model.model {
-            Model::AbT10(m) => {
-                let thr = *t.threshold.get_or_insert_with(|| m.threshold(rng.random::<f64>()));
-                if spec >= thr {
-                    return Some((spec, m.t10(spec)));
-                }
-            }
-            Model::DropWeight(m, sizes) => {
-                let n = t.count + 1;
-                let thr = *t.threshold.get_or_insert_with(|| m.breaking_energy(mass, n, rng.random::<f64>()) / mass);
-                if spec >= thr {
-                    return Some((spec, sizes.t10(spec)));
-                }
-            }
-            Model::Tavares(_) => {}
+        // Tavares breaks the moment the held energy reaches the current fracture energy,
+        // Ab–t10 and drop-weight when it reaches the loading's threshold: for one impact that
+        // is their probability at the peak energy, and a slow squeeze between liners breaks
+        // the particle too instead of jamming it.
+        if let Some(t10) = model.law.during(&mut t.law, spec, mass, d, &mut || rng.random::<f64>()) {
+            return Some((spec, t10));
         }
         // The episode ends when the held energy has fallen below half its peak (at once for
         // an impact whose contact never held any).
@@ -133,23 +112,8 @@ impl Replacement {
         }
         let peak = std::mem::take(&mut t.peak);
         t.held_peak = 0.0;
-        t.threshold = None; // the next loading is a new trial
-        match &model.model {
-            Model::Tavares(m) => {
-                let s = t.strength.as_mut().expect("sampled above");
-                match m.impact(s, peak, d) {
-                    Outcome::Breaks { t10 } => Some((peak, t10)),
-                    Outcome::Survives => None,
-                }
-            }
-            Model::AbT10(_) => None,
-            Model::DropWeight(m, _) => {
-                if peak * mass > m.threshold(mass) {
-                    t.count += 1;
-                }
-                None
-            }
-        }
+        t.law.threshold = None; // the next loading is a new trial
+        model.law.at_end(&mut t.law, peak, mass, d).map(|t10| (peak, t10))
     }
 
     /// Judges every modelled sphere and replaces the broken ones.
@@ -253,12 +217,7 @@ impl Replacement {
         let emax = events.last().map_or(1.0, |e| e.specific_energy).max(1.0);
         let mut series = vec![(format!("events, d = {:.2} mm", d * 1e3), events.iter().map(|e| (e.specific_energy, e.t10)).collect::<Vec<_>>())];
         if let Some(model) = self.models.get(material as usize).and_then(|m| m.as_ref()) {
-            let law = |e: f64| match &model.model {
-                Model::Tavares(t) => t.t10(e, d),
-                Model::AbT10(a) => a.t10(e),
-                Model::DropWeight(_, a) => a.t10(e),
-            };
-            let pts = (1..=100).map(|k| emax * k as f64 / 100.0).map(|e| (e, law(e))).collect();
+            let pts = (1..=100).map(|k| emax * k as f64 / 100.0).map(|e| (e, model.law.t10(e, d))).collect();
             series.push((format!("{} law", model.name()), pts));
         }
         let s: Vec<Series> = series.iter().map(|(l, p)| Series { label: l, points: p.clone() }).collect();

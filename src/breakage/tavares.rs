@@ -155,3 +155,26 @@ impl Tavares {
         if s.current <= 0.0 { Outcome::Breaks { t10: self.t10(de, d) } } else { Outcome::Survives }
     }
 }
+
+/// Breaks the moment the loading's energy reaches the particle's current fracture energy
+/// (drawn when it is first loaded); a loading that ends below it damages the particle (A9).
+impl super::BreakageLaw for Tavares {
+    fn name(&self) -> &'static str {
+        "tavares"
+    }
+    fn during(&self, memory: &mut super::Loading, spec: f64, _mass: f64, d: f64, u: &mut dyn FnMut() -> f64) -> Option<f64> {
+        let s = memory.strength.get_or_insert_with(|| self.sample(d, u()));
+        (spec >= s.current).then(|| Tavares::t10(self, spec, d))
+    }
+    fn at_end(&self, memory: &mut super::Loading, peak: f64, _mass: f64, d: f64) -> Option<f64> {
+        // `during` saw the loading first and drew the strength.
+        let s = memory.strength.as_mut()?;
+        match self.impact(s, peak, d) {
+            super::Outcome::Breaks { t10 } => Some(t10),
+            super::Outcome::Survives => None,
+        }
+    }
+    fn t10(&self, e: f64, d: f64) -> f64 {
+        Tavares::t10(self, e, d)
+    }
+}
