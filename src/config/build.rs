@@ -115,18 +115,11 @@ pub fn time_step_estimate(table: &InteractionTable, min_radius_of: &[Option<f64>
         let Some(r) = min_radius_of[a] else { continue };
         let m = &table.materials[a];
         let mass = m.density * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+        let sphere = crate::contact::Sphere { radius: r, mass, density: m.density, shear_modulus: m.shear_modulus(), poisson_ratio: m.poisson_ratio };
         for b in 0..n {
-            let Some(model) = table.get(a, b) else { continue };
-            match model {
-                ContactModel::HertzMindlin(_) => {
-                    let rayleigh = std::f64::consts::PI * r * (m.density / m.shear_modulus()).sqrt() / (0.1631 * m.poisson_ratio + 0.8766);
-                    dt = dt.min(rayleigh);
-                }
-                other => {
-                    if let Some(t) = other.law().spring_time_scale(mass, r) {
-                        dt = dt.min(t);
-                    }
-                }
+            // Each law its own estimate.
+            if let Some(t) = table.get(a, b).and_then(|model| model.law().critical_time_step(&sphere)) {
+                dt = dt.min(t);
             }
         }
     }

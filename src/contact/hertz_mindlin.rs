@@ -60,7 +60,9 @@ impl ContactLaw for HertzMindlin {
     fn rolling_friction(&self) -> f64 {
         self.rolling_friction
     }
-    fn spring_time_scale(&self, _: f64, _: f64) -> Option<f64> {
-        None
+    /// The Rayleigh time π R √(ρ/G) / (0.1631 ν + 0.8766) (Li et al. 2005, as EDEM and
+    /// LIGGGHTS estimate it).
+    fn critical_time_step(&self, s: &super::Sphere) -> Option<f64> {
+        Some(std::f64::consts::PI * s.radius * (s.density / s.shear_modulus).sqrt() / (0.1631 * s.poisson_ratio + 0.8766))
     }
 }

@@ -59,8 +59,8 @@ impl ContactLaw for WaltonBraun {
     fn rolling_friction(&self) -> f64 {
         self.rolling_friction
     }
-    fn spring_time_scale(&self, mass: f64, radius: f64) -> Option<f64> {
-        let knu = self.loading_stiffness(radius, radius) / (self.restitution * self.restitution);
-        Some((mass / knu).sqrt())
+    fn critical_time_step(&self, s: &super::Sphere) -> Option<f64> {
+        let knu = self.loading_stiffness(s.radius, s.radius) / (self.restitution * self.restitution);
+        Some((s.mass / knu).sqrt())
     }
 }

@@ -45,7 +45,7 @@ impl ContactLaw for LinearSpringDashpot {
     fn rolling_friction(&self) -> f64 {
         self.rolling_friction
     }
-    fn spring_time_scale(&self, mass: f64, _: f64) -> Option<f64> {
-        Some((mass / self.normal_stiffness.max(self.tangential_stiffness)).sqrt())
+    fn critical_time_step(&self, s: &super::Sphere) -> Option<f64> {
+        Some((s.mass / self.normal_stiffness.max(self.tangential_stiffness)).sqrt())
     }
 }

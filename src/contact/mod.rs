@@ -130,9 +130,20 @@ pub trait ContactLaw {
     fn compute(&self, g: &ContactGeometry, state: &mut ContactState, dt: f64) -> ContactOutput;
     /// Rolling friction coefficient μr (EDEM type C).
     fn rolling_friction(&self) -> f64;
-    /// `√(m/k)` for the stiffest spring this law gives a sphere of this mass and radius
-    /// (None when the Rayleigh step governs, as for Hertz–Mindlin).
-    fn spring_time_scale(&self, mass: f64, radius: f64) -> Option<f64>;
+    /// This law's critical time-step estimate for the smallest sphere of a material (before the
+    /// safety factor): `√(m/k)` of the stiffest spring a spring law gives it, the Rayleigh
+    /// time of an elastic law (None: no limit).
+    fn critical_time_step(&self, sphere: &Sphere) -> Option<f64>;
+}
+
+/// The smallest sphere of a material, as a law's time-step estimate sees it.
+#[derive(Clone, Copy, Debug)]
+pub struct Sphere {
+    pub radius: f64,
+    pub mass: f64,
+    pub density: f64,
+    pub shear_modulus: f64,
+    pub poisson_ratio: f64,
 }
 
 /// Restitution-derived damping ratio β = ln e / √(ln² e + π²) (β < 0 for e < 1).
@@ -237,7 +248,7 @@ impl ContactLaw for NoLaw {
     fn rolling_friction(&self) -> f64 {
         0.0
     }
-    fn spring_time_scale(&self, _: f64, _: f64) -> Option<f64> {
+    fn critical_time_step(&self, _: &Sphere) -> Option<f64> {
         None
     }
 }
