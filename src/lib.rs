@@ -19,6 +19,8 @@
 //! - [`output`]: CSV, VTK (ParaView), summary.json, checkpoints;
 //! - [`crusher`]: the sectioned cone crusher machine (geometry, nutation, feed, discharge,
 //!   measurements), hooked into `bpm run`;
+//! - [`impact`]: the single- and double-rotor impact crusher (seed 002) and its useful-impact
+//!   counts;
 //! - [`lab`]: laboratory tests on bonded specimens (Brazilian, UCS, triaxial) and the strength
 //!   envelope;
 //! - [`calibrate`]: bond micro-parameters fitted to measured σt, σc, E, ν;
@@ -44,6 +46,7 @@ pub mod contact;
 pub mod crusher;
 pub mod discrepancy;
 pub mod geometry;
+pub mod impact;
 pub mod insertion;
 pub mod lab;
 pub(crate) mod lanes;

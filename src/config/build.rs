@@ -21,7 +21,7 @@ pub struct Built {
     pub inlets: InletRunner,
     /// Critical-step estimate before the safety factor, s.
     pub critical_time_step: f64,
-    /// The machine the scenario runs on (`[crusher]`, `[brazilian]`, `[ucs]`, `[triaxial]`), if
+    /// The machine the scenario runs on (`[crusher]`, `[brazilian]`, `[ucs]`, `[triaxial]`, `[impact_crusher]`), if
     /// any: the run drives it through the `Machine` trait only.
     pub machine: Option<Box<dyn crate::machine::Machine>>,
     /// Replacement breakage, for a scenario with `[[breakage]]` tables.
@@ -170,7 +170,11 @@ pub fn build_with(loaded: &LoadedScenario, extra: Option<&dyn crate::machine::Ma
     tables.extend(extra);
     if tables.len() > 1 {
         let found: Vec<&str> = tables.iter().map(|t| t.section()).collect();
-        return Err(ConfigError::invalid(file, found[1], format!("a scenario runs one machine: [crusher], [brazilian], [ucs] or [triaxial], not several (found [{}])", found.join("], ["))));
+        return Err(ConfigError::invalid(
+            file,
+            found[1],
+            format!("a scenario runs one machine: [crusher], [brazilian], [ucs], [triaxial] or [impact_crusher], not several (found [{}])", found.join("], [")),
+        ));
     }
     let densities: Vec<f64> = materials.iter().map(|m| m.density).collect();
 
@@ -415,6 +419,9 @@ pub fn build_with(loaded: &LoadedScenario, extra: Option<&dyn crate::machine::Ma
     }
     let finish = crate::machine::Finish { file, seed: s.simulation.seed, particles: &scene.particles, families: &families, breakage: breakage.as_ref() };
     let machine = walled.into_iter().next().map(|m| m.finish(&finish)).transpose()?;
+    if let Some(m) = &machine {
+        scene.collisions.count_above(&m.impact_thresholds());
+    }
     Ok(Built { scene, inlets: InletRunner { inlets, rng }, critical_time_step: critical, machine, breakage })
 }
 

@@ -38,6 +38,8 @@ pub struct Scenario {
     pub ucs: Option<crate::lab::UcsCfg>,
     /// A triaxial compression test (the UCS cylinder under a confining stress).
     pub triaxial: Option<crate::lab::TriaxialCfg>,
+    /// A vertical-shaft impact crusher with one or two impellers (seed 002).
+    pub impact_crusher: Option<crate::impact::ImpactCrusherCfg>,
     /// Particle-replacement breakage models, one per material (DESIGN §4.9).
     #[serde(rename = "breakage", default)]
     pub breakage: Vec<crate::breakage::config::BreakageCfg>,

@@ -42,6 +42,11 @@ pub trait Machine: Send {
     /// Writes the machine's result files into `out` (its time series is already flushed) and
     /// returns its summary section.
     fn finish(&self, scene: &Scene, out: &Path) -> anyhow::Result<serde_json::Value>;
+    /// Impact energies (J) the scene's collision spectrum should count impacts above exactly
+    /// (seed 002's threshold energy of a useful impact); none by default.
+    fn impact_thresholds(&self) -> Vec<f64> {
+        Vec::new()
+    }
     /// What `bpm check` says about the machine beyond the scene's counts (e.g. the crusher's
     /// feed against its chamber).
     fn check_report(&self) -> Option<String> {

@@ -16,13 +16,31 @@ pub struct CollisionSpectrum {
     pub particle_energy: Vec<f64>,
     pub wall_count: Vec<u64>,
     pub wall_energy: Vec<f64>,
+    /// Energies a machine counts impacts above exactly (seed 002's threshold energy E_x0 of
+    /// a useful impact), J; with the counts above each.
+    #[serde(default)]
+    pub thresholds: Vec<f64>,
+    #[serde(default)]
+    pub particle_above: Vec<u64>,
+    #[serde(default)]
+    pub wall_above: Vec<u64>,
 }
 
 impl Default for CollisionSpectrum {
     fn default() -> Self {
         // 1e-12 J … 1e2 J in tenths of a decade.
         let n = 140;
-        CollisionSpectrum { e_min: 1e-12, bins_per_decade: 10, particle_count: vec![0; n], particle_energy: vec![0.0; n], wall_count: vec![0; n], wall_energy: vec![0.0; n] }
+        CollisionSpectrum {
+            e_min: 1e-12,
+            bins_per_decade: 10,
+            particle_count: vec![0; n],
+            particle_energy: vec![0.0; n],
+            wall_count: vec![0; n],
+            wall_energy: vec![0.0; n],
+            thresholds: Vec::new(),
+            particle_above: Vec::new(),
+            wall_above: Vec::new(),
+        }
     }
 }
 
@@ -45,6 +63,9 @@ impl CollisionSpectrum {
         if let Some(k) = self.bin(e) {
             self.particle_count[k] += 1;
             self.particle_energy[k] += e;
+            for (n, t) in self.particle_above.iter_mut().zip(&self.thresholds) {
+                *n += (e > *t) as u64;
+            }
         }
     }
 
@@ -52,7 +73,17 @@ impl CollisionSpectrum {
         if let Some(k) = self.bin(e) {
             self.wall_count[k] += 1;
             self.wall_energy[k] += e;
+            for (n, t) in self.wall_above.iter_mut().zip(&self.thresholds) {
+                *n += (e > *t) as u64;
+            }
         }
+    }
+
+    /// Counts impacts above these energies from now on (J, each above `e_min`).
+    pub fn count_above(&mut self, thresholds: &[f64]) {
+        self.thresholds = thresholds.to_vec();
+        self.particle_above = vec![0; thresholds.len()];
+        self.wall_above = vec![0; thresholds.len()];
     }
 
     pub fn total(&self) -> (u64, u64) {
@@ -86,5 +117,18 @@ mod tests {
         assert_eq!(s.bin(1.5e-9), Some(31));
         let (lo, hi) = s.edges(31);
         assert!(lo <= 1.5e-9 && 1.5e-9 < hi);
+    }
+
+    #[test]
+    fn threshold_counts_are_exact_within_a_bin() {
+        let mut s = CollisionSpectrum::default();
+        s.count_above(&[0.7, 0.8]);
+        for e in [0.69, 0.71, 0.75, 0.79, 0.81] {
+            s.add_particle(e);
+        }
+        s.add_wall(0.75);
+        // All five particle impacts share two bins; the counters split them at the thresholds.
+        assert_eq!(s.particle_above, vec![4, 1]);
+        assert_eq!(s.wall_above, vec![1, 0]);
     }
 }

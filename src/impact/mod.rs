@@ -1,0 +1,225 @@
+//! Vertical-shaft impact crusher with one or two impellers (seed 002: Chimwani & Bwalya, PFC3D
+//! single- and double-rotor impact crusher). A closed cylindrical chamber, impellers built of
+//! square bars turning about its axis (a second one stacked on the same shaft, usually
+//! counter-rotating), a batch of spheres of one screen size class dropped among them at t = 0.
+//!
+//! What it measures is the seed's: the energy spectrum of the collisions (the scene's
+//! [`crate::scene::spectrum::CollisionSpectrum`], impact energy ½ m* v_n² at first touch) and
+//! the number of impacts above the drop-weight threshold energy E_x0 = a·m^b (seed 002 eq. 3,
+//! m in grams of a lower-screen-size sphere, eq. 4), counted exactly, both also normalised to
+//! one second as the seed does (table 4); the power each rotor draws (Σ F·v of its wall) and
+//! its torque about the shaft.
+
+mod config;
+pub use config::{ImpactCrusherCfg, ImpactFeedCfg, RotorCfg, ThresholdCfg};
+
+use crate::geometry::TriMesh;
+use crate::machine::{Control, Machine};
+use crate::math::Vec3;
+use crate::output::plot::{Axes, Series, line_plot};
+use crate::scene::Scene;
+use serde::Serialize;
+use std::path::Path;
+
+/// One impeller as built.
+#[derive(Clone, Debug)]
+pub struct Rotor {
+    pub diameter: f64,
+    pub height: f64,
+    pub bar: f64,
+    /// z of the frame's bottom, m.
+    pub bottom: f64,
+    /// Angular speed about +z, rad/s (negative: clockwise seen from above).
+    pub rate: f64,
+    pub blades: usize,
+    /// Angle of the first blade at t = 0, rad.
+    pub phase: f64,
+    /// Its wall in the scene.
+    pub wall: usize,
+}
+
+impl Rotor {
+    /// Speed of the blades' outer edges, m/s: |ω| D/2.
+    pub fn tip_speed(&self) -> f64 {
+        self.rate.abs() * 0.5 * self.diameter
+    }
+}
+
+/// The impeller's bars as one mesh in its t = 0 pose (axis z through the origin): per blade a
+/// vertical bar at the tip, and a bar from the shaft to it at the top and at the bottom of the
+/// frame; a square shaft through the middle. The bars touch but do not overlap, so every face a
+/// sphere can reach is a face of the frame.
+pub fn rotor_mesh(r: &Rotor) -> TriMesh {
+    let (b, tip) = (r.bar, 0.5 * r.diameter);
+    let (z0, z1) = (r.bottom, r.bottom + r.height);
+    let mut m = TriMesh::default();
+    let mut add = |lo: Vec3, hi: Vec3, angle: f64| {
+        let (c, s) = (angle.cos(), angle.sin());
+        let bar = TriMesh::cuboid(lo, hi);
+        let base = m.vertices.len() as u32;
+        m.vertices.extend(bar.vertices.iter().map(|v| Vec3::new(c * v.x - s * v.y, s * v.x + c * v.y, v.z)));
+        m.triangles.extend(bar.triangles.iter().map(|t| [t[0] + base, t[1] + base, t[2] + base]));
+    };
+    add(Vec3::new(-0.5 * b, -0.5 * b, z0), Vec3::new(0.5 * b, 0.5 * b, z1), 0.0);
+    for k in 0..r.blades {
+        let a = r.phase + std::f64::consts::TAU * k as f64 / r.blades as f64;
+        add(Vec3::new(tip - b, -0.5 * b, z0), Vec3::new(tip, 0.5 * b, z1), a);
+        add(Vec3::new(0.5 * b, -0.5 * b, z0), Vec3::new(tip - b, 0.5 * b, z0 + b), a);
+        add(Vec3::new(0.5 * b, -0.5 * b, z1 - b), Vec3::new(tip - b, 0.5 * b, z1), a);
+    }
+    m
+}
+
+pub struct ImpactCrusher {
+    pub chamber: usize,
+    pub rotors: Vec<Rotor>,
+    /// E_x0, J, and the lower-screen-size mass it is taken at, kg.
+    pub threshold: f64,
+    pub lower_mass: f64,
+    pub feed_material: u16,
+    pub first_feed: usize,
+    pub feed_count: usize,
+}
+
+#[derive(Serialize)]
+struct RotorSummary {
+    wall: String,
+    rpm: f64,
+    tip_speed_m_s: f64,
+    /// Work done by the rotor on the spheres over the run / simulated time, W.
+    mean_power_w: f64,
+    work_j: f64,
+}
+
+#[derive(Serialize)]
+struct ImpactSummary {
+    simulated_time_s: f64,
+    feed_spheres: usize,
+    feed_mass_kg: f64,
+    threshold_energy_j: f64,
+    threshold_mass_g: f64,
+    /// Every first touch with impact energy at or above the spectrum's lower edge.
+    impacts: u64,
+    impacts_particle_particle: u64,
+    impacts_particle_wall: u64,
+    /// Impacts with energy above E_x0.
+    useful_impacts: u64,
+    useful_particle_particle: u64,
+    useful_particle_wall: u64,
+    /// Both per second of simulated time (seed 002 normalises its spectra to 1 s).
+    impacts_per_s: f64,
+    useful_impacts_per_s: f64,
+    /// Largest impact energy recorded (upper edge of its spectrum bin), J.
+    largest_impact_energy_j: f64,
+    rotors: Vec<RotorSummary>,
+    mean_power_w: f64,
+}
+
+impl ImpactCrusher {
+    fn new(chamber: usize, rotors: Vec<Rotor>, threshold: f64, lower_mass: f64, feed_material: u16, first_feed: usize, feed_count: usize) -> ImpactCrusher {
+        ImpactCrusher { chamber, rotors, threshold, lower_mass, feed_material, first_feed, feed_count }
+    }
+}
+
+impl Machine for ImpactCrusher {
+    fn name(&self) -> &'static str {
+        "impact_crusher"
+    }
+
+    fn header(&self) -> Vec<&'static str> {
+        vec!["time", "power", "torque_rotor0", "torque_rotor1", "impacts", "useful_impacts", "kinetic_energy"]
+    }
+
+    fn after_step(&mut self, _: &mut Scene) -> Control {
+        Control::Continue
+    }
+
+    fn row(&mut self, s: &Scene) -> Vec<f64> {
+        let power: f64 = self.rotors.iter().map(|r| s.walls[r.wall].load.power).sum();
+        let torque = |k: usize| self.rotors.get(k).map_or(0.0, |r| s.walls[r.wall].load.torque.z);
+        let (pp, pw) = s.collisions.total();
+        let useful = s.collisions.particle_above.first().copied().unwrap_or(0) + s.collisions.wall_above.first().copied().unwrap_or(0);
+        let e = s.energy_report();
+        vec![s.time, power, torque(0), torque(1), (pp + pw) as f64, useful as f64, e.kinetic_translational + e.kinetic_rotational]
+    }
+
+    fn impact_thresholds(&self) -> Vec<f64> {
+        vec![self.threshold]
+    }
+
+    fn finish(&self, s: &Scene, out: &Path) -> anyhow::Result<serde_json::Value> {
+        let c = &s.collisions;
+        let (pp, pw) = c.total();
+        let (up, uw) = (c.particle_above.first().copied().unwrap_or(0), c.wall_above.first().copied().unwrap_or(0));
+        let t = s.time.max(f64::MIN_POSITIVE);
+        let largest = (0..c.particle_count.len()).rev().find(|&k| c.particle_count[k] + c.wall_count[k] > 0).map_or(0.0, |k| c.edges(k).1);
+        let rotors: Vec<RotorSummary> = self
+            .rotors
+            .iter()
+            .map(|r| {
+                let w = &s.walls[r.wall];
+                RotorSummary { wall: w.name.clone(), rpm: r.rate * 60.0 / std::f64::consts::TAU, tip_speed_m_s: r.tip_speed(), mean_power_w: w.work / t, work_j: w.work }
+            })
+            .collect();
+        let feed_mass: f64 = (0..s.particles.len()).filter(|&k| s.particles.material[k] == self.feed_material).map(|k| s.particles.mass[k]).sum();
+        // Cumulative spectrum: impacts per second with energy above E, against E.
+        let cumulative = |count: &[u64]| -> Vec<(f64, f64)> {
+            let mut above = 0u64;
+            let mut pts = Vec::new();
+            for k in (0..count.len()).rev() {
+                above += count[k];
+                if above > 0 {
+                    pts.push((c.edges(k).0, above as f64 / t));
+                }
+            }
+            pts.reverse();
+            pts
+        };
+        let all: Vec<u64> = c.particle_count.iter().zip(&c.wall_count).map(|(a, b)| a + b).collect();
+        let line = vec![(self.threshold, 0.0), (self.threshold, all.iter().sum::<u64>() as f64 / t)];
+        line_plot(
+            &out.join("impact_spectrum.png"),
+            &Axes { title: "Impact energy spectrum: impacts per second above E", x_label: "impact energy E [J]", y_label: "impacts per second above E", log_x: true },
+            &[
+                Series { label: "all", points: cumulative(&all) },
+                Series { label: "particle-wall", points: cumulative(&c.wall_count) },
+                Series { label: "particle-particle", points: cumulative(&c.particle_count) },
+                Series { label: "threshold E_x0", points: line },
+            ],
+        )?;
+        let summary = ImpactSummary {
+            simulated_time_s: s.time,
+            feed_spheres: self.feed_count,
+            feed_mass_kg: feed_mass,
+            threshold_energy_j: self.threshold,
+            threshold_mass_g: self.lower_mass * 1e3,
+            impacts: pp + pw,
+            impacts_particle_particle: pp,
+            impacts_particle_wall: pw,
+            useful_impacts: up + uw,
+            useful_particle_particle: up,
+            useful_particle_wall: uw,
+            impacts_per_s: (pp + pw) as f64 / t,
+            useful_impacts_per_s: (up + uw) as f64 / t,
+            largest_impact_energy_j: largest,
+            mean_power_w: rotors.iter().map(|r| r.mean_power_w).sum(),
+            rotors,
+        };
+        Ok(serde_json::to_value(summary)?)
+    }
+
+    fn check_report(&self) -> Option<String> {
+        let tips: Vec<String> = self.rotors.iter().map(|r| format!("{:.0} rpm (tip {:.2} m/s)", r.rate * 60.0 / std::f64::consts::TAU, r.tip_speed())).collect();
+        Some(format!(
+            "impact crusher: {} feed spheres, rotors {}, useful impacts above E_x0 = {:.4} J ({:.2} g lower-screen sphere)",
+            self.feed_count,
+            tips.join(", "),
+            self.threshold,
+            self.lower_mass * 1e3
+        ))
+    }
+
+    fn into_any(self: Box<Self>) -> Box<dyn std::any::Any> {
+        self
+    }
+}
