@@ -146,10 +146,42 @@ fn a_short_run_counts_what_its_spectrum_holds_and_balances_its_energy() {
     assert!(n("mean_power_w") > 0.0);
     let residual = s["energy"]["relative_residual"].as_f64().unwrap();
     assert!(residual.abs() < 0.01, "energy residual {residual}");
-    assert!(out.join("impact_spectrum.png").is_file() && out.join("impact_crusher.csv").is_file());
+    assert!(out.join("impact_spectrum.png").is_file() && out.join("impact_crusher.csv").is_file() && out.join("psd.csv").is_file());
+    // Unbreakable spheres of the −19.0 + 16.7 mm class: the product is the feed, on sieves of
+    // a 2^(1/4) series (16.0, 19.03 mm) both F80 and P80 fall between them; nothing broke.
+    let (f80, p80) = (n("f80_mm"), n("p80_mm"));
+    assert!((16.0..19.1).contains(&f80) && f80 == p80 && n("broken_percent") == 0.0, "F80 {f80}, P80 {p80}");
 }
 
 type Edit = Box<dyn Fn(String) -> String>;
+
+#[test]
+fn bonded_rocks_are_fed_only_clear_of_the_bars() {
+    // The shipped bonded scenario, with its rock paths made absolute for the test folder.
+    let rocks = common::repo().join("rocks").display().to_string();
+    let text = std::fs::read_to_string(common::repo().join("scenarios/impact-single-2080-bonded.toml")).unwrap().replace("../rocks", &rocks);
+    let d = common::fresh_dir("impact-bonded");
+    let write = |name: &str, t: &str| {
+        let f = d.join(format!("{name}.toml"));
+        std::fs::write(&f, t).unwrap();
+        f
+    };
+    let (scene, machine) = built(&write("ok", &text));
+    assert_eq!(scene.particles.len(), 1800);
+    assert!(scene.bonds.len() > 1800, "{} bonds", scene.bonds.len());
+    let c = machine.into_any().downcast::<ImpactCrusher>().unwrap();
+    // 40 rocks of sieve size 12.47 mm (intermediate extent).
+    assert_eq!(c.feed_sizes.len(), 40);
+    assert!(c.feed_sizes.iter().all(|(s, _)| (s * 1e3 - 12.47).abs() < 1.5), "{:?}", c.feed_sizes);
+    // A region across the blades (y = 0) is refused with its key.
+    let bad = text.replacen("region = { min = [-0.05, 0.015, 0.012]", "region = { min = [-0.05, -0.02, 0.012]", 1);
+    let e = bpm::config::build(&bpm::config::load(&write("across", &bad)).unwrap()).err().expect("refused").to_string();
+    assert!(e.contains("rock.region") && e.contains("in an impeller"), "{e}");
+    // Without a screen class the threshold must be an energy.
+    let fit = text.replace("threshold = { energy = 0.43 }", "threshold = { a = 0.33, b = 0.37 }");
+    let e = bpm::config::build(&bpm::config::load(&write("fit", &fit)).unwrap()).err().expect("refused").to_string();
+    assert!(e.contains("impact_crusher.threshold") && e.contains("energy"), "{e}");
+}
 
 #[test]
 fn bad_impact_crusher_input_names_the_key() {

@@ -25,7 +25,9 @@ pub struct ImpactCrusherCfg {
     pub segments: Option<usize>,
     #[serde(rename = "rotor")]
     pub rotors: Vec<RotorCfg>,
-    pub feed: ImpactFeedCfg,
+    /// A batch of spheres of one screen class; leave it out to crush the scenario's own
+    /// particles instead (bonded `[[rock]]`s placed clear of the bars).
+    pub feed: Option<ImpactFeedCfg>,
     pub threshold: ThresholdCfg,
 }
 
@@ -83,9 +85,10 @@ pub struct ThresholdCfg {
 }
 
 impl ImpactCrusherCfg {
-    /// E_x0 in J, and the lower-screen mass in kg it was computed at.
+    /// E_x0 in J, and the lower-screen mass in kg it was computed at (NaN with the scenario's
+    /// own feed, which has no screen class).
     pub fn threshold_energy(&self, density: f64) -> (f64, f64) {
-        let m = std::f64::consts::PI / 6.0 * self.feed.size_min.powi(3) * density;
+        let m = self.feed.as_ref().map_or(f64::NAN, |f| std::f64::consts::PI / 6.0 * f.size_min.powi(3) * density);
         match (self.threshold.energy, self.threshold.a, self.threshold.b) {
             (Some(e), _, _) => (e, m),
             (None, Some(a), Some(b)) => (a * (m * 1e3).powf(b), m),
@@ -135,16 +138,19 @@ impl ImpactCrusherCfg {
             }
             spans.push((z0, z0 + r.height, k));
         }
-        let f = &self.feed;
-        positive("feed.size_min", f.size_min)?;
-        if !(f.size_max >= f.size_min && f.size_max.is_finite()) {
-            return Err(bad("feed.size_max", format!("must be at least size_min ({} m; got {})", f.size_min, f.size_max)));
-        }
-        if f.size_max >= (rc - 0.5 * self.rotors.iter().map(|r| r.diameter).fold(0.0, f64::max)) * 2.0 && f.size_max >= h {
-            return Err(bad("feed.size_max", "spheres this large do not fit the chamber".into()));
-        }
-        if f.count == 0 {
-            return Err(bad("feed.count", "must be at least 1".into()));
+        if let Some(f) = &self.feed {
+            positive("feed.size_min", f.size_min)?;
+            if !(f.size_max >= f.size_min && f.size_max.is_finite()) {
+                return Err(bad("feed.size_max", format!("must be at least size_min ({} m; got {})", f.size_min, f.size_max)));
+            }
+            if 1.05 * f.size_max >= h || 1.05 * f.size_max >= rc {
+                return Err(bad("feed.size_max", "spheres this large do not fit the chamber".into()));
+            }
+            if f.count == 0 {
+                return Err(bad("feed.count", "must be at least 1".into()));
+            }
+        } else if self.threshold.energy.is_none() {
+            return Err(bad("threshold", "without [impact_crusher.feed] there is no screen class to take E_x0 = a·m^b at: give `energy` (J)".into()));
         }
         match (self.threshold.energy, self.threshold.a, self.threshold.b) {
             (Some(e), None, None) if e > 0.0 && e.is_finite() => Ok(()),
@@ -187,57 +193,81 @@ impl MachineCfg for ImpactCrusherCfg {
     }
 
     fn brings_particles(&self) -> bool {
-        true
+        self.feed.is_some()
     }
 
     fn start<'a>(&'a self, w: &mut Workshop) -> Result<Box<dyn MachineBuild + 'a>, ConfigError> {
         self.check(w.file)?;
-        let m = w.material("impact_crusher.feed.material", &self.feed.material)?;
         w.material("impact_crusher.wall_material", &self.wall_material)?;
-        let density = w.densities[m as usize];
         // Rotor frames at t = 0: no sphere may start inside or touching one.
-        let rotors: Vec<MeshWall> = (0..self.rotors.len()).map(|k| MeshWall::new(rotor_mesh(&self.rotor(k)), self.feed.size_max)).collect();
-        let (rc, h) = (0.5 * self.chamber_diameter, self.chamber_height);
-        let mut placed: Vec<(Vec3, f64)> = Vec::new();
+        let rotors: Vec<MeshWall> = (0..self.rotors.len()).map(|k| MeshWall::new(rotor_mesh(&self.rotor(k)), self.reach(w.particles))).collect();
         let mut hits = Vec::new();
-        let attempts = 2000 * self.feed.count;
-        for _ in 0..attempts {
-            if placed.len() == self.feed.count {
+        let mut in_rotor = |p: &Vec3, r: f64| {
+            rotors.iter().any(|mw| {
+                hits.clear();
+                mw.contacts(p, r, &mut hits);
+                !hits.is_empty() || crate::geometry::inside::contains(&mw.mesh, p)
+            })
+        };
+        let (rc, h) = (0.5 * self.chamber_diameter, self.chamber_height);
+        let Some(feed) = &self.feed else {
+            // The scenario's own particles are the feed: one material, inside the chamber and
+            // clear of the bars.
+            let Some(&m) = w.particles.material.first() else {
+                return Err(ConfigError::invalid(w.file, "impact_crusher.feed", "no particles to crush: give [impact_crusher.feed] or the scenario's [[rock]]s"));
+            };
+            if w.particles.material.iter().any(|&x| x != m) {
+                return Err(ConfigError::invalid(w.file, "impact_crusher.feed", "the scenario's particles are of several materials; the impact crusher's feed is one"));
+            }
+            for k in 0..w.particles.len() {
+                let (p, r) = (w.particles.pos[k], w.particles.radius[k]);
+                let inside = (p.x * p.x + p.y * p.y).sqrt() + r < rc && p.z > r && p.z + r < h;
+                let caught = in_rotor(&p, r);
+                if !inside || caught {
+                    let place = if caught { "in an impeller" } else { "outside the chamber" };
+                    return Err(ConfigError::invalid(
+                        w.file,
+                        "rock.region",
+                        format!(
+                            "a sphere at ({:.4}, {:.4}, {:.4}) m starts {place} at t = 0; place the rocks inside the chamber and clear of the bars (at phase 0 the blades lie along ±x within |y| < bar/2)",
+                            p.x, p.y, p.z
+                        ),
+                    ));
+                }
+            }
+            return Ok(Box::new(Staged { cfg: self, feed_material: m, first_feed: 0, feed_count: w.particles.len(), density: w.densities[m as usize] }));
+        };
+        let m = w.material("impact_crusher.feed.material", &feed.material)?;
+        let density = w.densities[m as usize];
+        let mut placed: Vec<(Vec3, f64)> = Vec::new();
+        for _ in 0..2000 * feed.count {
+            if placed.len() == feed.count {
                 break;
             }
-            let d = w.rng.random_range(self.feed.size_min..=self.feed.size_max);
-            let r = 0.5 * d;
+            let r = 0.5 * w.rng.random_range(feed.size_min..=feed.size_max);
             let clear = 1.02 * r;
-            if rc - clear <= 0.0 || h - 2.0 * clear <= 0.0 {
-                break;
-            }
             let (rho, phi) = ((rc - clear) * w.rng.random::<f64>().sqrt(), w.rng.random_range(0.0..std::f64::consts::TAU));
             let p = Vec3::new(rho * phi.cos(), rho * phi.sin(), w.rng.random_range(clear..h - clear));
-            if placed.iter().any(|(q, rq)| (p - q).norm() < 1.02 * (r + rq)) {
-                continue;
-            }
-            let in_rotor = rotors.iter().any(|mw| {
-                hits.clear();
-                mw.contacts(&p, clear, &mut hits);
-                !hits.is_empty() || crate::geometry::inside::contains(&mw.mesh, &p)
-            });
-            if !in_rotor {
+            if !placed.iter().any(|(q, rq)| (p - q).norm() < 1.02 * (r + rq)) && !in_rotor(&p, clear) {
                 placed.push((p, r));
             }
         }
-        if placed.len() < self.feed.count {
-            return Err(ConfigError::invalid(
-                w.file,
-                "impact_crusher.feed.count",
-                format!("only {} of {} spheres fit the chamber beside the rotors at t = 0; feed fewer", placed.len(), self.feed.count),
-            ));
+        if placed.len() < feed.count {
+            return Err(ConfigError::invalid(w.file, "impact_crusher.feed.count", format!("only {} of {} spheres fit the chamber beside the rotors at t = 0; feed fewer", placed.len(), feed.count)));
         }
         let first = w.particles.len();
         for (p, r) in placed {
             w.particles.push(p, Vec3::zeros(), r, density, m, *w.next_cluster);
             *w.next_cluster += 1;
         }
-        Ok(Box::new(Staged { cfg: self, feed_material: m, first_feed: first, density }))
+        Ok(Box::new(Staged { cfg: self, feed_material: m, first_feed: first, feed_count: feed.count, density }))
+    }
+}
+
+impl ImpactCrusherCfg {
+    /// The sphere radius the walls' triangle grids are sized for: the feed's largest.
+    fn reach(&self, particles: &crate::particles::Particles) -> f64 {
+        self.feed.as_ref().map_or_else(|| particles.radius.iter().cloned().fold(1e-4, f64::max), |f| 0.5 * f.size_max)
     }
 }
 
@@ -245,6 +275,7 @@ struct Staged<'a> {
     cfg: &'a ImpactCrusherCfg,
     feed_material: u16,
     first_feed: usize,
+    feed_count: usize,
     density: f64,
 }
 
@@ -252,7 +283,7 @@ impl MachineBuild for Staged<'_> {
     fn add_walls(self: Box<Self>, w: &mut Workshop) -> Result<Box<dyn MachineFinish>, ConfigError> {
         let c = self.cfg;
         let steel = w.material("impact_crusher.wall_material", &c.wall_material)?;
-        let reach = 0.5 * c.feed.size_max;
+        let reach = c.reach(w.particles);
         let chamber = w.walls.len();
         w.walls.push(Wall::mesh("impact.chamber", c.chamber_mesh(), reach, steel, Motion::Fixed));
         let mut rotors = Vec::new();
@@ -263,7 +294,8 @@ impl MachineBuild for Staged<'_> {
             rotors.push(r);
         }
         let (threshold, lower_mass) = c.threshold_energy(self.density);
-        Ok(Box::new(Walled(ImpactCrusher::new(chamber, rotors, threshold, lower_mass, self.feed_material, self.first_feed, c.feed.count))))
+        let lower_size = c.feed.as_ref().map(|f| f.size_min);
+        Ok(Box::new(Walled(ImpactCrusher::new(chamber, rotors, threshold, lower_mass, self.feed_material, self.first_feed, self.feed_count, lower_size))))
     }
 }
 
@@ -274,7 +306,9 @@ impl MachineFinish for Walled {
         vec![self.0.feed_material]
     }
 
-    fn finish(self: Box<Self>, _: &crate::machine::Finish) -> Result<Box<dyn crate::machine::Machine>, ConfigError> {
-        Ok(Box::new(self.0))
+    fn finish(self: Box<Self>, f: &crate::machine::Finish) -> Result<Box<dyn crate::machine::Machine>, ConfigError> {
+        let mut c = self.0;
+        c.feed_sizes = super::sized_by_cluster(f.particles, c.feed_material);
+        Ok(Box::new(c))
     }
 }

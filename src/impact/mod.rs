@@ -79,6 +79,20 @@ pub struct ImpactCrusher {
     pub feed_material: u16,
     pub first_feed: usize,
     pub feed_count: usize,
+    /// The feed's screen class lower size, m (none for a scenario's own rocks).
+    pub lower_size: Option<f64>,
+    /// The feed at t = 0 as (sieve size, mass) per rock or sphere.
+    pub feed_sizes: Vec<(f64, f64)>,
+}
+
+/// (sieve size, mass) of each cluster id's spheres of one material: sieve size the intermediate
+/// principal extent (DESIGN §4.8), a sphere's its diameter.
+pub fn sized_by_cluster(p: &crate::particles::Particles, material: u16) -> Vec<(f64, f64)> {
+    let mut by: std::collections::BTreeMap<u32, Vec<usize>> = Default::default();
+    for k in (0..p.len()).filter(|&k| p.material[k] == material) {
+        by.entry(p.cluster[k]).or_default().push(k);
+    }
+    by.into_values().map(|m| crate::clusters::measure(p, m)).map(|c| (c.extents[1], c.mass)).collect()
 }
 
 #[derive(Serialize)]
@@ -97,7 +111,8 @@ struct ImpactSummary {
     feed_spheres: usize,
     feed_mass_kg: f64,
     threshold_energy_j: f64,
-    threshold_mass_g: f64,
+    /// Mass of the lower-screen-size sphere E_x0 is taken at (null for a scenario's own rocks).
+    threshold_mass_g: Option<f64>,
     /// Every first touch with impact energy at or above the spectrum's lower edge.
     impacts: u64,
     impacts_particle_particle: u64,
@@ -111,13 +126,30 @@ struct ImpactSummary {
     useful_impacts_per_s: f64,
     /// Largest impact energy recorded (upper edge of its spectrum bin), J.
     largest_impact_energy_j: f64,
+    /// Sizes (exact: intermediate principal extent of each cluster; fines pass every sieve).
+    f80_mm: Option<f64>,
+    p80_mm: Option<f64>,
+    p50_mm: Option<f64>,
+    /// Mass % of the product finer than the feed's lower screen size (seed 002 §3.1's
+    /// "breakage"); for a scenario's own rocks, than its smallest rock.
+    broken_percent: f64,
     rotors: Vec<RotorSummary>,
     mean_power_w: f64,
 }
 
 impl ImpactCrusher {
-    fn new(chamber: usize, rotors: Vec<Rotor>, threshold: f64, lower_mass: f64, feed_material: u16, first_feed: usize, feed_count: usize) -> ImpactCrusher {
-        ImpactCrusher { chamber, rotors, threshold, lower_mass, feed_material, first_feed, feed_count }
+    #[allow(clippy::too_many_arguments)]
+    fn new(chamber: usize, rotors: Vec<Rotor>, threshold: f64, lower_mass: f64, feed_material: u16, first_feed: usize, feed_count: usize, lower_size: Option<f64>) -> ImpactCrusher {
+        ImpactCrusher { chamber, rotors, threshold, lower_mass, feed_material, first_feed, feed_count, lower_size, feed_sizes: Vec::new() }
+    }
+
+    /// The chamber's contents at the end as (sieve size, mass): each bonded cluster (a free
+    /// sphere is its own) and a replacement model's accounted fines, which pass every sieve.
+    fn product(&self, s: &Scene) -> Vec<(f64, f64)> {
+        let mut items: Vec<(f64, f64)> =
+            crate::clusters::clusters(&s.particles, &s.bonds).into_iter().filter(|c| s.particles.material[c.members[0]] == self.feed_material).map(|c| (c.extents[1], c.mass)).collect();
+        items.push((0.0, s.fines_of(self.feed_material)));
+        items
     }
 }
 
@@ -187,12 +219,32 @@ impl Machine for ImpactCrusher {
                 Series { label: "threshold E_x0", points: line },
             ],
         )?;
+        // Feed and product sizes (psd.csv).
+        let product = self.product(s);
+        let top_size = self.feed_sizes.iter().chain(&product).map(|i| i.0).fold(1e-3, f64::max);
+        // A 2^(1/4) series: a screen class as narrow as seed 002's spans a sieve or two of it.
+        let sieves = crate::psd::sieve_series(0.25e-3, 1.5 * top_size, 1e-3, 2f64.powf(0.25));
+        let (feed_pass, product_pass) = (crate::psd::passing(&self.feed_sizes, &sieves), crate::psd::passing(&product, &sieves));
+        let mut w = csv::Writer::from_path(out.join("psd.csv"))?;
+        w.write_record(["sieve_mm", "feed_passing_percent", "product_passing_percent"])?;
+        for k in 0..sieves.len() {
+            w.write_record([format!("{:.4}", sieves[k] * 1e3), format!("{:.4}", feed_pass[k]), format!("{:.4}", product_pass[k])])?;
+        }
+        w.flush()?;
+        let lower = self.lower_size.unwrap_or_else(|| self.feed_sizes.iter().map(|i| i.0).fold(f64::INFINITY, f64::min));
+        let total: f64 = product.iter().map(|i| i.1).sum();
+        let broken = if total > 0.0 { 100.0 * product.iter().filter(|i| i.0 < lower * (1.0 - 1e-9)).map(|i| i.1).sum::<f64>() / total } else { 0.0 };
+        let mm = |v: Option<f64>| v.map(|x| x * 1e3);
         let summary = ImpactSummary {
+            f80_mm: mm(crate::psd::percentile_size(&sieves, &feed_pass, 80.0)),
+            p80_mm: mm(crate::psd::percentile_size(&sieves, &product_pass, 80.0)),
+            p50_mm: mm(crate::psd::percentile_size(&sieves, &product_pass, 50.0)),
+            broken_percent: broken,
             simulated_time_s: s.time,
             feed_spheres: self.feed_count,
             feed_mass_kg: feed_mass,
             threshold_energy_j: self.threshold,
-            threshold_mass_g: self.lower_mass * 1e3,
+            threshold_mass_g: self.lower_mass.is_finite().then_some(self.lower_mass * 1e3),
             impacts: pp + pw,
             impacts_particle_particle: pp,
             impacts_particle_wall: pw,
@@ -210,13 +262,8 @@ impl Machine for ImpactCrusher {
 
     fn check_report(&self) -> Option<String> {
         let tips: Vec<String> = self.rotors.iter().map(|r| format!("{:.0} rpm (tip {:.2} m/s)", r.rate * 60.0 / std::f64::consts::TAU, r.tip_speed())).collect();
-        Some(format!(
-            "impact crusher: {} feed spheres, rotors {}, useful impacts above E_x0 = {:.4} J ({:.2} g lower-screen sphere)",
-            self.feed_count,
-            tips.join(", "),
-            self.threshold,
-            self.lower_mass * 1e3
-        ))
+        let at = if self.lower_mass.is_finite() { format!(" ({:.2} g lower-screen sphere)", self.lower_mass * 1e3) } else { String::new() };
+        Some(format!("impact crusher: {} feed spheres, rotors {}, useful impacts above E_x0 = {:.4} J{at}", self.feed_count, tips.join(", "), self.threshold))
     }
 
     fn into_any(self: Box<Self>) -> Box<dyn std::any::Any> {
