@@ -151,6 +151,21 @@ fn a_short_run_counts_what_its_spectrum_holds_and_balances_its_energy() {
     // a 2^(1/4) series (16.0, 19.03 mm) both F80 and P80 fall between them; nothing broke.
     let (f80, p80) = (n("f80_mm"), n("p80_mm"));
     assert!((16.0..19.1).contains(&f80) && f80 == p80 && n("broken_percent") == 0.0, "F80 {f80}, P80 {p80}");
+    // `bpm compare` sets it beside a second run of the machine (half the speed) with the
+    // impact crusher's rows; a cone-crusher run is not compared with it.
+    let slow = scenario("short-slow", |t| t.replace("duration = 1.0", "duration = 0.05").replace("count = 120", "count = 40").replace("rpm = 2080.0", "rpm = 1040.0"));
+    let slow_out = slow.parent().unwrap().join("out");
+    let bin = env!("CARGO_BIN_EXE_bpm");
+    assert!(std::process::Command::new(bin).args(["run", slow.to_str().unwrap(), "--out", slow_out.to_str().unwrap(), "--quiet"]).status().unwrap().success());
+    let cmp = f.parent().unwrap().join("compare");
+    let o = std::process::Command::new(bin).args(["compare", out.to_str().unwrap(), slow_out.to_str().unwrap(), "--out", cmp.to_str().unwrap()]).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let md = std::fs::read_to_string(cmp.join("compare.md")).unwrap();
+    let row = md.lines().find(|l| l.starts_with("| rotor power, mean |")).expect("the power row");
+    let cells: Vec<f64> = row.split('|').skip(3).filter_map(|c| c.trim().parse().ok()).collect();
+    assert_eq!(cells.len(), 2, "{row}");
+    assert!(common::rel_err(cells[0], n("mean_power_w")) < 1e-3 && cells[1] < cells[0], "{row}");
+    assert!(md.contains("| useful impacts per second (above E_x0) |") && cmp.join("power.png").is_file() && cmp.join("psd.png").is_file());
 }
 
 type Edit = Box<dyn Fn(String) -> String>;
