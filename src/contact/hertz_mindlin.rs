@@ -53,6 +53,7 @@ impl ContactLaw for HertzMindlin {
             normal_force: f_normal.max(0.0),
             elastic_energy: 0.4 * f_elastic * g.overlap + spring_energy,
             dissipated: normal_loss + t_loss,
+            dissipated_tangential: t_loss,
             stiffness_work,
             conservative_normal: f_elastic,
         }

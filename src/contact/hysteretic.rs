@@ -54,7 +54,15 @@ impl ContactLaw for WaltonBraun {
 
         let kt = self.tangential_stiffness_ratio * knl;
         let (ft, spring_energy, t_loss) = tangential_spring(g, state, dt, kt, 0.0, self.friction, f);
-        ContactOutput { force: -g.normal * f + ft, normal_force: f, elastic_energy: f * f / (2.0 * knu) + spring_energy, dissipated: normal_loss + t_loss, stiffness_work: 0.0, conservative_normal: f }
+        ContactOutput {
+            force: -g.normal * f + ft,
+            normal_force: f,
+            elastic_energy: f * f / (2.0 * knu) + spring_energy,
+            dissipated: normal_loss + t_loss,
+            dissipated_tangential: t_loss,
+            stiffness_work: 0.0,
+            conservative_normal: f,
+        }
     }
     fn rolling_friction(&self) -> f64 {
         self.rolling_friction

@@ -38,6 +38,7 @@ impl ContactLaw for LinearSpringDashpot {
             normal_force: f_normal.max(0.0),
             elastic_energy: 0.5 * f_elastic * g.overlap + spring_energy,
             dissipated: normal_loss + t_loss,
+            dissipated_tangential: t_loss,
             stiffness_work: 0.0,
             conservative_normal: f_elastic,
         }

@@ -113,6 +113,9 @@ pub struct ContactOutput {
     pub elastic_energy: f64,
     /// Energy dissipated in the step by dashpots and sliding friction, J.
     pub dissipated: f64,
+    /// Of `dissipated`: in the contact plane (sliding friction and the tangential dashpot), J —
+    /// the "shear" energy of seed 000 (the rest is the "impact", normal, part).
+    pub dissipated_tangential: f64,
     /// Energy the law itself put into the contact in the step by changing a spring's stiffness
     /// at fixed displacement, J (Mindlin's `St ∝ √δn`: `½ ΔSt |δt|²`). Not work of any force: a
     /// known non-conservative trait of the model, booked so that the energy balance closes.

@@ -135,6 +135,17 @@ struct ImpactSummary {
     broken_percent: f64,
     rotors: Vec<RotorSummary>,
     mean_power_w: f64,
+    /// Contact dissipation split into its normal ("impact") and tangential ("shear") parts per
+    /// contact type, J (seed 000's shear/impact energies).
+    dissipation: Vec<DissipationSplit>,
+}
+
+#[derive(Serialize)]
+struct DissipationSplit {
+    contacts: String,
+    impact_j: f64,
+    shear_j: f64,
+    shear_over_impact: f64,
 }
 
 impl ImpactCrusher {
@@ -235,7 +246,14 @@ impl Machine for ImpactCrusher {
         let total: f64 = product.iter().map(|i| i.1).sum();
         let broken = if total > 0.0 { 100.0 * product.iter().filter(|i| i.0 < lower * (1.0 - 1e-9)).map(|i| i.1).sum::<f64>() / total } else { 0.0 };
         let mm = |v: Option<f64>| v.map(|x| x * 1e3);
+        let e = &s.energy;
+        let split = |contacts: String, total: f64, shear: f64| DissipationSplit { contacts, impact_j: total - shear, shear_j: shear, shear_over_impact: shear / (total - shear) };
+        let mut dissipation = vec![split("particle-particle".into(), e.dissipated_particle, e.dissipated_particle_tangential)];
+        for w in std::iter::once(self.chamber).chain(self.rotors.iter().map(|r| r.wall)) {
+            dissipation.push(split(format!("particle-{}", s.walls[w].name), e.dissipated_wall[w], e.dissipated_wall_tangential[w]));
+        }
         let summary = ImpactSummary {
+            dissipation,
             f80_mm: mm(crate::psd::percentile_size(&sieves, &feed_pass, 80.0)),
             p80_mm: mm(crate::psd::percentile_size(&sieves, &product_pass, 80.0)),
             p50_mm: mm(crate::psd::percentile_size(&sieves, &product_pass, 50.0)),

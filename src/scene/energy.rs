@@ -15,6 +15,16 @@ pub struct EnergyLedger {
     pub dissipated_particle: f64,
     /// Dissipated in particle–wall contacts, per wall.
     pub dissipated_wall: Vec<f64>,
+    /// Of `dissipated_particle`: in the contact plane (sliding friction and the tangential
+    /// dashpot; seed 000's "shear" energy — the rest, normal dashpot or hysteresis and rolling
+    /// resistance, is its "impact" part). With Hertz–Mindlin it includes the energy Mindlin's
+    /// growing tangential stiffness puts into the spring (`stiffness_work`), which the sliding
+    /// dissipates too.
+    #[serde(default)]
+    pub dissipated_particle_tangential: f64,
+    /// Of `dissipated_wall`: in the contact plane, per wall.
+    #[serde(default)]
+    pub dissipated_wall_tangential: Vec<f64>,
     /// Dissipated by local (non-viscous) damping.
     pub dissipated_local_damping: f64,
     /// Strain energy released by bond failures (it leaves the elastic store at failure).
@@ -86,6 +96,10 @@ pub struct EnergyReport {
     pub dissipated_wall_contacts: f64,
     /// The same by wall, in the order of the summary's `walls`.
     pub dissipated_wall_contacts_by_wall: Vec<f64>,
+    /// Of the contact dissipation: in the contact plane (sliding friction, tangential dashpot),
+    /// particle–particle and per wall; the normal ("impact") part is the rest.
+    pub dissipated_particle_contacts_tangential: f64,
+    pub dissipated_wall_contacts_tangential_by_wall: Vec<f64>,
     pub dissipated_local_damping: f64,
     /// Of `elastic`: in particle–particle and in wall contacts.
     pub elastic_particle_contacts: f64,
@@ -168,6 +182,8 @@ pub fn report(p: &Particles, gravity: &Vec3, ledger: &EnergyLedger, wall_work: f
         dissipated_particle_contacts: ledger.dissipated_particle,
         dissipated_wall_contacts: ledger.dissipated_wall.iter().sum(),
         dissipated_wall_contacts_by_wall: ledger.dissipated_wall.clone(),
+        dissipated_particle_contacts_tangential: ledger.dissipated_particle_tangential,
+        dissipated_wall_contacts_tangential_by_wall: ledger.dissipated_wall_tangential.clone(),
         dissipated_local_damping: ledger.dissipated_local_damping,
         elastic_particle_contacts: ledger.elastic_particle,
         elastic_wall_contacts: ledger.elastic_wall,

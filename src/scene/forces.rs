@@ -37,6 +37,8 @@ pub(super) struct PairLoad {
     pub(super) torque_j: Vec3,
     pub(super) elastic: f64,
     pub(super) dissipated: f64,
+    /// Of `dissipated`: in the contact plane, J.
+    pub(super) dissipated_tangential: f64,
     pub(super) stiffness_work: f64,
     /// Impact energy of a contact that started this step (0 otherwise), J.
     pub(super) impact: f64,
@@ -49,6 +51,7 @@ pub(super) struct PairLoad {
 struct PairSums {
     elastic: f64,
     dissipated: f64,
+    dissipated_tangential: f64,
     stiffness_work: f64,
     contacts: usize,
     /// Contacts that started this step, in pair order: (i, j, impact energy J).
@@ -60,6 +63,7 @@ struct ChunkSums {
     stiffness_work: f64,
     elastic_wall: f64,
     dissipated_wall: Vec<f64>,
+    dissipated_wall_tangential: Vec<f64>,
     loads: Vec<WallLoad>,
     local_damping: f64,
     /// Work of the applied loads, Σ F·v Δt (v the half-step velocity, as for local damping).
@@ -152,6 +156,7 @@ impl Scene {
                         }
                         sums.elastic += r.elastic;
                         sums.dissipated += r.dissipated;
+                        sums.dissipated_tangential += r.dissipated_tangential;
                         sums.stiffness_work += r.stiffness_work;
                         sums.contacts += 1;
                         if r.impact > 0.0 {
@@ -229,7 +234,7 @@ impl Scene {
             .zip(on_walls.par_chunks_mut(REDUCE_CHUNK))
             .enumerate()
             .map(|(c, ((((fs, ts), wcs), hs), ws))| {
-                let mut s = ChunkSums { dissipated_wall: vec![0.0; nw], loads: vec![WallLoad::default(); nw], ..Default::default() };
+                let mut s = ChunkSums { dissipated_wall: vec![0.0; nw], dissipated_wall_tangential: vec![0.0; nw], loads: vec![WallLoad::default(); nw], ..Default::default() };
                 let mut hits: Vec<WallHit> = Vec::new();
                 let mut hit_walls: Vec<u16> = Vec::new();
                 let mut scratch: Vec<MeshHit> = Vec::new();
@@ -366,6 +371,7 @@ impl Scene {
         for s in &pair_sums {
             e.elastic_particle += s.elastic;
             e.dissipated_particle += s.dissipated;
+            e.dissipated_particle_tangential += s.dissipated_tangential;
             e.stiffness_work += s.stiffness_work;
             contacts += s.contacts;
             for &(i, j, x) in &s.impacts {
@@ -389,6 +395,7 @@ impl Scene {
             }
             for (w, wall) in self.walls.iter_mut().enumerate() {
                 e.dissipated_wall[w] += s.dissipated_wall[w];
+                e.dissipated_wall_tangential[w] += s.dissipated_wall_tangential[w];
                 let l = &s.loads[w];
                 wall.load.force += l.force;
                 wall.load.torque += l.torque;
@@ -518,7 +525,17 @@ pub(super) fn pair_contact(
         dissipated -= (ti.dot(&p.omega[i]) + tj.dot(&p.omega[j])) * dt;
     }
     let impact = if fresh { 0.5 * eff_mass * vn * vn } else { 0.0 };
-    Some(PairLoad { force: out.force, torque_i, torque_j, elastic: out.elastic_energy, dissipated, stiffness_work: out.stiffness_work, impact, conservative: -n * out.conservative_normal })
+    Some(PairLoad {
+        force: out.force,
+        torque_i,
+        torque_j,
+        elastic: out.elastic_energy,
+        dissipated,
+        dissipated_tangential: out.dissipated_tangential,
+        stiffness_work: out.stiffness_work,
+        impact,
+        conservative: -n * out.conservative_normal,
+    })
 }
 
 /// The contact law on one contact, sphere–sphere or sphere–wall (radius_j = ∞): the geometry
@@ -654,6 +671,7 @@ impl WallPass<'_> {
             s.elastic_wall += out.elastic_energy;
             s.stiffness_work += out.stiffness_work;
             s.dissipated_wall[wi as usize] += dissipated;
+            s.dissipated_wall_tangential[wi as usize] += out.dissipated_tangential;
             new_contacts.push(WallContact { wall: wi, triangle: hit.triangle, normal: n, state });
         }
         old.clear();

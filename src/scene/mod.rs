@@ -169,7 +169,7 @@ impl Scene {
             time: 0.0,
             steps: 0,
             wall_contacts: vec![Vec::new(); n],
-            energy: EnergyLedger { dissipated_wall: vec![0.0; nw], ..Default::default() },
+            energy: EnergyLedger { dissipated_wall: vec![0.0; nw], dissipated_wall_tangential: vec![0.0; nw], ..Default::default() },
             particle_contacts: 0,
             collisions: CollisionSpectrum::default(),
             contact_energy: Vec::new(),
@@ -515,6 +515,8 @@ impl Scene {
         self.steps = s.steps;
         self.wall_contacts = s.wall_contacts;
         self.energy = s.energy;
+        // A checkpoint from before the tangential split: the split starts at zero.
+        self.energy.dissipated_wall_tangential.resize(self.walls.len(), 0.0);
         for (w, work) in self.walls.iter_mut().zip(s.wall_work) {
             w.work = work;
             w.update(self.time);

@@ -54,7 +54,7 @@ crate::lanes::stage! {
         nx, ny, nz, overlap, ai, aj, eff_radius, eff_mass, vn, tvx, tvy, tvz, rx, ry, rz, theta, sin, cos;
         /// Outputs: force on i, torques, energies, the position-based normal force, the new
         /// spring and St.
-        fx, fy, fz, tix, tiy, tiz, tjx, tjy, tjz, elastic, dissipated, stiffness_work, impact, f_elastic, sx, sy, sz, stiffness;
+        fx, fy, fz, tix, tiy, tiz, tjx, tjy, tjz, elastic, dissipated, dissipated_t, stiffness_work, impact, f_elastic, sx, sy, sz, stiffness;
     }
 }
 
@@ -92,6 +92,7 @@ impl Evaluated {
             torque_j: Vec3::new(s.tjx[l], s.tjy[l], s.tjz[l]),
             elastic: s.elastic[l],
             dissipated: s.dissipated[l],
+            dissipated_tangential: s.dissipated_t[l],
             stiffness_work: s.stiffness_work[l],
             impact: s.impact[l],
             conservative: -n * s.f_elastic[l],
@@ -306,6 +307,7 @@ fn lanes(s: &mut Stage, dt: f64) {
         let (fx, fy, fz) = (-nx * f_normal + ftx, -ny * f_normal + fty, -nz * f_normal + ftz);
         s.elastic[l] = 0.4 * f_elastic * overlap + spring_energy;
         s.dissipated[l] = normal_loss + t_loss;
+        s.dissipated_t[l] = t_loss;
         let (cx, cy, cz) = (ny * fz - nz * fy, nz * fx - nx * fz, nx * fy - ny * fx);
         let (ai, aj) = (s.ai[l], s.aj[l]);
         (s.tix[l], s.tiy[l], s.tiz[l]) = (cx * ai, cy * ai, cz * ai);
@@ -428,6 +430,6 @@ mod tests {
         macro_rules! same {
             ($($name:ident),+) => { $(for l in 0..BATCH { assert_eq!(a.$name[l].to_bits(), b.$name[l].to_bits(), stringify!($name)); })+ };
         }
-        same!(fx, fy, fz, tix, tiy, tiz, tjx, tjy, tjz, elastic, dissipated, stiffness_work, impact, f_elastic, sx, sy, sz, stiffness);
+        same!(fx, fy, fz, tix, tiy, tiz, tjx, tjy, tjz, elastic, dissipated, dissipated_t, stiffness_work, impact, f_elastic, sx, sy, sz, stiffness);
     }
 }
