@@ -21,6 +21,7 @@
 //!   measurements), hooked into `bpm run`;
 //! - [`impact`]: the single- and double-rotor impact crusher (seed 002) and its useful-impact
 //!   counts;
+//! - [`roc`]: the rotary offset crusher (seed 000) and its shear/impact energy split;
 //! - [`lab`]: laboratory tests on bonded specimens (Brazilian, UCS, triaxial) and the strength
 //!   envelope;
 //! - [`calibrate`]: bond micro-parameters fitted to measured σt, σc, E, ν;
@@ -58,6 +59,7 @@ pub mod output;
 pub mod packing;
 pub mod particles;
 pub mod psd;
+pub mod roc;
 pub mod runner;
 pub mod scene;
 pub mod study;

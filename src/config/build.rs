@@ -173,7 +173,7 @@ pub fn build_with(loaded: &LoadedScenario, extra: Option<&dyn crate::machine::Ma
         return Err(ConfigError::invalid(
             file,
             found[1],
-            format!("a scenario runs one machine: [crusher], [brazilian], [ucs], [triaxial] or [impact_crusher], not several (found [{}])", found.join("], [")),
+            format!("a scenario runs one machine: [crusher], [brazilian], [ucs], [triaxial], [impact_crusher] or [rotary_offset_crusher], not several (found [{}])", found.join("], [")),
         ));
     }
     let densities: Vec<f64> = materials.iter().map(|m| m.density).collect();

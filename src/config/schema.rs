@@ -40,6 +40,8 @@ pub struct Scenario {
     pub triaxial: Option<crate::lab::TriaxialCfg>,
     /// A vertical-shaft impact crusher with one or two impellers (seed 002).
     pub impact_crusher: Option<crate::impact::ImpactCrusherCfg>,
+    /// A rotary offset crusher fed one particle (seed 000).
+    pub rotary_offset_crusher: Option<crate::roc::RocCfg>,
     /// Particle-replacement breakage models, one per material (DESIGN §4.9).
     #[serde(rename = "breakage", default)]
     pub breakage: Vec<crate::breakage::config::BreakageCfg>,

@@ -93,12 +93,13 @@ impl<M: Machine + 'static> MachineFinish for M {
 /// line here (and its field in the schema); a machine built by code rather than from a table
 /// goes through `config::build_with`.
 pub fn tables(s: &Scenario) -> Vec<&dyn MachineCfg> {
-    let all: [Option<&dyn MachineCfg>; 5] = [
+    let all: [Option<&dyn MachineCfg>; 6] = [
         s.crusher.as_ref().map(|c| c as &dyn MachineCfg),
         s.brazilian.as_ref().map(|c| c as &dyn MachineCfg),
         s.ucs.as_ref().map(|c| c as &dyn MachineCfg),
         s.triaxial.as_ref().map(|c| c as &dyn MachineCfg),
         s.impact_crusher.as_ref().map(|c| c as &dyn MachineCfg),
+        s.rotary_offset_crusher.as_ref().map(|c| c as &dyn MachineCfg),
     ];
     all.into_iter().flatten().collect()
 }

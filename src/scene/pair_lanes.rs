@@ -428,7 +428,9 @@ mod tests {
         lanes(&mut a, 1e-6);
         vector_width_dispatch(&mut b, 1e-6);
         macro_rules! same {
-            ($($name:ident),+) => { $(for l in 0..BATCH { assert_eq!(a.$name[l].to_bits(), b.$name[l].to_bits(), stringify!($name)); })+ };
+            // Bit for bit; a lane the random fill left without overlap is NaN either way (the
+            // sign of a NaN may differ between widths).
+            ($($name:ident),+) => { $(for l in 0..BATCH { assert!(a.$name[l].to_bits() == b.$name[l].to_bits() || (a.$name[l].is_nan() && b.$name[l].is_nan()), "{} lane {l}: {} vs {}", stringify!($name), a.$name[l], b.$name[l]); })+ };
         }
         same!(fx, fy, fz, tix, tiy, tiz, tjx, tjy, tjz, elastic, dissipated, dissipated_t, stiffness_work, impact, f_elastic, sx, sy, sz, stiffness);
     }
