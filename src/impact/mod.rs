@@ -232,16 +232,8 @@ impl Machine for ImpactCrusher {
         )?;
         // Feed and product sizes (psd.csv).
         let product = self.product(s);
-        let top_size = self.feed_sizes.iter().chain(&product).map(|i| i.0).fold(1e-3, f64::max);
-        // A 2^(1/4) series: a screen class as narrow as seed 002's spans a sieve or two of it.
-        let sieves = crate::psd::sieve_series(0.25e-3, 1.5 * top_size, 1e-3, 2f64.powf(0.25));
-        let (feed_pass, product_pass) = (crate::psd::passing(&self.feed_sizes, &sieves), crate::psd::passing(&product, &sieves));
-        let mut w = csv::Writer::from_path(out.join("psd.csv"))?;
-        w.write_record(["sieve_mm", "feed_passing_percent", "product_passing_percent"])?;
-        for k in 0..sieves.len() {
-            w.write_record([format!("{:.4}", sieves[k] * 1e3), format!("{:.4}", feed_pass[k]), format!("{:.4}", product_pass[k])])?;
-        }
-        w.flush()?;
+        let psd = crate::psd::FeedProduct::new(&self.feed_sizes, &product);
+        psd.write_csv(&out.join("psd.csv"))?;
         let lower = self.lower_size.unwrap_or_else(|| self.feed_sizes.iter().map(|i| i.0).fold(f64::INFINITY, f64::min));
         let total: f64 = product.iter().map(|i| i.1).sum();
         let broken = if total > 0.0 { 100.0 * product.iter().filter(|i| i.0 < lower * (1.0 - 1e-9)).map(|i| i.1).sum::<f64>() / total } else { 0.0 };
@@ -254,9 +246,9 @@ impl Machine for ImpactCrusher {
         }
         let summary = ImpactSummary {
             dissipation,
-            f80_mm: mm(crate::psd::percentile_size(&sieves, &feed_pass, 80.0)),
-            p80_mm: mm(crate::psd::percentile_size(&sieves, &product_pass, 80.0)),
-            p50_mm: mm(crate::psd::percentile_size(&sieves, &product_pass, 50.0)),
+            f80_mm: mm(psd.sizes(80.0).0),
+            p80_mm: mm(psd.sizes(80.0).1),
+            p50_mm: mm(psd.sizes(50.0).1),
             broken_percent: broken,
             simulated_time_s: s.time,
             feed_spheres: self.feed_count,

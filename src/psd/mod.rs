@@ -76,3 +76,36 @@ mod tests {
         assert!(p80 > 2.83e-3 && p80 <= 4e-3);
     }
 }
+
+/// A batch machine's feed and product on one sieve series (the impact and rotary offset
+/// crushers): a 2^(1/4) series from 0.25 mm to past 1.5 × the largest item, so that a screen
+/// class as narrow as the seeds' spans a sieve or two of it.
+pub struct FeedProduct {
+    pub sieves: Vec<f64>,
+    /// Cumulative mass % passing each sieve.
+    pub feed: Vec<f64>,
+    pub product: Vec<f64>,
+}
+
+impl FeedProduct {
+    /// From (sieve size, mass) items; size 0 passes every sieve (fines).
+    pub fn new(feed: &[(f64, f64)], product: &[(f64, f64)]) -> FeedProduct {
+        let top = feed.iter().chain(product).map(|i| i.0).fold(1e-3, f64::max);
+        let sieves = sieve_series(0.25e-3, 1.5 * top, 1e-3, 2f64.powf(0.25));
+        FeedProduct { feed: passing(feed, &sieves), product: passing(product, &sieves), sieves }
+    }
+
+    /// `sieve_mm,feed_passing_percent,product_passing_percent`.
+    pub fn write_csv(&self, path: &std::path::Path) -> std::io::Result<()> {
+        let mut s = String::from("sieve_mm,feed_passing_percent,product_passing_percent\n");
+        for k in 0..self.sieves.len() {
+            s += &format!("{:.4},{:.4},{:.4}\n", self.sieves[k] * 1e3, self.feed[k], self.product[k]);
+        }
+        crate::output::write_atomic(path, s.as_bytes())
+    }
+
+    /// F_pct and P_pct, m.
+    pub fn sizes(&self, pct: f64) -> (Option<f64>, Option<f64>) {
+        (percentile_size(&self.sieves, &self.feed, pct), percentile_size(&self.sieves, &self.product, pct))
+    }
+}

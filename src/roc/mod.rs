@@ -228,15 +228,8 @@ impl Machine for RotaryOffsetCrusher {
             (cum >= 0.95 * self.feed_mass).then_some(d.0)
         });
         let product: Vec<(f64, f64)> = self.state.discharged.iter().map(|d| (d.2, d.1)).collect();
-        let top_size = self.feed_sizes.iter().chain(&product).map(|i| i.0).fold(1e-3, f64::max);
-        let sieves = crate::psd::sieve_series(0.25e-3, 1.5 * top_size, 1e-3, 2f64.powf(0.25));
-        let (feed_pass, product_pass) = (crate::psd::passing(&self.feed_sizes, &sieves), crate::psd::passing(&product, &sieves));
-        let mut w = csv::Writer::from_path(out.join("psd.csv"))?;
-        w.write_record(["sieve_mm", "feed_passing_percent", "product_passing_percent"])?;
-        for k in 0..sieves.len() {
-            w.write_record([format!("{:.4}", sieves[k] * 1e3), format!("{:.4}", feed_pass[k]), format!("{:.4}", product_pass[k])])?;
-        }
-        w.flush()?;
+        let psd = crate::psd::FeedProduct::new(&self.feed_sizes, &product);
+        psd.write_csv(&out.join("psd.csv"))?;
         let mut w = csv::Writer::from_path(out.join("discharge.csv"))?;
         w.write_record(["time", "mass", "sieve_size_mm"])?;
         for d in &self.state.discharged {
@@ -254,7 +247,7 @@ impl Machine for RotaryOffsetCrusher {
         let grams = self.feed_mass * 1e3;
         let (wb, wt) = (s.walls[self.bottom.wall].work, s.walls[self.top.wall].work);
         let mm = |v: Option<f64>| v.map(|x| x * 1e3);
-        let (f80, p80) = (crate::psd::percentile_size(&sieves, &feed_pass, 80.0), crate::psd::percentile_size(&sieves, &product_pass, 80.0));
+        let (f80, p80) = psd.sizes(80.0);
         let rpm = |rate: f64| rate * 60.0 / std::f64::consts::TAU;
         let summary = RocSummary {
             bottom_rpm: rpm(self.bottom.rate),
