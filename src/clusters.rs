@@ -116,3 +116,13 @@ pub fn measure(p: &Particles, m: Vec<usize>) -> Cluster {
     ext.sort_by(|a, b| b.total_cmp(a));
     Cluster { members: m, mass, centroid, extents: [ext[0], ext[1], ext[2]] }
 }
+
+/// (sieve size, mass) of each cluster id's spheres of one material: sieve size the intermediate
+/// principal extent (DESIGN §4.8), a sphere's its diameter.
+pub fn sized_by_cluster(p: &Particles, material: u16) -> Vec<(f64, f64)> {
+    let mut by: std::collections::BTreeMap<u32, Vec<usize>> = Default::default();
+    for k in (0..p.len()).filter(|&k| p.material[k] == material) {
+        by.entry(p.cluster[k]).or_default().push(k);
+    }
+    by.into_values().map(|m| measure(p, m)).map(|c| (c.extents[1], c.mass)).collect()
+}

@@ -89,7 +89,9 @@ pub struct Summary {
 
 #[derive(Serialize, Default)]
 pub struct BondSummary {
+    /// Bonds created over the run (at t = 0 and with fed rocks), discharged ones included.
     pub created: usize,
+    /// Intact bonds in the scene at the end (a discharged fragment's are gone with it).
     pub intact: usize,
     pub failed_tension: usize,
     pub failed_shear: usize,
@@ -500,7 +502,7 @@ fn write_clusters(scene: &Scene, path: &Path) -> Result<()> {
 
 fn bond_summary(scene: &Scene, failures_csv: &Path) -> Result<BondSummary> {
     let b = &scene.bonds;
-    if b.is_empty() {
+    if b.is_empty() && b.discharged == 0 {
         return Ok(BondSummary::default());
     }
     let mut bonded = vec![false; scene.particles.len()];
@@ -511,7 +513,7 @@ fn bond_summary(scene: &Scene, failures_csv: &Path) -> Result<BondSummary> {
     let labels = crate::clusters::labels(scene.particles.len(), b);
     let clusters: std::collections::HashSet<usize> = labels.iter().zip(&bonded).filter(|(_, on)| **on).map(|(l, _)| *l).collect();
     Ok(BondSummary {
-        created: b.len(),
+        created: b.len() + b.discharged,
         intact: b.intact_count(),
         failed_tension: scene.failure_counts.0,
         failed_shear: scene.failure_counts.1,

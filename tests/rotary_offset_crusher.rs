@@ -112,3 +112,25 @@ fn bad_rotary_offset_crusher_input_names_the_key() {
         assert!(e.contains(key), "{name}: {e}");
     }
 }
+
+#[test]
+fn a_bonded_rock_is_fed_only_through_the_opening() {
+    let rocks = common::repo().join("rocks").display().to_string();
+    let text = std::fs::read_to_string(common::repo().join("scenarios/roc-both-1000-bonded.toml")).unwrap().replace("../rocks", &rocks);
+    let d = common::fresh_dir("roc-bonded");
+    let write = |name: &str, t: &str| {
+        let f = d.join(format!("{name}.toml"));
+        std::fs::write(&f, t).unwrap();
+        f
+    };
+    let (scene, machine) = built(&write("ok", &text));
+    assert_eq!(scene.particles.len(), 45);
+    assert!(!scene.bonds.is_empty());
+    let c = machine.into_any().downcast::<RotaryOffsetCrusher>().unwrap();
+    let mass: f64 = scene.particles.mass.iter().sum();
+    assert!(common::rel_err(c.feed_mass, mass) < 1e-12);
+    // A rock beside the opening (under the cone) is refused with its key.
+    let bad = text.replace("region = { min = [-0.0005, -0.0105, 0.0005], max = [0.0205, 0.0105, 0.035] }", "region = { min = [0.1, -0.0105, 0.0005], max = [0.1205, 0.0105, 0.035] }");
+    let e = bpm::config::build(&bpm::config::load(&write("beside", &bad)).unwrap()).err().expect("refused").to_string();
+    assert!(e.contains("rock.region") && e.contains("feed opening"), "{e}");
+}

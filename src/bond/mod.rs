@@ -76,6 +76,10 @@ impl Section {
 /// and with them the order of every sum, never change during a run.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Bonds {
+    /// Bonds dropped with their particles (discharge), so that the bonds ever created are
+    /// `len() + discharged`.
+    #[serde(default)]
+    pub discharged: usize,
     pub i: Vec<u32>,
     pub j: Vec<u32>,
     /// Bond radius R̄, m.
@@ -209,6 +213,7 @@ impl Bonds {
     /// (call `build_adjacency` afterwards).
     pub fn retain_between(&mut self, keep_particle: &[bool], new_index: &[u32]) {
         let keep: Vec<bool> = (0..self.len()).map(|b| keep_particle[self.i[b] as usize] && keep_particle[self.j[b] as usize]).collect();
+        self.discharged += keep.iter().filter(|k| !**k).count();
         use crate::particles::retain_flagged as filter;
         filter(&mut self.i, &keep);
         filter(&mut self.j, &keep);

@@ -308,7 +308,7 @@ impl MachineFinish for Walled {
 
     fn finish(self: Box<Self>, f: &crate::machine::Finish) -> Result<Box<dyn crate::machine::Machine>, ConfigError> {
         let mut c = self.0;
-        c.feed_sizes = super::sized_by_cluster(f.particles, c.feed_material);
+        c.feed_sizes = crate::clusters::sized_by_cluster(f.particles, c.feed_material);
         Ok(Box::new(c))
     }
 }

@@ -85,16 +85,6 @@ pub struct ImpactCrusher {
     pub feed_sizes: Vec<(f64, f64)>,
 }
 
-/// (sieve size, mass) of each cluster id's spheres of one material: sieve size the intermediate
-/// principal extent (DESIGN §4.8), a sphere's its diameter.
-pub fn sized_by_cluster(p: &crate::particles::Particles, material: u16) -> Vec<(f64, f64)> {
-    let mut by: std::collections::BTreeMap<u32, Vec<usize>> = Default::default();
-    for k in (0..p.len()).filter(|&k| p.material[k] == material) {
-        by.entry(p.cluster[k]).or_default().push(k);
-    }
-    by.into_values().map(|m| crate::clusters::measure(p, m)).map(|c| (c.extents[1], c.mass)).collect()
-}
-
 #[derive(Serialize)]
 struct RotorSummary {
     wall: String,

@@ -32,7 +32,9 @@ pub struct RocCfg {
     /// Facets around each disc (default 96) and rings of the top disc's cone (default 24).
     pub segments: Option<usize>,
     pub rings: Option<usize>,
-    pub feed: RocFeedCfg,
+    /// One sphere of a screen class; leave it out to feed the scenario's own particles (a
+    /// bonded `[[rock]]` placed in the feed opening).
+    pub feed: Option<RocFeedCfg>,
 }
 
 /// The particle fed: one sphere of a screen class resting on the bottom disc under the feed
@@ -71,7 +73,7 @@ impl RocCfg {
         if self.segments.is_some_and(|n| n < 12) || self.rings.is_some_and(|n| n < 2) {
             return Err(bad(if self.segments.is_some_and(|n| n < 12) { "segments" } else { "rings" }, "at least 12 facets around and 2 rings".into()));
         }
-        let f = &self.feed;
+        let Some(f) = &self.feed else { return Ok(()) };
         if !(f.size_min > 0.0 && f.size_max >= f.size_min && f.size_max.is_finite()) {
             return Err(bad("feed.size_max", format!("a screen class 0 < size_min ≤ size_max (got {} … {} m)", f.size_min, f.size_max)));
         }
@@ -97,18 +99,48 @@ impl MachineCfg for RocCfg {
     }
 
     fn brings_particles(&self) -> bool {
-        true
+        self.feed.is_some()
     }
 
     fn start<'a>(&'a self, w: &mut Workshop) -> Result<Box<dyn MachineBuild + 'a>, ConfigError> {
         self.check(w.file)?;
-        let m = w.material("rotary_offset_crusher.feed.material", &self.feed.material)?;
         w.material("rotary_offset_crusher.disc_material", &self.disc_material)?;
+        let Some(feed) = &self.feed else {
+            // The scenario's own particles: one material, in the feed opening's shaft, above
+            // the bottom disc.
+            let p = &*w.particles;
+            let Some(&m) = p.material.first() else {
+                return Err(ConfigError::invalid(w.file, "rotary_offset_crusher.feed", "no particle to crush: give [rotary_offset_crusher.feed] or the scenario's [[rock]]"));
+            };
+            if p.material.iter().any(|&x| x != m) {
+                return Err(ConfigError::invalid(w.file, "rotary_offset_crusher.feed", "the scenario's particles are of several materials; the feed is one"));
+            }
+            for k in 0..p.len() {
+                let (x, r) = (p.pos[k], p.radius[k]);
+                let rho = ((x.x - self.offset).powi(2) + x.y * x.y).sqrt();
+                if rho + r >= 0.5 * self.feed_opening || x.z - r <= 0.0 {
+                    return Err(ConfigError::invalid(
+                        w.file,
+                        "rock.region",
+                        format!(
+                            "a sphere at ({:.4}, {:.4}, {:.4}) m lies outside the feed opening's shaft (within {:.4} m of x = {:.4} m, y = 0, above z = 0)",
+                            x.x,
+                            x.y,
+                            x.z,
+                            0.5 * self.feed_opening,
+                            self.offset
+                        ),
+                    ));
+                }
+            }
+            return Ok(Box::new(Staged { cfg: self, material: m, first: 0 }));
+        };
+        let m = w.material("rotary_offset_crusher.feed.material", &feed.material)?;
         let density = w.densities[m as usize];
         // On the bottom disc under the feed opening, on the top disc's axis (`offset` from the
         // bottom disc's, so the bottom disc drags it outwards at once).
         let first = w.particles.len();
-        let r = 0.5 * w.rng.random_range(self.feed.size_min..=self.feed.size_max);
+        let r = 0.5 * w.rng.random_range(feed.size_min..=feed.size_max);
         w.particles.push(Vec3::new(self.offset, 0.0, r * 1.001), Vec3::zeros(), r, density, m, *w.next_cluster);
         *w.next_cluster += 1;
         Ok(Box::new(Staged { cfg: self, material: m, first }))
@@ -126,7 +158,7 @@ impl MachineBuild for Staged<'_> {
         let c = self.cfg;
         let steel = w.material("rotary_offset_crusher.disc_material", &c.disc_material)?;
         let (mut bottom, mut top) = c.discs();
-        let reach = 0.5 * c.feed.size_max;
+        let reach = c.feed.as_ref().map_or_else(|| w.particles.radius.iter().cloned().fold(1e-4, f64::max), |f| 0.5 * f.size_max);
         let n = c.segments.unwrap_or(96);
         bottom.wall = w.walls.len();
         w.walls.push(Wall::mesh(
@@ -140,7 +172,7 @@ impl MachineBuild for Staged<'_> {
         let mesh = super::top_disc_mesh(&top, 0.5 * c.feed_opening, c.gape, c.exit_gap, n, c.rings.unwrap_or(24));
         w.walls.push(Wall::mesh("roc.top_disc", mesh, reach, steel, Motion::Rotate { point: top.centre, axis: Vec3::z(), rate: top.rate }));
         let feed_mass: f64 = (self.first..w.particles.len()).map(|k| w.particles.mass[k]).sum();
-        let sizes: Vec<(f64, f64)> = (self.first..w.particles.len()).map(|k| (2.0 * w.particles.radius[k], w.particles.mass[k])).collect();
+        let sizes = crate::clusters::sized_by_cluster(w.particles, self.material);
         Ok(Box::new(Walled(RotaryOffsetCrusher::new(bottom, top, c.exit_gap, c.gape, 0.5 * c.feed_opening, self.material, feed_mass, sizes))))
     }
 }
