@@ -37,8 +37,18 @@ fn load(dir: &Path) -> Result<Run> {
     Ok(Run { dir: dir.to_path_buf(), label, summary, kind })
 }
 
-/// The rows of the table: label, unit, where in summary.json.
-const ROWS: [(&str, &str, &[&str]); 18] = [
+/// The rows every machine's table ends with: breakage, particles, time step and wall time.
+const COMMON_ROWS: [(&str, &str, &[&str]); 6] = [
+    ("bond failures", "", &[]),
+    ("replacement events", "", &["breakage", "breakage_events"]),
+    ("particles at the end", "", &["particles"]),
+    ("time step", "s", &["time_step"]),
+    ("wall time", "s", &["wall_time_s"]),
+    ("wall time per simulated second", "s/s", &[]),
+];
+
+/// The rows of the cone crusher's table: label, unit, where in summary.json.
+const ROWS: [(&str, &str, &[&str]); 12] = [
     ("breakage model", "", &["breakage", "models"]),
     ("P80 (product)", "mm", &["crusher", "p80_mm"]),
     ("P50 (product)", "mm", &["crusher", "p50_mm"]),
@@ -51,16 +61,10 @@ const ROWS: [(&str, &str, &[&str]); 18] = [
     ("mass flow peak (full machine)", "kg/s", &["crusher", "mass_flow_peak_kg_s", "full_machine"]),
     ("discharged / feed", "", &[]),
     ("unresolved fines (liberated spheres or accounted fines)", "% of product", &["crusher", "liberated_mass_percent"]),
-    ("bond failures", "", &[]),
-    ("replacement events", "", &["breakage", "breakage_events"]),
-    ("particles at the end", "", &["particles"]),
-    ("time step", "s", &["time_step"]),
-    ("wall time", "s", &["wall_time_s"]),
-    ("wall time per simulated second", "s/s", &[]),
 ];
 
 /// The rows for impact-crusher runs (seed 002's measures and the product).
-const IMPACT_ROWS: [(&str, &str, &[&str]); 17] = [
+const IMPACT_ROWS: [(&str, &str, &[&str]); 11] = [
     ("breakage model", "", &["breakage", "models"]),
     ("P80 (chamber contents at the end)", "mm", &["impact_crusher", "p80_mm"]),
     ("P50 (chamber contents at the end)", "mm", &["impact_crusher", "p50_mm"]),
@@ -72,12 +76,6 @@ const IMPACT_ROWS: [(&str, &str, &[&str]); 17] = [
     ("largest impact energy", "J", &["impact_crusher", "largest_impact_energy_j"]),
     ("rotor power, mean", "W", &["impact_crusher", "mean_power_w"]),
     ("specific energy (rotor work / feed mass)", "J/kg", &[]),
-    ("bond failures", "", &[]),
-    ("replacement events", "", &["breakage", "breakage_events"]),
-    ("particles at the end", "", &["particles"]),
-    ("time step", "s", &["time_step"]),
-    ("wall time", "s", &["wall_time_s"]),
-    ("wall time per simulated second", "s/s", &[]),
 ];
 
 fn at<'a>(v: &'a Value, path: &[&str]) -> Option<&'a Value> {
@@ -138,7 +136,8 @@ pub fn run(dirs: &[PathBuf], out: &Path) -> Result<()> {
     if let Some(other) = runs.iter().find(|r| r.kind != kind) {
         bail!("{} and {} are runs of different machines (a cone crusher and an impact crusher); compare runs of one machine", runs[0].dir.display(), other.dir.display());
     }
-    let rows: &[(&str, &str, &[&str])] = if kind == Kind::Cone { &ROWS } else { &IMPACT_ROWS };
+    let own: &[(&str, &str, &[&str])] = if kind == Kind::Cone { &ROWS } else { &IMPACT_ROWS };
+    let rows: Vec<(&str, &str, &[&str])> = own.iter().chain(&COMMON_ROWS).copied().collect();
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     // Table.
     let mut w = csv::Writer::from_path(out.join("compare.csv"))?;
@@ -150,7 +149,7 @@ pub fn run(dirs: &[PathBuf], out: &Path) -> Result<()> {
         write!(md, " {} |", r.label)?;
     }
     writeln!(md, "\n|---|---|{}", "---|".repeat(runs.len()))?;
-    for &(label, unit, path) in rows {
+    for &(label, unit, path) in &rows {
         let cells: Vec<String> = runs.iter().map(|r| cell(r, label, path)).collect();
         let mut rec = vec![label.to_string(), unit.to_string()];
         rec.extend(cells.iter().cloned());
