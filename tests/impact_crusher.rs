@@ -10,16 +10,11 @@ use bpm::impact::ImpactCrusher;
 use bpm::machine::Machine;
 
 fn scenario(name: &str, edit: impl Fn(String) -> String) -> std::path::PathBuf {
-    let d = common::fresh_dir(&format!("impact-{name}"));
-    let text = std::fs::read_to_string(common::repo().join("scenarios/impact-single-2080.toml")).unwrap();
-    let f = d.join(format!("{name}.toml"));
-    std::fs::write(&f, edit(text)).unwrap();
-    f
+    common::edited_scenario("impact-single-2080", name, edit)
 }
 
 fn built(file: &std::path::Path) -> (bpm::scene::Scene, Box<dyn Machine>) {
-    let b = bpm::config::build(&bpm::config::load(file).unwrap()).unwrap();
-    (b.scene, b.machine.expect("the impact crusher"))
+    common::built_machine(file)
 }
 
 #[test]

@@ -9,16 +9,11 @@ use bpm::machine::Machine;
 use bpm::roc::RotaryOffsetCrusher;
 
 fn scenario(name: &str, edit: impl Fn(String) -> String) -> std::path::PathBuf {
-    let d = common::fresh_dir(&format!("roc-{name}"));
-    let text = std::fs::read_to_string(common::repo().join("scenarios/roc-both-1000.toml")).unwrap();
-    let f = d.join(format!("{name}.toml"));
-    std::fs::write(&f, edit(text)).unwrap();
-    f
+    common::edited_scenario("roc-both-1000", name, edit)
 }
 
 fn built(file: &std::path::Path) -> (bpm::scene::Scene, Box<dyn Machine>) {
-    let b = bpm::config::build(&bpm::config::load(file).unwrap()).unwrap();
-    (b.scene, b.machine.expect("the rotary offset crusher"))
+    common::built_machine(file)
 }
 
 #[test]

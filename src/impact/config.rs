@@ -213,12 +213,7 @@ impl MachineCfg for ImpactCrusherCfg {
         let Some(feed) = &self.feed else {
             // The scenario's own particles are the feed: one material, inside the chamber and
             // clear of the bars.
-            let Some(&m) = w.particles.material.first() else {
-                return Err(ConfigError::invalid(w.file, "impact_crusher.feed", "no particles to crush: give [impact_crusher.feed] or the scenario's [[rock]]s"));
-            };
-            if w.particles.material.iter().any(|&x| x != m) {
-                return Err(ConfigError::invalid(w.file, "impact_crusher.feed", "the scenario's particles are of several materials; the impact crusher's feed is one"));
-            }
+            let m = w.sole_material("impact_crusher")?;
             for k in 0..w.particles.len() {
                 let (p, r) = (w.particles.pos[k], w.particles.radius[k]);
                 let inside = (p.x * p.x + p.y * p.y).sqrt() + r < rc && p.z > r && p.z + r < h;
@@ -235,7 +230,7 @@ impl MachineCfg for ImpactCrusherCfg {
                     ));
                 }
             }
-            return Ok(Box::new(Staged { cfg: self, feed_material: m, first_feed: 0, feed_count: w.particles.len(), density: w.densities[m as usize] }));
+            return Ok(Box::new(Staged { cfg: self, feed_material: m, feed_count: w.particles.len(), density: w.densities[m as usize] }));
         };
         let m = w.material("impact_crusher.feed.material", &feed.material)?;
         let density = w.densities[m as usize];
@@ -255,26 +250,24 @@ impl MachineCfg for ImpactCrusherCfg {
         if placed.len() < feed.count {
             return Err(ConfigError::invalid(w.file, "impact_crusher.feed.count", format!("only {} of {} spheres fit the chamber beside the rotors at t = 0; feed fewer", placed.len(), feed.count)));
         }
-        let first = w.particles.len();
         for (p, r) in placed {
             w.particles.push(p, Vec3::zeros(), r, density, m, *w.next_cluster);
             *w.next_cluster += 1;
         }
-        Ok(Box::new(Staged { cfg: self, feed_material: m, first_feed: first, feed_count: feed.count, density }))
+        Ok(Box::new(Staged { cfg: self, feed_material: m, feed_count: feed.count, density }))
     }
 }
 
 impl ImpactCrusherCfg {
     /// The sphere radius the walls' triangle grids are sized for: the feed's largest.
     fn reach(&self, particles: &crate::particles::Particles) -> f64 {
-        self.feed.as_ref().map_or_else(|| particles.radius.iter().cloned().fold(1e-4, f64::max), |f| 0.5 * f.size_max)
+        self.feed.as_ref().map_or_else(|| particles.max_radius().max(1e-4), |f| 0.5 * f.size_max)
     }
 }
 
 struct Staged<'a> {
     cfg: &'a ImpactCrusherCfg,
     feed_material: u16,
-    first_feed: usize,
     feed_count: usize,
     density: f64,
 }
@@ -295,7 +288,7 @@ impl MachineBuild for Staged<'_> {
         }
         let (threshold, lower_mass) = c.threshold_energy(self.density);
         let lower_size = c.feed.as_ref().map(|f| f.size_min);
-        Ok(Box::new(Walled(ImpactCrusher::new(chamber, rotors, threshold, lower_mass, self.feed_material, self.first_feed, self.feed_count, lower_size))))
+        Ok(Box::new(Walled(ImpactCrusher::new(chamber, rotors, threshold, lower_mass, self.feed_material, self.feed_count, lower_size))))
     }
 }
 

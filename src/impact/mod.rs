@@ -18,6 +18,7 @@ use crate::machine::{Control, Machine};
 use crate::math::Vec3;
 use crate::output::plot::{Axes, Series, line_plot};
 use crate::scene::Scene;
+use crate::scene::energy::DissipationSplit;
 use serde::Serialize;
 use std::path::Path;
 
@@ -77,7 +78,6 @@ pub struct ImpactCrusher {
     pub threshold: f64,
     pub lower_mass: f64,
     pub feed_material: u16,
-    pub first_feed: usize,
     pub feed_count: usize,
     /// The feed's screen class lower size, m (none for a scenario's own rocks).
     pub lower_size: Option<f64>,
@@ -130,18 +130,10 @@ struct ImpactSummary {
     dissipation: Vec<DissipationSplit>,
 }
 
-#[derive(Serialize)]
-struct DissipationSplit {
-    contacts: String,
-    impact_j: f64,
-    shear_j: f64,
-    shear_over_impact: f64,
-}
-
 impl ImpactCrusher {
     #[allow(clippy::too_many_arguments)]
-    fn new(chamber: usize, rotors: Vec<Rotor>, threshold: f64, lower_mass: f64, feed_material: u16, first_feed: usize, feed_count: usize, lower_size: Option<f64>) -> ImpactCrusher {
-        ImpactCrusher { chamber, rotors, threshold, lower_mass, feed_material, first_feed, feed_count, lower_size, feed_sizes: Vec::new() }
+    fn new(chamber: usize, rotors: Vec<Rotor>, threshold: f64, lower_mass: f64, feed_material: u16, feed_count: usize, lower_size: Option<f64>) -> ImpactCrusher {
+        ImpactCrusher { chamber, rotors, threshold, lower_mass, feed_material, feed_count, lower_size, feed_sizes: Vec::new() }
     }
 
     /// The chamber's contents at the end as (sieve size, mass): each bonded cluster (a free
@@ -171,9 +163,9 @@ impl Machine for ImpactCrusher {
         let power: f64 = self.rotors.iter().map(|r| s.walls[r.wall].load.power).sum();
         let torque = |k: usize| self.rotors.get(k).map_or(0.0, |r| s.walls[r.wall].load.torque.z);
         let (pp, pw) = s.collisions.total();
-        let useful = s.collisions.particle_above.first().copied().unwrap_or(0) + s.collisions.wall_above.first().copied().unwrap_or(0);
+        let (up, uw) = s.collisions.above(0);
         let e = s.energy_report();
-        vec![s.time, power, torque(0), torque(1), (pp + pw) as f64, useful as f64, e.kinetic_translational + e.kinetic_rotational]
+        vec![s.time, power, torque(0), torque(1), (pp + pw) as f64, (up + uw) as f64, e.kinetic_translational + e.kinetic_rotational]
     }
 
     fn impact_thresholds(&self) -> Vec<f64> {
@@ -183,7 +175,7 @@ impl Machine for ImpactCrusher {
     fn finish(&self, s: &Scene, out: &Path) -> anyhow::Result<serde_json::Value> {
         let c = &s.collisions;
         let (pp, pw) = c.total();
-        let (up, uw) = (c.particle_above.first().copied().unwrap_or(0), c.wall_above.first().copied().unwrap_or(0));
+        let (up, uw) = c.above(0);
         let t = s.time.max(f64::MIN_POSITIVE);
         let largest = (0..c.particle_count.len()).rev().find(|&k| c.particle_count[k] + c.wall_count[k] > 0).map_or(0.0, |k| c.edges(k).1);
         let rotors: Vec<RotorSummary> = self
@@ -194,7 +186,8 @@ impl Machine for ImpactCrusher {
                 RotorSummary { wall: w.name.clone(), rpm: r.rate * 60.0 / std::f64::consts::TAU, tip_speed_m_s: r.tip_speed(), mean_power_w: w.work / t, work_j: w.work }
             })
             .collect();
-        let feed_mass: f64 = (0..s.particles.len()).filter(|&k| s.particles.material[k] == self.feed_material).map(|k| s.particles.mass[k]).sum();
+        // At t = 0 (what is left at the end lacks a replacement model's fines).
+        let feed_mass: f64 = self.feed_sizes.iter().map(|i| i.1).sum();
         // Cumulative spectrum: impacts per second with energy above E, against E.
         let cumulative = |count: &[u64]| -> Vec<(f64, f64)> {
             let mut above = 0u64;
@@ -228,11 +221,9 @@ impl Machine for ImpactCrusher {
         let total: f64 = product.iter().map(|i| i.1).sum();
         let broken = if total > 0.0 { 100.0 * product.iter().filter(|i| i.0 < lower * (1.0 - 1e-9)).map(|i| i.1).sum::<f64>() / total } else { 0.0 };
         let mm = |v: Option<f64>| v.map(|x| x * 1e3);
-        let e = &s.energy;
-        let split = |contacts: String, total: f64, shear: f64| DissipationSplit { contacts, impact_j: total - shear, shear_j: shear, shear_over_impact: shear / (total - shear) };
-        let mut dissipation = vec![split("particle-particle".into(), e.dissipated_particle, e.dissipated_particle_tangential)];
+        let mut dissipation = vec![s.energy.dissipation_split("particle-particle".into(), None)];
         for w in std::iter::once(self.chamber).chain(self.rotors.iter().map(|r| r.wall)) {
-            dissipation.push(split(format!("particle-{}", s.walls[w].name), e.dissipated_wall[w], e.dissipated_wall_tangential[w]));
+            dissipation.push(s.energy.dissipation_split(format!("particle-{}", s.walls[w].name), Some(w)));
         }
         let summary = ImpactSummary {
             dissipation,

@@ -41,6 +41,19 @@ impl Workshop<'_> {
     pub fn material(&self, key: &str, name: &str) -> Result<u16, ConfigError> {
         self.names.iter().position(|n| n == name).map(|m| m as u16).ok_or_else(|| ConfigError::invalid(self.file, key, format!("unknown material \"{name}\"; defined materials: {:?}", self.names)))
     }
+
+    /// The one material of the scenario's own particles, for a machine that crushes them
+    /// instead of a feed of its own (`section.feed` left out); none, or several, are refused.
+    pub fn sole_material(&self, section: &str) -> Result<u16, ConfigError> {
+        let key = format!("{section}.feed");
+        let Some(&m) = self.particles.material.first() else {
+            return Err(ConfigError::invalid(self.file, key, format!("no particles to crush: give [{section}.feed] or the scenario's [[rock]]s")));
+        };
+        if self.particles.material.iter().any(|&x| x != m) {
+            return Err(ConfigError::invalid(self.file, key, "the scenario's particles are of several materials; a machine's feed is one"));
+        }
+        Ok(m)
+    }
 }
 
 /// What the last stage sees: the bond families of the `[[bond]]` tables (with the material each

@@ -108,13 +108,8 @@ impl MachineCfg for RocCfg {
         let Some(feed) = &self.feed else {
             // The scenario's own particles: one material, in the feed opening's shaft, above
             // the bottom disc.
+            let m = w.sole_material("rotary_offset_crusher")?;
             let p = &*w.particles;
-            let Some(&m) = p.material.first() else {
-                return Err(ConfigError::invalid(w.file, "rotary_offset_crusher.feed", "no particle to crush: give [rotary_offset_crusher.feed] or the scenario's [[rock]]"));
-            };
-            if p.material.iter().any(|&x| x != m) {
-                return Err(ConfigError::invalid(w.file, "rotary_offset_crusher.feed", "the scenario's particles are of several materials; the feed is one"));
-            }
             for k in 0..p.len() {
                 let (x, r) = (p.pos[k], p.radius[k]);
                 let rho = ((x.x - self.offset).powi(2) + x.y * x.y).sqrt();
@@ -133,24 +128,22 @@ impl MachineCfg for RocCfg {
                     ));
                 }
             }
-            return Ok(Box::new(Staged { cfg: self, material: m, first: 0 }));
+            return Ok(Box::new(Staged { cfg: self, material: m }));
         };
         let m = w.material("rotary_offset_crusher.feed.material", &feed.material)?;
         let density = w.densities[m as usize];
         // On the bottom disc under the feed opening, on the top disc's axis (`offset` from the
         // bottom disc's, so the bottom disc drags it outwards at once).
-        let first = w.particles.len();
         let r = 0.5 * w.rng.random_range(feed.size_min..=feed.size_max);
         w.particles.push(Vec3::new(self.offset, 0.0, r * 1.001), Vec3::zeros(), r, density, m, *w.next_cluster);
         *w.next_cluster += 1;
-        Ok(Box::new(Staged { cfg: self, material: m, first }))
+        Ok(Box::new(Staged { cfg: self, material: m }))
     }
 }
 
 struct Staged<'a> {
     cfg: &'a RocCfg,
     material: u16,
-    first: usize,
 }
 
 impl MachineBuild for Staged<'_> {
@@ -158,7 +151,7 @@ impl MachineBuild for Staged<'_> {
         let c = self.cfg;
         let steel = w.material("rotary_offset_crusher.disc_material", &c.disc_material)?;
         let (mut bottom, mut top) = c.discs();
-        let reach = c.feed.as_ref().map_or_else(|| w.particles.radius.iter().cloned().fold(1e-4, f64::max), |f| 0.5 * f.size_max);
+        let reach = c.feed.as_ref().map_or_else(|| w.particles.max_radius().max(1e-4), |f| 0.5 * f.size_max);
         let n = c.segments.unwrap_or(96);
         bottom.wall = w.walls.len();
         w.walls.push(Wall::mesh(
@@ -171,8 +164,8 @@ impl MachineBuild for Staged<'_> {
         top.wall = w.walls.len();
         let mesh = super::top_disc_mesh(&top, 0.5 * c.feed_opening, c.gape, c.exit_gap, n, c.rings.unwrap_or(24));
         w.walls.push(Wall::mesh("roc.top_disc", mesh, reach, steel, Motion::Rotate { point: top.centre, axis: Vec3::z(), rate: top.rate }));
-        let feed_mass: f64 = (self.first..w.particles.len()).map(|k| w.particles.mass[k]).sum();
         let sizes = crate::clusters::sized_by_cluster(w.particles, self.material);
+        let feed_mass: f64 = sizes.iter().map(|i| i.1).sum();
         Ok(Box::new(Walled(RotaryOffsetCrusher::new(bottom, top, c.exit_gap, c.gape, 0.5 * c.feed_opening, self.material, feed_mass, sizes))))
     }
 }

@@ -20,6 +20,7 @@ use crate::geometry::TriMesh;
 use crate::machine::{Control, Machine};
 use crate::math::Vec3;
 use crate::scene::Scene;
+use crate::scene::energy::DissipationSplit;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -112,13 +113,6 @@ pub struct RotaryOffsetCrusher {
 }
 
 #[derive(Serialize)]
-struct EnergySplit {
-    contacts: &'static str,
-    impact_j: f64,
-    shear_j: f64,
-}
-
-#[derive(Serialize)]
 struct RocSummary {
     bottom_rpm: f64,
     top_rpm: f64,
@@ -133,7 +127,7 @@ struct RocSummary {
     p80_mm: Option<f64>,
     reduction_ratio: Option<f64>,
     /// Impact (normal) and shear (tangential) contact dissipation per contact type, J.
-    energy_split: Vec<EnergySplit>,
+    energy_split: Vec<DissipationSplit>,
     shear_over_impact: f64,
     /// Seed 000 eq. 3: (E_impact + E_shear) / (3.6 M_p), kWh/t (M_p in g).
     specific_comminution_energy_kwh_t: f64,
@@ -166,17 +160,17 @@ impl RotaryOffsetCrusher {
     /// Removes what has left the discs, as whole clusters (a bonded fragment leaves together).
     fn discharge(&mut self, scene: &mut Scene) {
         let p = &scene.particles;
-        let gone = |k: usize| {
-            let x = p.pos[k] - self.bottom.centre;
+        let gone = |x: &Vec3| {
+            let x = x - self.bottom.centre;
             x.z < -FALL || (x.x * x.x + x.y * x.y).sqrt() > self.bottom.radius + BEYOND_RIM
         };
-        if !(0..p.len()).any(gone) {
+        // Clusters only once some sphere is out.
+        if !p.pos.iter().any(gone) {
             return;
         }
         let mut remove = vec![false; p.len()];
         for c in crate::clusters::clusters(p, &scene.bonds) {
-            let zc = c.centroid - self.bottom.centre;
-            if zc.z < -FALL || (zc.x * zc.x + zc.y * zc.y).sqrt() > self.bottom.radius + BEYOND_RIM {
+            if gone(&c.centroid) {
                 for &k in &c.members {
                     remove[k] = true;
                 }
@@ -237,11 +231,10 @@ impl Machine for RotaryOffsetCrusher {
         }
         w.flush()?;
         let e = &s.energy;
-        let split = |contacts: &'static str, total: f64, shear: f64| EnergySplit { contacts, impact_j: total - shear, shear_j: shear };
         let energy_split = vec![
-            split("particle-particle", e.dissipated_particle, e.dissipated_particle_tangential),
-            split("particle-bottom disc", e.dissipated_wall[self.bottom.wall], e.dissipated_wall_tangential[self.bottom.wall]),
-            split("particle-top disc", e.dissipated_wall[self.top.wall], e.dissipated_wall_tangential[self.top.wall]),
+            e.dissipation_split("particle-particle".into(), None),
+            e.dissipation_split("particle-bottom disc".into(), Some(self.bottom.wall)),
+            e.dissipation_split("particle-top disc".into(), Some(self.top.wall)),
         ];
         let (impact, shear): (f64, f64) = energy_split.iter().fold((0.0, 0.0), |a, x| (a.0 + x.impact_j, a.1 + x.shear_j));
         let grams = self.feed_mass * 1e3;

@@ -120,7 +120,26 @@ pub struct EnergyReport {
     pub relative_residual: f64,
 }
 
+/// One contact type's dissipation split into its normal ("impact") and tangential ("shear")
+/// parts (seed 000), J.
+#[derive(Clone, Debug, Serialize)]
+pub struct DissipationSplit {
+    pub contacts: String,
+    pub impact_j: f64,
+    pub shear_j: f64,
+    pub shear_over_impact: f64,
+}
+
 impl EnergyLedger {
+    /// The split of particle–particle contacts (`wall` None) or of one wall's contacts.
+    pub fn dissipation_split(&self, contacts: String, wall: Option<usize>) -> DissipationSplit {
+        let (total, shear) = match wall {
+            None => (self.dissipated_particle, self.dissipated_particle_tangential),
+            Some(w) => (self.dissipated_wall[w], self.dissipated_wall_tangential[w]),
+        };
+        DissipationSplit { contacts, impact_j: total - shear, shear_j: shear, shear_over_impact: shear / (total - shear) }
+    }
+
     pub fn total_dissipated(&self) -> f64 {
         self.dissipated_particle
             + self.dissipated_wall.iter().sum::<f64>()

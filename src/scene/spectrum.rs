@@ -79,6 +79,11 @@ impl CollisionSpectrum {
         }
     }
 
+    /// Impacts above threshold `k` so far: (particle–particle, particle–wall); none without it.
+    pub fn above(&self, k: usize) -> (u64, u64) {
+        (self.particle_above.get(k).copied().unwrap_or(0), self.wall_above.get(k).copied().unwrap_or(0))
+    }
+
     /// Counts impacts above these energies from now on (J, each above `e_min`).
     pub fn count_above(&mut self, thresholds: &[f64]) {
         self.thresholds = thresholds.to_vec();

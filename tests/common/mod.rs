@@ -141,6 +141,22 @@ pub fn fresh_dir(name: &str) -> std::path::PathBuf {
     d
 }
 
+/// A shipped scenario (`scenarios/SHIPPED.toml`) edited by `edit`, written as `NAME.toml` into
+/// a fresh folder of its own.
+pub fn edited_scenario(shipped: &str, name: &str, edit: impl Fn(String) -> String) -> std::path::PathBuf {
+    let d = fresh_dir(&format!("{shipped}-{name}"));
+    let text = std::fs::read_to_string(repo().join(format!("scenarios/{shipped}.toml"))).unwrap();
+    let f = d.join(format!("{name}.toml"));
+    std::fs::write(&f, edit(text)).unwrap();
+    f
+}
+
+/// A scenario built as `bpm run` builds it: its scene and the machine it runs on.
+pub fn built_machine(file: &std::path::Path) -> (Scene, Box<dyn bpm::machine::Machine>) {
+    let b = bpm::config::build(&bpm::config::load(file).unwrap()).unwrap();
+    (b.scene, b.machine.expect("the scenario's machine"))
+}
+
 /// `bpm ARGS…` as a child process.
 pub fn bpm(args: &[&str]) -> std::process::Output {
     std::process::Command::new(env!("CARGO_BIN_EXE_bpm")).args(args).output().expect("bpm runs")
