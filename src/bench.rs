@@ -386,6 +386,8 @@ pub fn source_commit() -> String {
 pub struct QueriesOptions {
     pub input: PathBuf,
     pub factor: f64,
+    /// Pairs within rᵢ + rⱼ + skin instead of the factor's reach.
+    pub skin: Option<f64>,
     pub threads: usize,
     pub repeat: usize,
 }
@@ -408,7 +410,11 @@ pub fn queries(opts: &QueriesOptions) -> Result<QueriesReport> {
     let radius: Vec<f64> = spheres.iter().map(|s| s.radius).collect();
     let rmax = radius.iter().cloned().fold(0.0, f64::max);
     // The packer's reach for a contact-radius factor: the skin that covers the largest pair.
-    let skin = (opts.factor - 1.0) * 2.0 * rmax;
+    let skin = match opts.skin {
+        Some(s) if s >= 0.0 => s,
+        Some(s) => bail!("--skin must be ≥ 0 (got {s})"),
+        None => (opts.factor - 1.0) * 2.0 * rmax,
+    };
     let pool = rayon::ThreadPoolBuilder::new().num_threads(opts.threads).build()?;
     pool.install(|| {
         let time = |f: &dyn Fn() -> (Vec<u32>, Vec<u32>)| -> ((Vec<u32>, Vec<u32>), f64) {

@@ -355,6 +355,10 @@ enum BenchCommand {
         /// Contact-radius factor (bond creation's rule).
         #[arg(long, default_value_t = 1.15)]
         factor: f64,
+        /// Instead of --factor: pairs within rᵢ + rⱼ + SKIN (m), the dynamic neighbour list's
+        /// query (e.g. a bed with a few choke balls in it).
+        #[arg(long)]
+        skin: Option<f64>,
         #[arg(long, default_value_t = 1)]
         threads: usize,
         #[arg(long, default_value_t = 5)]
@@ -607,9 +611,10 @@ fn dispatch(cli: Cli) -> Result<()> {
                 println!("  {name:<17} {:>6} particles  P50 {}  P80 {}", m.particles, f(m.p50_mm), f(m.p80_mm));
             }
         }
-        Command::Bench(BenchCommand::Queries { input, factor, threads, repeat }) => {
-            let r = bench::queries(&bench::QueriesOptions { input: input.clone(), factor, threads, repeat })?;
-            println!("bench queries: {} ({} spheres, factor {factor}, {threads} thread(s), best of {repeat}): {} pairs", input.display(), r.spheres, r.pairs);
+        Command::Bench(BenchCommand::Queries { input, factor, skin, threads, repeat }) => {
+            let r = bench::queries(&bench::QueriesOptions { input: input.clone(), factor, skin, threads, repeat })?;
+            let rule = skin.map_or(format!("factor {factor}"), |s| format!("skin {s} m"));
+            println!("bench queries: {} ({} spheres, {rule}, {threads} thread(s), best of {repeat}): {} pairs", input.display(), r.spheres, r.pairs);
             println!("cell grid:  {:.4} s ({:.4e} spheres/s)", r.grid_seconds, r.spheres as f64 / r.grid_seconds);
             println!("k-d tree:   {:.4} s ({:.4e} spheres/s), {:.2} × the grid's time", r.tree_seconds, r.spheres as f64 / r.tree_seconds, r.tree_seconds / r.grid_seconds);
             println!("same pairs in the same order: {}", r.identical);

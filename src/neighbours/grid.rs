@@ -1,7 +1,26 @@
-//! Uniform cell grid (counting sort of particles into cubic cells of side 2·r_max + skin).
+//! Cell grid for the broad phase: a counting sort of the spheres into cubic cells of side
+//! 2·r_max + skin, where r_max is the largest radius of the *ordinary* spheres. A few spheres
+//! far larger than the rest (choke balls, a feed's boulders among its fines, a crusher's
+//! unbroken rocks among their progeny) would otherwise size every cell: one 9 mm ball among
+//! 0.5 mm fraction spheres makes cells of 18 mm, each holding thousands of spheres, and the
+//! build turns quadratic. Those spheres are set apart ([`split_radius`]): each scans the cells
+//! its own reach covers, and they are tested against each other directly. The pairs are the
+//! same set, tested by the same expression in the same (lower index first) order, so the list
+//! — and every result — is identical to a single grid's.
 
 use crate::math::Vec3;
 use rayon::prelude::*;
+
+/// Radius above which a sphere is searched apart from the grid: twice the median radius.
+/// Bimodal fraction spheres (ratio ≈ 1.7) and narrow feeds stay in one grid; a sphere more
+/// than twice the median is rare enough in the sets bpm builds (feeds, beds, chambers) that
+/// scanning its own block of cells costs less than enlarging every cell for it.
+pub fn split_radius(radius: &[f64]) -> f64 {
+    let mut r: Vec<f64> = radius.to_vec();
+    let mid = r.len() / 2;
+    let (_, median, _) = r.select_nth_unstable_by(mid, |a, b| a.total_cmp(b));
+    2.0 * *median
+}
 
 /// All pairs (i < j) with centre distance below `r_i + r_j + skin`, sorted by (i, j).
 pub fn pairs_within(pos: &[Vec3], radius: &[f64], skin: f64) -> (Vec<u32>, Vec<u32>) {
@@ -9,7 +28,21 @@ pub fn pairs_within(pos: &[Vec3], radius: &[f64], skin: f64) -> (Vec<u32>, Vec<u
     if n < 2 {
         return (Vec::new(), Vec::new());
     }
-    let rmax = radius.iter().cloned().fold(0.0, f64::max);
+    let rmax_all = radius.iter().cloned().fold(0.0, f64::max);
+    let cut_radius = split_radius(radius);
+    // Spheres set apart (ascending index) and whether each sphere is one of them.
+    let large: Vec<u32> = if cut_radius > 0.0 && rmax_all > cut_radius { (0..n as u32).filter(|&i| radius[i as usize] > cut_radius).collect() } else { Vec::new() };
+    let mut is_large = vec![false; if large.is_empty() { 0 } else { n }];
+    for &l in &large {
+        is_large[l as usize] = true;
+    }
+    let apart = |i: usize| !is_large.is_empty() && is_large[i];
+    let rmax = if large.is_empty() { rmax_all } else { (0..n).filter(|&i| !apart(i)).map(|i| radius[i]).fold(0.0, f64::max) };
+    // The one test every pair passes through, always from its lower index.
+    let near = |i: usize, j: usize| {
+        let cut = radius[i] + radius[j] + skin;
+        (pos[j] - pos[i]).norm_squared() < cut * cut
+    };
     let mut lo = Vec3::repeat(f64::INFINITY);
     let mut hi = Vec3::repeat(f64::NEG_INFINITY);
     for p in pos {
@@ -26,40 +59,104 @@ pub fn pairs_within(pos: &[Vec3], radius: &[f64], skin: f64) -> (Vec<u32>, Vec<u
     let cell_of = |p: &Vec3| -> [usize; 3] { [0, 1, 2].map(|k| (((p[k] - lo[k]) / cell) as usize).min(dims[k] - 1)) };
     let flat = |c: [usize; 3]| (c[2] * dims[1] + c[1]) * dims[0] + c[0];
     let ncell = dims[0] * dims[1] * dims[2];
-    let keys: Vec<u32> = pos.par_iter().map(|p| flat(cell_of(p)) as u32).collect();
+    // Only the ordinary spheres go into the cells.
+    const NONE: u32 = u32::MAX;
+    let keys: Vec<u32> = (0..n).into_par_iter().map(|i| if apart(i) { NONE } else { flat(cell_of(&pos[i])) as u32 }).collect();
     let mut start = vec![0u32; ncell + 1];
-    for &k in &keys {
+    for &k in keys.iter().filter(|&&k| k != NONE) {
         start[k as usize + 1] += 1;
     }
     for c in 0..ncell {
         start[c + 1] += start[c];
     }
     let mut cursor = start.clone();
-    let mut sorted = vec![0u32; n];
+    let mut sorted = vec![0u32; start[ncell] as usize];
     for (i, &k) in keys.iter().enumerate() {
-        sorted[cursor[k as usize] as usize] = i as u32;
-        cursor[k as usize] += 1;
+        if k != NONE {
+            sorted[cursor[k as usize] as usize] = i as u32;
+            cursor[k as usize] += 1;
+        }
+    }
+    // Every sphere set apart scans the cells within its reach r_l + r_max + skin: its partners
+    // among the ordinary spheres, as (partner, large) where the partner has the lower index
+    // (kept for that partner's list, sorted by it), and as the large sphere's own list otherwise.
+    let scans: Vec<Vec<u32>> = large
+        .par_iter()
+        .map(|&l| {
+            let l = l as usize;
+            let reach = radius[l] + rmax + skin;
+            let (a, b) = (cell_of(&(pos[l] - Vec3::repeat(reach))), cell_of(&(pos[l] + Vec3::repeat(reach))));
+            let mut found = Vec::new();
+            for z in a[2]..=b[2] {
+                for y in a[1]..=b[1] {
+                    for x in a[0]..=b[0] {
+                        let cidx = flat([x, y, z]);
+                        for &j in &sorted[start[cidx] as usize..start[cidx + 1] as usize] {
+                            let j = j as usize;
+                            if if j < l { near(j, l) } else { near(l, j) } {
+                                found.push(j as u32);
+                            }
+                        }
+                    }
+                }
+            }
+            found
+        })
+        .collect();
+    // Ordinary sphere i → the large spheres above it that it touches (CSR over i).
+    let mut below: Vec<(u32, u32)> = Vec::new();
+    for (s, &l) in scans.iter().zip(&large) {
+        below.extend(s.iter().filter(|&&j| j < l).map(|&j| (j, l)));
+    }
+    below.sort_unstable();
+    let mut below_start = vec![0u32; if large.is_empty() { 0 } else { n + 1 }];
+    for &(j, _) in &below {
+        below_start[j as usize + 1] += 1;
+    }
+    for c in 0..below_start.len().saturating_sub(1) {
+        below_start[c + 1] += below_start[c];
+    }
+    let large_rank = |l: usize| large.binary_search(&(l as u32)).expect("a sphere set apart");
+    // Pairs among the spheres set apart: the same search over that subset (which may set its
+    // own largest apart in turn); `large` is ascending, so lower-first order is kept.
+    let (ll_i, ll_j) = if large.len() < 2 {
+        (Vec::new(), Vec::new())
+    } else {
+        let sub_pos: Vec<Vec3> = large.iter().map(|&l| pos[l as usize]).collect();
+        let sub_rad: Vec<f64> = large.iter().map(|&l| radius[l as usize]).collect();
+        pairs_within(&sub_pos, &sub_rad, skin)
+    };
+    let mut ll_start = vec![0u32; large.len() + 1];
+    for &a in &ll_i {
+        ll_start[a as usize + 1] += 1;
+    }
+    for c in 0..large.len() {
+        ll_start[c + 1] += ll_start[c];
     }
 
     sorted_pairs(n, |i, local| {
+        if apart(i) {
+            let k = large_rank(i);
+            local.extend(scans[k].iter().filter(|&&j| j as usize > i));
+            local.extend(ll_j[ll_start[k] as usize..ll_start[k + 1] as usize].iter().map(|&b| large[b as usize]));
+            return;
+        }
         let p = pos[i];
-        let ri = radius[i];
         let ci = cell_of(&p);
         for z in ci[2].saturating_sub(1)..=(ci[2] + 1).min(dims[2] - 1) {
             for y in ci[1].saturating_sub(1)..=(ci[1] + 1).min(dims[1] - 1) {
                 for x in ci[0].saturating_sub(1)..=(ci[0] + 1).min(dims[0] - 1) {
                     let cidx = flat([x, y, z]);
                     for &j in &sorted[start[cidx] as usize..start[cidx + 1] as usize] {
-                        if (j as usize) <= i {
-                            continue;
-                        }
-                        let cut = ri + radius[j as usize] + skin;
-                        if (pos[j as usize] - p).norm_squared() < cut * cut {
+                        if (j as usize) > i && near(i, j as usize) {
                             local.push(j);
                         }
                     }
                 }
             }
+        }
+        if !below_start.is_empty() {
+            local.extend(below[below_start[i] as usize..below_start[i + 1] as usize].iter().map(|&(_, l)| l));
         }
     })
 }
@@ -122,5 +219,56 @@ mod tests {
         }
         let got: Vec<(u32, u32)> = pi.into_iter().zip(pj).collect();
         assert_eq!(got, brute);
+    }
+
+    fn brute_force(pos: &[Vec3], rad: &[f64], skin: f64) -> Vec<(u32, u32)> {
+        let mut out = Vec::new();
+        for i in 0..pos.len() {
+            for j in i + 1..pos.len() {
+                let cut = rad[i] + rad[j] + skin;
+                if (pos[j] - pos[i]).norm_squared() < cut * cut {
+                    out.push((i as u32, j as u32));
+                }
+            }
+        }
+        out
+    }
+
+    /// Spheres far larger than the rest (set apart from the grid, at any index, some touching
+    /// each other, some in nested size classes) give exactly the single grid's pairs.
+    #[test]
+    fn mixed_sizes_give_the_brute_force_pairs() {
+        let mut s = 777u64;
+        let mut rnd = || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        // (a) fines with a few boulders and a middle class: the boulders reach across many cells.
+        let (mut pos, mut rad) = (Vec::new(), Vec::new());
+        for k in 0..3000 {
+            pos.push(Vec3::new(rnd(), rnd(), rnd()) * 0.1);
+            rad.push(match k % 300 {
+                7 => 0.012 + 0.01 * rnd(),
+                11 | 150 => 0.004 + 0.002 * rnd(),
+                _ => 0.001 + 0.0005 * rnd(),
+            });
+        }
+        let skin = 0.0003;
+        assert!(split_radius(&rad) < 0.004, "the boulders and the middle class are set apart");
+        let (pi, pj) = pairs_within(&pos, &rad, skin);
+        let got: Vec<(u32, u32)> = pi.into_iter().zip(pj).collect();
+        let brute = brute_force(&pos, &rad, skin);
+        assert!(brute.iter().any(|&(i, j)| rad[i as usize] > 0.01 && rad[j as usize] > 0.01), "two boulders touch");
+        assert_eq!(got, brute);
+        // (b) half the spheres three times the size of the other half: half the set apart, and
+        // that half's own search over it.
+        let (mut pos, mut rad) = (Vec::new(), Vec::new());
+        for k in 0..1500 {
+            pos.push(Vec3::new(rnd(), rnd(), rnd()) * 0.06);
+            rad.push(if k % 2 == 0 { 0.001 } else { 0.003 } * (1.0 + 0.05 * rnd()));
+        }
+        let (pi, pj) = pairs_within(&pos, &rad, skin);
+        let got: Vec<(u32, u32)> = pi.into_iter().zip(pj).collect();
+        assert_eq!(got, brute_force(&pos, &rad, skin));
     }
 }
