@@ -208,6 +208,21 @@ fn short_bonded_run_breaks_discharges_conserves_mass_and_resumes() {
         c["mantle_pressure_loaded_pa"], c["mantle_loaded_area_percent"]
     );
     assert!((map_normal - rows_normal).abs() < 0.2 * rows_normal, "map {map_normal} vs rows {rows_normal}");
+    // The map's torque of the radial forces (seed 001 eq. 3, per cell, the torque the drive
+    // works against) × ω is the radial-torque crushing power of the rows (eq. 4), two samplings
+    // of one signal; the summary's power draw is that power plus the no-load power (none here),
+    // and an RMS is never below the mean's magnitude.
+    let omega = std::f64::consts::TAU * c["eccentric_speed_hz"].as_f64().unwrap();
+    let map_power: f64 = map.lines().skip(1).map(|l| l.split(',').nth(10).unwrap().parse::<f64>().unwrap()).sum::<f64>() / scale * omega;
+    let rows_power = after.windows(2).map(|w| w[1][6] * (w[1][0] - w[0][0])).sum::<f64>() / (after.last().unwrap()[0] - after[0][0]);
+    eprintln!("radial-torque power: map {map_power:.4} W, rows {rows_power:.4} W");
+    assert!(rows_power > 0.0 && (map_power - rows_power).abs() < 0.1 * rows_power, "map {map_power} vs rows {rows_power}");
+    let radial_full = c["power_radial_mean_w"]["full_machine"].as_f64().unwrap();
+    assert!((c["power_draw_w"].as_f64().unwrap() - radial_full).abs() <= 1e-9 * radial_full.abs());
+    for key in ["power_radial", "power_fv"] {
+        let (m, r) = (c[format!("{key}_mean_w")]["section"].as_f64().unwrap(), c[format!("{key}_rms_w")]["section"].as_f64().unwrap());
+        assert!(r >= m.abs() * (1.0 - 1e-9), "{key}: rms {r} below |mean| {m}");
+    }
     let (p_mean, p_loaded, share) = (c["mantle_pressure_mean_pa"].as_f64().unwrap(), c["mantle_pressure_loaded_pa"].as_f64().unwrap(), c["mantle_loaded_area_percent"].as_f64().unwrap());
     assert!(share > 0.0 && share < 100.0 && p_loaded > p_mean, "loaded-area pressure {p_loaded} vs mean {p_mean}, share {share} %");
     let by_height: u64 = std::fs::read_to_string(out.join("failures_by_height.csv")).unwrap().lines().skip(1).map(|l| l.split(',').nth(2).unwrap().parse::<u64>().unwrap()).sum();

@@ -21,8 +21,14 @@ pub struct CrusherCfg {
     /// of vertices, drives the CSS/throw solver and the gap checks.
     pub mantle_stl: Option<String>,
     pub concave_stl: Option<String>,
-    /// Closed side setting: smallest horizontal gap at `css_height` over a cycle.
-    pub css: f64,
+    /// Closed side setting: smallest horizontal gap at `css_height` over a cycle. Give it or
+    /// `oss`.
+    #[serde(default)]
+    pub css: Option<f64>,
+    /// Or the open side setting, the largest gap at `css_height` (a gyratory's usual figure,
+    /// seed 001 table 5): css = oss − throw.
+    #[serde(default)]
+    pub oss: Option<f64>,
     /// Eccentric throw: largest minus smallest gap at `css_height`.
     pub throw: f64,
     /// Height at which CSS and throw are measured (default: the exit height).
@@ -55,6 +61,11 @@ pub struct CrusherCfg {
     pub steady: Option<SteadyCfg>,
     /// Bond's power for reference (seed 001 eq. 1), reported when given.
     pub bond_power: Option<BondPowerCfg>,
+    /// No-load (idle) power of the full machine, W: added to the crushing power of the
+    /// radial-force torque for the power draw, as seed 001 does (its table 8: 443 kW measured
+    /// idle for the Metso 60-110). Default 0 (no power draw reported).
+    #[serde(default)]
+    pub no_load_power: Option<f64>,
 }
 
 /// `[crusher.bond_power]`: P = 10 k_m W_i Ṁ (1/√P80 − 1/√F80), W_i kWh/t, Ṁ t/h, sizes µm.
@@ -160,7 +171,12 @@ pub struct ContinuousCfg {
 #[serde(deny_unknown_fields)]
 pub struct FeedRock {
     pub file: String,
+    /// Copies in the batch placed above the gate at t = 0 (may be 0).
     pub count: usize,
+    /// Relative frequency of this rock in a continuous feed (default: `count`), so that a
+    /// batch sized to the zone and a feed with the right mass shares can differ.
+    #[serde(default)]
+    pub weight: Option<usize>,
     /// The packing's solid fraction for `mass_correction = "density"` (default: read from the
     /// `summary.json` that `bpm pack` wrote beside the packing).
     pub solid_fraction: Option<f64>,

@@ -133,7 +133,8 @@ impl ContinuousFeed {
     pub fn fill(&self, check: u64, chamber: &Chamber, nutation: &Nutation, t: f64, p: &Particles) -> Vec<NewRock> {
         let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(crate::output::mixed_hash(&format!("feed {} {check}", self.seed)));
         let big = self.templates.iter().map(|r| r.bound).fold(p.max_radius(), f64::max);
-        let mut placer = Placer::new(2.0 * big.max(1e-6));
+        let classes: Vec<(f64, usize)> = self.templates.iter().map(|t| (t.bound, t.weight)).collect();
+        let mut placer = Placer::new(crate::insertion::placer_cell(&classes).max(1e-6));
         for k in 0..p.len() {
             if p.pos[k].z > self.level_height - 2.0 * big {
                 placer.add(p.pos[k], p.radius[k]);

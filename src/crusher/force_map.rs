@@ -12,15 +12,20 @@ use crate::math::Vec3;
 use serde::{Deserialize, Serialize};
 
 /// Cells of 2° by 2 mm: about a fraction sphere's size on the B90 mantle (1.6 mm of arc at
-/// r = 45 mm), so "loaded" means touched by a contact, not smeared over a wide panel.
+/// r = 45 mm), so "loaded" means touched by a contact, not smeared over a wide panel. A
+/// mantle taller than 0.2 m gets 100 rows instead (a gyratory's 4 m: 40 mm rows, still below
+/// its smallest particles), so the map stays a few ten thousand cells.
 pub const AZIMUTH_BINS: usize = 180;
 pub const HEIGHT_BIN: f64 = 2e-3;
+pub const MAX_ROWS: usize = 100;
 
 /// Geometry of the map (not checkpointed: rebuilt from the chamber).
 #[derive(Clone, Debug)]
 pub struct ForceMapGrid {
     pub z0: f64,
     pub heights: usize,
+    /// Height of a row, m.
+    pub height_bin: f64,
     /// Area of one cell of each height row (the frustum band's lateral area / AZIMUTH_BINS), m².
     pub cell_area: Vec<f64>,
     /// Mantle radius at each row's lower and upper edge, m.
@@ -34,6 +39,11 @@ pub struct ForceMapSums {
     pub radial: Vec<f64>,
     /// Σ normal-force magnitude × sample interval per cell, N·s.
     pub normal: Vec<f64>,
+    /// Σ vertical torque of the radial force about the crusher axis, ((A − O) × F_r)·ẑ of the
+    /// force on the mantle (seed 001 eq. 3), × sample interval per cell, N·m·s. Empty in a
+    /// checkpoint written before it existed.
+    #[serde(default)]
+    pub torque: Vec<f64>,
     /// The loaded-area sums of each eccentric cycle after the release, so a steady window's
     /// cycles can be read alone (the whole run is their sum).
     #[serde(default)]
@@ -68,12 +78,13 @@ impl ForceMapGrid {
     pub fn new(mantle: &Profile, z_low: f64) -> ForceMapGrid {
         let (_, top) = mantle.z_range();
         let z0 = z_low.max(mantle.z_range().0);
-        let heights = (((top - z0) / HEIGHT_BIN).ceil() as usize).max(1);
+        let bin = HEIGHT_BIN.max((top - z0) / MAX_ROWS as f64);
+        let heights = (((top - z0) / bin).ceil() as usize).max(1);
         let r = |z: f64| mantle.radius_at(z.min(top)).unwrap_or(0.0);
-        let radius_edges: Vec<(f64, f64)> = (0..heights).map(|h| (r(z0 + h as f64 * HEIGHT_BIN), r(z0 + (h + 1) as f64 * HEIGHT_BIN))).collect();
+        let radius_edges: Vec<(f64, f64)> = (0..heights).map(|h| (r(z0 + h as f64 * bin), r(z0 + (h + 1) as f64 * bin))).collect();
         let cell_area = (0..heights)
             .map(|h| {
-                let (za, zb) = (z0 + h as f64 * HEIGHT_BIN, (z0 + (h + 1) as f64 * HEIGHT_BIN).min(top));
+                let (za, zb) = (z0 + h as f64 * bin, (z0 + (h + 1) as f64 * bin).min(top));
                 // Lateral area of the profile between za and zb, summed over its vertices.
                 let mut zs = vec![za];
                 zs.extend(mantle.points.iter().map(|p| p.1).filter(|&z| z > za && z < zb));
@@ -82,7 +93,7 @@ impl ForceMapGrid {
                 band / AZIMUTH_BINS as f64
             })
             .collect();
-        ForceMapGrid { z0, heights, cell_area, radius_edges }
+        ForceMapGrid { z0, heights, height_bin: bin, cell_area, radius_edges }
     }
 
     pub fn cells(&self) -> usize {
@@ -91,7 +102,7 @@ impl ForceMapGrid {
 
     /// The cell of a point at azimuth ε from the closed side (rad) and height z, if on the map.
     pub fn cell(&self, eps: f64, z: f64) -> Option<usize> {
-        let h = ((z - self.z0) / HEIGHT_BIN).floor();
+        let h = ((z - self.z0) / self.height_bin).floor();
         if !(h >= 0.0 && (h as usize) < self.heights) {
             return None;
         }
@@ -111,7 +122,7 @@ pub fn azimuth_and_radial(a: &Vec3, f: &Vec3, pivot: &Vec3, axis: &Vec3, closed_
 
 impl ForceMapSums {
     pub fn new(grid: &ForceMapGrid) -> ForceMapSums {
-        ForceMapSums { radial: vec![0.0; grid.cells()], normal: vec![0.0; grid.cells()], ..Default::default() }
+        ForceMapSums { radial: vec![0.0; grid.cells()], normal: vec![0.0; grid.cells()], torque: vec![0.0; grid.cells()], ..Default::default() }
     }
 
     /// Adds one sample: contacts (point, force on the mantle, normal force) held for
@@ -120,6 +131,9 @@ impl ForceMapSums {
     pub fn sample(&mut self, grid: &ForceMapGrid, contacts: &[(Vec3, Vec3, f64)], pivot: &Vec3, axis: &Vec3, closed_side: f64, interval: f64, cycle: usize) {
         if self.radial.len() != grid.cells() {
             *self = ForceMapSums::new(grid);
+        }
+        if self.torque.len() != grid.cells() {
+            self.torque = vec![0.0; grid.cells()];
         }
         if self.per_cycle.len() <= cycle {
             self.per_cycle.resize(cycle + 1, LoadedSums::default());
@@ -131,6 +145,7 @@ impl ForceMapSums {
             let (eps, inward) = azimuth_and_radial(a, f, pivot, axis, closed_side);
             let Some(c) = grid.cell(eps, a.z) else { continue };
             self.radial[c] += inward * interval;
+            self.torque[c] += crate::walls::Eccentric { pivot: *pivot }.radial_torque(axis, a, f) * interval;
             self.normal[c] += fn_ * interval;
             total += fn_;
             touched.push(c);

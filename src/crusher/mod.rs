@@ -115,6 +115,8 @@ pub struct Crusher {
     pub continuous: Option<feed::ContinuousFeed>,
     /// Bond's power inputs: work index kWh/t and machine constant.
     pub bond_power: Option<(f64, f64)>,
+    /// No-load power of the full machine, W (`crusher.no_load_power`; 0 when not given).
+    pub no_load_power: f64,
     /// The meta-particles' mass correction and each batch rock's packing solid fraction (NaN
     /// where not needed).
     pub mass_correction: config::MassCorrection,

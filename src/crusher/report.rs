@@ -92,6 +92,17 @@ pub struct CrusherSummary {
     /// Mean after the release, W: radial-force torque × ω (seed 001 eq. 2–4).
     pub power_radial_mean_w: Both,
     pub power_radial_peak_w: Both,
+    /// Root mean square after the release of the F·v and radial-torque powers (seed 001
+    /// tables 6–7 quote RMS crushing powers), W; and the crushing torque's RMS, N·m (seed 001
+    /// eq. 3: radial-force power / ω).
+    pub power_fv_rms_w: Both,
+    pub power_radial_rms_w: Both,
+    pub torque_radial_rms_nm: Both,
+    /// Power draw, full machine, W: the radial-torque crushing power (mean after the release)
+    /// plus `crusher.no_load_power` (seed 001 table 8).
+    pub power_draw_w: f64,
+    /// Mean head-spin rate after the release, rpm (seed 001 fig. 11c, table 8).
+    pub head_spin_mean_rpm: f64,
     /// Mean after the release, W: the eccentric's power −ω T_z from the full torque on the
     /// mantle about the pivot (Nutation::eccentric_power: what the drive supplies, without
     /// the prescribed spin's work that Σ F·v holds, with the bushing's loss when spin is held).
@@ -142,6 +153,8 @@ pub struct SteadySummary {
     pub mass_flow_spheres_kg_s: Both,
     pub power_fv_w: Both,
     pub power_radial_w: Both,
+    /// Radial-torque power (full machine) plus `crusher.no_load_power`, W.
+    pub power_draw_w: f64,
     pub power_eccentric_w: Both,
     pub chamber_mass_kg: f64,
     pub mantle_pressure_pa: f64,
@@ -295,6 +308,10 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
     let both = |v: f64| Both { section: v, full_machine: v * c.scale };
     let pf = mean("power_fv_section");
     let pr = mean("power_radial_section");
+    let rms = |name: &str| {
+        let squares: Vec<(f64, f64)> = series(name).into_iter().map(|(t, v)| (t, v * v)).collect();
+        super::steady::window_mean(&squares, c.release_time, last).max(0.0).sqrt()
+    };
     let times: Vec<f64> = product.iter().map(|d| d.time).collect();
     let flow_mean = match (times.first(), times.last()) {
         (Some(a), Some(b)) if b > a => total / (b - a),
@@ -330,6 +347,7 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
                 mass_flow_spheres_kg_s: both(flow * sphere_share(&inside)),
                 power_fv_w: both(wm("power_fv_section")),
                 power_radial_w: both(wm("power_radial_section")),
+                power_draw_w: wm("power_radial_section") * c.scale + c.no_load_power,
                 power_eccentric_w: both(pe),
                 chamber_mass_kg: wm("chamber_mass"),
                 mantle_pressure_pa: wm("mantle_pressure"),
@@ -407,6 +425,11 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
         power_radial_mean_w: both(pr),
         power_radial_peak_w: both(peak_window_mean(&series("power_radial_section"), cycle)),
         power_eccentric_mean_w: both(mean("power_eccentric_section")),
+        power_fv_rms_w: both(rms("power_fv_section")),
+        power_radial_rms_w: both(rms("power_radial_section")),
+        torque_radial_rms_nm: both(rms("power_radial_section") / c.omega().abs()),
+        power_draw_w: pr * c.scale + c.no_load_power,
+        head_spin_mean_rpm: spin_rate * 60.0 / std::f64::consts::TAU,
         specific_energy_j_kg: (total > 0.0).then(|| work_after / total),
         specific_energy_power_over_flow_j_kg: (flow_mean > 0.0).then(|| pf / flow_mean),
         specific_energy_radial_j_kg: (total > 0.0).then(|| pr * duration / total),
@@ -467,30 +490,47 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
     Ok(summary)
 }
 
-/// mantle_force_map.csv and the polar maps (seed 001 fig. 10) of the mean inward radial force
-/// and the mean normal pressure per cell, full machine (the section's time means × scale:
-/// each azimuth from the closed side is inside the section 1/scale of the time).
+/// mantle_force_map.csv and the polar maps (seed 001 fig. 10) of the mean inward radial force,
+/// the mean normal pressure and the radial force's torque per cell, full machine (the
+/// section's time means × scale: each azimuth from the closed side is inside the section
+/// 1/scale of the time). The torque is the one the drive works against (−sign ω × T_z), so
+/// its sum over the cells × |ω| is the mean radial-force crushing power (eq. 4).
 fn write_force_map(c: &Crusher, out: &Path) -> Result<()> {
-    use super::force_map::{AZIMUTH_BINS, HEIGHT_BIN};
+    use super::force_map::AZIMUTH_BINS;
     let (g, m) = (&c.force_grid, &c.state.force_map);
     let t = m.time().max(1e-300);
     let n = g.cells();
     let per_cell = |v: &[f64], k: usize| if v.len() == n { v[k] / t * c.scale } else { 0.0 };
+    let resisting = -c.omega().signum();
     let mut radial_stress = vec![0.0; n];
     let mut pressure = vec![0.0; n];
+    let mut torque = vec![0.0; n];
     let mut w = csv::Writer::from_path(out.join("mantle_force_map.csv"))?;
-    w.write_record(["z_low_mm", "z_high_mm", "r_low_mm", "r_high_mm", "azimuth_from_closed_side_deg", "cell_area_mm2", "radial_force_n", "normal_force_n", "radial_stress_pa", "pressure_pa"])?;
+    w.write_record([
+        "z_low_mm",
+        "z_high_mm",
+        "r_low_mm",
+        "r_high_mm",
+        "azimuth_from_closed_side_deg",
+        "cell_area_mm2",
+        "radial_force_n",
+        "normal_force_n",
+        "radial_stress_pa",
+        "pressure_pa",
+        "radial_torque_nm",
+    ])?;
     for k in 0..n {
         let (row, a) = (k / AZIMUTH_BINS, k % AZIMUTH_BINS);
         let area = g.cell_area[row];
         let (fr, fnorm) = (per_cell(&m.radial, k), per_cell(&m.normal, k));
         radial_stress[k] = fr / area;
         pressure[k] = fnorm / area;
-        let z = g.z0 + row as f64 * HEIGHT_BIN;
+        torque[k] = resisting * per_cell(&m.torque, k);
+        let z = g.z0 + row as f64 * g.height_bin;
         let (r0, r1) = g.radius_edges[row];
         w.write_record([
             format!("{:.2}", z * 1e3),
-            format!("{:.2}", (z + HEIGHT_BIN) * 1e3),
+            format!("{:.2}", (z + g.height_bin) * 1e3),
             format!("{:.3}", r0 * 1e3),
             format!("{:.3}", r1 * 1e3),
             format!("{:.1}", (a as f64 + 0.5) * 360.0 / AZIMUTH_BINS as f64),
@@ -499,11 +539,14 @@ fn write_force_map(c: &Crusher, out: &Path) -> Result<()> {
             fnorm.to_string(),
             radial_stress[k].to_string(),
             pressure[k].to_string(),
+            torque[k].to_string(),
         ])?;
     }
     w.flush()?;
     let note = format!("mean over {:.3} s after the release, full machine", m.time());
     crate::output::plot::polar_map(&out.join("mantle_radial_force_polar.png"), "Radial stress on the mantle (eccentric frame)", &note, "Pa", &g.radius_edges, AZIMUTH_BINS, &radial_stress)?;
     crate::output::plot::polar_map(&out.join("mantle_pressure_polar.png"), "Pressure on the mantle (eccentric frame)", &note, "Pa", &g.radius_edges, AZIMUTH_BINS, &pressure)?;
+    let torque_note = format!("{note}; sum {:.4e} N·m", torque.iter().sum::<f64>());
+    crate::output::plot::polar_map(&out.join("mantle_radial_torque_polar.png"), "Torque of the radial forces per cell (eccentric frame)", &torque_note, "N·m", &g.radius_edges, AZIMUTH_BINS, &torque)?;
     Ok(())
 }

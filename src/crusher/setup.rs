@@ -49,8 +49,21 @@ pub fn build<R: rand::Rng>(
     if !(cfg.eccentric_speed_hz > 0.0 && cfg.eccentric_speed_hz.is_finite()) {
         return Err(err(file, "crusher.eccentric_speed_hz", format!("must be positive (got {})", cfg.eccentric_speed_hz)));
     }
+    let css = match (cfg.css, cfg.oss) {
+        (Some(css), None) => css,
+        // The open side is the closed side plus the throw, both at css_height.
+        (None, Some(oss)) if oss > cfg.throw => oss - cfg.throw,
+        (None, Some(oss)) => return Err(err(file, "crusher.oss", format!("must exceed crusher.throw ({}) so that css = oss − throw is positive (got {oss})", cfg.throw))),
+        (Some(_), Some(_)) => return Err(err(file, "crusher.oss", "give crusher.css or crusher.oss, not both".into())),
+        (None, None) => return Err(err(file, "crusher.css", "missing: give the closed side setting crusher.css (or the open side setting crusher.oss)".into())),
+    };
+    if let Some(p) = cfg.no_load_power {
+        if !(p >= 0.0 && p.is_finite()) {
+            return Err(err(file, "crusher.no_load_power", format!("must be a power ≥ 0 in W (got {p})")));
+        }
+    }
     let chamber =
-        Chamber::new(mantle, concave, cfg.pivot_height * u, cfg.css * u, cfg.throw * u, cfg.css_height.map(|z| z * u), cfg.exit_height.map(|z| z * u)).map_err(|e| err(file, e.key, e.message))?;
+        Chamber::new(mantle, concave, cfg.pivot_height * u, css * u, cfg.throw * u, cfg.css_height.map(|z| z * u), cfg.exit_height.map(|z| z * u)).map_err(|e| err(file, e.key, e.message))?;
     let omega = std::f64::consts::TAU * cfg.eccentric_speed_hz;
     // Closed side at azimuth θc at t = 0: θc = α0 + π/2 for R = Rz(α0) Rx(γ) Rz(−α0).
     let phase = cfg.initial_closed_side_deg.to_radians() - std::f64::consts::FRAC_PI_2;
@@ -120,7 +133,8 @@ pub fn build<R: rand::Rng>(
         })
         .collect();
     let choke_r = cfg.choke.as_ref().map_or(0.0, |c| c.radius * u);
-    let mut placer = Placer::new(2.0 * shapes.iter().map(|s| s.1).fold(choke_r, f64::max).max(1e-6));
+    let classes: Vec<(f64, usize)> = shapes.iter().zip(&feed.rocks).map(|(s, fr)| (s.1, fr.count)).chain(cfg.choke.as_ref().map(|c| (choke_r, c.count))).collect();
+    let mut placer = Placer::new(crate::insertion::placer_cell(&classes).max(1e-6));
     let mut place_in_wedge = |rng: &mut R, z0: f64, z1: f64, b: f64| wedge.place(rng, &mut placer, z0, z1, b, 20000);
     let mut templates = Vec::new();
     let mut feed_sizes = Vec::new();
@@ -143,7 +157,14 @@ pub fn build<R: rand::Rng>(
         }
         let c = clusters::measure(&one, (0..one.len()).collect());
         let rock_mass = c.mass * mass_scale;
-        templates.push(super::feed::RockTemplate { spheres: spheres.iter().map(|s| (s.pos - centroid, s.radius)).collect(), bound, size: c.extents[1], mass: rock_mass, weight: fr.count, mass_scale });
+        templates.push(super::feed::RockTemplate {
+            spheres: spheres.iter().map(|s| (s.pos - centroid, s.radius)).collect(),
+            bound,
+            size: c.extents[1],
+            mass: rock_mass,
+            weight: fr.weight.unwrap_or(fr.count),
+            mass_scale,
+        });
         if c.extents[1] >= opening {
             return Err(err(
                 file,
@@ -360,6 +381,7 @@ pub fn build<R: rand::Rng>(
         steady_rule,
         continuous,
         bond_power,
+        no_load_power: cfg.no_load_power.unwrap_or(0.0),
         force_grid,
         mass_correction: feed.mass_correction,
         solid_fractions,

@@ -109,6 +109,13 @@ pub fn polar_map(path: &Path, title: &str, note: &str, unit: &str, radius_edges:
         root.draw_text(title, &("sans-serif", 22).into_text_style(&root), (20, 15))?;
         let r_max = radius_edges.iter().map(|e| e.0.max(e.1)).fold(1e-9, f64::max);
         let vmax = values.iter().copied().filter(|v| v.is_finite()).fold(0.0, f64::max).max(1e-300);
+        // Negative values (a torque against the drive's sense) in blues, scaled by the most
+        // negative; none, and the map is the heat scale alone.
+        let vmin = values.iter().copied().filter(|v| v.is_finite()).fold(0.0, f64::min);
+        let cool = |f: f64| {
+            let f = f.clamp(0.0, 1.0);
+            RGBColor((200.0 - 170.0 * f) as u8, (215.0 - 155.0 * f) as u8, (240.0 - 60.0 * f) as u8)
+        };
         let (cx, cy, rad) = (330i32, 370i32, 290.0);
         for py in (cy - rad as i32)..=(cy + rad as i32) {
             for px in (cx - rad as i32)..=(cx + rad as i32) {
@@ -121,7 +128,13 @@ pub fn polar_map(path: &Path, title: &str, note: &str, unit: &str, radius_edges:
                 let a = dy.atan2(dx).rem_euclid(std::f64::consts::TAU);
                 let cell = row * per_row + ((a / std::f64::consts::TAU * per_row as f64) as usize).min(per_row - 1);
                 let v = values[cell];
-                let colour = if v > 0.0 { heat(v / vmax) } else { RGBColor(235, 235, 235) };
+                let colour = if v > 0.0 {
+                    heat(v / vmax)
+                } else if v < 0.0 {
+                    cool(v / vmin)
+                } else {
+                    RGBColor(235, 235, 235)
+                };
                 root.draw_pixel((px, py), &colour)?;
             }
         }
@@ -138,6 +151,10 @@ pub fn polar_map(path: &Path, title: &str, note: &str, unit: &str, radius_edges:
         }
         root.draw_text(&format!("{vmax:.3e}"), &("sans-serif", 13).into_text_style(&root), (bx - 40, by - 18))?;
         root.draw_text("0", &("sans-serif", 13).into_text_style(&root), (bx + 5, by + bh + 5))?;
+        if vmin < 0.0 {
+            root.draw(&Rectangle::new([(bx, by + bh + 40), (bx + 20, by + bh + 52)], cool(1.0).filled()))?;
+            root.draw_text(&format!("{vmin:.2e}"), &("sans-serif", 13).into_text_style(&root), (bx - 40, by + bh + 56))?;
+        }
         root.draw_text(unit, &("sans-serif", 13).into_text_style(&root), (bx - 40, by + bh + 22))?;
         root.present()?;
     }
