@@ -412,3 +412,29 @@ fn an_interrupted_replacement_run_resumes_identically() {
     let _ = std::fs::remove_dir_all(&out);
     let _ = std::fs::remove_dir_all(&full);
 }
+
+/// Progeny start unloaded: their birth overlaps are offsets (ContactState::offset). A removal
+/// of particles below them in the same step — a crusher's discharge runs after the breakage
+/// hook — shifts their indices, and the newborn range must follow: two progeny born 20 %
+/// overlapped stay at rest after two older particles are removed (before the fix they were
+/// pushed apart by the full birth overlap, energy from nothing).
+#[test]
+fn progeny_keep_their_birth_offsets_when_older_particles_are_removed() {
+    let r = 0.01;
+    let spheres = [
+        (Vec3::new(-1.0, 0.0, 0.0), Vec3::zeros(), r),
+        (Vec3::new(1.0, 0.0, 0.0), Vec3::zeros(), r),
+        (Vec3::new(0.0, 0.0, 0.0), Vec3::zeros(), r),
+        (Vec3::new(1.6 * r, 0.0, 0.0), Vec3::zeros(), r),
+    ];
+    let table = common::hertz_table(0.5, 0.5, 0.0);
+    let mut scene = common::scene(&spheres, vec![], table, common::settings(1e-6, Vec3::zeros()));
+    scene.newborn = 2..4;
+    scene.remove_particles(&[true, true, false, false]);
+    assert_eq!(scene.newborn, 0..2, "the newborn range follows the progeny");
+    for _ in 0..200 {
+        scene.step();
+    }
+    let v = scene.particles.vel[0].norm().max(scene.particles.vel[1].norm());
+    assert!(v < 1e-12, "the progeny were pushed apart at {v} m/s");
+}

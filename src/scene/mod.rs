@@ -318,6 +318,14 @@ impl Scene {
             })
             .collect();
         let keep: Vec<bool> = remove.iter().map(|r| !r).collect();
+        // Progeny born this step (the tail `newborn`) stay the tail, but a removal below them
+        // (a machine's discharge after the breakage hook) shifts their indices: the range must
+        // follow them, or their first contacts would take the birth overlaps at full load.
+        if !self.newborn.is_empty() {
+            let (a, b) = (self.newborn.start.min(keep.len()), self.newborn.end.min(keep.len()));
+            let before = keep[..a].iter().filter(|&&k| k).count();
+            self.newborn = before..before + keep[a..b].iter().filter(|&&k| k).count();
+        }
         for b in 0..self.bonds.len() {
             let cut = !keep[self.bonds.i[b] as usize] || !keep[self.bonds.j[b] as usize];
             if cut && self.bonds.intact[b] {
