@@ -421,12 +421,8 @@ fn an_interrupted_replacement_run_resumes_identically() {
 #[test]
 fn progeny_keep_their_birth_offsets_when_older_particles_are_removed() {
     let r = 0.01;
-    let spheres = [
-        (Vec3::new(-1.0, 0.0, 0.0), Vec3::zeros(), r),
-        (Vec3::new(1.0, 0.0, 0.0), Vec3::zeros(), r),
-        (Vec3::new(0.0, 0.0, 0.0), Vec3::zeros(), r),
-        (Vec3::new(1.6 * r, 0.0, 0.0), Vec3::zeros(), r),
-    ];
+    let spheres =
+        [(Vec3::new(-1.0, 0.0, 0.0), Vec3::zeros(), r), (Vec3::new(1.0, 0.0, 0.0), Vec3::zeros(), r), (Vec3::new(0.0, 0.0, 0.0), Vec3::zeros(), r), (Vec3::new(1.6 * r, 0.0, 0.0), Vec3::zeros(), r)];
     let table = common::hertz_table(0.5, 0.5, 0.0);
     let mut scene = common::scene(&spheres, vec![], table, common::settings(1e-6, Vec3::zeros()));
     scene.newborn = 2..4;

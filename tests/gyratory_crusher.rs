@@ -5,6 +5,7 @@
 
 mod common;
 
+use bpm::crusher::chamber::Setting;
 use bpm::crusher::liner::Profile;
 use bpm::crusher::{Chamber, HeadSpin, Nutation};
 use std::f64::consts::TAU;
@@ -16,9 +17,9 @@ fn liner(key: &str) -> Profile {
 }
 
 /// The shipped scenario's chamber for an exact OSS: pivot 5.19 m above the exit, 67.9 mm
-/// exact throw (the seed's 0.35°).
+/// exact throw (the seed's 0.35°), the setting made by the main shaft's height.
 fn chamber(oss: f64) -> Chamber {
-    Chamber::new(liner("mantle_profile"), liner("concave_profile"), 5.19, oss - 0.0679, 0.0679, Some(0.0), Some(0.0)).unwrap()
+    Chamber::with_setting(liner("mantle_profile"), liner("concave_profile"), 5.19, oss - 0.0679, 0.0679, Some(0.0), Some(0.0), Setting::Shaft).unwrap()
 }
 
 /// Largest and smallest gap over one eccentric cycle at height z.
@@ -55,6 +56,16 @@ fn metso_60_110_has_the_seeds_tilt_eccentricities_and_settings() {
     eprintln!("exit: css {:.2} mm, oss {:.2} mm", css * 1e3, oss * 1e3);
     assert!((oss - css - 0.0679).abs() < 0.005 * 0.0679 && (oss - 0.2423).abs() < 0.002 * 0.2423, "css {css}, oss {oss}");
     assert!((0.5 * (css + oss) - 0.2083).abs() < 0.5e-3, "centre gap {}", 0.5 * (css + oss));
+    // Table 5's smallest setting (OSS 175 mm by the seed's measure): the shaft rises so that
+    // the mantle's radius at the exit grows by the centre gap's change, Δ ≈ (206.9 − 143.3 mm)/|dr/dz|
+    // (the straight mantle's slope 0.2375), the concave does not move, the gap spans CSS..OSS.
+    let narrow = chamber(0.1772);
+    let expect = ((1.75 - 1.5431) - (0.1772 - 0.5 * 0.0679)) / 0.2375;
+    eprintln!("OSS 177.2 mm: shaft raised {:.1} mm (closed form {:.1} mm), γ = {:.4}°", narrow.mantle_shift * 1e3, expect * 1e3, narrow.gamma.to_degrees());
+    assert_eq!(narrow.concave_shift, 0.0);
+    assert!((narrow.mantle_shift - expect).abs() < 0.015 * expect, "raise {} vs {expect}", narrow.mantle_shift);
+    let (css_n, oss_n) = gap_range(&narrow, 0.0);
+    assert!((css_n - 0.1093).abs() < 0.003 * 0.1093 && (oss_n - 0.1772).abs() < 0.003 * 0.1772, "{css_n} {oss_n}");
     // Higher up the gap widens and its swing shrinks with the eccentricity: at 2 m the swing
     // is 2 (H − z + r|dr/dz|) sin γ with the liners' r(2 m) = 1.0681 m.
     let (lo2, hi2) = gap_range(&ch, 2.0);

@@ -7,13 +7,27 @@ use super::liner::Profile;
 use super::nutation::{HeadSpin, Nutation};
 use crate::math::{Mat3, Vec3};
 
+/// What is moved to set the CSS.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Setting {
+    /// The concave (a cone crusher's top shell), as an operator turns the bowl.
+    #[default]
+    Concave,
+    /// The main shaft (a gyratory's hydraulic shaft position): the mantle slides up its axis.
+    Shaft,
+}
+
 #[derive(Clone, Debug)]
 pub struct Chamber {
     pub mantle: Profile,
     /// Concave profile after the CSS adjustment.
     pub concave: Profile,
-    /// How far the concave was raised to reach the CSS, m.
+    /// How far the concave was raised to reach the CSS, m (0 when the shaft is set).
     pub concave_shift: f64,
+    /// How far the main shaft (the mantle, about the fixed pivot) was raised to reach the
+    /// CSS, m (0 when the concave is set).
+    pub mantle_shift: f64,
     pub pivot: Vec3,
     /// Mantle tilt, rad.
     pub gamma: f64,
@@ -89,6 +103,126 @@ impl Chamber {
 
     /// Solves γ from the throw and the concave height from the CSS, then checks the chamber.
     pub fn new(mantle: Profile, concave: Profile, pivot_height: f64, css: f64, throw: f64, css_height: Option<f64>, exit_height: Option<f64>) -> Result<Chamber, ChamberError> {
+        Self::with_setting(mantle, concave, pivot_height, css, throw, css_height, exit_height, Setting::Concave)
+    }
+
+    /// [`Chamber::new`] with the CSS set either by the concave's height (a cone crusher's top
+    /// shell) or by the main shaft's (a gyratory's hydraulic shaft position, seed 001 §4.3):
+    /// the mantle slides up its axis through the fixed pivot, the concave, the exit and the
+    /// CSS height stay where they are. With the shaft, γ is solved again on the raised mantle
+    /// (its radius and slope at the CSS height change the throw a little).
+    #[allow(clippy::too_many_arguments)]
+    pub fn with_setting(
+        mantle: Profile,
+        concave: Profile,
+        pivot_height: f64,
+        css: f64,
+        throw: f64,
+        css_height: Option<f64>,
+        exit_height: Option<f64>,
+        setting: Setting,
+    ) -> Result<Chamber, ChamberError> {
+        if setting == Setting::Concave {
+            return Self::set_by_concave(mantle, concave, pivot_height, css, throw, css_height, exit_height, true);
+        }
+        // For each raise Δ of the mantle (the pivot fixed): γ for the throw on the raised
+        // mantle, then its closed-side gap; Δ is bracketed nearest to zero and bisected.
+        let pivot = Vec3::new(0.0, 0.0, pivot_height);
+        let zc = css_height.or(exit_height).unwrap_or(concave.z_range().0);
+        let closed_of = |raise: f64| {
+            let moved = mantle.shifted(raise);
+            let gamma = Self::solve_gamma(&moved, &concave, pivot, zc, throw).ok()?;
+            Self::extreme_gaps(&moved, &concave, pivot, gamma, zc).map(|g| g.0)
+        };
+        let (m0, m1) = mantle.z_range();
+        let span = m1 - m0;
+        let samples: Vec<(f64, f64)> = (-200..=200).filter_map(|k| closed_of(span * k as f64 / 400.0).map(|g| (span * k as f64 / 400.0, g))).collect();
+        let bracket = samples.windows(2).filter(|w| (w[0].1 - css) * (w[1].1 - css) <= 0.0).min_by(|a, b| a[0].0.abs().total_cmp(&b[0].0.abs()));
+        let Some(w) = bracket else {
+            return fail("crusher.css", format!("{:.3} mm cannot be set by raising or lowering the main shaft with these profiles at css_height {:.2} mm", css * 1e3, zc * 1e3));
+        };
+        let (mut lo, mut hi) = (w[0].0, w[1].0);
+        let f_lo = w[0].1 - css;
+        for _ in 0..60 {
+            let m = 0.5 * (lo + hi);
+            let f = closed_of(m).map_or(f64::NAN, |g| g - css);
+            if f * f_lo > 0.0 {
+                lo = m;
+            } else {
+                hi = m;
+            }
+        }
+        let raise = 0.5 * (lo + hi);
+        // The chamber on the raised mantle: the concave's solver then finds no shift to make.
+        let c = Self::set_by_concave(mantle.shifted(raise), concave, pivot_height, css, throw, css_height, exit_height, false)?;
+        Ok(Chamber { mantle_shift: raise, ..c })
+    }
+
+    /// The concave shift nearest to zero at which the closed-side gap is the CSS.
+    fn concave_shift_for(closed_of: &dyn Fn(f64) -> Option<f64>, span: f64, css: f64, zc: f64) -> Result<f64, ChamberError> {
+        let samples: Vec<(f64, f64)> = (-200..=200)
+            .filter_map(|k| {
+                let s = span * k as f64 / 400.0;
+                closed_of(s).map(|g| (s, g))
+            })
+            .collect();
+        // The bracket nearest to zero shift where the closed gap crosses the CSS.
+        let bracket = samples.windows(2).filter(|w| (w[0].1 - css) * (w[1].1 - css) <= 0.0).min_by(|a, b| a[0].0.abs().total_cmp(&b[0].0.abs()));
+        let Some(w) = bracket else {
+            return fail("crusher.css", format!("{:.3} mm cannot be set by moving the concave up or down with these profiles at css_height {:.2} mm", css * 1e3, zc * 1e3));
+        };
+        let (mut s_lo, mut s_hi) = (w[0].0, w[1].0);
+        let f_lo = closed_of(s_lo).unwrap() - css;
+        for _ in 0..60 {
+            let s = 0.5 * (s_lo + s_hi);
+            let f = closed_of(s).map_or(f64::NAN, |g| g - css);
+            if f * f_lo > 0.0 {
+                s_lo = s;
+            } else {
+                s_hi = s;
+            }
+        }
+        Ok(0.5 * (s_lo + s_hi))
+    }
+
+    /// γ at which the throw (open minus closed gap at height zc) is the given one.
+    fn solve_gamma(mantle: &Profile, concave: &Profile, pivot: Vec3, zc: f64, throw: f64) -> Result<f64, ChamberError> {
+        let throw_of = |g: f64| Self::extreme_gaps(mantle, concave, pivot, g, zc).map(|(a, b)| b - a);
+        let (mut g_lo, mut g_hi) = (0.0, 1e-4);
+        loop {
+            match throw_of(g_hi) {
+                Some(t) if t >= throw => break,
+                Some(_) if g_hi < 0.3 => {
+                    g_lo = g_hi;
+                    g_hi *= 1.5;
+                }
+                _ => return fail("crusher.throw", format!("{:.3} mm cannot be reached by tilting the mantle about the pivot", throw * 1e3)),
+            }
+        }
+        for _ in 0..60 {
+            let g = 0.5 * (g_lo + g_hi);
+            if throw_of(g).is_some_and(|t| t < throw) {
+                g_lo = g;
+            } else {
+                g_hi = g;
+            }
+        }
+        Ok(0.5 * (g_lo + g_hi))
+    }
+
+    /// γ from the throw, the concave's height from the CSS when `solve_shift` (else the
+    /// concave stays: the shaft's raise set the CSS already), and the chamber's checks.
+    #[allow(clippy::too_many_arguments)]
+    fn set_by_concave(
+        mantle: Profile,
+        concave: Profile,
+        pivot_height: f64,
+        css: f64,
+        throw: f64,
+        css_height: Option<f64>,
+        exit_height: Option<f64>,
+        solve_shift: bool,
+    ) -> Result<Chamber, ChamberError> {
         if !(css > 0.0 && css.is_finite()) {
             return fail("crusher.css", format!("must be positive (got {} mm)", css * 1e3));
         }
@@ -122,27 +256,7 @@ impl Chamber {
         }
         let pivot = Vec3::new(0.0, 0.0, pivot_height);
         // γ: the throw grows monotonically with the tilt.
-        let throw_of = |g: f64| Self::extreme_gaps(&mantle, &concave, pivot, g, zc).map(|(a, b)| b - a);
-        let (mut g_lo, mut g_hi) = (0.0, 1e-4);
-        loop {
-            match throw_of(g_hi) {
-                Some(t) if t >= throw => break,
-                Some(_) if g_hi < 0.3 => {
-                    g_lo = g_hi;
-                    g_hi *= 1.5;
-                }
-                _ => return fail("crusher.throw", format!("{:.3} mm cannot be reached by tilting the mantle about the pivot", throw * 1e3)),
-            }
-        }
-        for _ in 0..60 {
-            let g = 0.5 * (g_lo + g_hi);
-            if throw_of(g).is_some_and(|t| t < throw) {
-                g_lo = g;
-            } else {
-                g_hi = g;
-            }
-        }
-        let gamma = 0.5 * (g_lo + g_hi);
+        let gamma = Self::solve_gamma(&mantle, &concave, pivot, zc, throw)?;
         // Concave height: raising it narrows the gap where the concave widens upwards.
         let closed_of = |shift: f64| Self::extreme_gaps(&mantle, &concave.shifted(shift), pivot, gamma, zc).map(|g| g.0);
         if let Some(g) = closed_of(0.0)
@@ -158,31 +272,8 @@ impl Chamber {
                 ),
             );
         }
-        let span = (c1 - c0).max(m1 - m0);
-        let samples: Vec<(f64, f64)> = (-200..=200)
-            .filter_map(|k| {
-                let s = span * k as f64 / 400.0;
-                closed_of(s).map(|g| (s, g))
-            })
-            .collect();
-        // The bracket nearest to zero shift where the closed gap crosses the CSS.
-        let bracket = samples.windows(2).filter(|w| (w[0].1 - css) * (w[1].1 - css) <= 0.0).min_by(|a, b| a[0].0.abs().total_cmp(&b[0].0.abs()));
-        let Some(w) = bracket else {
-            return fail("crusher.css", format!("{:.3} mm cannot be set by moving the concave up or down with these profiles at css_height {:.2} mm", css * 1e3, zc * 1e3));
-        };
-        let (mut s_lo, mut s_hi) = (w[0].0, w[1].0);
-        let f_lo = closed_of(s_lo).unwrap() - css;
-        for _ in 0..60 {
-            let s = 0.5 * (s_lo + s_hi);
-            let f = closed_of(s).map_or(f64::NAN, |g| g - css);
-            if f * f_lo > 0.0 {
-                s_lo = s;
-            } else {
-                s_hi = s;
-            }
-        }
-        let shift = 0.5 * (s_lo + s_hi);
-        let chamber = Chamber { mantle, concave: concave.shifted(shift), concave_shift: shift, pivot, gamma, css_height: zc, exit_height: exit, css, throw };
+        let shift = if solve_shift { Self::concave_shift_for(&closed_of, (c1 - c0).max(m1 - m0), css, zc)? } else { 0.0 };
+        let chamber = Chamber { mantle, concave: concave.shifted(shift), concave_shift: shift, mantle_shift: 0.0, pivot, gamma, css_height: zc, exit_height: exit, css, throw };
         // Over a cycle the gap must stay open over the whole chamber height.
         let n = Nutation::new(pivot, gamma, 1.0, 0.0, HeadSpin::None);
         let (r, c) = n.pose_with_spin(0.0, 0.0);

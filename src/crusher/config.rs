@@ -29,6 +29,11 @@ pub struct CrusherCfg {
     /// seed 001 table 5): css = oss − throw.
     #[serde(default)]
     pub oss: Option<f64>,
+    /// What sets the CSS: `concave` (default: the concave moves up or down, a cone crusher's
+    /// top shell) or `shaft` (the mantle slides up its axis through the fixed pivot, a
+    /// gyratory's hydraulic shaft position; seed 001 §4.3).
+    #[serde(default)]
+    pub setting: super::chamber::Setting,
     /// Eccentric throw: largest minus smallest gap at `css_height`.
     pub throw: f64,
     /// Height at which CSS and throw are measured (default: the exit height).

@@ -44,6 +44,8 @@ pub struct CrusherSummary {
     pub exit_height_mm: f64,
     pub mantle_tilt_deg: f64,
     pub concave_shift_mm: f64,
+    /// How far the main shaft was raised to set the CSS (`setting = "shaft"`), mm.
+    pub mantle_shift_mm: f64,
     pub eccentric_speed_hz: f64,
     pub section_angle_deg: f64,
     pub scale_to_full_machine: f64,
@@ -393,6 +395,7 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
         exit_height_mm: c.chamber.exit_height * 1e3,
         mantle_tilt_deg: c.chamber.gamma.to_degrees(),
         concave_shift_mm: c.chamber.concave_shift * 1e3,
+        mantle_shift_mm: c.chamber.mantle_shift * 1e3,
         eccentric_speed_hz: c.omega() / std::f64::consts::TAU,
         section_angle_deg: c.section_angle,
         scale_to_full_machine: c.scale,

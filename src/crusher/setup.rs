@@ -62,8 +62,8 @@ pub fn build<R: rand::Rng>(
             return Err(err(file, "crusher.no_load_power", format!("must be a power ≥ 0 in W (got {p})")));
         }
     }
-    let chamber =
-        Chamber::new(mantle, concave, cfg.pivot_height * u, css * u, cfg.throw * u, cfg.css_height.map(|z| z * u), cfg.exit_height.map(|z| z * u)).map_err(|e| err(file, e.key, e.message))?;
+    let chamber = Chamber::with_setting(mantle, concave, cfg.pivot_height * u, css * u, cfg.throw * u, cfg.css_height.map(|z| z * u), cfg.exit_height.map(|z| z * u), cfg.setting)
+        .map_err(|e| err(file, e.key, e.message))?;
     let omega = std::f64::consts::TAU * cfg.eccentric_speed_hz;
     // Closed side at azimuth θc at t = 0: θc = α0 + π/2 for R = Rz(α0) Rx(γ) Rz(−α0).
     let phase = cfg.initial_closed_side_deg.to_radians() - std::f64::consts::FRAC_PI_2;
@@ -232,7 +232,17 @@ pub fn build<R: rand::Rng>(
     let concave_mat = mat("crusher.concave_material", &cfg.concave_material)?;
     let section_mat = mat("crusher.section_material", &cfg.section_material)?;
     let mut walls = Vec::new();
-    let mantle_mesh = liners.mantle_mesh.clone().unwrap_or_else(|| chamber.mantle.revolve(0.0, std::f64::consts::TAU, edge, true));
+    let mantle_mesh = match &liners.mantle_mesh {
+        // An STL mantle rises with the shaft when the shaft sets the CSS.
+        Some(m) => {
+            let mut m = m.clone();
+            for v in &mut m.vertices {
+                v.z += chamber.mantle_shift;
+            }
+            m
+        }
+        None => chamber.mantle.revolve(0.0, std::f64::consts::TAU, edge, true),
+    };
     let mut mantle_wall = Wall::mesh("mantle", mantle_mesh, reach, mantle_mat, Motion::Custom(nutation.clone()));
     mantle_wall.eccentric = Some(Eccentric { pivot: chamber.pivot });
     walls.push(mantle_wall);
