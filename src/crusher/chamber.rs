@@ -135,31 +135,15 @@ impl Chamber {
             Self::extreme_gaps(&moved, &concave, pivot, gamma, zc).map(|g| g.0)
         };
         let (m0, m1) = mantle.z_range();
-        let span = m1 - m0;
-        let samples: Vec<(f64, f64)> = (-200..=200).filter_map(|k| closed_of(span * k as f64 / 400.0).map(|g| (span * k as f64 / 400.0, g))).collect();
-        let bracket = samples.windows(2).filter(|w| (w[0].1 - css) * (w[1].1 - css) <= 0.0).min_by(|a, b| a[0].0.abs().total_cmp(&b[0].0.abs()));
-        let Some(w) = bracket else {
-            return fail("crusher.css", format!("{:.3} mm cannot be set by raising or lowering the main shaft with these profiles at css_height {:.2} mm", css * 1e3, zc * 1e3));
-        };
-        let (mut lo, mut hi) = (w[0].0, w[1].0);
-        let f_lo = w[0].1 - css;
-        for _ in 0..60 {
-            let m = 0.5 * (lo + hi);
-            let f = closed_of(m).map_or(f64::NAN, |g| g - css);
-            if f * f_lo > 0.0 {
-                lo = m;
-            } else {
-                hi = m;
-            }
-        }
-        let raise = 0.5 * (lo + hi);
+        let raise = Self::shift_for(&closed_of, m1 - m0, css, zc, "raising or lowering the main shaft")?;
         // The chamber on the raised mantle: the concave's solver then finds no shift to make.
         let c = Self::set_by_concave(mantle.shifted(raise), concave, pivot_height, css, throw, css_height, exit_height, false)?;
         Ok(Chamber { mantle_shift: raise, ..c })
     }
 
-    /// The concave shift nearest to zero at which the closed-side gap is the CSS.
-    fn concave_shift_for(closed_of: &dyn Fn(f64) -> Option<f64>, span: f64, css: f64, zc: f64) -> Result<f64, ChamberError> {
+    /// The shift (of the concave, or the shaft's raise) nearest to zero at which the
+    /// closed-side gap `closed_of(shift)` is the CSS: bracketed over ±span/2, then bisected.
+    fn shift_for(closed_of: &dyn Fn(f64) -> Option<f64>, span: f64, css: f64, zc: f64, how: &str) -> Result<f64, ChamberError> {
         let samples: Vec<(f64, f64)> = (-200..=200)
             .filter_map(|k| {
                 let s = span * k as f64 / 400.0;
@@ -169,7 +153,7 @@ impl Chamber {
         // The bracket nearest to zero shift where the closed gap crosses the CSS.
         let bracket = samples.windows(2).filter(|w| (w[0].1 - css) * (w[1].1 - css) <= 0.0).min_by(|a, b| a[0].0.abs().total_cmp(&b[0].0.abs()));
         let Some(w) = bracket else {
-            return fail("crusher.css", format!("{:.3} mm cannot be set by moving the concave up or down with these profiles at css_height {:.2} mm", css * 1e3, zc * 1e3));
+            return fail("crusher.css", format!("{:.3} mm cannot be set by {how} with these profiles at css_height {:.2} mm", css * 1e3, zc * 1e3));
         };
         let (mut s_lo, mut s_hi) = (w[0].0, w[1].0);
         let f_lo = closed_of(s_lo).unwrap() - css;
@@ -272,7 +256,7 @@ impl Chamber {
                 ),
             );
         }
-        let shift = if solve_shift { Self::concave_shift_for(&closed_of, (c1 - c0).max(m1 - m0), css, zc)? } else { 0.0 };
+        let shift = if solve_shift { Self::shift_for(&closed_of, (c1 - c0).max(m1 - m0), css, zc, "moving the concave up or down")? } else { 0.0 };
         let chamber = Chamber { mantle, concave: concave.shifted(shift), concave_shift: shift, mantle_shift: 0.0, pivot, gamma, css_height: zc, exit_height: exit, css, throw };
         // Over a cycle the gap must stay open over the whole chamber height.
         let n = Nutation::new(pivot, gamma, 1.0, 0.0, HeadSpin::None);
