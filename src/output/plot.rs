@@ -114,7 +114,8 @@ pub fn polar_map(path: &Path, title: &str, note: &str, unit: &str, radius_edges:
         let vmin = values.iter().copied().filter(|v| v.is_finite()).fold(0.0, f64::min);
         let cool = |f: f64| {
             let f = f.clamp(0.0, 1.0);
-            RGBColor((200.0 - 170.0 * f) as u8, (215.0 - 155.0 * f) as u8, (240.0 - 60.0 * f) as u8)
+            // From the unlit grey at 0 to a deep blue at the most negative value.
+            RGBColor((235.0 - 205.0 * f) as u8, (235.0 - 175.0 * f) as u8, (235.0 - 55.0 * f) as u8)
         };
         let (cx, cy, rad) = (330i32, 370i32, 290.0);
         for py in (cy - rad as i32)..=(cy + rad as i32) {
