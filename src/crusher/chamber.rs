@@ -122,13 +122,19 @@ impl Chamber {
         exit_height: Option<f64>,
         setting: Setting,
     ) -> Result<Chamber, ChamberError> {
+        if !(css > 0.0 && css.is_finite()) {
+            return fail("crusher.css", format!("must be positive (got {} mm)", css * 1e3));
+        }
+        if !(throw > 0.0 && throw.is_finite()) {
+            return fail("crusher.throw", format!("must be positive (got {} mm)", throw * 1e3));
+        }
         if setting == Setting::Concave {
             return Self::set_by_concave(mantle, concave, pivot_height, css, throw, css_height, exit_height, true);
         }
         // For each raise Δ of the mantle (the pivot fixed): γ for the throw on the raised
         // mantle, then its closed-side gap; Δ is bracketed nearest to zero and bisected.
         let pivot = Vec3::new(0.0, 0.0, pivot_height);
-        let zc = css_height.or(exit_height).unwrap_or(concave.z_range().0);
+        let (_, zc) = Self::exit_and_css_heights(&concave, exit_height, css_height);
         let closed_of = |raise: f64| {
             let moved = mantle.shifted(raise);
             let gamma = Self::solve_gamma(&moved, &concave, pivot, zc, throw).ok()?;
@@ -169,6 +175,13 @@ impl Chamber {
         Ok(0.5 * (s_lo + s_hi))
     }
 
+    /// The exit (default: the concave's lowest point) and the height where CSS and throw are
+    /// measured (default: the exit).
+    fn exit_and_css_heights(concave: &Profile, exit_height: Option<f64>, css_height: Option<f64>) -> (f64, f64) {
+        let exit = exit_height.unwrap_or(concave.z_range().0);
+        (exit, css_height.unwrap_or(exit))
+    }
+
     /// γ at which the throw (open minus closed gap at height zc) is the given one.
     fn solve_gamma(mantle: &Profile, concave: &Profile, pivot: Vec3, zc: f64, throw: f64) -> Result<f64, ChamberError> {
         let throw_of = |g: f64| Self::extreme_gaps(mantle, concave, pivot, g, zc).map(|(a, b)| b - a);
@@ -207,12 +220,6 @@ impl Chamber {
         exit_height: Option<f64>,
         solve_shift: bool,
     ) -> Result<Chamber, ChamberError> {
-        if !(css > 0.0 && css.is_finite()) {
-            return fail("crusher.css", format!("must be positive (got {} mm)", css * 1e3));
-        }
-        if !(throw > 0.0 && throw.is_finite()) {
-            return fail("crusher.throw", format!("must be positive (got {} mm)", throw * 1e3));
-        }
         // The profiles as given must not cross where both exist.
         let (m0, m1) = mantle.z_range();
         let (c0, c1) = concave.z_range();
@@ -227,11 +234,10 @@ impl Chamber {
                 return fail("crusher.concave_profile", format!("the mantle and concave profiles cross at z = {:.2} mm (mantle r = {:.2} mm, concave r = {:.2} mm)", z * 1e3, rm * 1e3, rc * 1e3));
             }
         }
-        let exit = exit_height.unwrap_or(c0);
+        let (exit, zc) = Self::exit_and_css_heights(&concave, exit_height, css_height);
         if exit < lo || exit > hi {
             return fail("crusher.exit_height", format!("must lie where both liners exist, {:.2}..{:.2} mm (got {:.2} mm)", lo * 1e3, hi * 1e3, exit * 1e3));
         }
-        let zc = css_height.unwrap_or(exit);
         if zc < lo || zc > hi {
             return fail("crusher.css_height", format!("must lie where both liners exist, {:.2}..{:.2} mm (got {:.2} mm)", lo * 1e3, hi * 1e3, zc * 1e3));
         }

@@ -322,6 +322,12 @@ impl Crusher {
         Some(bond_power_w(wi, km, flow, p80, f80))
     }
 
+    /// Power draw of the full machine from a section's radial-torque crushing power: scaled
+    /// to the full machine plus the no-load power (seed 001 table 8), W.
+    pub fn power_draw(&self, radial_power_section: f64) -> f64 {
+        radial_power_section * self.scale + self.no_load_power
+    }
+
     /// Crushing power from the radial-force torque (seed 001 eq. 4): the eccentric works
     /// against the particles' torque, `P = −ω T_z`.
     pub fn radial_power(&self, radial_torque: f64) -> f64 {

@@ -23,6 +23,15 @@ fn err(file: &Path, key: &str, msg: String) -> ConfigError {
     ConfigError::invalid(file, key, msg)
 }
 
+/// A copy of a liner mesh moved up by dz.
+fn raised(mesh: &TriMesh, dz: f64) -> TriMesh {
+    let mut m = mesh.clone();
+    for v in &mut m.vertices {
+        v.z += dz;
+    }
+    m
+}
+
 /// Builds the chamber, walls and feed; feed spheres are appended to `particles` with new
 /// cluster ids from `next_cluster`. `idx` maps a material name to its index.
 #[allow(clippy::too_many_arguments)]
@@ -232,15 +241,10 @@ pub fn build<R: rand::Rng>(
     let concave_mat = mat("crusher.concave_material", &cfg.concave_material)?;
     let section_mat = mat("crusher.section_material", &cfg.section_material)?;
     let mut walls = Vec::new();
+    // An STL mantle rises with the shaft, an STL concave with its own adjustment (whichever
+    // set the CSS; the other moves by 0).
     let mantle_mesh = match &liners.mantle_mesh {
-        // An STL mantle rises with the shaft when the shaft sets the CSS.
-        Some(m) => {
-            let mut m = m.clone();
-            for v in &mut m.vertices {
-                v.z += chamber.mantle_shift;
-            }
-            m
-        }
+        Some(m) => raised(m, chamber.mantle_shift),
         None => chamber.mantle.revolve(0.0, std::f64::consts::TAU, edge, true),
     };
     let mut mantle_wall = Wall::mesh("mantle", mantle_mesh, reach, mantle_mat, Motion::Custom(nutation.clone()));
@@ -248,14 +252,7 @@ pub fn build<R: rand::Rng>(
     walls.push(mantle_wall);
     let (t0, t1) = if a >= 360.0 { (0.0, std::f64::consts::TAU) } else { (-half - 10f64.to_radians(), half + 10f64.to_radians()) };
     let concave_mesh = match &liners.concave_mesh {
-        // An STL concave moves with the CSS adjustment.
-        Some(m) => {
-            let mut m = m.clone();
-            for v in &mut m.vertices {
-                v.z += chamber.concave_shift;
-            }
-            m
-        }
+        Some(m) => raised(m, chamber.concave_shift),
         None => chamber.concave.revolve(t0, t1, edge, false),
     };
     walls.push(Wall::mesh("concave", concave_mesh, reach, concave_mat, Motion::Fixed));
