@@ -142,11 +142,7 @@ mod tests {
     /// fines and queries of every size.
     #[test]
     fn placer_answers_do_not_depend_on_the_cell() {
-        let mut s = 99u64;
-        let mut rnd = || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (s >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rnd = crate::neighbours::test_support::uniform(99);
         let mut placed: Vec<(Vec3, f64)> = Vec::new();
         for k in 0..400 {
             let r = if k % 40 == 0 { 0.05 + 0.05 * rnd() } else { 0.002 + 0.004 * rnd() };

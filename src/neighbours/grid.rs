@@ -4,7 +4,8 @@
 //! unbroken rocks among their progeny) would otherwise size every cell: one 9 mm ball among
 //! 0.5 mm fraction spheres makes cells of 18 mm, each holding thousands of spheres, and the
 //! build turns quadratic. Those spheres are set apart ([`split_radius`]): each scans the cells
-//! its own reach covers, and they are tested against each other directly. The pairs are the
+//! its own reach covers, and they are paired among themselves by the same search over their
+//! subset (which may set its own largest apart in turn). The pairs are the
 //! same set, tested by the same expression in the same (lower index first) order, so the list
 //! — and every result — is identical to a single grid's.
 
@@ -62,13 +63,7 @@ pub fn pairs_within(pos: &[Vec3], radius: &[f64], skin: f64) -> (Vec<u32>, Vec<u
     // Only the ordinary spheres go into the cells.
     const NONE: u32 = u32::MAX;
     let keys: Vec<u32> = (0..n).into_par_iter().map(|i| if apart(i) { NONE } else { flat(cell_of(&pos[i])) as u32 }).collect();
-    let mut start = vec![0u32; ncell + 1];
-    for &k in keys.iter().filter(|&&k| k != NONE) {
-        start[k as usize + 1] += 1;
-    }
-    for c in 0..ncell {
-        start[c + 1] += start[c];
-    }
+    let start = offsets(keys.iter().copied().filter(|&k| k != NONE), ncell);
     let mut cursor = start.clone();
     let mut sorted = vec![0u32; start[ncell] as usize];
     for (i, &k) in keys.iter().enumerate() {
@@ -109,13 +104,7 @@ pub fn pairs_within(pos: &[Vec3], radius: &[f64], skin: f64) -> (Vec<u32>, Vec<u
         below.extend(s.iter().filter(|&&j| j < l).map(|&j| (j, l)));
     }
     below.sort_unstable();
-    let mut below_start = vec![0u32; if large.is_empty() { 0 } else { n + 1 }];
-    for &(j, _) in &below {
-        below_start[j as usize + 1] += 1;
-    }
-    for c in 0..below_start.len().saturating_sub(1) {
-        below_start[c + 1] += below_start[c];
-    }
+    let below_start = if large.is_empty() { Vec::new() } else { offsets(below.iter().map(|b| b.0), n) };
     let large_rank = |l: usize| large.binary_search(&(l as u32)).expect("a sphere set apart");
     // Pairs among the spheres set apart: the same search over that subset (which may set its
     // own largest apart in turn); `large` is ascending, so lower-first order is kept.
@@ -126,13 +115,7 @@ pub fn pairs_within(pos: &[Vec3], radius: &[f64], skin: f64) -> (Vec<u32>, Vec<u
         let sub_rad: Vec<f64> = large.iter().map(|&l| radius[l as usize]).collect();
         pairs_within(&sub_pos, &sub_rad, skin)
     };
-    let mut ll_start = vec![0u32; large.len() + 1];
-    for &a in &ll_i {
-        ll_start[a as usize + 1] += 1;
-    }
-    for c in 0..large.len() {
-        ll_start[c + 1] += ll_start[c];
-    }
+    let ll_start = offsets(ll_i.iter().copied(), large.len());
 
     sorted_pairs(n, |i, local| {
         if apart(i) {
@@ -159,6 +142,19 @@ pub fn pairs_within(pos: &[Vec3], radius: &[f64], skin: f64) -> (Vec<u32>, Vec<u
             local.extend(below[below_start[i] as usize..below_start[i + 1] as usize].iter().map(|&(_, l)| l));
         }
     })
+}
+
+/// Compressed-row offsets of `keys` over `0..n`: entry k is the number of keys below k, so the
+/// items with key k sit at `offsets[k]..offsets[k + 1]` of a list sorted by key.
+fn offsets(keys: impl Iterator<Item = u32>, n: usize) -> Vec<u32> {
+    let mut start = vec![0u32; n + 1];
+    for k in keys {
+        start[k as usize + 1] += 1;
+    }
+    for c in 0..n {
+        start[c + 1] += start[c];
+    }
+    start
 }
 
 /// The pairs (i, j) that `partners(i, list)` puts into `list` for every i (each j > i, in any
@@ -192,57 +188,28 @@ pub(super) fn sorted_pairs(n: usize, partners: impl Fn(usize, &mut Vec<u32>) + S
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::neighbours::test_support::{brute_force_pairs as brute_force, uniform};
 
     #[test]
     fn grid_pairs_match_brute_force() {
         let mut pos = Vec::new();
         let mut rad = Vec::new();
-        let mut s = 12345u64;
-        let mut rnd = || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (s >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rnd = uniform(12345);
         for _ in 0..500 {
             pos.push(Vec3::new(rnd(), rnd(), rnd() * 0.3) * 0.05);
             rad.push(0.001 + 0.001 * rnd());
         }
         let skin = 0.0004;
         let (pi, pj) = pairs_within(&pos, &rad, skin);
-        let mut brute = Vec::new();
-        for i in 0..pos.len() {
-            for j in i + 1..pos.len() {
-                let cut = rad[i] + rad[j] + skin;
-                if (pos[i] - pos[j]).norm_squared() < cut * cut {
-                    brute.push((i as u32, j as u32));
-                }
-            }
-        }
         let got: Vec<(u32, u32)> = pi.into_iter().zip(pj).collect();
-        assert_eq!(got, brute);
-    }
-
-    fn brute_force(pos: &[Vec3], rad: &[f64], skin: f64) -> Vec<(u32, u32)> {
-        let mut out = Vec::new();
-        for i in 0..pos.len() {
-            for j in i + 1..pos.len() {
-                let cut = rad[i] + rad[j] + skin;
-                if (pos[j] - pos[i]).norm_squared() < cut * cut {
-                    out.push((i as u32, j as u32));
-                }
-            }
-        }
-        out
+        assert_eq!(got, brute_force(&pos, &rad, skin));
     }
 
     /// Spheres far larger than the rest (set apart from the grid, at any index, some touching
     /// each other, some in nested size classes) give exactly the single grid's pairs.
     #[test]
     fn mixed_sizes_give_the_brute_force_pairs() {
-        let mut s = 777u64;
-        let mut rnd = || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (s >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rnd = uniform(777);
         // (a) fines with a few boulders and a middle class: the boulders reach across many cells.
         let (mut pos, mut rad) = (Vec::new(), Vec::new());
         for k in 0..3000 {

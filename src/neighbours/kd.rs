@@ -45,28 +45,13 @@ mod tests {
     /// a cubic lattice whose spheres share coordinates and sit exactly at the cut-off.
     #[test]
     fn tree_pairs_match_the_grid_and_brute_force() {
-        let mut s = 987654321u64;
-        let mut rnd = || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (s >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rnd = crate::neighbours::test_support::uniform(987654321);
         let (mut pos, mut rad) = (Vec::new(), Vec::new());
         for _ in 0..2000 {
             pos.push(Vec3::new(rnd(), rnd(), rnd() * 0.3) * 0.05);
             rad.push(if rnd() < 0.3 { 0.002 } else { 0.001 });
         }
-        let brute = |pos: &[Vec3], rad: &[f64], skin: f64| -> Vec<(u32, u32)> {
-            let mut v = Vec::new();
-            for i in 0..pos.len() {
-                for j in i + 1..pos.len() {
-                    let cut = rad[i] + rad[j] + skin;
-                    if (pos[i] - pos[j]).norm_squared() < cut * cut {
-                        v.push((i as u32, j as u32));
-                    }
-                }
-            }
-            v
-        };
+        let brute = crate::neighbours::test_support::brute_force_pairs;
         for skin in [0.0, 0.0004] {
             let (pi, pj) = pairs_within(&pos, &rad, skin);
             let got: Vec<(u32, u32)> = pi.iter().copied().zip(pj.iter().copied()).collect();

@@ -7,6 +7,8 @@
 
 pub mod grid;
 pub mod kd;
+#[cfg(test)]
+pub(crate) mod test_support;
 
 use crate::contact::ContactState;
 use crate::math::Vec3;
