@@ -168,7 +168,12 @@ fn a_ratio_change_is_detected_by_the_contrast_across_tests() {
     // ("σt under while σc over") is (p ≈ 5e-4, Holm < α = 0.01). Beside it only the library's
     // score tests of the candidates that move the ratio fire (directed tests of the same
     // pattern): no mean, trend or curvature does.
-    let (s, _) = twin_and_run("lab.toml", "ratio", &["rolling_resistance=0.1"], &[], 2);
+    // On the specimens every noise seed shared before `specimens_per_seed` (those the numbers
+    // above were read on).
+    let d = dir("ratio-study");
+    let template = std::fs::read_to_string(repo().join("analysis/discrepancy/closed-form/lab-template.csv")).unwrap();
+    let study = variant(&d, |t| t.replace("specimens_per_seed = true", "specimens_per_seed = false"), &template);
+    let (s, _) = twin_and_run(study.to_str().unwrap(), "ratio", &["rolling_resistance=0.1"], &[], 2);
     let fired: Vec<&str> = s["detection"]["checks"].as_array().unwrap().iter().filter(|c| c["fired"] == true).map(|c| c["name"].as_str().unwrap()).collect();
     assert!(fired.contains(&"contrast of tensile_strength against ucs_strength"), "{fired:?}");
     assert!(fired.iter().all(|f| f.starts_with("contrast of") || f.starts_with("library score of")), "{fired:?}");
@@ -177,6 +182,33 @@ fn a_ratio_change_is_detected_by_the_contrast_across_tests() {
     assert_eq!(s["verdict"], "indistinguishable");
     let e: Vec<&str> = s["effects"].as_array().unwrap().iter().map(|v| v.as_str().unwrap()).collect();
     assert!(e.contains(&"rolling_resistance"), "{e:?}");
+}
+
+#[test]
+fn each_noise_seed_tests_its_own_specimens_when_asked() {
+    // closed-form/crusher.toml: specimens_per_seed, two specimens from a pool of 20.
+    let twin = |seed: u64| {
+        let d = dir(&format!("per-seed-{seed}"));
+        let s = repo().join("analysis/discrepancy/closed-form/crusher.toml");
+        ok(&["discrepancy", "twin", s.to_str().unwrap(), "--hide", "idle_power=600", "--seed", &seed.to_string(), "--out", d.to_str().unwrap(), "--quiet"]);
+        json(&d.join("truth.json"))
+    };
+    let (a, b, c) = (twin(1), twin(2), twin(11));
+    assert_eq!(a["specimens"], serde_json::json!([0, 1]));
+    assert_eq!(b["specimens"], serde_json::json!([2, 3]));
+    assert_eq!(c["specimens"], serde_json::json!([0, 1]), "the pool's ten sets in turn");
+    // One case, one truth base: the nuisance shift is the case's, the specimens the seed's.
+    assert_eq!(a["base"], b["base"]);
+    let truth = |t: &Value| t["data"].as_array().unwrap().iter().map(|r| r["truth"].as_f64().unwrap()).collect::<Vec<_>>();
+    assert!(truth(&a).iter().zip(truth(&b)).any(|(x, y)| (x / y - 1.0).abs() > 1e-3), "other specimens, other noise-free truth");
+    assert_eq!(truth(&a), truth(&c));
+    // A pool too small for two sets is refused by key.
+    let d = dir("per-seed-small");
+    let template = std::fs::read_to_string(repo().join("analysis/discrepancy/closed-form/lab-template.csv")).unwrap();
+    let study = variant(&d, |t| t.replace("specimens = 3", "specimens = 11"), &template);
+    let o = bpm(&["discrepancy", "twin", study.to_str().unwrap(), "--seed", "1", "--out", d.join("tw").to_str().unwrap(), "--quiet"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("twin.specimens_per_seed"), "{err}");
 }
 
 #[test]

@@ -6,10 +6,13 @@
 //! Rules: `named` only when the winner beats the base clearly on the held-out folds (gain >
 //! `clear_nats` and either > `clear_se` paired standard errors or > `decisive_nats`), its 90 % interval excludes the null
 //! and it is not pinned to a bound, and the generic trend is not separated from it (clearly
-//! better on the folds, or by 2 `tie_nats` of evidence); `indistinguishable` when a
-//! second candidate passes the same rules and the winner is not separated from it (neither
-//! clearly better on the folds nor better by 2 `tie_nats` of Laplace evidence) — then the
-//! next test that best separates them is proposed; `unexplained` when detection fired but no physical candidate
+//! better on the folds, or by 2 `tie_nats` of evidence); the winner is the passing model
+//! separated from every other passing one (clearly better on the folds, or by 2 `tie_nats`
+//! of Laplace evidence — where it is behind on the folds only if within `tie_nats` there and
+//! with fewer parameters);
+//! `indistinguishable` when no passing model is separated from all the others — then the
+//! best by the folds and those it is not separated from are listed, with the next test that
+//! best separates them; `unexplained` when detection fired but no physical candidate
 //! passes. A second effect is named only if the pair beats the single by the same rules.
 
 use super::model::{Layout, Spec, Surrogate};
@@ -321,8 +324,18 @@ pub fn name(s: &Surrogate, survivors: &[usize], seed: u64) -> Naming {
     }
     pairs.sort_by(|a, b| b.elpd.total_cmp(&a.elpd));
     let (pool, what): (&[&Ranked], &str) = if pairs.is_empty() { (&passing, "single") } else { (&pairs, "pair") };
-    if let Some(best) = pool.first().copied() {
-        let ties: Vec<&Ranked> = pool[1..].iter().copied().filter(|m| !separated(best, m)).collect();
+    if let Some(first) = pool.first().copied() {
+        // The winner is separated from every other: by the folds, or by the evidence — for the
+        // best on the folds as `separated` says, and for one behind it only where their folds
+        // tie (within `tie_nats`) and it has fewer parameters (Occam: it predicts as well with
+        // less; between models of one size a Laplace evidence gap of a few nats is mostly the
+        // priors' widths, and must not overturn the folds). Otherwise the best by elpd and
+        // its ties.
+        let occam = |a: &Ranked, b: &Ranked| a.elpd >= b.elpd || (a.elpd >= b.elpd - rules.tie_nats && a.parameters < b.parameters);
+        let (w, tied) = winner(pool, |a, b| clear(a, b) || (a.log_evidence - b.log_evidence >= 2.0 * rules.tie_nats && occam(a, b)));
+        let best = pool[w];
+        let ties: Vec<&Ranked> = tied.iter().map(|&k| pool[k]).collect();
+        debug_assert!(std::ptr::eq(best, first) || ties.is_empty());
         if ties.is_empty() {
             naming.verdict = "named".into();
             naming.effects = best.spec.effects.iter().map(|&e| study.candidates[e].name().to_string()).collect();
@@ -368,6 +381,13 @@ fn bootstrap(s: &Surrogate, models: &mut [Ranked], seed: u64) {
 
 /// The datum (existing test and condition, or the fit range's edges) where the two fitted
 /// models' predictions differ most in units of the datum's sd.
+/// The winner of a pool ranked best first: the first model separated from every other, else
+/// the first; and the models the winner is not separated from (its ties).
+fn winner<T>(pool: &[T], separated: impl Fn(&T, &T) -> bool) -> (usize, Vec<usize>) {
+    let w = (0..pool.len()).find(|&a| (0..pool.len()).all(|b| a == b || separated(&pool[a], &pool[b]))).unwrap_or(0);
+    (w, (0..pool.len()).filter(|&b| b != w && !separated(&pool[w], &pool[b])).collect())
+}
+
 fn next_test(s: &Surrogate, a: &Ranked, b: &Ranked) -> String {
     let (la, lb) = (s.layout(&a.spec), s.layout(&b.spec));
     let (fa, fb) = (a.fit.as_ref().expect("fitted"), b.fit.as_ref().expect("fitted"));
@@ -389,4 +409,44 @@ fn next_test(s: &Surrogate, a: &Ranked, b: &Ranked) -> String {
         a.model,
         b.model
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::winner;
+
+    /// (elpd, ln Z, parameters): separated = better on the folds by 2, or by 2 of evidence
+    /// when ahead on the folds or within 1 there with fewer parameters (as `name` calls it with
+    /// the default rules).
+    fn sep(a: &(f64, f64, usize), b: &(f64, f64, usize)) -> bool {
+        a.0 - b.0 > 2.0 || (a.1 - b.1 >= 2.0 && (a.0 >= b.0 || (a.0 >= b.0 - 1.0 && a.2 < b.2)))
+    }
+
+    #[test]
+    fn a_fold_tie_goes_to_the_smaller_model_the_evidence_clearly_prefers() {
+        // The best by the folds (two parameters) ties there with a one-parameter model the
+        // evidence prefers by 8 nats.
+        let pool = [(53.3, 41.9, 2), (53.1, 49.9, 1), (40.0, 30.0, 1)];
+        assert_eq!(winner(&pool, sep), (1, vec![]));
+        // Of one size, the evidence does not overturn the folds: a tie.
+        let pool = [(27.82, 18.64, 1), (27.78, 20.71, 1)];
+        assert_eq!(winner(&pool, sep), (0, vec![1]));
+    }
+
+    #[test]
+    fn a_tie_on_both_is_a_tie_and_a_clear_best_wins_alone() {
+        let pool = [(53.3, 45.0, 1), (53.1, 44.5, 1), (40.0, 30.0, 1)];
+        assert_eq!(winner(&pool, sep), (0, vec![1]));
+        let pool = [(60.0, 45.0, 1), (53.1, 44.5, 1)];
+        assert_eq!(winner(&pool, sep), (0, vec![]));
+        // The best on the folds wins by the evidence as before.
+        let pool = [(27.82, 20.71, 1), (27.78, 18.64, 1)];
+        assert_eq!(winner(&pool, sep), (0, vec![]));
+        // The evidence does not overturn a lead on the folds beyond `tie_nats`: a tie.
+        let pool = [(13.0, 1.91, 2), (11.5, 3.94, 1)];
+        assert_eq!(winner(&pool, sep), (0, vec![1]));
+        // Nobody separated from all: the first and everything it does not beat.
+        let pool = [(53.3, 41.0, 1), (53.1, 42.0, 1), (53.0, 40.0, 1)];
+        assert_eq!(winner(&pool, sep), (0, vec![1, 2]));
+    }
 }

@@ -277,6 +277,11 @@ pub struct TwinCfg {
     /// `packings`; the written sd then includes the specimens' spread.
     #[serde(default)]
     pub specimens_across_conditions: SpecimenMode,
+    /// Each noise seed tests its own specimens (seed k takes the k-th set of `specimens`
+    /// packings from `packings`/`seeds`), as independent lab data sets would; otherwise every
+    /// seed of a case shares the first set (cheaper on the DEM: one truth per case).
+    #[serde(default)]
+    pub specimens_per_seed: bool,
 }
 
 #[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
@@ -300,7 +305,16 @@ fn nuisance() -> f64 {
 
 impl Default for TwinCfg {
     fn default() -> Self {
-        TwinCfg { packings: BTreeMap::new(), seeds: BTreeMap::new(), time_step_factor: dt_factor(), nuisance: nuisance(), noise: None, specimens: 2, specimens_across_conditions: SpecimenMode::Same }
+        TwinCfg {
+            packings: BTreeMap::new(),
+            seeds: BTreeMap::new(),
+            time_step_factor: dt_factor(),
+            nuisance: nuisance(),
+            noise: None,
+            specimens: 2,
+            specimens_across_conditions: SpecimenMode::Same,
+            specimens_per_seed: false,
+        }
     }
 }
 

@@ -103,17 +103,34 @@ pub fn twin(args: &TwinArgs) -> Result<serde_json::Value> {
         if sim.replicates(p.test, true) == 0 {
             bail!("{}: key `twin.packings.{}`: the twin's truth needs other packings than the study's for this test", study.file.display(), study.tests[p.test].name);
         }
-        // The same specimens at every condition, or each condition its own in turn.
-        let first = match study.twin.specimens_across_conditions {
-            super::study::SpecimenMode::Same => 0,
-            super::study::SpecimenMode::Different => pi * n,
-        };
+        // The same specimens at every condition, or each condition its own in turn; with
+        // `specimens_per_seed` each noise seed starts its own set further along the pool.
+        let pool = sim.replicates(p.test, true);
+        if study.twin.specimens_per_seed && pool < 2 * n {
+            bail!(
+                "{}: key `twin.specimens_per_seed`: test {} has {pool} truth packings or seeds, fewer than two sets of `twin.specimens` = {n}; every seed would test the same specimens",
+                study.file.display(),
+                study.tests[p.test].name
+            );
+        }
+        let per_seed = if study.twin.specimens_per_seed { (args.seed.saturating_sub(1) as usize % (pool / n)) * n } else { 0 };
+        let first = per_seed
+            + match study.twin.specimens_across_conditions {
+                super::study::SpecimenMode::Same => 0,
+                super::study::SpecimenMode::Different => pi * n,
+            };
         for r in 0..n {
             jobs.push(Job { point: p.clone(), base: base.clone(), effects: physics.clone(), replicate: first + r, truth: true });
             slots.push(pi);
         }
     }
     let recs = super::simulator::all_ok(sim.run_progress(&jobs, args.progress, "truth")?)?;
+    let specimens_used: Vec<usize> = {
+        let mut r: Vec<usize> = jobs.iter().map(|j| j.replicate).collect();
+        r.sort_unstable();
+        r.dedup();
+        r
+    };
     let by_point: Vec<Vec<&Record>> = (0..points.len()).map(|pi| slots.iter().zip(&recs).filter(|(s, _)| **s == pi).map(|(_, r)| r).collect()).collect();
     // Noise: the measured file's relative sd per specimen, or the study's.
     let mut noise_rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(args.seed);
@@ -239,6 +256,8 @@ pub fn twin(args: &TwinArgs) -> Result<serde_json::Value> {
         "shift": args.shift,
         "time_step_factor": study.twin.time_step_factor,
         "truth_packings": study.tests.iter().map(|t| json!({ "test": t.name, "packings": t.truth_packings.iter().map(|p| p.as_ref().map(|p| p.display().to_string())).collect::<Vec<_>>() })).collect::<Vec<_>>(),
+        "specimens": specimens_used,
+        "specimens_per_seed": study.twin.specimens_per_seed,
         "noise": study.twin.noise.map_or("the measured file's relative sd per specimen".to_string(), |n| format!("{n} relative sd per specimen")),
         "failure_strain_rates": ctx.failure_rates,
         "cluster_diameters_m": ctx.cluster_diameters,
