@@ -379,8 +379,6 @@ fn bootstrap(s: &Surrogate, models: &mut [Ranked], seed: u64) {
     }
 }
 
-/// The datum (existing test and condition, or the fit range's edges) where the two fitted
-/// models' predictions differ most in units of the datum's sd.
 /// The winner of a pool ranked best first: the first model separated from every other, else
 /// the first; and the models the winner is not separated from (its ties).
 fn winner<T>(pool: &[T], separated: impl Fn(&T, &T) -> bool) -> (usize, Vec<usize>) {
@@ -388,6 +386,8 @@ fn winner<T>(pool: &[T], separated: impl Fn(&T, &T) -> bool) -> (usize, Vec<usiz
     (w, (0..pool.len()).filter(|&b| b != w && !separated(&pool[w], &pool[b])).collect())
 }
 
+/// The datum (existing test and condition, or the fit range's edges) where the two fitted
+/// models' predictions differ most in units of the datum's sd.
 fn next_test(s: &Surrogate, a: &Ranked, b: &Ranked) -> String {
     let (la, lb) = (s.layout(&a.spec), s.layout(&b.spec));
     let (fa, fb) = (a.fit.as_ref().expect("fitted"), b.fit.as_ref().expect("fitted"));
