@@ -100,12 +100,12 @@ pub fn twin(args: &TwinArgs) -> Result<serde_json::Value> {
     let mut slots = Vec::new();
     let n = study.twin.specimens;
     for (pi, p) in points.iter().enumerate() {
-        if sim.replicates(p.test, true) == 0 {
+        let pool = sim.replicates(p.test, true);
+        if pool == 0 {
             bail!("{}: key `twin.packings.{}`: the twin's truth needs other packings than the study's for this test", study.file.display(), study.tests[p.test].name);
         }
         // The same specimens at every condition, or each condition its own in turn; with
         // `specimens_per_seed` each noise seed starts its own set further along the pool.
-        let pool = sim.replicates(p.test, true);
         if study.twin.specimens_per_seed && pool < 2 * n {
             bail!(
                 "{}: key `twin.specimens_per_seed`: test {} has {pool} truth packings or seeds, fewer than two sets of `twin.specimens` = {n}; every seed would test the same specimens",
