@@ -59,3 +59,24 @@ macro_rules! widest {
     };
 }
 pub(crate) use widest;
+
+/// Asks the CPU to bring every cache line of `run` towards L1 (a hint: no effect on results,
+/// nothing on other architectures). The kernels call it on the next batch's arrays, which the
+/// hardware prefetcher does not follow when a batch reads from dozens of arrays at once.
+#[inline(always)]
+pub(crate) fn prefetch<T>(run: &[T]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        let bytes = std::mem::size_of_val(run);
+        let start = run.as_ptr() as *const i8;
+        let mut offset = 0;
+        while offset < bytes {
+            // SAFETY: a prefetch reads nothing architecturally and cannot fault; the address
+            // is inside `run` anyway.
+            unsafe { std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(start.add(offset)) };
+            offset += 64;
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = run;
+}

@@ -63,7 +63,7 @@ fn pair(p: &BondParams, fj: FlatJoint) -> Scene {
 /// Global centroids (relative to the interface centre) and areas of bond 0's elements.
 fn centroids(s: &Scene) -> Vec<(Vec3, f64)> {
     let j = &s.bonds.joints;
-    let n = s.bonds.normal[0];
+    let n = s.bonds.normal.get(0);
     let e1 = j.axis[0];
     let e2 = n.cross(&e1);
     j.of(0).iter().map(|e| (e1 * e.x + e2 * e.y, e.area)).collect()
@@ -171,7 +171,7 @@ fn a_broken_interface_slides_with_residual_friction_and_books_it() {
     let v_slide = 1e-2;
     let n_slide = 2000;
     drive(&mut s, n_slide, Vec3::new(0.0, v_slide, 0.0), Vec3::zeros());
-    let (f, n) = (s.particles.force[0], s.bonds.normal[0]);
+    let (f, n) = (s.particles.force[0], s.bonds.normal.get(0));
     let normal_now = -f.dot(&n);
     let shear = (f - n * f.dot(&n)).norm();
     eprintln!("residual friction: shear {shear:e} N vs μ F_n = {:e} N (F_n {normal:e} → {normal_now:e} N)", 0.5 * normal_now);
@@ -261,7 +261,7 @@ fn a_rigidly_moving_joined_cluster_builds_no_interface_load() {
     assert_eq!(s.bonds.intact_count(), 6);
     // The frame axis stayed a unit vector in the interface plane.
     for b in 0..6 {
-        let (e1, n) = (s.bonds.joints.axis[b], s.bonds.normal[b]);
+        let (e1, n) = (s.bonds.joints.axis[b], s.bonds.normal.get(b));
         assert!((e1.norm() - 1.0).abs() < 1e-12 && e1.dot(&n).abs() < 1e-12);
     }
 }

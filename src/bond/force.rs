@@ -2,7 +2,7 @@
 //! scene. Failures are returned as events in bond order (deterministic).
 
 use super::Bonds;
-use crate::math::Vec3;
+use crate::math::{Vec3, Vec3ColumnMut};
 use crate::particles::Particles;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -204,7 +204,19 @@ impl Bonds {
                     // Bonds in order: parallel bonds without dashpots wait in the stage; any other
                     // bond first flushes it, so every sum and event keeps bond order.
                     stage.used = 0;
-                    for k in 0..chunk.res.len() {
+                    let (n, batch) = (chunk.res.len(), super::lanes::BATCH);
+                    let mut k = 0;
+                    while k < n {
+                        // An aligned block the lanes take whole (the usual case) skips the
+                        // gather of its state.
+                        if use_lanes && k % batch == 0 && k + batch <= n {
+                            if let Some(dead) = super::lanes::block_mask(&shared, &chunk, k) {
+                                super::lanes::flush(stage, &shared, &mut chunk);
+                                super::lanes::block(stage, &shared, &mut chunk, k, dead);
+                                k += batch;
+                                continue;
+                            }
+                        }
                         // A flat joint acts after its last element broke while its faces touch.
                         if !chunk.intact[k] && !chunk.joint_acting.get(k).copied().unwrap_or(false) {
                             chunk.res[k].active = false;
@@ -217,6 +229,7 @@ impl Bonds {
                             super::lanes::flush(stage, &shared, &mut chunk);
                             chunk.general(&shared, k);
                         }
+                        k += 1;
                     }
                     super::lanes::flush(stage, &shared, &mut chunk);
                     chunk
@@ -264,10 +277,10 @@ pub(super) struct Chunk<'a> {
     pub first: usize,
     pub res: &'a mut [BondResult],
     pub force_n: &'a mut [f64],
-    pub force_s: &'a mut [Vec3],
+    pub force_s: Vec3ColumnMut<'a>,
     pub moment_n: &'a mut [f64],
-    pub moment_s: &'a mut [Vec3],
-    pub normal: &'a mut [Vec3],
+    pub moment_s: Vec3ColumnMut<'a>,
+    pub normal: Vec3ColumnMut<'a>,
     pub length: &'a mut [f64],
     pub intact: &'a mut [bool],
     pub strain_rate: &'a mut [f64],
@@ -327,7 +340,7 @@ impl Chunk<'_> {
         // Frame rotation of the stored shear force and bending moment.
         let mean_spin = (p.omega[i] + p.omega[j]) * 0.5;
         let twist = mean_spin.dot(&nrm) * dt;
-        let old_n = nv[k];
+        let old_n = nv.get(k);
         let turn = FrameTurn::new(&old_n, &nrm, twist);
         // Normal displacement over the step: the change of the centre distance.
         // (vn Δt instead counts |Δd|²/2d of stretch every step when the pair turns
@@ -358,7 +371,7 @@ impl Chunk<'_> {
             None => 1.0,
         };
         if let Some(fj) = &law.flat_joint {
-            nv[k] = nrm;
+            nv.set(k, nrm);
             let e1 = turn.carry(jaxis[k]);
             let e1 = e1 * (1.0 / e1.norm());
             jaxis[k] = e1;
@@ -396,15 +409,15 @@ impl Chunk<'_> {
             };
             return;
         }
-        fsv[k] = turn.carry(fsv[k]);
-        msv[k] = turn.carry(msv[k]);
-        nv[k] = nrm;
+        nv.set(k, nrm);
         // The loads the bond held over the step's first half kick (see the failure below).
-        let held = (fnv[k], fsv[k], mnv[k], msv[k]);
+        let held = (fnv[k], turn.carry(fsv.get(k)), mnv[k], turn.carry(msv.get(k)));
         fnv[k] += kn[b] * area * dl; // eq. 10a (tension > 0), Δun = Δ|d|
-        fsv[k] += vs * (ks[b] * area * dt); // eq. 10b, force on i
+        let fs = held.1 + vs * (ks[b] * area * dt); // eq. 10b, force on i
         mnv[k] += ks[b] * polar * wn * dt; // eq. 10c, moment on i
-        msv[k] += ws * (kn[b] * inertia * dt); // eq. 10d
+        let ms = held.3 + ws * (kn[b] * inertia * dt); // eq. 10d
+        fsv.set(k, fs);
+        msv.set(k, ms);
         let dashpots = (law.damping_ratio > 0.0).then(|| {
             // c = 2ζ̄√(m* k) beside each of the four springs (laws.rs).
             let (mi, mj) = (p.mass[i], p.mass[j]);
@@ -435,14 +448,14 @@ impl Chunk<'_> {
         let r_over_i = 4.0 * inv_area / rb;
         let tension_margin = strength * sigma_c[b] - fnv[k] * inv_area;
         let shear_margin = strength * tau_c[b] - mnv[k].abs() * (0.5 * r_over_i);
-        let mode = if tension_margin <= 0.0 || msv[k].norm_squared() * (r_over_i * r_over_i) >= tension_margin * tension_margin {
+        let mode = if tension_margin <= 0.0 || ms.norm_squared() * (r_over_i * r_over_i) >= tension_margin * tension_margin {
             Some(FailureMode::Tension)
-        } else if shear_margin <= 0.0 || fsv[k].norm_squared() * (inv_area * inv_area) >= shear_margin * shear_margin {
+        } else if shear_margin <= 0.0 || fs.norm_squared() * (inv_area * inv_area) >= shear_margin * shear_margin {
             Some(FailureMode::Shear)
         } else {
             None
         };
-        let stored = sec.strain_energy(kn[b], ks[b], fnv[k], &fsv[k], mnv[k], &msv[k]);
+        let stored = sec.strain_energy(kn[b], ks[b], fnv[k], &fs, mnv[k], &ms);
         if let Some(mode) = mode {
             // Released: the mean of the energy before and after this step's
             // increment. The failed bond's new load is never applied (no second
@@ -461,8 +474,8 @@ impl Chunk<'_> {
                 position: p.pos[i] + nrm * li,
                 mode,
                 energy: stored,
-                sigma_max: fnv[k] * inv_area + msv[k].norm() * r_over_i,
-                tau_max: fsv[k].norm() * inv_area + mnv[k].abs() * (0.5 * r_over_i),
+                sigma_max: fnv[k] * inv_area + ms.norm() * r_over_i,
+                tau_max: fs.norm() * inv_area + mnv[k].abs() * (0.5 * r_over_i),
                 strain_rate: rate[k],
                 element: None,
             });
@@ -470,8 +483,8 @@ impl Chunk<'_> {
         }
         *energy += stored;
         // Loads on i: tension pulls i towards j; shear drags i along with j.
-        let mut f_i = nrm * fnv[k] + fsv[k];
-        let mut m_i = nrm * mnv[k] + msv[k];
+        let mut f_i = nrm * fnv[k] + fs;
+        let mut m_i = nrm * mnv[k] + ms;
         if let Some([cn, cs, ct, cb]) = dashpots {
             f_i += nrm * (cn * vn) + vs * cs;
             m_i += nrm * (ct * wn) + ws * cb;

@@ -29,7 +29,7 @@ pub use flat_joint::FlatJoint;
 pub use force::{BondFailure, FailureMode};
 pub use laws::{BondLaw, RateForm, RateStrength, SizeStrength};
 
-use crate::math::Vec3;
+use crate::math::{Vec3, Vec3Column};
 use serde::{Deserialize, Serialize};
 
 /// Micro-parameters of a bond family (SI).
@@ -91,11 +91,11 @@ pub struct Bonds {
     pub tau_c: Vec<f64>,
     /// State: normal force (tension > 0), shear force on i, twist and bending moment on i.
     pub force_n: Vec<f64>,
-    pub force_s: Vec<Vec3>,
+    pub force_s: Vec3Column,
     pub moment_n: Vec<f64>,
-    pub moment_s: Vec<Vec3>,
+    pub moment_s: Vec3Column,
     /// Bond normal (i → j) at the last step, for the frame rotation.
-    pub normal: Vec<Vec3>,
+    pub normal: Vec3Column,
     /// Centre distance at the last step, m: the normal increment is the change of this length
     /// (see `force.rs`). Empty in a checkpoint written before it existed (then filled from the
     /// positions at the first pass).
@@ -202,10 +202,10 @@ impl Bonds {
         self.sigma_c.extend_from_slice(&other.sigma_c);
         self.tau_c.extend_from_slice(&other.tau_c);
         self.force_n.extend_from_slice(&other.force_n);
-        self.force_s.extend_from_slice(&other.force_s);
+        self.force_s.extend_from(&other.force_s);
         self.moment_n.extend_from_slice(&other.moment_n);
-        self.moment_s.extend_from_slice(&other.moment_s);
-        self.normal.extend_from_slice(&other.normal);
+        self.moment_s.extend_from(&other.moment_s);
+        self.normal.extend_from(&other.normal);
         self.intact.extend_from_slice(&other.intact);
     }
 
@@ -226,10 +226,10 @@ impl Bonds {
         filter(&mut self.sigma_c, &keep);
         filter(&mut self.tau_c, &keep);
         filter(&mut self.force_n, &keep);
-        filter(&mut self.force_s, &keep);
+        self.force_s.retain_flagged(&keep);
         filter(&mut self.moment_n, &keep);
-        filter(&mut self.moment_s, &keep);
-        filter(&mut self.normal, &keep);
+        self.moment_s.retain_flagged(&keep);
+        self.normal.retain_flagged(&keep);
         if self.length.len() == keep.len() {
             filter(&mut self.length, &keep);
         }
@@ -250,7 +250,7 @@ impl Bonds {
 
     /// Elastic energy stored in bond b ([`Section::strain_energy`]).
     pub fn stored_energy(&self, b: usize) -> f64 {
-        self.section(b).strain_energy(self.kn[b], self.ks[b], self.force_n[b], &self.force_s[b], self.moment_n[b], &self.moment_s[b])
+        self.section(b).strain_energy(self.kn[b], self.ks[b], self.force_n[b], &self.force_s.get(b), self.moment_n[b], &self.moment_s.get(b))
     }
 
     /// `√(m/k)` of the stiffest bond spring for the lighter of its spheres (time-step rule),

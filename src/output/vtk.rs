@@ -114,7 +114,7 @@ pub fn bonds_vtu(p: &Particles, b: &crate::bond::Bonds) -> String {
         // Flat joints: the interface's resultants, and the fraction of its elements bonded
         // (1 for an intact parallel bond, 0 for a broken one).
         let loads: Vec<(f64, f64, f64, f64)> =
-            (0..nb).map(|k| b.joints.resultants(k, b.kn[k]).unwrap_or((b.force_n[k], b.force_s[k].norm(), b.moment_s[k].norm(), b.intact[k] as u8 as f64))).collect();
+            (0..nb).map(|k| b.joints.resultants(k, b.kn[k]).unwrap_or((b.force_n[k], b.force_s.get(k).norm(), b.moment_s.get(k).norm(), b.intact[k] as u8 as f64))).collect();
         data_array(&mut s, "Float64", "normal_force", 1, loads.iter().map(|l| l.0.to_string()));
         data_array(&mut s, "Float64", "shear_force", 1, loads.iter().map(|l| l.1.to_string()));
         data_array(&mut s, "Float64", "bending_moment", 1, loads.iter().map(|l| l.2.to_string()));
