@@ -57,9 +57,14 @@ pub(super) fn push(stage: &mut Stage, k: usize) {
     stage.used += 1;
 }
 
+/// Broken bonds a block may carry along; with more, its intact bonds are gathered into the
+/// stage instead (with the next block's), so lanes are not spent on bonds that are gone.
+const MAX_DEAD: u32 = 8;
+
 /// A whole aligned block: chunk bonds `k0..k0 + BATCH` when each is intact and of a family the
 /// lanes take, or broken for good (a flat joint still acting is neither). Returns the mask of
-/// its broken bonds, or None when a bond of the block must go one at a time.
+/// its broken bonds, or None when a bond of the block must go one at a time or when more than
+/// [`MAX_DEAD`] but not all of them are broken.
 #[inline]
 pub(super) fn block_mask(s: &Shared, chunk: &Chunk, k0: usize) -> Option<u32> {
     let mut dead = 0u32;
@@ -75,7 +80,8 @@ pub(super) fn block_mask(s: &Shared, chunk: &Chunk, k0: usize) -> Option<u32> {
             dead |= 1 << l;
         }
     }
-    Some(dead)
+    let count = dead.count_ones();
+    (count <= MAX_DEAD || count == BATCH as u32).then_some(dead)
 }
 
 /// Updates the aligned block of chunk bonds `k0..k0 + BATCH` in one batch: their state arrays
