@@ -77,15 +77,10 @@ impl Vec3Column {
         (0..self.len()).map(|k| self.get(k))
     }
 
-    /// [`Self::chunks_mut`] for rayon.
+    /// Mutable views of consecutive runs of `size` entries (the last may be shorter), for rayon.
     pub fn par_chunks_mut(&mut self, size: usize) -> impl rayon::iter::IndexedParallelIterator<Item = Vec3ColumnMut<'_>> {
         use rayon::prelude::*;
         self.x.par_chunks_mut(size).zip(self.y.par_chunks_mut(size)).zip(self.z.par_chunks_mut(size)).map(|((x, y), z)| Vec3ColumnMut { x, y, z })
-    }
-
-    /// Mutable views of consecutive runs of `size` entries (the last may be shorter).
-    pub fn chunks_mut(&mut self, size: usize) -> impl Iterator<Item = Vec3ColumnMut<'_>> {
-        self.x.chunks_mut(size).zip(self.y.chunks_mut(size)).zip(self.z.chunks_mut(size)).map(|((x, y), z)| Vec3ColumnMut { x, y, z })
     }
 }
 
@@ -133,11 +128,5 @@ impl Vec3ColumnMut<'_> {
     #[inline]
     pub fn set(&mut self, k: usize, v: Vec3) {
         (self.x[k], self.y[k], self.z[k]) = (v.x, v.y, v.z);
-    }
-}
-
-impl Default for Vec3ColumnMut<'_> {
-    fn default() -> Self {
-        Vec3ColumnMut { x: &mut [], y: &mut [], z: &mut [] }
     }
 }

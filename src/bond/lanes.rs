@@ -100,45 +100,18 @@ pub(super) fn block(stage: &mut Stage, s: &Shared, chunk: &mut Chunk, k0: usize,
     if !next.is_empty() {
         let bn = chunk.first + next.start..chunk.first + next.end;
         use crate::lanes::prefetch;
-        for c in [&chunk.normal.x, &chunk.normal.y, &chunk.normal.z, &chunk.force_s.x, &chunk.force_s.y, &chunk.force_s.z, &chunk.moment_s.x, &chunk.moment_s.y, &chunk.moment_s.z] {
-            prefetch(&c[next.clone()]);
-        }
-        for c in [&*chunk.length, &*chunk.force_n, &*chunk.moment_n, &*chunk.strain_rate] {
-            prefetch(&c[next.clone()]);
-        }
-        for c in [s.radius, s.kn, s.ks, s.sigma_c, s.tau_c] {
-            prefetch(&c[bn.clone()]);
+        for c in block_inputs(s, chunk, next.clone()) {
+            prefetch(c);
         }
         prefetch(&s.bi[bn.clone()]);
-        prefetch(&s.bj[bn.clone()]);
+        prefetch(&s.bj[bn]);
         prefetch(&chunk.res[next]);
     }
     for l in 0..BATCH {
         stage.item[l] = k0 + l;
     }
     stage.used = BATCH;
-    let b0 = chunk.first + k0;
-    let bonds = b0..b0 + BATCH;
-    let from = [
-        whole(&chunk.normal.x[run.clone()]),
-        whole(&chunk.normal.y[run.clone()]),
-        whole(&chunk.normal.z[run.clone()]),
-        whole(&chunk.length[run.clone()]),
-        whole(&chunk.force_n[run.clone()]),
-        whole(&chunk.force_s.x[run.clone()]),
-        whole(&chunk.force_s.y[run.clone()]),
-        whole(&chunk.force_s.z[run.clone()]),
-        whole(&chunk.moment_n[run.clone()]),
-        whole(&chunk.moment_s.x[run.clone()]),
-        whole(&chunk.moment_s.y[run.clone()]),
-        whole(&chunk.moment_s.z[run.clone()]),
-        whole(&chunk.strain_rate[run.clone()]),
-        whole(&s.radius[bonds.clone()]),
-        whole(&s.kn[bonds.clone()]),
-        whole(&s.ks[bonds.clone()]),
-        whole(&s.sigma_c[bonds.clone()]),
-        whole(&s.tau_c[bonds.clone()]),
-    ];
+    let from = block_inputs(s, chunk, run.clone()).map(whole);
     {
         let st = &mut *stage;
         let mut to = [
@@ -163,7 +136,7 @@ pub(super) fn block(stage: &mut Stage, s: &Shared, chunk: &mut Chunk, k0: usize,
         ];
         copy(&mut to, &from);
     }
-    let family = &s.family[bonds];
+    let family = &s.family[chunk.first + k0..chunk.first + k0 + BATCH];
     for l in 0..BATCH {
         let f = family[l] as usize;
         stage.filter[l] = s.filter[f];
@@ -198,6 +171,32 @@ pub(super) fn block(stage: &mut Stage, s: &Shared, chunk: &mut Chunk, k0: usize,
         write_state(stage, s, chunk, dead);
     }
     finish(stage, s, chunk, dead);
+}
+
+/// The runs over chunk bonds `run` of the arrays a block copies into the stage, in the order of
+/// its stage arrays (`block` copies them, and prefetches the next block's).
+fn block_inputs<'a>(s: &Shared<'a>, chunk: &'a Chunk, run: std::ops::Range<usize>) -> [&'a [f64]; 18] {
+    let bonds = chunk.first + run.start..chunk.first + run.end;
+    [
+        &chunk.normal.x[run.clone()],
+        &chunk.normal.y[run.clone()],
+        &chunk.normal.z[run.clone()],
+        &chunk.length[run.clone()],
+        &chunk.force_n[run.clone()],
+        &chunk.force_s.x[run.clone()],
+        &chunk.force_s.y[run.clone()],
+        &chunk.force_s.z[run.clone()],
+        &chunk.moment_n[run.clone()],
+        &chunk.moment_s.x[run.clone()],
+        &chunk.moment_s.y[run.clone()],
+        &chunk.moment_s.z[run.clone()],
+        &chunk.strain_rate[run],
+        &s.radius[bonds.clone()],
+        &s.kn[bonds.clone()],
+        &s.ks[bonds.clone()],
+        &s.sigma_c[bonds.clone()],
+        &s.tau_c[bonds],
+    ]
 }
 
 /// A block's run of a state array as the stage's array type.
