@@ -240,11 +240,16 @@ pub struct CrusherOptions {
     pub scenario: std::path::PathBuf,
     /// Simulated seconds run before timing (to load the chamber).
     pub warmup: f64,
+    /// Start from this checkpoint of a run of the scenario (`bpm run`'s checkpoint.json)
+    /// instead of t = 0; `warmup` then runs from there.
+    pub from: Option<std::path::PathBuf>,
     pub steps: u64,
     pub threads: usize,
 }
 
 pub struct CrusherReport {
+    /// Simulated time at the start of the timed steps, s.
+    pub start_time: f64,
     pub particles: usize,
     pub bonds: usize,
     pub mantle_contacts: usize,
@@ -266,18 +271,25 @@ pub fn crusher(opts: &CrusherOptions) -> Result<CrusherReport> {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(opts.threads).build()?;
     pool.install(|| {
         let loaded = crate::config::load(&opts.scenario)?;
-        let built = crate::config::build(&loaded)?;
+        let built = match &opts.from {
+            Some(ck) => crate::runner::built_from_checkpoint(&loaded, ck)?,
+            None => crate::config::build(&loaded)?,
+        };
+        let from_checkpoint = opts.from.is_some();
         let mut scene = built.scene;
         let Some(mut machine) = built.machine.and_then(|m| m.into_any().downcast::<crate::crusher::Crusher>().ok()) else {
             anyhow::bail!("{}: no [crusher] table; `bench crusher` needs a crusher scenario", opts.scenario.display());
         };
-        scene.prepare();
+        if !from_checkpoint {
+            scene.prepare();
+        }
         let warm = (opts.warmup / scene.settings.dt).round() as u64;
         for _ in 0..warm {
             scene.step();
             machine.step_hook(&mut scene);
         }
         scene.profile = Some(PhaseTimes::default());
+        let start_time = scene.time;
         let t0 = Instant::now();
         let mut particle_steps = 0.0;
         for _ in 0..opts.steps {
@@ -287,6 +299,7 @@ pub fn crusher(opts: &CrusherOptions) -> Result<CrusherReport> {
         }
         let seconds = t0.elapsed().as_secs_f64();
         Ok(CrusherReport {
+            start_time,
             contacts_per_particle: 2.0 * scene.particle_contacts as f64 / scene.particles.len().max(1) as f64,
             scene_heap_bytes: scene.heap_bytes(),
             phases: scene.profile.clone().unwrap_or_default(),

@@ -370,6 +370,10 @@ enum BenchCommand {
         /// Simulated seconds before timing, to fill the chamber.
         #[arg(long, default_value_t = 0.08)]
         warmup: f64,
+        /// Start from a checkpoint of a run of the same scenario (e.g. runs/b90-20hz/checkpoint.json)
+        /// instead of t = 0; --warmup then counts from there (0 to time the checkpoint's chamber).
+        #[arg(long)]
+        from: Option<PathBuf>,
         #[arg(long, default_value_t = 20_000)]
         steps: u64,
         #[arg(long, default_value_t = 2)]
@@ -622,17 +626,18 @@ fn dispatch(cli: Cli) -> Result<()> {
                 anyhow::bail!("the grid and the tree disagree");
             }
         }
-        Command::Bench(BenchCommand::Crusher { scenario, warmup, steps, threads, json }) => {
+        Command::Bench(BenchCommand::Crusher { scenario, warmup, from, steps, threads, json }) => {
             let scenario = scenario.unwrap_or_else(config::main_job_path);
-            let r = bench::crusher(&bench::CrusherOptions { scenario: scenario.clone(), warmup, steps, threads })?;
+            let r = bench::crusher(&bench::CrusherOptions { scenario: scenario.clone(), warmup, from, steps, threads })?;
             if json {
                 let row = bench::JsonRow::new("crusher", r.particles, steps, threads, r.seconds, r.particle_steps, r.contacts_per_particle, r.peak_memory_bytes, r.scene_heap_bytes, &r.phases);
                 println!("{}", serde_json::to_string(&row)?);
                 return Ok(());
             }
             println!(
-                "bench crusher: {} after {warmup} s: {} particles, {} intact bonds, {} mantle contacts, {} wall contacts",
+                "bench crusher: {} at t = {:.4} s: {} particles, {} intact bonds, {} mantle contacts, {} wall contacts",
                 scenario.display(),
+                r.start_time,
                 r.particles,
                 r.bonds,
                 r.mantle_contacts,

@@ -149,12 +149,7 @@ fn run_in_pool(loaded: &LoadedScenario, opts: &RunOptions, threads: usize) -> Re
     let mut resumed_from = None;
     let mut ck: Option<Checkpoint> = None;
     if opts.resume {
-        let text = std::fs::read_to_string(&ck_path).with_context(|| format!("--resume: cannot read {}", ck_path.display()))?;
-        let c: Checkpoint = serde_json::from_str(&text).with_context(|| format!("{}: not a valid checkpoint", ck_path.display()))?;
-        if c.scenario_hash != hash {
-            bail!("{}: written for a different scenario text than {}; refusing to resume", ck_path.display(), loaded.file.display());
-        }
-        ck = Some(c);
+        ck = Some(read_checkpoint(&ck_path, loaded, "--resume")?);
     }
     std::fs::create_dir_all(out.join("vtk")).with_context(|| format!("cannot create output folder {}", out.display()))?;
     let _ = std::fs::remove_file(out.join("summary.json"));
@@ -177,6 +172,48 @@ fn run_in_pool(loaded: &LoadedScenario, opts: &RunOptions, threads: usize) -> Re
             Err(e)
         }
     }
+}
+
+/// Reads a run's checkpoint and checks that it was written for this scenario text; `what`
+/// names the option that asked for it in the errors.
+fn read_checkpoint(path: &Path, loaded: &LoadedScenario, what: &str) -> Result<Checkpoint> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("{what}: cannot read {}", path.display()))?;
+    let c: Checkpoint = serde_json::from_str(&text).with_context(|| format!("{}: not a valid checkpoint", path.display()))?;
+    if c.scenario_hash != output::fnv1a(&loaded.text) {
+        bail!("{}: written for a different scenario text than {}; refusing to resume", path.display(), loaded.file.display());
+    }
+    Ok(c)
+}
+
+/// What a checkpoint puts back into a freshly built scenario: the scene's state, the inlets,
+/// the machine's and the replacement breakage's states.
+type Saved = (SceneState, InletRunner, Option<serde_json::Value>, Option<serde_json::Value>);
+
+/// Puts a checkpoint's state back: machine, breakage, scene and inlets, in that order.
+fn put_back(saved: Saved, scene: &mut Scene, inlets: &mut InletRunner, machine: &mut Option<Box<dyn Machine>>, breakage: &mut Option<crate::breakage::replace::Replacement>) -> Result<()> {
+    let (state, saved_inlets, machine_state, breakage_state) = saved;
+    // The head spin must be back before the walls take their pose.
+    if let (Some(m), Some(st)) = (machine.as_mut(), machine_state) {
+        m.restore(st).context("checkpoint: machine state")?;
+    }
+    if let (Some(b), Some(st)) = (breakage.as_mut(), breakage_state) {
+        b.state = serde_json::from_value(st).context("checkpoint: breakage state")?;
+    }
+    scene.restore_state(state)?;
+    if let Some(m) = machine.as_ref() {
+        m.sync(scene);
+    }
+    *inlets = saved_inlets;
+    Ok(())
+}
+
+/// A scenario built and put in the state of a run's checkpoint (`bpm bench crusher --from`):
+/// what `bpm run --resume` would continue from.
+pub fn built_from_checkpoint(loaded: &LoadedScenario, checkpoint: &Path) -> Result<Built> {
+    let mut built = config::build(loaded)?;
+    let c = read_checkpoint(checkpoint, loaded, "--from")?;
+    put_back((c.state, c.inlets, c.machine, c.breakage), &mut built.scene, &mut built.inlets, &mut built.machine, &mut built.breakage)?;
+    Ok(built)
 }
 
 struct DriveCtx<'a> {
@@ -228,18 +265,7 @@ fn drive(
 
     let (mut wr, mut frames);
     if let Some(c) = ck {
-        // The head spin must be back before the walls take their pose.
-        if let (Some(m), Some(state)) = (machine.as_mut(), c.machine) {
-            m.restore(state).context("checkpoint: machine state")?;
-        }
-        if let (Some(b), Some(state)) = (breakage.as_mut(), c.breakage.clone()) {
-            b.state = serde_json::from_value(state).context("checkpoint: breakage state")?;
-        }
-        scene.restore_state(c.state)?;
-        if let Some(m) = machine.as_ref() {
-            m.sync(scene);
-        }
-        *inlets = c.inlets;
+        put_back((c.state, c.inlets, c.machine, c.breakage), scene, inlets, machine, breakage)?;
         wr = Writers {
             ts: SeriesWriter::resume(&out.join("timeseries.csv"), c.timeseries_rows)?,
             wl: SeriesWriter::resume(&out.join("walls.csv"), c.walls_rows)?,

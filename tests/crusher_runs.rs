@@ -371,7 +371,8 @@ fn stl_liners_give_the_chamber_of_their_profiles() {
 /// level keeps the level within a band — its mean over each half cycle no more than 2 mm below
 /// the set height and never above the fill zone — while the mass balance (feed including the
 /// added rocks = discharged + in chamber) stays exact at every row, and a run killed after
-/// rocks were added resumes to the same record.
+/// rocks were added resumes to the same record (and `bench crusher --from` starts from its
+/// checkpoint).
 #[test]
 fn continuous_feed_keeps_the_level_in_a_band_and_resumes() {
     let d = tmp("choke");
@@ -412,6 +413,19 @@ fn continuous_feed_keeps_the_level_in_a_band_and_resumes() {
     let k = (s["steps"].as_u64().unwrap() * 2 / 3).to_string();
     let o = run(&scn2, &out2, &["--halt-at-step", &k]);
     assert!(!o.status.success());
+    // `bench crusher --from` times the chamber as the halted run left it, and refuses the
+    // checkpoint of another scenario text.
+    let ck_path = out2.join("checkpoint.json");
+    let ck: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&ck_path).unwrap()).unwrap();
+    let (t_ck, n_ck) = (ck["state"]["time"].as_f64().unwrap(), ck["state"]["particles"]["pos"].as_array().unwrap().len());
+    assert!(t_ck > 0.0);
+    let bench = |scenario: &Path| bpm(&["bench", "crusher", scenario.to_str().unwrap(), "--from", ck_path.to_str().unwrap(), "--warmup", "0", "--steps", "5", "--threads", "1"]);
+    let b = bench(&scn2);
+    assert!(b.status.success(), "{}", String::from_utf8_lossy(&b.stderr));
+    let printed = String::from_utf8_lossy(&b.stdout);
+    assert!(printed.contains(&format!("at t = {t_ck:.4} s: {n_ck} particles")), "{printed}");
+    let b = bench(&scn);
+    assert!(!b.status.success() && String::from_utf8_lossy(&b.stderr).contains("different scenario text"), "{}", String::from_utf8_lossy(&b.stderr));
     let o = run(&scn2, &out2, &["--resume"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(std::fs::read_to_string(out.join("crusher.csv")).unwrap(), std::fs::read_to_string(out2.join("crusher.csv")).unwrap());
