@@ -29,6 +29,8 @@
 //! - [`discrepancy`]: simulation against measurement — which physical effect is missing;
 //! - [`compare`]: `bpm compare`, finished crusher runs side by side;
 //! - [`study`]: `bpm study`, sweeps over scenario keys with cached, resumable runs;
+//! - [`cluster`]: the execution layer of study and calibration batches: local threads, or the
+//!   ranks of an MPI job (feature `mpi`);
 //! - [`machine`]: the trait machines implement to plug into `bpm run`;
 //! - [`runner`], [`bench`]: the `bpm run` and `bpm bench` drivers;
 //! - [`math`]: the vector type and small numeric helpers.
@@ -40,6 +42,7 @@ pub mod bench;
 pub mod bond;
 pub mod breakage;
 pub mod calibrate;
+pub mod cluster;
 pub mod clusters;
 pub mod compare;
 pub mod config;

@@ -175,6 +175,11 @@ enum Command {
         /// No progress messages.
         #[arg(long)]
         quiet: bool,
+        /// Run the simulations on the ranks of an MPI job (`mpirun -n N bpm calibrate … --mpi`,
+        /// a build with `--features mpi`): rank 0 drives, ranks 1…N−1 simulate into the shared
+        /// cache; the same calibrated.toml as a local run.
+        #[arg(long)]
+        mpi: bool,
     },
     /// Strength envelope: run a triaxial scenario (one with a [triaxial] table) at each
     /// confining stress, then fit Mohr–Coulomb (c, φ) and Hoek–Brown (σci, mᵢ) to the peaks.
@@ -227,6 +232,11 @@ enum Command {
         /// Stop with an error once this many runs were simulated, as if killed (tests).
         #[arg(long, hide = true)]
         halt_after_runs: Option<usize>,
+        /// Run the study's runs on the ranks of an MPI job (`mpirun -n N bpm study … --mpi`, a
+        /// build with `--features mpi`): rank 0 dispatches, ranks 1…N−1 run into OUT/runs/; the
+        /// same study.csv as a local run.
+        #[arg(long, conflicts_with_all = ["emit_slurm", "only_run", "halt_after_runs"])]
+        mpi: bool,
     },
     /// Compare finished crusher runs side by side (BPM vs replacement models, or settings):
     /// writes OUT/compare.csv, compare.md, psd.png, power.png, spectrum.png, particles.png.
@@ -268,6 +278,11 @@ enum DiscrepancyCommand {
         cache: Option<PathBuf>,
         #[arg(long)]
         quiet: bool,
+        /// Run the simulations on the ranks of an MPI job (`mpirun -n N bpm discrepancy … --mpi`,
+        /// a build with `--features mpi`): rank 0 runs the workflow, ranks 1…N−1 simulate into
+        /// the shared cache.
+        #[arg(long)]
+        mpi: bool,
     },
     /// Data with hidden effects: writes OUT/measured.csv (the study's rows, new values) and
     /// OUT/truth.json (the hidden effects, their library equivalents, the noise-free truth).
@@ -290,6 +305,11 @@ enum DiscrepancyCommand {
         threads: Option<usize>,
         #[arg(long)]
         quiet: bool,
+        /// Run the simulations on the ranks of an MPI job (`mpirun -n N bpm discrepancy … --mpi`,
+        /// a build with `--features mpi`): rank 0 runs the workflow, ranks 1…N−1 simulate into
+        /// the shared cache.
+        #[arg(long)]
+        mpi: bool,
     },
     /// Many twins, each run and scored against its truth: OUT/suite.csv, report.md,
     /// summary.json.
@@ -302,6 +322,11 @@ enum DiscrepancyCommand {
         threads: Option<usize>,
         #[arg(long)]
         quiet: bool,
+        /// Run the simulations on the ranks of an MPI job (`mpirun -n N bpm discrepancy … --mpi`,
+        /// a build with `--features mpi`): rank 0 runs the workflow, ranks 1…N−1 simulate into
+        /// the shared cache.
+        #[arg(long)]
+        mpi: bool,
     },
     /// The effect library: parameters, units, bounds, what each touches, its paper.
     Effects,
@@ -392,6 +417,18 @@ fn main() {
     }
 }
 
+/// For a command given `--mpi`: starts MPI; `Some` on the process that drives (rank 0, or
+/// every process without `--mpi`), `None` on a rank that has served its jobs and is done.
+fn mpi_session(mpi: bool, what: &str) -> Result<Option<Option<bpm::cluster::Session>>> {
+    if !mpi {
+        return Ok(Some(None));
+    }
+    Ok(match bpm::cluster::start(what)? {
+        bpm::cluster::Role::Driver(s) => Some(Some(s)),
+        bpm::cluster::Role::Served => None,
+    })
+}
+
 fn dispatch(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Run { scenario, out, threads, resume, quiet, halt_at_step } => {
@@ -408,7 +445,8 @@ fn dispatch(cli: Cli) -> Result<()> {
             println!("  energy balance residual {:.3e} J (relative {:.2e})", s.energy.residual, s.energy.relative_residual);
             println!("  open {}/particles.pvd in ParaView", out.display());
         }
-        Command::Calibrate { file, out, quiet } => {
+        Command::Calibrate { file, out, quiet, mpi } => {
+            let Some(_session) = mpi_session(mpi, "bpm calibrate")? else { return Ok(()) };
             let cal = bpm::calibrate::load(&file)?;
             let out = out.unwrap_or_else(|| file.parent().unwrap_or(std::path::Path::new(".")).join("out").join(&cal.name));
             let o = bpm::calibrate::run(&cal, &out, !quiet)?;
@@ -420,7 +458,7 @@ fn dispatch(cli: Cli) -> Result<()> {
             for (p, v) in cal.parameters.iter().zip(&o.best.params) {
                 println!("  {} = {:.6e}", p.name, v);
             }
-            println!("  {} parameter sets, {} simulations run, {} from the cache, {:.1} s", o.evaluations, o.simulations_run, o.simulations_cached, o.wall_time_s);
+            println!("  {} parameter sets, {} simulations run{}, {} from the cache, {:.1} s", o.evaluations, o.simulations_run, bpm::cluster::on_ranks(), o.simulations_cached, o.wall_time_s);
             println!("  wrote {}/calibrated.toml and report.md", out.display());
         }
         Command::Envelope { scenario, confining_mpa, packings, lab_hoek_brown, out, parallel, threads, quiet } => {
@@ -437,7 +475,8 @@ fn dispatch(cli: Cli) -> Result<()> {
             print!("{}", bpm::lab::envelope::report(&env));
             println!("wrote {}/envelope.csv, envelope.json, envelope.png", out.display());
         }
-        Command::Study { file, out, quiet, emit_slurm, only_run, halt_after_runs } => {
+        Command::Study { file, out, quiet, emit_slurm, only_run, halt_after_runs, mpi } => {
+            let Some(_session) = mpi_session(mpi, "bpm study")? else { return Ok(()) };
             let study = bpm::study::load(&file)?;
             let out = out.unwrap_or_else(|| file.parent().unwrap_or(std::path::Path::new(".")).join("out").join(&study.name));
             if emit_slurm {
@@ -450,10 +489,18 @@ fn dispatch(cli: Cli) -> Result<()> {
                 return Ok(());
             }
             if let Some(k) = only_run {
-                return bpm::study::run_one(&study, &out, k);
+                return bpm::study::run_one(&study, &out, k).map(|_| ());
             }
             let o = bpm::study::run(&study, &out, !quiet && std::io::stderr().is_terminal(), halt_after_runs)?;
-            println!("study {}: {} runs ({} simulated now, {} from earlier runs); wrote {}/study.csv and one PNG per figure", study.name, study.runs.len(), o.ran, o.reused, out.display());
+            println!(
+                "study {}: {} runs ({} simulated now{}, {} from earlier runs); wrote {}/study.csv and one PNG per figure",
+                study.name,
+                study.runs.len(),
+                o.ran,
+                bpm::cluster::on_ranks(),
+                o.reused,
+                out.display()
+            );
         }
         Command::Compare { runs, out } => bpm::compare::run(&runs, &out)?,
         Command::Discrepancy(cmd) => discrepancy(cmd)?,
@@ -665,7 +712,8 @@ fn discrepancy(cmd: DiscrepancyCommand) -> Result<()> {
     use bpm::discrepancy as d;
     let progress = |quiet: bool| !quiet && std::io::stderr().is_terminal();
     match cmd {
-        DiscrepancyCommand::Run { study, data, out, threads, cache, quiet } => {
+        DiscrepancyCommand::Run { study, data, out, threads, cache, quiet, mpi } => {
+            let Some(_session) = mpi_session(mpi, "bpm discrepancy run")? else { return Ok(()) };
             let out = match out {
                 Some(o) => o,
                 None => {
@@ -681,12 +729,14 @@ fn discrepancy(cmd: DiscrepancyCommand) -> Result<()> {
             println!("  simulations: {} run, {} cached; {:.1} s", s["simulations"]["run"], s["simulations"]["cached"], s["wall_time_s"].as_f64().unwrap_or(0.0));
             println!("  wrote {}/summary.json, report.md, effects.toml", out.display());
         }
-        DiscrepancyCommand::Twin { study, hide, shift, seed, out, cache, threads, quiet } => {
+        DiscrepancyCommand::Twin { study, hide, shift, seed, out, cache, threads, quiet, mpi } => {
+            let Some(_session) = mpi_session(mpi, "bpm discrepancy twin")? else { return Ok(()) };
             let t = d::twin::twin(&d::twin::TwinArgs { study, hide, shift, seed, out: out.clone(), cache, threads, progress: progress(quiet) })?;
             println!("twin: {} data, hidden {}", t["data"].as_array().map_or(0, |a| a.len()), t["hidden"]);
             println!("  wrote {}/measured.csv and truth.json", out.display());
         }
-        DiscrepancyCommand::Suite { suite, out, threads, quiet } => {
+        DiscrepancyCommand::Suite { suite, out, threads, quiet, mpi } => {
+            let Some(_session) = mpi_session(mpi, "bpm discrepancy suite")? else { return Ok(()) };
             let out = out.unwrap_or_else(|| suite.parent().unwrap_or(std::path::Path::new(".")).join("out"));
             let s = d::suite::run(&suite, &out, threads, !quiet)?;
             println!(

@@ -282,14 +282,16 @@ pub fn emit_slurm(study: &Study, out: &Path) -> Result<usize> {
     Ok(pending.len())
 }
 
-/// Runs the study's run `k` alone (a Slurm array task), unless it has finished already.
-pub fn run_one(study: &Study, out: &Path, k: usize) -> Result<()> {
+/// Runs the study's run `k` alone (a Slurm array task, a cluster rank's job), unless it has
+/// finished already; returns whether it simulated.
+pub fn run_one(study: &Study, out: &Path, k: usize) -> Result<bool> {
     let r = study.runs.get(k).ok_or_else(|| anyhow!("--only-run {k}: the study has {} runs (0 to {})", study.runs.len(), study.runs.len().saturating_sub(1)))?;
     if finished(r, out) {
-        return Ok(());
+        return Ok(false);
     }
     std::fs::create_dir_all(out.join("runs"))?;
-    execute(study, out, k)
+    execute(study, out, k)?;
+    Ok(true)
 }
 
 /// Whether run `r` has a finished folder of the same scenario text.
@@ -341,17 +343,25 @@ pub fn run(study: &Study, out: &Path, progress: bool, halt_after: Option<usize>)
     } else {
         indicatif::ProgressBar::hidden()
     };
-    // Plain worker threads (runner::on_workers): every run builds its own rayon pool.
+    // On a cluster (`--mpi`) the ranks run them; else plain worker threads
+    // (runner::on_workers): every run builds its own rayon pool.
     let simulated = AtomicUsize::new(0);
-    let results: Vec<Result<()>> = runner::on_workers(todo.len(), study.parallel, |t| {
-        if halt_after.is_some_and(|h| simulated.load(Ordering::SeqCst) >= h) {
-            bail!("halted after {} runs (--halt-after-runs)", halt_after.unwrap_or(0));
-        }
-        execute(study, out, todo[t])?;
-        simulated.fetch_add(1, Ordering::SeqCst);
-        bar.inc(1);
-        Ok(())
-    });
+    let results: Vec<Result<()>> = if crate::cluster::active() {
+        let jobs: Vec<crate::cluster::Job> =
+            todo.iter().map(|&k| crate::cluster::Job::StudyRun { study: crate::cluster::shared_path(&study.file), out: crate::cluster::shared_path(out), run: k }).collect();
+        let inc = || bar.inc(1);
+        crate::cluster::dispatch(&jobs, &inc).into_iter().zip(&todo).map(|(r, &k)| r.map(|_| ()).map_err(|e| anyhow!("run {k} ({}): {e}", describe(&study.keys, &study.runs[k].values)))).collect()
+    } else {
+        runner::on_workers(todo.len(), study.parallel, |t| {
+            if halt_after.is_some_and(|h| simulated.load(Ordering::SeqCst) >= h) {
+                bail!("halted after {} runs (--halt-after-runs)", halt_after.unwrap_or(0));
+            }
+            execute(study, out, todo[t])?;
+            simulated.fetch_add(1, Ordering::SeqCst);
+            bar.inc(1);
+            Ok(())
+        })
+    };
     bar.finish_and_clear();
     for r in results {
         r?;

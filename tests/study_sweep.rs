@@ -4,43 +4,8 @@
 //! rerunning what finished, and refuses bad studies with the key named.
 
 mod common;
-use common::{bpm, fresh_dir};
+use common::{TINY_STUDY_VARY as VARY, bpm, fresh_dir, tiny_study as study};
 use std::path::Path;
-
-const SCENARIO: &str = r#"
-[simulation]
-name = "tiny"
-seed = 4
-duration = 0.002
-time_step = 1.0e-5          # fixed: the Rayleigh step would follow the density
-
-[[material]]
-name = "rock"
-density = 2650.0
-youngs_modulus = 5.0e7
-poisson_ratio = 0.25
-
-[[interaction]]
-model = "hertz_mindlin"
-materials = ["rock", "rock"]
-restitution = 0.5
-friction = 0.5
-
-[[insert]]
-material = "rock"
-count = 10
-region = { min = [0.0, 0.0, 0.05], max = [0.1, 0.1, 0.1] }
-radius = 0.002
-"#;
-
-fn study(d: &Path, body: &str) -> std::path::PathBuf {
-    std::fs::write(d.join("tiny.toml"), SCENARIO).unwrap();
-    let f = d.join("study.toml");
-    std::fs::write(&f, format!("[study]\nname = \"sweep\"\nfigures = [\"particles\", \"energy.gravitational\"]\nparallel = 1\n\n[[scenario]]\nfile = \"tiny.toml\"\n\n{body}")).unwrap();
-    f
-}
-
-const VARY: &str = "[[vary]]\nkey = \"insert.0.count\"\nlevels = [10, 20]\n\n[[vary]]\nkey = \"material.rock.density\"\nlevels = [2000.0, 3000.0]\n";
 
 fn table(out: &Path) -> Vec<Vec<String>> {
     let mut rd = csv::Reader::from_path(out.join("study.csv")).unwrap();
@@ -175,4 +140,16 @@ fn the_slurm_array_runs_each_unfinished_run_once() {
     let o = bpm(&["study", f.to_str().unwrap(), "--out", cluster.to_str().unwrap(), "--emit-slurm"]);
     assert!(String::from_utf8_lossy(&o.stdout).contains("every run has finished") && !script.exists());
     let _ = std::fs::remove_dir_all(&d);
+}
+
+/// A build without the `mpi` feature refuses `--mpi` and says how to get it.
+#[cfg(not(feature = "mpi"))]
+#[test]
+fn mpi_without_the_feature_is_refused_with_the_fix_named() {
+    let d = fresh_dir("study-no-mpi");
+    let f = study(&d, VARY);
+    let o = bpm(&["study", f.to_str().unwrap(), "--out", d.join("out").to_str().unwrap(), "--quiet", "--mpi"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("--features mpi") && err.contains("mpirun"), "{err}");
+    assert!(!d.join("out").exists(), "nothing written");
 }

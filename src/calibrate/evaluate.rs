@@ -149,6 +149,33 @@ pub fn scenario_text_at(cal: &Calibration, test: &Test, packing: Option<&Path>, 
     Ok(toml::to_string(&doc)?)
 }
 
+/// One calibration simulation of `text` (a scenario read relative to `scenario`), from
+/// OUT/cache/<key>.json when it has run before, else run in OUT/runs/<key>/ and cached
+/// (atomically: a killed run leaves no cache entry). Returns the summary's `machine` section
+/// and whether it was simulated now. Also what a cluster rank runs ([`crate::cluster::Job`]).
+pub fn simulate_into_cache(scenario: &Path, machine: &str, text: &str, key: &str, out: &Path) -> Result<(serde_json::Value, bool)> {
+    let cache = out.join("cache").join(format!("{key}.json"));
+    if let Ok(s) = std::fs::read_to_string(&cache)
+        && let Ok(c) = serde_json::from_str::<Cached>(&s)
+    {
+        return Ok((c.section, false));
+    }
+    let run_dir = out.join("runs").join(key);
+    let loaded = crate::config::parse(text, scenario).map_err(|e| anyhow!("{e}"))?;
+    let opts = RunOptions { out: run_dir.clone(), threads: Some(1), resume: false, progress: false, halt_at_step: None };
+    let summary = runner::run(&loaded, &opts).with_context(|| format!("simulation {key} of {}", scenario.display()))?;
+    let section = summary.machine.get(machine).cloned().ok_or_else(|| anyhow!("{}: no {machine} section in the summary", run_dir.display()))?;
+    let c = Cached { machine: machine.into(), section: section.clone(), wall_time_s: summary.wall_time_s };
+    let tmp = cache.with_extension("json.tmp");
+    std::fs::write(&tmp, serde_json::to_string_pretty(&c)?)?;
+    std::fs::rename(&tmp, &cache)?;
+    // One line per simulation actually run: a resumed calibration adds none twice.
+    use std::io::Write;
+    let mut log = std::fs::OpenOptions::new().create(true).append(true).open(out.join("simulations.log"))?;
+    writeln!(log, "{key}")?;
+    Ok((section, true))
+}
+
 impl<'a> Evaluator<'a> {
     pub fn new(cal: &'a Calibration, out: &Path) -> Result<Evaluator<'a>> {
         std::fs::create_dir_all(out.join("cache"))?;
@@ -158,26 +185,7 @@ impl<'a> Evaluator<'a> {
 
     /// One simulation, from the cache when it has run before. Returns (section, fresh).
     fn simulate(&self, test: &Test, text: &str, key: &str) -> Result<(serde_json::Value, bool)> {
-        let cache = self.out.join("cache").join(format!("{key}.json"));
-        if let Ok(s) = std::fs::read_to_string(&cache)
-            && let Ok(c) = serde_json::from_str::<Cached>(&s)
-        {
-            return Ok((c.section, false));
-        }
-        let run_dir = self.out.join("runs").join(key);
-        let loaded = crate::config::parse(text, &test.scenario).map_err(|e| anyhow!("{e}"))?;
-        let opts = RunOptions { out: run_dir.clone(), threads: Some(1), resume: false, progress: false, halt_at_step: None };
-        let summary = runner::run(&loaded, &opts).with_context(|| format!("simulation {key} of {}", test.scenario.display()))?;
-        let section = summary.machine.get(test.machine).cloned().ok_or_else(|| anyhow!("{}: no {} section in the summary", run_dir.display(), test.machine))?;
-        let c = Cached { machine: test.machine.into(), section: section.clone(), wall_time_s: summary.wall_time_s };
-        let tmp = cache.with_extension("json.tmp");
-        std::fs::write(&tmp, serde_json::to_string_pretty(&c)?)?;
-        std::fs::rename(&tmp, &cache)?;
-        // One line per simulation actually run: a resumed calibration adds none twice.
-        use std::io::Write;
-        let mut log = std::fs::OpenOptions::new().create(true).append(true).open(self.out.join("simulations.log"))?;
-        writeln!(log, "{key}")?;
-        Ok((section, true))
+        simulate_into_cache(&test.scenario, test.machine, text, key, &self.out)
     }
 
     /// Evaluates parameter sets (normalised coordinates) with their simulations in parallel;
@@ -206,9 +214,32 @@ impl<'a> Evaluator<'a> {
                 unique.push(k);
             }
         }
+        // On a cluster (`--mpi`) its ranks run them into the cache first; the pass below then
+        // reads every one from there, and takes "simulated now" from the ranks' replies.
+        let mut on_cluster = std::collections::HashMap::new();
+        if crate::cluster::active() {
+            let todo: Vec<crate::cluster::Job> = unique
+                .iter()
+                .map(|&k| {
+                    let test = &cal.tests[jobs[k].1];
+                    crate::cluster::Job::Simulation {
+                        scenario: crate::cluster::shared_path(&test.scenario),
+                        text: jobs[k].2.clone(),
+                        key: jobs[k].3.clone(),
+                        out: crate::cluster::shared_path(&self.out),
+                        machine: test.machine.into(),
+                    }
+                })
+                .collect();
+            for (&k, r) in unique.iter().zip(crate::cluster::dispatch(&todo, &|| {})) {
+                let fresh = r.map_err(|e| anyhow!("simulation {} of {}: {e}", jobs[k].3, cal.tests[jobs[k].1].scenario.display()))?;
+                on_cluster.insert(jobs[k].3.clone(), fresh);
+            }
+        }
         let ran: Vec<Result<(serde_json::Value, bool)>> = runner::on_workers(unique.len(), cal.parallel, |u| {
             let k = unique[u];
-            self.simulate(&cal.tests[jobs[k].1], &jobs[k].2, &jobs[k].3)
+            let (section, fresh) = self.simulate(&cal.tests[jobs[k].1], &jobs[k].2, &jobs[k].3)?;
+            Ok((section, fresh || on_cluster.get(&jobs[k].3).copied().unwrap_or(false)))
         });
         let mut done: std::collections::HashMap<String, (serde_json::Value, bool)> = std::collections::HashMap::new();
         for (&k, r) in unique.iter().zip(ran) {

@@ -198,42 +198,92 @@ impl<'a> Dem<'a> {
         let (text, _) = self.scenario_text(job)?;
         let spec = &self.study.tests[job.point.test];
         let scenario = spec.scenario.as_ref().expect("DEM test has a scenario");
-        let loaded = crate::config::parse(&text, scenario).map_err(|e| anyhow!("{e}"))?;
-        let run_dir = self.scratch.join(&key);
-        let opts = crate::runner::RunOptions { out: run_dir.clone(), threads: Some(1), resume: false, progress: false, halt_at_step: None };
-        let summary = crate::runner::run(&loaded, &opts).with_context(|| format!("simulation {key} of {}", scenario.display()))?;
-        let json = serde_json::to_value(&summary)?;
-        let mut rec = Record { wall_time_s: summary.wall_time_s, ..Default::default() };
-        for o in Observable::ALL {
-            if let Some(path) = o.summary_path()
-                && let Some(v) = path.iter().try_fold(&json, |j, k| j.get(k)).and_then(|v| v.as_f64())
-            {
-                rec.values.insert(o.name().into(), v);
-            }
-        }
-        if let Some(t10) = mean_t10(&run_dir.join("breakage.csv")) {
-            rec.values.insert(Observable::T10.name().into(), t10);
-        }
-        rec.psd = read_psd(&run_dir.join("psd.csv"));
-        rec.cluster_diameters = cluster_diameters(&loaded);
-        rec.failure_rate = json.get("bonds").and_then(|b| b.get("failure_strain_rate_median")).and_then(|v| v.as_f64());
-        let mut doc: toml::Table = text.parse()?;
-        for k in effect_keys() {
-            if let Some(v) = crate::config::edit::get_number(&mut doc, k) {
-                rec.keys.insert(k.to_string(), v);
-            }
-        }
-        let tmp = cache.with_extension("json.tmp");
-        std::fs::write(&tmp, serde_json::to_string_pretty(&rec)?)?;
-        std::fs::rename(&tmp, &cache)?;
-        // The record is what the study uses; the run's own files go.
-        let _ = std::fs::remove_dir_all(&run_dir);
+        let rec = simulate_record(scenario, &text, &key, &self.cache, &self.scratch, &spec.name)?;
         self.fresh.fetch_add(1, Ordering::Relaxed);
-        use std::io::Write;
-        let mut log = std::fs::OpenOptions::new().create(true).append(true).open(self.cache.join("simulations.log"))?;
-        writeln!(log, "{key} {} {:.2} s", spec.name, rec.wall_time_s)?;
         Ok(rec)
     }
+
+    /// [`Simulator::run`] on a cluster's ranks ([`crate::cluster`]): the uncached simulations
+    /// go to the ranks, which write their records into the cache; every record is then read
+    /// from there.
+    fn run_on_cluster(&self, jobs: &[Job], keys: &[String], unique: &[usize]) -> Result<BTreeMap<String, Record>> {
+        let cached = |k: &str| std::fs::read_to_string(self.cache.join(format!("{k}.json"))).ok().and_then(|s| serde_json::from_str::<Record>(&s).ok());
+        let mut by_key = BTreeMap::new();
+        let mut todo = Vec::new();
+        let mut work = Vec::new();
+        for &k in unique {
+            if let Some(r) = cached(&keys[k]) {
+                self.reused.fetch_add(1, Ordering::Relaxed);
+                by_key.insert(keys[k].clone(), r);
+                continue;
+            }
+            let spec = &self.study.tests[jobs[k].point.test];
+            let scenario = spec.scenario.as_ref().expect("DEM test has a scenario");
+            let shared = crate::cluster::shared_path;
+            work.push(crate::cluster::Job::Record {
+                scenario: shared(scenario),
+                text: self.scenario_text(&jobs[k])?.0,
+                key: keys[k].clone(),
+                cache: shared(&self.cache),
+                scratch: shared(&self.scratch),
+                test: spec.name.clone(),
+            });
+            todo.push(k);
+        }
+        for (k, r) in todo.into_iter().zip(crate::cluster::dispatch(&work, &|| {})) {
+            let rec = match r.map_err(|e| anyhow!(e)).and_then(|_| cached(&keys[k]).ok_or_else(|| anyhow!("simulation {}: no record in the cache after its run", keys[k]))) {
+                Ok(rec) => {
+                    self.fresh.fetch_add(1, Ordering::Relaxed);
+                    rec
+                }
+                Err(e) => Record { error: Some(format!("{e:#}")), ..Default::default() },
+            };
+            by_key.insert(keys[k].clone(), rec);
+        }
+        Ok(by_key)
+    }
+}
+
+/// One DEM simulation of `text` (a scenario read relative to `scenario`, a test of the
+/// study named `test`), run in SCRATCH/<key>/ and kept as its [`Record`] in CACHE/<key>.json
+/// (written atomically; the run's own files go). Also what a cluster rank runs
+/// ([`crate::cluster::Job::Record`]).
+pub fn simulate_record(scenario: &Path, text: &str, key: &str, cache: &Path, scratch: &Path, test: &str) -> Result<Record> {
+    let loaded = crate::config::parse(text, scenario).map_err(|e| anyhow!("{e}"))?;
+    let run_dir = scratch.join(key);
+    let opts = crate::runner::RunOptions { out: run_dir.clone(), threads: Some(1), resume: false, progress: false, halt_at_step: None };
+    let summary = crate::runner::run(&loaded, &opts).with_context(|| format!("simulation {key} of {}", scenario.display()))?;
+    let json = serde_json::to_value(&summary)?;
+    let mut rec = Record { wall_time_s: summary.wall_time_s, ..Default::default() };
+    for o in Observable::ALL {
+        if let Some(path) = o.summary_path()
+            && let Some(v) = path.iter().try_fold(&json, |j, k| j.get(k)).and_then(|v| v.as_f64())
+        {
+            rec.values.insert(o.name().into(), v);
+        }
+    }
+    if let Some(t10) = mean_t10(&run_dir.join("breakage.csv")) {
+        rec.values.insert(Observable::T10.name().into(), t10);
+    }
+    rec.psd = read_psd(&run_dir.join("psd.csv"));
+    rec.cluster_diameters = cluster_diameters(&loaded);
+    rec.failure_rate = json.get("bonds").and_then(|b| b.get("failure_strain_rate_median")).and_then(|v| v.as_f64());
+    let mut doc: toml::Table = text.parse()?;
+    for k in effect_keys() {
+        if let Some(v) = crate::config::edit::get_number(&mut doc, k) {
+            rec.keys.insert(k.to_string(), v);
+        }
+    }
+    let file = cache.join(format!("{key}.json"));
+    let tmp = file.with_extension("json.tmp");
+    std::fs::write(&tmp, serde_json::to_string_pretty(&rec)?)?;
+    std::fs::rename(&tmp, &file)?;
+    // The record is what the study uses; the run's own files go.
+    let _ = std::fs::remove_dir_all(&run_dir);
+    use std::io::Write;
+    let mut log = std::fs::OpenOptions::new().create(true).append(true).open(cache.join("simulations.log"))?;
+    writeln!(log, "{key} {test} {:.2} s", rec.wall_time_s)?;
+    Ok(rec)
 }
 
 /// Equivalent diameters of the clusters of the scenario's particle CSVs (specimens, rocks).
@@ -280,6 +330,10 @@ impl Simulator for Dem<'_> {
             if !unique.iter().any(|&u| &keys[u] == key) {
                 unique.push(k);
             }
+        }
+        if crate::cluster::active() {
+            let by_key = self.run_on_cluster(jobs, &keys, &unique)?;
+            return Ok(keys.iter().map(|k| by_key[k].clone()).collect());
         }
         // Longest first (by what this point has taken so far; unknown points lead), each worker
         // taking the next job when it is free: a batch ends with short jobs, not one long one

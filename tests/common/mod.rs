@@ -167,3 +167,41 @@ pub fn read_json(path: &std::path::Path) -> serde_json::Value {
     let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
+
+/// A scenario of ten spheres falling freely for 2 ms at a fixed step (`bpm study` tests).
+pub const TINY_STUDY_SCENARIO: &str = r#"
+[simulation]
+name = "tiny"
+seed = 4
+duration = 0.002
+time_step = 1.0e-5          # fixed: the Rayleigh step would follow the density
+
+[[material]]
+name = "rock"
+density = 2650.0
+youngs_modulus = 5.0e7
+poisson_ratio = 0.25
+
+[[interaction]]
+model = "hertz_mindlin"
+materials = ["rock", "rock"]
+restitution = 0.5
+friction = 0.5
+
+[[insert]]
+material = "rock"
+count = 10
+region = { min = [0.0, 0.0, 0.05], max = [0.1, 0.1, 0.1] }
+radius = 0.002
+"#;
+
+/// A study file over [`TINY_STUDY_SCENARIO`] (written beside it in `d`) with this body.
+pub fn tiny_study(d: &std::path::Path, body: &str) -> std::path::PathBuf {
+    std::fs::write(d.join("tiny.toml"), TINY_STUDY_SCENARIO).unwrap();
+    let f = d.join("study.toml");
+    std::fs::write(&f, format!("[study]\nname = \"sweep\"\nfigures = [\"particles\", \"energy.gravitational\"]\nparallel = 1\n\n[[scenario]]\nfile = \"tiny.toml\"\n\n{body}")).unwrap();
+    f
+}
+
+/// A 2 × 2 factorial body for [`tiny_study`]: sphere count × density.
+pub const TINY_STUDY_VARY: &str = "[[vary]]\nkey = \"insert.0.count\"\nlevels = [10, 20]\n\n[[vary]]\nkey = \"material.rock.density\"\nlevels = [2000.0, 3000.0]\n";
