@@ -2,7 +2,6 @@
 
 use super::schema::*;
 use super::{ConfigError, LoadedScenario};
-use crate::contact::{ContactModel, LinearSpringDashpot};
 use crate::geometry::TriMesh;
 use crate::insertion::{Placer, RadiusRule};
 use crate::material::{InteractionTable, Material};
@@ -153,15 +152,7 @@ pub fn build_with(loaded: &LoadedScenario, extra: Option<&dyn crate::machine::Ma
         let [a, b] = it.materials();
         let (ia, ib) = (idx(a) as usize, idx(b) as usize);
         let (ma, mb) = (&materials[ia], &materials[ib]);
-        let model = match it {
-            Interaction::HertzMindlin { restitution, friction, rolling_friction, .. } => ContactModel::hertz_mindlin(ma, mb, *restitution, *friction, *rolling_friction),
-            Interaction::Linear { normal_stiffness, tangential_stiffness, restitution, friction, rolling_friction, .. } => {
-                ContactModel::Linear(LinearSpringDashpot::new(*normal_stiffness, *tangential_stiffness, *restitution, *friction, *rolling_friction))
-            }
-            Interaction::Hysteretic { restitution, tangential_stiffness_ratio, friction, rolling_friction, .. } => {
-                ContactModel::hysteretic(ma, mb, *restitution, *tangential_stiffness_ratio, *friction, *rolling_friction)
-            }
-        };
+        let model = it.params().law(ma, mb);
         table.set(ia, ib, model);
     }
 

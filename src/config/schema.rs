@@ -222,44 +222,28 @@ pub struct MaterialCfg {
     pub poisson_ratio: f64,
 }
 
-/// The contact law of one material pair; `model` selects it.
+/// The contact law of one material pair; `model` selects it, and each variant's table is its
+/// law's parameter struct ([`crate::contact::params`]): this enum is the laws' registry.
 #[derive(Clone, Debug, Deserialize, Serialize)]
-#[serde(tag = "model", rename_all = "snake_case", deny_unknown_fields)]
+#[serde(tag = "model", rename_all = "snake_case")]
 pub enum Interaction {
-    HertzMindlin {
-        materials: [String; 2],
-        restitution: f64,
-        friction: f64,
-        #[serde(default)]
-        rolling_friction: f64,
-    },
-    Linear {
-        materials: [String; 2],
-        /// N/m
-        normal_stiffness: f64,
-        /// N/m
-        tangential_stiffness: f64,
-        restitution: f64,
-        friction: f64,
-        #[serde(default)]
-        rolling_friction: f64,
-    },
-    Hysteretic {
-        materials: [String; 2],
-        restitution: f64,
-        /// kk = Kτ/Knl (seed 001 eq. A4).
-        tangential_stiffness_ratio: f64,
-        friction: f64,
-        #[serde(default)]
-        rolling_friction: f64,
-    },
+    HertzMindlin(crate::contact::params::HertzMindlinParams),
+    Linear(crate::contact::params::LinearParams),
+    Hysteretic(crate::contact::params::HystereticParams),
 }
 
 impl Interaction {
-    pub fn materials(&self) -> &[String; 2] {
+    /// The law's table.
+    pub fn params(&self) -> &dyn crate::contact::params::LawParams {
         match self {
-            Interaction::HertzMindlin { materials, .. } | Interaction::Linear { materials, .. } | Interaction::Hysteretic { materials, .. } => materials,
+            Interaction::HertzMindlin(p) => p,
+            Interaction::Linear(p) => p,
+            Interaction::Hysteretic(p) => p,
         }
+    }
+
+    pub fn materials(&self) -> &[String; 2] {
+        self.params().materials()
     }
 }
 

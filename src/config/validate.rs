@@ -106,21 +106,7 @@ pub(super) fn validate(s: &Scenario, file: &Path) -> Result<(), ConfigError> {
         if !pairs.insert(pair) {
             return Err(c.err(&key("materials"), format!("pair (\"{a}\", \"{b}\") is defined twice")));
         }
-        let (e, mu, mu_r) = match it {
-            Interaction::HertzMindlin { restitution, friction, rolling_friction, .. } => (*restitution, *friction, *rolling_friction),
-            Interaction::Linear { restitution, friction, rolling_friction, normal_stiffness, tangential_stiffness, .. } => {
-                c.positive(&key("normal_stiffness"), *normal_stiffness)?;
-                c.positive(&key("tangential_stiffness"), *tangential_stiffness)?;
-                (*restitution, *friction, *rolling_friction)
-            }
-            Interaction::Hysteretic { restitution, friction, rolling_friction, tangential_stiffness_ratio, .. } => {
-                c.positive(&key("tangential_stiffness_ratio"), *tangential_stiffness_ratio)?;
-                (*restitution, *friction, *rolling_friction)
-            }
-        };
-        c.range(&key("restitution"), e, 0.0, 1.0, "(0, 1]")?;
-        c.non_negative(&key("friction"), mu)?;
-        c.non_negative(&key("rolling_friction"), mu_r)?;
+        it.params().check().map_err(|(k, msg)| c.err(&key(k), msg))?;
     }
 
     for (k, w) in s.walls.iter().enumerate() {

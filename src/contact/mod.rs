@@ -9,6 +9,7 @@
 pub mod hertz_mindlin;
 pub mod hysteretic;
 pub mod linear;
+pub mod params;
 pub mod rolling;
 
 pub use hertz_mindlin::HertzMindlin;
