@@ -366,12 +366,16 @@ pub fn load_base(file: &Path, machines: Machines) -> Result<(CalibrationFile, Ba
         let scenario = dir.join(&t.scenario);
         let loaded = crate::config::load(&scenario).map_err(|e| bad(format!("test[{k}].scenario"), e.to_string()))?;
         let sc = &loaded.scenario;
-        let machine = match (&sc.brazilian, &sc.ucs, &sc.triaxial, &sc.crusher) {
-            (Some(_), _, _, _) => "brazilian",
-            (_, Some(_), _, _) => "ucs",
-            (_, _, Some(_), _) => "triaxial",
-            (_, _, _, Some(_)) if machines == Machines::Any => "crusher",
-            _ => {
+        // The machine registry says which tables a calibration (or a study's base model) runs.
+        use crate::machine::CalibrationUse;
+        let usable = crate::machine::tables(sc).into_iter().find(|t| match t.calibration_use() {
+            CalibrationUse::LabTest => true,
+            CalibrationUse::Observables => machines == Machines::Any,
+            CalibrationUse::None => false,
+        });
+        let machine = match usable {
+            Some(t) => t.section(),
+            None => {
                 let allowed = if machines == Machines::Any { "a [brazilian], [ucs], [triaxial] or [crusher] table" } else { "a [brazilian], [ucs] or [triaxial] table" };
                 return Err(bad(format!("test[{k}].scenario"), format!("{} has neither {allowed}", scenario.display())));
             }

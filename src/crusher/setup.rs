@@ -449,6 +449,9 @@ impl crate::machine::MachineCfg for CrusherCfg {
     fn section(&self) -> &'static str {
         "crusher"
     }
+    fn calibration_use(&self) -> crate::machine::CalibrationUse {
+        crate::machine::CalibrationUse::Observables
+    }
 
     fn brings_particles(&self) -> bool {
         true

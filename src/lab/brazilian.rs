@@ -269,6 +269,9 @@ impl crate::machine::MachineCfg for BrazilianCfg {
     fn section(&self) -> &'static str {
         "brazilian"
     }
+    fn calibration_use(&self) -> crate::machine::CalibrationUse {
+        crate::machine::CalibrationUse::LabTest
+    }
 
     fn start<'a>(&'a self, _: &mut crate::machine::Workshop) -> Result<Box<dyn crate::machine::MachineBuild + 'a>, ConfigError> {
         Ok(Box::new(Walls(self)))

@@ -419,6 +419,9 @@ impl crate::machine::MachineCfg for TriaxialCfg {
     fn section(&self) -> &'static str {
         "triaxial"
     }
+    fn calibration_use(&self) -> crate::machine::CalibrationUse {
+        crate::machine::CalibrationUse::LabTest
+    }
 
     fn start<'a>(&'a self, _: &mut crate::machine::Workshop) -> Result<Box<dyn crate::machine::MachineBuild + 'a>, ConfigError> {
         Ok(Box::new(Walls(self)))

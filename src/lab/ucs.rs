@@ -253,6 +253,9 @@ impl crate::machine::MachineCfg for UcsCfg {
     fn section(&self) -> &'static str {
         "ucs"
     }
+    fn calibration_use(&self) -> crate::machine::CalibrationUse {
+        crate::machine::CalibrationUse::LabTest
+    }
 
     fn start<'a>(&'a self, _: &mut crate::machine::Workshop) -> Result<Box<dyn crate::machine::MachineBuild + 'a>, ConfigError> {
         Ok(Box::new(Walls(self)))

@@ -76,6 +76,23 @@ pub trait MachineCfg {
     }
     /// Stage 1: the spheres it brings.
     fn start<'a>(&'a self, w: &mut Workshop) -> Result<Box<dyn MachineBuild + 'a>, ConfigError>;
+    /// What `bpm calibrate` and a discrepancy study's base model may run on it.
+    fn calibration_use(&self) -> CalibrationUse {
+        CalibrationUse::None
+    }
+}
+
+/// How a machine serves calibrations ([`MachineCfg::calibration_use`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CalibrationUse {
+    /// Not at all.
+    None,
+    /// A laboratory test of a bonded specimen: its summary section reports the properties a
+    /// calibration targets (σt, σc, E, ν, the envelope's peaks).
+    LabTest,
+    /// A machine whose summary reports a discrepancy study's observables (power, mass flow,
+    /// P80): a base model's test, not a calibration's.
+    Observables,
 }
 
 /// A machine between its first two stages.

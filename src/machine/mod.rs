@@ -4,7 +4,7 @@
 //! with the run, and add a section of results to summary.json.
 
 mod build;
-pub use build::{Finish, MachineBuild, MachineCfg, MachineFinish, Workshop, tables};
+pub use build::{CalibrationUse, Finish, MachineBuild, MachineCfg, MachineFinish, Workshop, tables};
 
 use crate::bond::BondFailure;
 use crate::scene::Scene;
