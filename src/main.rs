@@ -221,11 +221,15 @@ enum Command {
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
-        /// Write OUT/slurm/study.sbatch, a Slurm job array over the runs not yet finished
-        /// (one task each, the same OUT/runs/ cache), instead of running them; `bpm study`
-        /// afterwards collects the table.
-        #[arg(long)]
-        emit_slurm: bool,
+        /// Write DIR/study.sbatch (DIR default OUT/slurm), a Slurm job array over the runs not
+        /// yet finished (one task each, the same OUT/runs/ cache), instead of running them;
+        /// `--collect` afterwards writes the table.
+        #[arg(long, value_name = "DIR", num_args = 0..=1)]
+        emit_slurm: Option<Option<PathBuf>>,
+        /// Write the table of runs run elsewhere (a Slurm array): refused, naming them, while
+        /// any run has not finished; simulates nothing.
+        #[arg(long, conflicts_with_all = ["emit_slurm", "only_run"])]
+        collect: bool,
         /// Run only the study's run K (what each Slurm array task does).
         #[arg(long)]
         only_run: Option<usize>,
@@ -235,7 +239,7 @@ enum Command {
         /// Run the study's runs on the ranks of an MPI job (`mpirun -n N bpm study … --mpi`, a
         /// build with `--features mpi`): rank 0 dispatches, ranks 1…N−1 run into OUT/runs/; the
         /// same study.csv as a local run.
-        #[arg(long, conflicts_with_all = ["emit_slurm", "only_run", "halt_after_runs"])]
+        #[arg(long, conflicts_with_all = ["emit_slurm", "only_run", "halt_after_runs", "collect"])]
         mpi: bool,
     },
     /// Compare finished crusher runs side by side (BPM vs replacement models, or settings):
@@ -475,23 +479,24 @@ fn dispatch(cli: Cli) -> Result<()> {
             print!("{}", bpm::lab::envelope::report(&env));
             println!("wrote {}/envelope.csv, envelope.json, envelope.png", out.display());
         }
-        Command::Study { file, out, quiet, emit_slurm, only_run, halt_after_runs, mpi } => {
+        Command::Study { file, out, quiet, emit_slurm, collect, only_run, halt_after_runs, mpi } => {
             let Some(_session) = mpi_session(mpi, "bpm study")? else { return Ok(()) };
             let study = bpm::study::load(&file)?;
             let out = out.unwrap_or_else(|| file.parent().unwrap_or(std::path::Path::new(".")).join("out").join(&study.name));
-            if emit_slurm {
-                let n = bpm::study::emit_slurm(&study, &out)?;
+            if let Some(dir) = emit_slurm {
+                let n = bpm::study::emit_slurm(&study, &out, dir.as_deref())?;
                 if n == 0 {
-                    println!("study {}: every run has finished; `bpm study` writes the table", study.name);
+                    println!("study {}: every run has finished; `bpm study --collect` writes the table", study.name);
                     return Ok(());
                 }
-                println!("study {}: {n} of {} runs to do; wrote {}/slurm/study.sbatch (sbatch it, then run `bpm study` again for the table)", study.name, study.runs.len(), out.display());
+                let script = dir.unwrap_or_else(|| out.join("slurm")).join("study.sbatch");
+                println!("study {}: {n} of {} runs to do; wrote {} (sbatch it, then `bpm study --collect` for the table)", study.name, study.runs.len(), script.display());
                 return Ok(());
             }
             if let Some(k) = only_run {
                 return bpm::study::run_one(&study, &out, k).map(|_| ());
             }
-            let o = bpm::study::run(&study, &out, !quiet && std::io::stderr().is_terminal(), halt_after_runs)?;
+            let o = if collect { bpm::study::collect(&study, &out)? } else { bpm::study::run(&study, &out, !quiet && std::io::stderr().is_terminal(), halt_after_runs)? };
             println!(
                 "study {}: {} runs ({} simulated now{}, {} from earlier runs); wrote {}/study.csv and one PNG per figure",
                 study.name,

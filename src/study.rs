@@ -237,12 +237,13 @@ fn describe(keys: &[String], values: &[f64]) -> String {
     keys.iter().zip(values).map(|(k, v)| format!("{k} = {v}")).collect::<Vec<_>>().join(", ")
 }
 
-/// Writes OUT/slurm/study.sbatch, a Slurm job array with one task per run not yet finished
-/// (OUT/slurm/runs.txt: their indices in the study, one per line), each task running that
-/// run with this binary into the same OUT/runs/ cache; `bpm study` afterwards (every run then
-/// read from its folder) writes the table. Returns the number of tasks.
-pub fn emit_slurm(study: &Study, out: &Path) -> Result<usize> {
-    let dir = out.join("slurm");
+/// Writes DIR/study.sbatch (DIR: `slurm`, default OUT/slurm/), a Slurm job array with one task
+/// per run not yet finished (DIR/runs.txt: their indices in the study, one per line), each task
+/// running that run with this binary into the same OUT/runs/ cache; `bpm study --collect`
+/// afterwards (every run then read from its folder) writes the table. Returns the number of
+/// tasks.
+pub fn emit_slurm(study: &Study, out: &Path, slurm: Option<&Path>) -> Result<usize> {
+    let dir = slurm.map_or_else(|| out.join("slurm"), Path::to_path_buf);
     std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
     std::fs::create_dir_all(out.join("runs"))?;
     let pending: Vec<usize> = (0..study.runs.len()).filter(|&k| !finished(&study.runs[k], out)).collect();
@@ -259,7 +260,7 @@ pub fn emit_slurm(study: &Study, out: &Path) -> Result<usize> {
     let script = format!(
         "#!/bin/bash\n\
          # {name}: {n} runs not yet finished, one array task each (bpm study --emit-slurm).\n\
-         # Submit with `sbatch {script}`; afterwards `bpm study {file} --out {out}` writes the table.\n\
+         # Submit with `sbatch {script}`; afterwards `bpm study {file} --out {out} --collect` writes the table.\n\
          #SBATCH --job-name=bpm-{name}\n\
          #SBATCH --array=0-{last}\n\
          #SBATCH --cpus-per-task={threads}\n\
@@ -367,6 +368,29 @@ pub fn run(study: &Study, out: &Path, progress: bool, halt_after: Option<usize>)
         r?;
     }
     let ran = todo.len();
+    table(study, out, ran, reused)
+}
+
+/// `--collect`: the table of a study whose runs were run elsewhere (a Slurm array, another
+/// machine); refused, naming them, while any run has not finished — nothing is simulated.
+pub fn collect(study: &Study, out: &Path) -> Result<Outcome> {
+    let missing: Vec<usize> = (0..study.runs.len()).filter(|&k| !finished(&study.runs[k], out)).collect();
+    if !missing.is_empty() {
+        let list: Vec<String> = missing.iter().take(10).map(|&k| format!("{k} ({})", describe(&study.keys, &study.runs[k].values))).collect();
+        bail!(
+            "--collect: {} of {} runs have not finished in {}: {}{} (run them: `--emit-slurm`, `--only-run K`, or `bpm study` without --collect)",
+            missing.len(),
+            study.runs.len(),
+            out.join("runs").display(),
+            list.join(", "),
+            if missing.len() > 10 { ", …" } else { "" }
+        );
+    }
+    table(study, out, 0, study.runs.len())
+}
+
+/// Reads every run's summary and writes OUT/study.csv and the plots.
+fn table(study: &Study, out: &Path, ran: usize, reused: usize) -> Result<Outcome> {
     // The table.
     let mut rows = Vec::new();
     for r in &study.runs {
@@ -398,30 +422,43 @@ fn write(study: &Study, out: &Path, rows: &[Vec<Option<f64>>]) -> Result<()> {
         w.write_record(&rec)?;
     }
     crate::output::write_atomic(&out.join("study.csv"), &w.into_inner()?)?;
-    // Per figure: against the first key, one line per scenario and level of the other keys.
+    // Per figure and key: against the key, one line per scenario and level of the other keys
+    // (FIGURE.png against the first key, FIGURE_vs_KEY.png against each other).
     for (f, name) in study.figures.iter().enumerate() {
+        for x in 0..study.keys.len() {
+            figure_plot(study, out, rows, f, name, x)?;
+        }
+    }
+    Ok(())
+}
+
+/// One figure's plot against key `x`.
+fn figure_plot(study: &Study, out: &Path, rows: &[Vec<Option<f64>>], f: usize, name: &str, x: usize) -> Result<()> {
+    let plain = |s: &str| s.replace(['.', '/'], "_");
+    {
         let mut lines: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
         for (r, row) in study.runs.iter().zip(rows) {
             let Some(y) = row[f] else { continue };
-            let others = describe(&study.keys[1..], &r.values[1..]);
+            let (other_keys, other_values): (Vec<String>, Vec<f64>) = study.keys.iter().zip(&r.values).enumerate().filter(|(k, _)| *k != x).map(|(_, (k, v))| (k.clone(), *v)).unzip();
+            let others = describe(&other_keys, &other_values);
             let scenario = r.scenario.file_stem().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
             let label = match (study.runs.iter().any(|o| o.scenario != r.scenario), others.is_empty()) {
                 (true, true) => scenario,
                 (true, false) => format!("{scenario}: {others}"),
-                (false, true) => name.clone(),
+                (false, true) => name.to_string(),
                 (false, false) => others,
             };
             match lines.iter_mut().find(|l| l.0 == label) {
-                Some(l) => l.1.push((r.values[0], y)),
-                None => lines.push((label, vec![(r.values[0], y)])),
+                Some(l) => l.1.push((r.values[x], y)),
+                None => lines.push((label, vec![(r.values[x], y)])),
             }
         }
         for l in &mut lines {
             l.1.sort_by(|a, b| a.0.total_cmp(&b.0));
         }
         let series: Vec<Series> = lines.iter().map(|(l, p)| Series { label: l, points: p.clone() }).collect();
-        let file = format!("{}.png", name.replace(['.', '/'], "_"));
-        line_plot(&out.join(file), &Axes { title: &format!("{}: {name}", study.name), x_label: &study.keys[0], y_label: name, log_x: false }, &series)?;
+        let file = if x == 0 { format!("{}.png", plain(name)) } else { format!("{}_vs_{}.png", plain(name), plain(&study.keys[x])) };
+        line_plot(&out.join(file), &Axes { title: &format!("{}: {name}", study.name), x_label: &study.keys[x], y_label: name, log_x: false }, &series)?;
     }
     Ok(())
 }

@@ -35,7 +35,10 @@ fn a_factorial_sweep_tabulates_resumes_and_scales() {
         let ratio = col(n + 3, 4) / col(n + 1, 4);
         assert!((ratio - 1.5).abs() < 1e-9, "E_grav(3000)/E_grav(2000) = {ratio}");
     }
-    assert!(full.join("particles.png").is_file() && full.join("energy_gravitational.png").is_file());
+    // Each figure against each key: the first key's plot, then one per other key.
+    for png in ["particles.png", "energy_gravitational.png", "particles_vs_material_rock_density.png", "energy_gravitational_vs_material_rock_density.png"] {
+        assert!(full.join(png).is_file(), "{png}");
+    }
 
     // Killed after two runs, then resumed: only the other two are simulated, same table.
     let halted = bpm(&["study", f.to_str().unwrap(), "--out", part.to_str().unwrap(), "--quiet", "--halt-after-runs", "2"]);
@@ -110,8 +113,9 @@ fn the_shipped_b90_study_loads_nine_runs() {
 }
 
 /// `--emit-slurm`: a job array over the runs not yet finished, each task one run into the same
-/// cache; run here task by task as Slurm would (SLURM_ARRAY_TASK_ID), then `bpm study`
-/// collects the same table as a local study, simulating nothing more.
+/// cache; run here task by task as Slurm would (SLURM_ARRAY_TASK_ID), then `bpm study
+/// --collect` writes the same table as a local study, simulating nothing more — and refuses,
+/// naming them, while runs are missing.
 #[test]
 fn the_slurm_array_runs_each_unfinished_run_once() {
     let d = fresh_dir("study-slurm");
@@ -129,12 +133,21 @@ fn the_slurm_array_runs_each_unfinished_run_once() {
     assert_eq!(runs, ["1", "2", "3"], "each unfinished run once");
     let check = std::process::Command::new("bash").args(["-n", script.to_str().unwrap()]).output().unwrap();
     assert!(check.status.success(), "not valid bash: {}", String::from_utf8_lossy(&check.stderr));
+    // Before the array has run, --collect names what is missing and writes no table.
+    let early = bpm(&["study", f.to_str().unwrap(), "--out", cluster.to_str().unwrap(), "--quiet", "--collect"]);
+    let err = String::from_utf8_lossy(&early.stderr);
+    assert!(!early.status.success() && err.contains("3 of 4 runs have not finished") && err.contains("1 (insert.0.count = 20"), "{err}");
+    assert!(!cluster.join("study.csv").exists());
+    // The script can go to a folder of its own (`--emit-slurm DIR`): the same runs.
+    let elsewhere = d.join("array");
+    assert!(bpm(&["study", f.to_str().unwrap(), "--out", cluster.to_str().unwrap(), "--emit-slurm", elsewhere.to_str().unwrap()]).status.success());
+    assert_eq!(std::fs::read_to_string(elsewhere.join("runs.txt")).unwrap(), "1\n2\n3\n");
     for task in 0..3 {
         let o = std::process::Command::new("bash").arg(&script).env("SLURM_ARRAY_TASK_ID", task.to_string()).output().unwrap();
         assert!(o.status.success(), "task {task}: {}", String::from_utf8_lossy(&o.stderr));
     }
-    let collect = bpm(&["study", f.to_str().unwrap(), "--out", cluster.to_str().unwrap(), "--quiet"]);
-    assert!(String::from_utf8_lossy(&collect.stdout).contains("0 simulated now, 4 from earlier runs"));
+    let collect = bpm(&["study", f.to_str().unwrap(), "--out", cluster.to_str().unwrap(), "--quiet", "--collect"]);
+    assert!(String::from_utf8_lossy(&collect.stdout).contains("0 simulated now, 4 from earlier runs"), "{}", String::from_utf8_lossy(&collect.stderr));
     assert_eq!(table(&cluster), table(&local));
     // Nothing left: no script.
     let o = bpm(&["study", f.to_str().unwrap(), "--out", cluster.to_str().unwrap(), "--emit-slurm"]);
