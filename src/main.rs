@@ -212,7 +212,7 @@ enum Command {
     },
     /// A sweep over scenario keys (factorial, Latin hypercube or a list): every run cached by
     /// its scenario text in OUT/runs/ (a rerun or a killed study redoes nothing that finished),
-    /// OUT/study.csv with the chosen summary figures, one PNG per figure.
+    /// OUT/study.csv with the chosen summary figures, one PNG per figure and key.
     Study {
         file: PathBuf,
         /// Output folder (default: next to the study file, out/<study name>).
@@ -498,7 +498,7 @@ fn dispatch(cli: Cli) -> Result<()> {
             }
             let o = if collect { bpm::study::collect(&study, &out)? } else { bpm::study::run(&study, &out, !quiet && std::io::stderr().is_terminal(), halt_after_runs)? };
             println!(
-                "study {}: {} runs ({} simulated now{}, {} from earlier runs); wrote {}/study.csv and one PNG per figure",
+                "study {}: {} runs ({} simulated now{}, {} from earlier runs); wrote {}/study.csv and one PNG per figure and key",
                 study.name,
                 study.runs.len(),
                 o.ran,
