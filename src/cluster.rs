@@ -43,7 +43,7 @@ impl Job {
             }
             Job::Simulation { scenario, text, key, out, machine } => crate::calibrate::evaluate::simulate_into_cache(scenario, machine, text, key, out).map(|(_, fresh)| fresh),
             Job::Record { scenario, text, key, cache, scratch, test } => {
-                if cache.join(format!("{key}.json")).is_file() {
+                if crate::discrepancy::simulator::cached_record(cache, key).is_some() {
                     return Ok(false);
                 }
                 crate::discrepancy::simulator::simulate_record(scenario, text, key, cache, scratch, test).map(|_| true)

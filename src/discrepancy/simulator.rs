@@ -188,10 +188,7 @@ impl<'a> Dem<'a> {
 
     fn simulate(&self, job: &Job) -> Result<Record> {
         let key = self.key(job)?;
-        let cache = self.cache.join(format!("{key}.json"));
-        if let Ok(s) = std::fs::read_to_string(&cache)
-            && let Ok(r) = serde_json::from_str::<Record>(&s)
-        {
+        if let Some(r) = cached_record(&self.cache, &key) {
             self.reused.fetch_add(1, Ordering::Relaxed);
             return Ok(r);
         }
@@ -207,7 +204,7 @@ impl<'a> Dem<'a> {
     /// go to the ranks, which write their records into the cache; every record is then read
     /// from there.
     fn run_on_cluster(&self, jobs: &[Job], keys: &[String], unique: &[usize]) -> Result<BTreeMap<String, Record>> {
-        let cached = |k: &str| std::fs::read_to_string(self.cache.join(format!("{k}.json"))).ok().and_then(|s| serde_json::from_str::<Record>(&s).ok());
+        let cached = |k: &str| cached_record(&self.cache, k);
         let mut by_key = BTreeMap::new();
         let mut todo = Vec::new();
         let mut work = Vec::new();
@@ -242,6 +239,12 @@ impl<'a> Dem<'a> {
         }
         Ok(by_key)
     }
+}
+
+/// The record CACHE/<key>.json holds, if it holds a readable one (else the simulation is due).
+pub fn cached_record(cache: &Path, key: &str) -> Option<Record> {
+    let text = std::fs::read_to_string(cache.join(format!("{key}.json"))).ok()?;
+    serde_json::from_str(&text).ok()
 }
 
 /// One DEM simulation of `text` (a scenario read relative to `scenario`, a test of the
