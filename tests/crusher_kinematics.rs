@@ -280,3 +280,24 @@ fn eccentric_power_is_the_drive_torque_times_omega() {
     let tz = (a - ch.pivot).cross(&f);
     assert!((n.eccentric_power(&tz) - (-n.omega * ecc.radial_torque(&m, &a, &f))).abs() < 1e-9 * n.eccentric_power(&tz).abs());
 }
+
+/// A sphere beyond the concave by more than its diameter, or outside the section's wedge by as
+/// much, has left the machine; one inside, touching the liner, or below the exit has not.
+#[test]
+fn escaped_spheres_are_those_beyond_the_concave_or_the_section() {
+    let ch = b90(2.2e-3, 4.3e-3);
+    let r = 0.5e-3;
+    let at = |rho: f64, deg: f64, z: f64| Vec3::new(rho * deg.to_radians().cos(), rho * deg.to_radians().sin(), z);
+    // The concave at z = 20 mm (43.5 mm before the CSS adjustment moved it).
+    let wall = ch.concave.radius_at(0.02).unwrap();
+    assert!((wall - 43.5e-3).abs() < 3e-3, "{wall}");
+    assert!(!ch.escaped(&at(wall - r, 5.0, 0.02), r, 40.0), "touching the liner from inside");
+    assert!(!ch.escaped(&at(wall + 1.9 * r, 5.0, 0.02), r, 40.0), "still within a diameter of it");
+    assert!(ch.escaped(&at(wall + 2.1 * r, 5.0, 0.02), r, 40.0), "beyond it by more than a diameter");
+    assert!(ch.escaped(&at(0.158, 5.8, 0.006), r, 40.0), "the fragment the 20 Hz run flung out");
+    assert!(!ch.escaped(&at(0.158, 5.8, -0.001), r, 40.0), "below the exit: discharge's business");
+    // The section's side at 20°: 2r of arc outside at ρ = 40 mm is 1.43°.
+    assert!(!ch.escaped(&at(0.04, 21.3, 0.02), r, 40.0));
+    assert!(ch.escaped(&at(0.04, -21.5, 0.02), r, 40.0));
+    assert!(!ch.escaped(&at(0.04, 100.0, 0.02), r, 360.0), "a full circle has no sides");
+}

@@ -283,6 +283,24 @@ impl Chamber {
         Ok(chamber)
     }
 
+    /// Whether a sphere has left the machine other than through the exit: above the exit,
+    /// beyond the concave's surface at its height by more than its diameter (squeezed through
+    /// the liner, which as a triangle mesh holds it from one side only while the overlap is
+    /// below its radius), or outside a section of `section_angle_deg` by as much. Such a sphere
+    /// never passed the CSS, so it is no product; flying on, it would also stretch the
+    /// neighbour grid and force a list rebuild every few steps.
+    pub fn escaped(&self, pos: &Vec3, radius: f64, section_angle_deg: f64) -> bool {
+        if !(pos.z > self.exit_height) {
+            return false;
+        }
+        let rho = pos.x.hypot(pos.y);
+        if self.concave.radius_at(pos.z).is_some_and(|r| rho > r + 2.0 * radius) {
+            return true;
+        }
+        let half = 0.5 * section_angle_deg.to_radians();
+        section_angle_deg < 360.0 && (pos.y.atan2(pos.x).abs() - half) * rho > 2.0 * radius
+    }
+
     /// Heights where both liners exist (after the CSS adjustment).
     pub fn shared_heights(&self) -> (f64, f64) {
         let (m0, m1) = self.mantle.z_range();

@@ -86,6 +86,12 @@ pub struct CrusherState {
     /// The mantle force map's sums (force_map.rs; older checkpoints: from the resume on).
     #[serde(default)]
     pub force_map: force_map::ForceMapSums,
+    /// Spheres that left the machine through a liner or the section's sides ([`Chamber::escaped`]),
+    /// and their mass, kg (older checkpoints: from the resume on).
+    #[serde(default)]
+    pub escaped_spheres: u64,
+    #[serde(default)]
+    pub escaped_mass: f64,
 }
 
 pub struct Crusher {
@@ -334,9 +340,24 @@ impl Crusher {
         -self.omega() * radial_torque
     }
 
+    /// Removes the spheres that have left the machine ([`Chamber::escaped`]) and books them
+    /// (count and mass; their energy as removed in the ledger).
+    fn remove_escaped(&mut self, scene: &mut Scene) {
+        let p = &scene.particles;
+        let remove: Vec<bool> = (0..p.len()).map(|k| self.chamber.escaped(&p.pos[k], p.radius[k], self.section_angle)).collect();
+        let (count, mass) = remove.iter().zip(&p.mass).filter(|(r, _)| **r).fold((0u64, 0.0), |(c, m), (_, x)| (c + 1, m + x));
+        if count == 0 {
+            return;
+        }
+        self.state.escaped_spheres += count;
+        self.state.escaped_mass += mass;
+        scene.remove_particles(&remove);
+    }
+
     /// Removes every cluster whose centre of mass is `discharge_depth` below the exit and
-    /// records it.
+    /// records it, and every sphere that escaped the machine.
     pub fn discharge(&mut self, scene: &mut Scene) {
+        self.remove_escaped(scene);
         let p = &scene.particles;
         let z_cut = self.chamber.exit_height - self.discharge_depth;
         if !p.pos.iter().any(|x| x.z < z_cut) {

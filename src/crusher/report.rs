@@ -55,7 +55,11 @@ pub struct CrusherSummary {
     pub feed_mass_kg: Both,
     pub discharged_mass_kg: Both,
     pub chamber_mass_kg: f64,
-    /// feed − discharged − in chamber (should be 0 up to rounding), kg.
+    /// Spheres that left the machine through a liner or the section's sides (not product;
+    /// `Chamber::escaped`) and their mass, kg (section).
+    pub escaped_spheres: u64,
+    pub escaped_mass_kg: f64,
+    /// feed − discharged − in chamber − escaped (should be 0 up to rounding), kg.
     pub mass_balance_error_kg: f64,
     pub product_clusters: usize,
     /// Share of the product mass in liberated fraction spheres (below the resolvable size), %.
@@ -404,7 +408,9 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
         feed_mass_kg: both(c.total_feed_mass()),
         discharged_mass_kg: both(total),
         chamber_mass_kg: c.chamber_mass(scene),
-        mass_balance_error_kg: c.total_feed_mass() - total - c.chamber_mass(scene),
+        escaped_spheres: st.escaped_spheres,
+        escaped_mass_kg: st.escaped_mass,
+        mass_balance_error_kg: c.total_feed_mass() - total - c.chamber_mass(scene) - st.escaped_mass,
         product_clusters: product.len(),
         liberated_mass_percent: if total > 0.0 { 100.0 * liberated / total } else { 0.0 },
         f80_mm: f80.map(|x| x * 1e3),

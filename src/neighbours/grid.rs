@@ -44,16 +44,20 @@ pub fn pairs_within(pos: &[Vec3], radius: &[f64], skin: f64) -> (Vec<u32>, Vec<u
         let cut = radius[i] + radius[j] + skin;
         (pos[j] - pos[i]).norm_squared() < cut * cut
     };
-    let mut lo = Vec3::repeat(f64::INFINITY);
-    let mut hi = Vec3::repeat(f64::NEG_INFINITY);
+    let mut cell = (2.0 * rmax + skin).max(1e-12);
+    let max_cells = (MAX_CELLS_PER_SPHERE * n + 64) as f64;
+    let cells_for = |extent: Vec3, cell: f64| (extent / cell).iter().map(|e| e.floor() + 1.0).product::<f64>();
+    let (mut lo, mut hi) = (Vec3::repeat(f64::INFINITY), Vec3::repeat(f64::NEG_INFINITY));
     for p in pos {
         lo = lo.inf(p);
         hi = hi.sup(p);
     }
-    let mut cell = (2.0 * rmax + skin).max(1e-12);
+    if cells_for(hi - lo, cell) > max_cells {
+        (lo, hi) = trimmed_box(pos);
+    }
     let extent = hi - lo;
-    // Bound the number of cells (a few particles far away must not blow up the grid).
-    while (extent / cell).iter().map(|e| e.floor() + 1.0).product::<f64>() > (4 * n + 64) as f64 {
+    // Bound the number of cells (a sparse set must not blow up the grid).
+    while cells_for(extent, cell) > max_cells {
         cell *= 1.25;
     }
     let dims = [0, 1, 2].map(|k| (extent[k] / cell).floor() as usize + 1);
@@ -144,6 +148,32 @@ pub fn pairs_within(pos: &[Vec3], radius: &[f64], skin: f64) -> (Vec<u32>, Vec<u
     })
 }
 
+/// Cells the grid may have per sphere (beyond which the cells grow): a dense bed needs about
+/// one, a crusher's 40° wedge with its hopper column about nine. The two u32 arrays over the
+/// cells cost 8 B each, only while the list is built.
+const MAX_CELLS_PER_SPHERE: usize = 16;
+
+/// The box the cells cover when the whole set's box would need too many: per axis, from the
+/// ⌊n/1000⌋-th lowest to the ⌊n/1000⌋-th highest coordinate, so that a sphere that flew off
+/// (a fragment out of a crusher, a bounce out of a box) does not stretch the cells of all the
+/// others. The spheres outside are clamped into the boundary cells; clamping moves no two
+/// spheres' cells further apart than one, so every pair within reach is still found (among
+/// more candidates in those cells), and the list is the same.
+fn trimmed_box(pos: &[Vec3]) -> (Vec3, Vec3) {
+    let n = pos.len();
+    let k = n / 1000;
+    let mut lo = Vec3::zeros();
+    let mut hi = Vec3::zeros();
+    let mut c: Vec<f64> = Vec::with_capacity(n);
+    for axis in 0..3 {
+        c.clear();
+        c.extend(pos.iter().map(|p| p[axis]));
+        lo[axis] = *c.select_nth_unstable_by(k, f64::total_cmp).1;
+        hi[axis] = *c.select_nth_unstable_by(n - 1 - k, f64::total_cmp).1;
+    }
+    (lo, hi)
+}
+
 /// Compressed-row offsets of `keys` over `0..n`: entry k is the number of keys below k, so the
 /// items with key k sit at `offsets[k]..offsets[k + 1]` of a list sorted by key.
 fn offsets(keys: impl Iterator<Item = u32>, n: usize) -> Vec<u32> {
@@ -203,6 +233,30 @@ mod tests {
         let (pi, pj) = pairs_within(&pos, &rad, skin);
         let got: Vec<(u32, u32)> = pi.into_iter().zip(pj).collect();
         assert_eq!(got, brute_force(&pos, &rad, skin));
+    }
+
+    /// A few spheres far off (flown out of a chamber, some of them near each other, one far
+    /// below) leave the cells at the bulk's size, and the list is the brute-force one.
+    #[test]
+    fn spheres_far_off_are_clamped_into_the_boundary_cells() {
+        let mut rnd = uniform(4242);
+        let (mut pos, mut rad) = (Vec::new(), Vec::new());
+        for _ in 0..4000 {
+            pos.push(Vec3::new(rnd(), rnd(), rnd()) * 0.03);
+            rad.push(0.0005 + 0.0002 * rnd());
+        }
+        for (k, far) in [Vec3::new(0.3, 0.01, 0.01), Vec3::new(0.3008, 0.0102, 0.0101), Vec3::new(0.01, -0.5, 0.02), Vec3::new(0.0305, 0.015, 0.015)].into_iter().enumerate() {
+            pos.insert(37 * k + 5, far);
+            rad.insert(37 * k + 5, 0.0006);
+        }
+        let skin = 0.0001;
+        let (lo, hi) = trimmed_box(&pos);
+        assert!(hi.x < 0.031 && lo.y > -0.001, "the far spheres lie outside the trimmed box: {lo:?} {hi:?}");
+        let (pi, pj) = pairs_within(&pos, &rad, skin);
+        let got: Vec<(u32, u32)> = pi.into_iter().zip(pj).collect();
+        let brute = brute_force(&pos, &rad, skin);
+        assert!(brute.contains(&(5, 42)), "the two far spheres touch each other");
+        assert_eq!(got, brute);
     }
 
     /// Spheres far larger than the rest (set apart from the grid, at any index, some touching
