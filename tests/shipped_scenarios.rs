@@ -35,6 +35,29 @@ fn b90_scenarios_have_the_lab_feed() {
     }
 }
 
+/// The replacement-model B90 cases run on the BPM cases' footing (issue 14 item 6): the same
+/// batch of rocks by count and mass, and the same F80.
+#[test]
+fn b90_replacement_cases_share_the_bpm_feed() {
+    let feed = |name: &str| -> (String, f64) {
+        let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("scenarios/{name}.toml"));
+        let o = Command::new(env!("CARGO_BIN_EXE_bpm")).args(["check", p.to_str().unwrap()]).output().unwrap();
+        let out = String::from_utf8_lossy(&o.stdout).to_string();
+        assert!(o.status.success(), "{name}: {out}");
+        let line = out.lines().find(|l| l.starts_with("feed: ")).unwrap_or_else(|| panic!("{name}: no feed line in {out}")).to_string();
+        let mass: f64 = line.split(" rocks, ").nth(1).unwrap().split(" kg").next().unwrap().parse().unwrap();
+        (line, mass)
+    };
+    for hz in ["10", "20"] {
+        let (bpm_line, bpm_mass) = feed(&format!("b90-{hz}hz"));
+        for model in ["tavares", "ab-t10"] {
+            let (line, mass) = feed(&format!("b90-{hz}hz-{model}"));
+            assert!((mass - bpm_mass).abs() < 1e-3 * bpm_mass, "{model} {hz} Hz: {line} vs {bpm_line}");
+            assert!(line.starts_with("feed: 17 rocks") && line.contains("F80 7.70 mm"), "{line}");
+        }
+    }
+}
+
 /// Every shipped calibration, discrepancy study and sweep loads (their scenarios, keys and
 /// bounds are checked at load), so an edit of a scenario cannot silently break one.
 #[test]
