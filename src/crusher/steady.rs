@@ -80,6 +80,11 @@ pub struct SteadyWindow {
     pub cycles: usize,
     /// Each signal's drift over the window, % of its mean (fitted line, first to last cycle).
     pub drift_percent: Vec<(String, f64)>,
+    /// Two standard errors of each drift, % of the mean: what the window's cycle-to-cycle
+    /// scatter leaves undecided. The rule allows for it, so a noisy signal can pass with a
+    /// large drift; read the drift with it (a window is shown steady only where the drift ±
+    /// this lies within `max_drift`).
+    pub drift_two_se_percent: Vec<(String, f64)>,
 }
 
 /// Why no window is steady: the signal that drifts most over the last `min_cycles` cycles.
@@ -107,6 +112,7 @@ pub fn find(signals: &[(&str, Vec<f64>)], t0: f64, cycle: f64, rule: SteadyRule)
                 end_s: t0 + n as f64 * cycle,
                 cycles: n - first,
                 drift_percent: signals.iter().map(|(name, v)| (name.to_string(), 100.0 * drift(&v[first..n]).0)).collect(),
+                drift_two_se_percent: signals.iter().map(|(name, v)| (name.to_string(), 200.0 * drift(&v[first..n]).1)).collect(),
             });
         }
     }
@@ -174,6 +180,22 @@ mod tests {
         let e = find(&[("mass_flow", flow), ("chamber_mass", mass)], 0.0, 0.1, SteadyRule::default()).unwrap_err();
         assert_eq!(e.worst_signal, "chamber_mass");
         assert!(e.worst_drift_percent > 10.0);
+    }
+
+    /// [1, 2, 4] by hand: mean 7/3, slope 1.5, residuals (1/6, −1/3, 1/6), SE of the slope
+    /// √((1/6)/(1 · 2)); drift 1.5 · 2 / (7/3) = 9/7 and its SE √(1/12) · 2 / (7/3). A window
+    /// reports twice that SE beside the drift.
+    #[test]
+    fn drift_and_its_standard_error_by_hand() {
+        let (d, se) = drift(&[1.0, 2.0, 4.0]);
+        assert!((d - 9.0 / 7.0).abs() < 1e-12, "{d}");
+        assert!((se - (1.0f64 / 12.0).sqrt() * 6.0 / 7.0).abs() < 1e-12, "{se}");
+        let noisy: Vec<f64> = (0..12).map(|k| if k % 2 == 0 { 0.5 } else { 1.5 }).collect();
+        let w = find(&[("mass_flow", noisy.clone())], 0.0, 0.1, SteadyRule::default()).expect("no drift beyond its scatter");
+        let (d, se) = drift(&noisy[(w.start_s / 0.1).round() as usize..]);
+        assert_eq!(w.drift_percent, vec![("mass_flow".to_string(), 100.0 * d)]);
+        assert_eq!(w.drift_two_se_percent, vec![("mass_flow".to_string(), 200.0 * se)]);
+        assert!(200.0 * se > 10.0, "a ±50 % alternation leaves more than the allowed drift undecided: {se}");
     }
 
     #[test]
