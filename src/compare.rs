@@ -1,7 +1,8 @@
 //! `bpm compare RUN_A RUN_B …`: side by side of finished crusher runs (BPM against a
 //! replacement model, or two settings) of one machine — the cone crusher or the impact
 //! crusher: a table (compare.csv, compare.md) and overlaid plots of the product size
-//! distribution, power, collision energy spectra and particle counts.
+//! distribution, power, collision energy spectra and particle counts; with `--measured`, cone
+//! crusher runs' steady windows against a lab's data (compare_measured.csv).
 
 use crate::lab::loading::read_columns;
 use crate::output::plot::{Axes, Series, line_plot};
@@ -127,9 +128,124 @@ fn cell(r: &Run, label: &str, path: &[&str]) -> String {
     }
 }
 
-pub fn run(dirs: &[PathBuf], out: &Path) -> Result<()> {
-    if dirs.len() < 2 {
-        bail!("bpm compare needs at least two run folders (got {})", dirs.len());
+/// Measured data beside the runs: a discrepancy-workflow data file (long format: `test`,
+/// condition columns, `observable`, `value`, `sd`, …) and the condition the runs were made at.
+pub struct Measured<'a> {
+    pub file: &'a Path,
+    /// (condition column, value) the rows must match, e.g. ("eccentric_speed_hz", 20).
+    pub condition: Option<(String, f64)>,
+}
+
+/// One measured datum of a cone-crusher run's observables.
+#[derive(Clone, Debug, PartialEq)]
+struct Datum {
+    observable: String,
+    value: f64,
+    sd: f64,
+}
+
+/// The cone crusher's observables that measured data can name, with the unit of the data file
+/// (the workflow's: SI but P80 in mm) and the runs' values compared with each: label, path in
+/// summary.json within the steady window and over the whole run.
+const MEASURED: [(&str, &[(&str, &[&str], &[&str])]); 4] = [
+    ("p80", &[("P80, product with fines counted", &["steady", "p80_mm"], &["p80_mm"]), ("P80, clusters ≥ 0.5 mm (seed 004's)", &["steady", "p80_clusters_exact_mm"], &["p80_clusters_exact_mm"])]),
+    ("mass_flow", &[("mass flow (full machine)", &["steady", "mass_flow_kg_s", "full_machine"], &["mass_flow_mean_kg_s", "full_machine"])]),
+    (
+        "power",
+        &[
+            ("power F·v (full machine)", &["steady", "power_fv_w", "full_machine"], &["power_fv_mean_w", "full_machine"]),
+            ("power draw: radial torque + no-load (full machine)", &["steady", "power_draw_w"], &["power_draw_w"]),
+            ("power of the eccentric −ω T_z (full machine)", &["steady", "power_eccentric_w", "full_machine"], &["power_eccentric_mean_w", "full_machine"]),
+        ],
+    ),
+    ("specific_energy", &[("specific energy, power over flow", &["steady", "specific_energy_j_kg"], &["specific_energy_power_over_flow_j_kg"])]),
+];
+
+/// Reads the rows of `m.file` at `m.condition` (all rows without one) whose observable the cone
+/// crusher's runs report; a row that names another observable, or a missing or bad number, is
+/// refused with the file, row and column.
+fn read_measured(m: &Measured) -> Result<Vec<Datum>> {
+    let f = m.file.display();
+    let mut rd = csv::Reader::from_path(m.file).with_context(|| format!("{f}: cannot read"))?;
+    let head: Vec<String> = rd.headers().with_context(|| format!("{f}: no header"))?.iter().map(str::to_string).collect();
+    let col = |name: &str| head.iter().position(|h| h == name).with_context(|| format!("{f}: no `{name}` column (columns: {})", head.join(", ")));
+    let (obs, val, sd) = (col("observable")?, col("value")?, col("sd")?);
+    let cond = match &m.condition {
+        Some((name, v)) => Some((col(name)?, name.as_str(), *v)),
+        None => None,
+    };
+    let known: Vec<&str> = MEASURED.iter().map(|m| m.0).collect();
+    let mut out = Vec::new();
+    for (k, rec) in rd.records().enumerate() {
+        let row = k + 2;
+        let rec = rec.with_context(|| format!("{f}: row {row}"))?;
+        let num = |c: usize, name: &str| -> Result<f64> {
+            let t = rec.get(c).unwrap_or("").trim();
+            t.parse::<f64>().map_err(|_| anyhow::anyhow!("{f}: row {row}, column `{name}`: not a number ({t:?})"))
+        };
+        if let Some((c, name, want)) = cond {
+            if (num(c, name)? - want).abs() > 1e-9 * want.abs().max(1.0) {
+                continue;
+            }
+        }
+        let o = rec.get(obs).unwrap_or("").trim().to_string();
+        if !known.contains(&o.as_str()) {
+            bail!("{f}: row {row}, column `observable`: {o:?} is not one a cone-crusher run reports (allowed: {})", known.join(", "));
+        }
+        let (value, sd) = (num(val, "value")?, num(sd, "sd")?);
+        if !(sd > 0.0) {
+            bail!("{f}: row {row}, column `sd`: must be positive (got {sd})");
+        }
+        out.push(Datum { observable: o, value, sd });
+    }
+    if out.is_empty() {
+        let at = m.condition.as_ref().map_or(String::new(), |(n, v)| format!(" at {n} = {v}"));
+        bail!("{f}: no rows{at}");
+    }
+    Ok(out)
+}
+
+/// The measured table: each datum against each run's value in its steady window (the whole
+/// run's where it found none, marked so) and the run's ratio to the datum.
+fn measured_table(runs: &[Run], data: &[Datum]) -> Vec<Vec<String>> {
+    // Four significant figures.
+    let num = |x: f64| {
+        if x.abs() >= 1e4 || (x != 0.0 && x.abs() < 1e-2) {
+            format!("{x:.3e}")
+        } else {
+            let d = if x == 0.0 { 0 } else { (3 - x.abs().log10().floor() as i32).max(0) as usize };
+            format!("{x:.d$}")
+        }
+    };
+    let mut rows = Vec::new();
+    for d in data {
+        let Some((_, quantities)) = MEASURED.iter().find(|m| m.0 == d.observable) else { continue };
+        for &(label, steady, whole) in quantities.iter() {
+            let mut row = vec![format!("{} — {label}", d.observable), format!("{} ± {}", num(d.value), num(d.sd))];
+            for r in runs {
+                let c = &r.summary["crusher"];
+                let (v, mark) = match at(c, steady).and_then(Value::as_f64) {
+                    Some(v) => (Some(v), ""),
+                    None if c["steady"].is_null() => (at(c, whole).and_then(Value::as_f64), " (whole run: not steady)"),
+                    None => (None, ""),
+                };
+                match v {
+                    Some(v) => {
+                        row.push(format!("{}{mark}", num(v)));
+                        row.push(format!("{:.3}", v / d.value));
+                    }
+                    None => row.extend(["–".to_string(), "–".to_string()]),
+                }
+            }
+            rows.push(row);
+        }
+    }
+    rows
+}
+
+pub fn run(dirs: &[PathBuf], out: &Path, measured: Option<&Measured>) -> Result<()> {
+    if dirs.len() < 2 && measured.is_none() {
+        bail!("bpm compare needs at least two run folders, or one with --measured (got {})", dirs.len());
     }
     let runs: Vec<Run> = dirs.iter().map(|d| load(d)).collect::<Result<_>>()?;
     let kind = runs[0].kind;
@@ -158,6 +274,29 @@ pub fn run(dirs: &[PathBuf], out: &Path) -> Result<()> {
     }
     w.flush()?;
     writeln!(md, "\nRuns: {}", runs.iter().map(|r| format!("`{}` = {}", r.label, r.dir.display())).collect::<Vec<_>>().join(", "))?;
+    if let Some(m) = measured {
+        if kind != Kind::Cone {
+            bail!("--measured compares cone-crusher runs (their steady windows) with measured data; these are impact-crusher runs");
+        }
+        let data = read_measured(m)?;
+        let table = measured_table(&runs, &data);
+        let at = m.condition.as_ref().map_or(String::new(), |(n, v)| format!(" at {n} = {v}"));
+        writeln!(md, "\n## Against the measured data ({}{at})\n", m.file.display())?;
+        writeln!(md, "Each run's value in its steady window (the whole run's where it found none), and its ratio to the measured value.\n")?;
+        let mut mw = csv::Writer::from_path(out.join("compare_measured.csv"))?;
+        let mut head = vec!["quantity".to_string(), "measured".to_string()];
+        for r in &runs {
+            head.push(r.label.clone());
+            head.push(format!("{} / measured", r.label));
+        }
+        mw.write_record(&head)?;
+        writeln!(md, "| {} |\n|{}", head.join(" | "), "---|".repeat(head.len()))?;
+        for row in &table {
+            mw.write_record(row)?;
+            writeln!(md, "| {} |", row.join(" | "))?;
+        }
+        mw.flush()?;
+    }
     let power = if kind == Kind::Cone { "mantle F·v power, section" } else { "the rotors' F·v power" };
     writeln!(md, "\nPlots: `psd.png` (product passing), `power.png` ({power}), `spectrum.png` (collision energy spectra), `particles.png` (particle count).")?;
     std::fs::write(out.join("compare.md"), &md)?;
@@ -187,4 +326,39 @@ pub fn run(dirs: &[PathBuf], out: &Path) -> Result<()> {
     draw("particles.png", "particles in the scene", "time [s]", "particles", false, series("timeseries.csv", "time", "particles", 1.0, 1.0))?;
     print!("{md}");
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn run(name: &str, crusher: Value) -> Run {
+        Run { dir: PathBuf::from(name), label: name.into(), summary: serde_json::json!({ "crusher": crusher }), kind: Kind::Cone }
+    }
+
+    /// A steady run is read in its window, one without a window over the whole run (and says
+    /// so); the ratio is to the measured value; rows at another condition are left out, and
+    /// an observable a cone crusher does not report is refused with its row.
+    #[test]
+    fn measured_rows_against_steady_windows_and_whole_runs() {
+        let dir = std::env::temp_dir().join(format!("bpm-compare-measured-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let f = dir.join("measured.csv");
+        std::fs::write(&f, "test,eccentric_speed_hz,observable,value,sd\ncrusher,10,mass_flow,0.12,0.006\ncrusher,20,mass_flow,0.11,0.0055\ncrusher,20,p80,1.72,0.086\n").unwrap();
+        let m = Measured { file: &f, condition: Some(("eccentric_speed_hz".into(), 20.0)) };
+        let data = read_measured(&m).unwrap();
+        assert_eq!(data, vec![Datum { observable: "mass_flow".into(), value: 0.11, sd: 0.0055 }, Datum { observable: "p80".into(), value: 1.72, sd: 0.086 }]);
+        let steady = run("steady", serde_json::json!({ "steady": { "mass_flow_kg_s": { "full_machine": 0.055 }, "p80_mm": 2.0 }, "mass_flow_mean_kg_s": { "full_machine": 0.03 }, "p80_mm": 9.0 }));
+        let batch = run("batch", serde_json::json!({ "steady": null, "mass_flow_mean_kg_s": { "full_machine": 0.022 }, "p80_mm": 3.44, "p80_clusters_exact_mm": 2.58 }));
+        let t = measured_table(&[steady, batch], &data);
+        assert_eq!(t[0], ["mass_flow — mass flow (full machine)", "0.1100 ± 5.500e-3", "0.05500", "0.500", "0.02200 (whole run: not steady)", "0.200"]);
+        assert_eq!(t[1][2..], ["2.000", "1.163", "3.440 (whole run: not steady)", "2.000"]);
+        assert_eq!(t[2][2..], ["–", "–", "2.580 (whole run: not steady)", "1.500"], "the clusters' P80 row");
+        std::fs::write(&f, "test,eccentric_speed_hz,observable,value,sd\ncrusher,20,tensile_strength,9e6,1e6\n").unwrap();
+        let e = read_measured(&m).unwrap_err().to_string();
+        assert!(e.contains("row 2") && e.contains("tensile_strength") && e.contains("allowed: p80"), "{e}");
+        let e = read_measured(&Measured { file: &f, condition: Some(("css".into(), 2.0)) }).unwrap_err().to_string();
+        assert!(e.contains("no `css` column"), "{e}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }

@@ -1,6 +1,6 @@
 //! The `bpm` command-line tool.
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use bpm::{bench, config, runner};
 use clap::{Parser, Subcommand};
 use std::io::IsTerminal;
@@ -249,6 +249,14 @@ enum Command {
         /// Output folder (default: compare/).
         #[arg(long, default_value = "compare")]
         out: PathBuf,
+        /// Measured data (a discrepancy study's CSV: observable, value, sd and condition
+        /// columns) to set beside cone-crusher runs: each run's steady-window P80, mass flow,
+        /// powers and specific energy against it (OUT/compare_measured.csv).
+        #[arg(long)]
+        measured: Option<PathBuf>,
+        /// Only the measured rows at this condition, NAME=VALUE (e.g. eccentric_speed_hz=20).
+        #[arg(long, requires = "measured")]
+        at: Option<String>,
     },
     /// Compare simulation with measured data: locate the misfit, name the missing physical
     /// effect from a library (or say that none does), add it and show on held-out conditions
@@ -507,7 +515,17 @@ fn dispatch(cli: Cli) -> Result<()> {
                 out.display()
             );
         }
-        Command::Compare { runs, out } => bpm::compare::run(&runs, &out)?,
+        Command::Compare { runs, out, measured, at } => {
+            let condition = match &at {
+                Some(a) => {
+                    let (k, v) = a.split_once('=').with_context(|| format!("--at {a}: expected NAME=VALUE, e.g. eccentric_speed_hz=20"))?;
+                    Some((k.trim().to_string(), v.trim().parse::<f64>().with_context(|| format!("--at {a}: {v:?} is not a number"))?))
+                }
+                None => None,
+            };
+            let m = measured.as_deref().map(|file| bpm::compare::Measured { file, condition });
+            bpm::compare::run(&runs, &out, m.as_ref())?
+        }
         Command::Discrepancy(cmd) => discrepancy(cmd)?,
         Command::Check { scenario } => {
             let loaded = config::load(&scenario)?;
