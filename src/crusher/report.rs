@@ -331,7 +331,12 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
     let pressures = series("mantle_pressure");
     // Steady window: cycle means from the release on.
     let cm = |name: &str| super::steady::cycle_means(&series(name), c.release_time, cycle);
-    let signals = [("mass_flow", cm("mass_flow_section")), ("power", cm("power_eccentric_section")), ("chamber_mass", cm("chamber_mass"))];
+    use super::steady::{Evidence, Signal};
+    let signals = [
+        Signal { name: "mass_flow", values: cm("mass_flow_section"), evidence: Evidence::NoDrift },
+        Signal { name: "power", values: cm("power_eccentric_section"), evidence: Evidence::NoDrift },
+        Signal { name: "chamber_mass", values: cm("chamber_mass"), evidence: Evidence::Level },
+    ];
     let (steady, not_steady) = match super::steady::find(&signals, c.release_time, cycle, c.steady_rule) {
         Ok(win) => {
             let wm = |name: &str| super::steady::window_mean(&series(name), win.start_s, win.end_s);

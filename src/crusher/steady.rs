@@ -1,10 +1,14 @@
 //! The steady window of a crusher run (seed 004 §2.3, §4: "if a steady state condition is not
 //! achieved it is not possible to extract statistically sound data"). The lab samples for 40 s
 //! once the power has settled and checks the discharge's linearity; a simulation can only
-//! afford tens of eccentric cycles, so the same test is made on cycle means: a window is steady
-//! when none of its signals (mass flow, power, chamber mass) drifts by more than `max_drift` of
-//! its mean over the window, allowing for the drift's own sampling error. The window is the
-//! longest such one that ends at the end of the run and spans at least `min_cycles` cycles.
+//! afford tens of eccentric cycles, so the same test is made on cycle means. A continuous
+//! process is steady when nothing accumulates, so the hold-up (the chamber mass, a smooth
+//! signal) must be *shown* level: its drift over the window, with two standard errors either
+//! side, within `max_drift` of its mean. The rates (mass flow, power), whose cycle means scatter
+//! by tens of per cent in a section, must not be shown drifting: drift less two standard errors
+//! within `max_drift` (requiring them to be shown level would need hundreds of cycles). The
+//! window is the longest such one that ends at the end of the run and spans at least
+//! `min_cycles` cycles.
 
 use serde::Serialize;
 
@@ -81,9 +85,8 @@ pub struct SteadyWindow {
     /// Each signal's drift over the window, % of its mean (fitted line, first to last cycle).
     pub drift_percent: Vec<(String, f64)>,
     /// Two standard errors of each drift, % of the mean: what the window's cycle-to-cycle
-    /// scatter leaves undecided. The rule allows for it, so a noisy signal can pass with a
-    /// large drift; read the drift with it (a window is shown steady only where the drift ±
-    /// this lies within `max_drift`).
+    /// scatter leaves undecided. A rate passes unless its drift is shown beyond `max_drift`,
+    /// so a noisy one can pass with a large drift; read the drift with it.
     pub drift_two_se_percent: Vec<(String, f64)>,
 }
 
@@ -95,14 +98,33 @@ pub struct NotSteady {
     pub worst_drift_percent: f64,
 }
 
+/// What a window must show of a signal.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Evidence {
+    /// A hold-up: shown level (|drift| + 2 SE ≤ max_drift).
+    Level,
+    /// A rate: not shown drifting (|drift| − 2 SE ≤ max_drift).
+    NoDrift,
+}
+
+/// One signal's cycle means and what a steady window must show of it.
+pub struct Signal<'a> {
+    pub name: &'a str,
+    pub values: Vec<f64>,
+    pub evidence: Evidence,
+}
+
 /// Finds the longest steady window ending at the last complete cycle. `signals` are the cycle
 /// means of each signal (equal lengths), `t0` the start of cycle 0.
-pub fn find(signals: &[(&str, Vec<f64>)], t0: f64, cycle: f64, rule: SteadyRule) -> Result<SteadyWindow, NotSteady> {
-    let n = signals.iter().map(|s| s.1.len()).min().unwrap_or(0);
+pub fn find(signals: &[Signal], t0: f64, cycle: f64, rule: SteadyRule) -> Result<SteadyWindow, NotSteady> {
+    let n = signals.iter().map(|s| s.values.len()).min().unwrap_or(0);
     let steady = |first: usize| {
-        signals.iter().all(|(_, v)| {
-            let (d, se) = drift(&v[first..n]);
-            d.abs() - 2.0 * se <= rule.max_drift
+        signals.iter().all(|s| {
+            let (d, se) = drift(&s.values[first..n]);
+            match s.evidence {
+                Evidence::Level => d.abs() + 2.0 * se <= rule.max_drift,
+                Evidence::NoDrift => d.abs() - 2.0 * se <= rule.max_drift,
+            }
         })
     };
     if n >= rule.min_cycles.max(3) {
@@ -111,15 +133,15 @@ pub fn find(signals: &[(&str, Vec<f64>)], t0: f64, cycle: f64, rule: SteadyRule)
                 start_s: t0 + first as f64 * cycle,
                 end_s: t0 + n as f64 * cycle,
                 cycles: n - first,
-                drift_percent: signals.iter().map(|(name, v)| (name.to_string(), 100.0 * drift(&v[first..n]).0)).collect(),
-                drift_two_se_percent: signals.iter().map(|(name, v)| (name.to_string(), 200.0 * drift(&v[first..n]).1)).collect(),
+                drift_percent: signals.iter().map(|s| (s.name.to_string(), 100.0 * drift(&s.values[first..n]).0)).collect(),
+                drift_two_se_percent: signals.iter().map(|s| (s.name.to_string(), 200.0 * drift(&s.values[first..n]).1)).collect(),
             });
         }
     }
     let last = n.saturating_sub(rule.min_cycles.max(3));
     let (worst, d) = signals
         .iter()
-        .map(|(name, v)| (name.to_string(), if n > last + 2 { drift(&v[last..n]).0.abs() } else { f64::INFINITY }))
+        .map(|s| (s.name.to_string(), if n > last + 2 { drift(&s.values[last..n]).0.abs() } else { f64::INFINITY }))
         .max_by(|a, b| a.1.total_cmp(&b.1))
         .unwrap_or(("none".into(), f64::INFINITY));
     Err(NotSteady { cycles_available: n, worst_signal: worst, worst_drift_percent: 100.0 * d })
@@ -161,7 +183,7 @@ mod tests {
         for (k, m) in cm.iter().enumerate().skip(6) {
             assert!((m - 2.0).abs() < 1e-12, "cycle {k}: {m}");
         }
-        let w = find(&[("power", cm.clone())], 0.0, 0.1, SteadyRule::default()).expect("steady");
+        let w = find(&[Signal { name: "power", values: cm.clone(), evidence: Evidence::NoDrift }], 0.0, 0.1, SteadyRule::default()).expect("steady");
         // The ramp's last cycles (level 5/3 at cycle 5) drift the fit by more than 10 %; the
         // window must begin within the ramp's end, not at the start.
         assert!(w.start_s >= 0.3 - 1e-12 && w.start_s <= 0.6 + 1e-12, "{w:?}");
@@ -177,7 +199,8 @@ mod tests {
         // Mass flow steady, chamber mass falling linearly to half over the run.
         let flow = vec![1.0; 20];
         let mass: Vec<f64> = (0..20).map(|k| 1.0 - 0.5 * k as f64 / 19.0).collect();
-        let e = find(&[("mass_flow", flow), ("chamber_mass", mass)], 0.0, 0.1, SteadyRule::default()).unwrap_err();
+        let signals = [Signal { name: "mass_flow", values: flow, evidence: Evidence::NoDrift }, Signal { name: "chamber_mass", values: mass, evidence: Evidence::Level }];
+        let e = find(&signals, 0.0, 0.1, SteadyRule::default()).unwrap_err();
         assert_eq!(e.worst_signal, "chamber_mass");
         assert!(e.worst_drift_percent > 10.0);
     }
@@ -191,11 +214,24 @@ mod tests {
         assert!((d - 9.0 / 7.0).abs() < 1e-12, "{d}");
         assert!((se - (1.0f64 / 12.0).sqrt() * 6.0 / 7.0).abs() < 1e-12, "{se}");
         let noisy: Vec<f64> = (0..12).map(|k| if k % 2 == 0 { 0.5 } else { 1.5 }).collect();
-        let w = find(&[("mass_flow", noisy.clone())], 0.0, 0.1, SteadyRule::default()).expect("no drift beyond its scatter");
+        let rate = |v: &Vec<f64>| [Signal { name: "mass_flow", values: v.clone(), evidence: Evidence::NoDrift }];
+        let w = find(&rate(&noisy), 0.0, 0.1, SteadyRule::default()).expect("no drift beyond its scatter");
         let (d, se) = drift(&noisy[(w.start_s / 0.1).round() as usize..]);
         assert_eq!(w.drift_percent, vec![("mass_flow".to_string(), 100.0 * d)]);
         assert_eq!(w.drift_two_se_percent, vec![("mass_flow".to_string(), 200.0 * se)]);
         assert!(200.0 * se > 10.0, "a ±50 % alternation leaves more than the allowed drift undecided: {se}");
+        // As the hold-up, the same series is not shown level; a hold-up still filling by 15 %
+        // over the window with little scatter is not steady either, though as a rate it
+        // would pass.
+        let level = |v: &Vec<f64>| [Signal { name: "chamber_mass", values: v.clone(), evidence: Evidence::Level }];
+        assert!(find(&level(&noisy), 0.0, 0.1, SteadyRule::default()).is_err());
+        let filling: Vec<f64> = (0..12).map(|k| (1.0 + 0.15 * k as f64 / 11.0) * if k % 2 == 0 { 0.96 } else { 1.04 }).collect();
+        let (d, se) = drift(&filling);
+        assert!(d.abs() - 2.0 * se <= 0.1 && d.abs() + 2.0 * se > 0.1, "drift {d} ± {}", 2.0 * se);
+        assert!(find(&rate(&filling), 0.0, 0.1, SteadyRule::default()).is_ok());
+        assert!(find(&level(&filling), 0.0, 0.1, SteadyRule { min_cycles: 12, ..Default::default() }).is_err());
+        let level_hold_up: Vec<f64> = (0..12).map(|k| if k % 2 == 0 { 0.99 } else { 1.01 }).collect();
+        assert!(find(&level(&level_hold_up), 0.0, 0.1, SteadyRule::default()).is_ok());
     }
 
     #[test]
