@@ -90,12 +90,15 @@ pub struct SteadyWindow {
     pub drift_two_se_percent: Vec<(String, f64)>,
 }
 
-/// Why no window is steady: the signal that drifts most over the last `min_cycles` cycles.
+/// Why no window is steady: the signal that fails its test by most over the last
+/// `min_cycles` cycles, with its drift (signed: positive where it rises) and twice the
+/// drift's standard error.
 #[derive(Clone, Debug, Serialize, PartialEq)]
 pub struct NotSteady {
     pub cycles_available: usize,
     pub worst_signal: String,
     pub worst_drift_percent: f64,
+    pub worst_drift_two_se_percent: f64,
 }
 
 /// What a window must show of a signal.
@@ -138,13 +141,21 @@ pub fn find(signals: &[Signal], t0: f64, cycle: f64, rule: SteadyRule) -> Result
             });
         }
     }
+    // The signal that fails its test by most over the last `min_cycles` cycles.
     let last = n.saturating_sub(rule.min_cycles.max(3));
-    let (worst, d) = signals
+    let (worst, d, two_se) = signals
         .iter()
-        .map(|s| (s.name.to_string(), if n > last + 2 { drift(&s.values[last..n]).0.abs() } else { f64::INFINITY }))
-        .max_by(|a, b| a.1.total_cmp(&b.1))
-        .unwrap_or(("none".into(), f64::INFINITY));
-    Err(NotSteady { cycles_available: n, worst_signal: worst, worst_drift_percent: 100.0 * d })
+        .map(|s| {
+            let (d, se) = if n > last + 2 { drift(&s.values[last..n]) } else { (f64::INFINITY, 0.0) };
+            let excess = match s.evidence {
+                Evidence::Level => d.abs() + 2.0 * se,
+                Evidence::NoDrift => d.abs() - 2.0 * se,
+            } - rule.max_drift;
+            (s.name.to_string(), d, 2.0 * se, excess)
+        })
+        .max_by(|a, b| a.3.total_cmp(&b.3))
+        .map_or(("none".into(), f64::INFINITY, 0.0), |(name, d, two_se, _)| (name, d, two_se));
+    Err(NotSteady { cycles_available: n, worst_signal: worst, worst_drift_percent: 100.0 * d, worst_drift_two_se_percent: 100.0 * two_se })
 }
 
 #[cfg(test)]
@@ -202,7 +213,17 @@ mod tests {
         let signals = [Signal { name: "mass_flow", values: flow, evidence: Evidence::NoDrift }, Signal { name: "chamber_mass", values: mass, evidence: Evidence::Level }];
         let e = find(&signals, 0.0, 0.1, SteadyRule::default()).unwrap_err();
         assert_eq!(e.worst_signal, "chamber_mass");
-        assert!(e.worst_drift_percent > 10.0);
+        assert!(e.worst_drift_percent < -10.0, "draining: a negative drift, {e:?}");
+        // A noisy power drifting more than the chamber mass but within its scatter, and a
+        // chamber still filling by 30 % with little scatter: the chamber mass is what fails.
+        let power: Vec<f64> = (0..20).map(|k| (1.0 - 0.3 * k as f64 / 19.0) * if k % 2 == 0 { 0.2 } else { 1.8 }).collect();
+        let mass: Vec<f64> = (0..20).map(|k| (1.0 + 0.3 * k as f64 / 19.0) * if k % 2 == 0 { 0.99 } else { 1.01 }).collect();
+        let signals = [Signal { name: "power", values: power, evidence: Evidence::NoDrift }, Signal { name: "chamber_mass", values: mass, evidence: Evidence::Level }];
+        let e = find(&signals, 0.0, 0.1, SteadyRule::default()).unwrap_err();
+        let (dp, _) = drift(&signals[0].values[10..]);
+        assert!(dp.abs() * 100.0 > e.worst_drift_percent.abs(), "power drifts more ({dp}) than what fails");
+        assert_eq!(e.worst_signal, "chamber_mass", "{e:?}");
+        assert!(e.worst_drift_two_se_percent > 0.0 && e.worst_drift_percent > 5.0, "{e:?}");
     }
 
     /// [1, 2, 4] by hand: mean 7/3, slope 1.5, residuals (1/6, −1/3, 1/6), SE of the slope
