@@ -505,3 +505,37 @@ fn bad_feed_resolution_and_mass_correction_are_refused() {
     check(std::fs::read_to_string(scenario(&d, &big)).unwrap(), "crusher.feed.rocks", "CSS");
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// A sphere squeezed out through the concave (as one was in the 20 Hz B90 run) is removed at
+/// the next discharge check and booked as escaped, not as product: the mass balance closes
+/// with it, and the ledger books its energy (kinetic and potential) as removed.
+#[test]
+fn a_sphere_beyond_the_concave_is_removed_and_booked_as_escaped() {
+    let d = tmp("escaped");
+    lattice_csv(&d.join("cube.csv"), 3, 0.5e-3);
+    let scn = scenario(&d, &small_bonded_case("cube.csv"));
+    let built = bpm::config::build(&bpm::config::load(&scn).unwrap()).unwrap();
+    let mut scene = built.scene;
+    let mut crusher = *built.machine.expect("a crusher").into_any().downcast::<bpm::crusher::Crusher>().expect("the cone crusher");
+    let (n, feed) = (scene.particles.len(), crusher.total_feed_mass());
+    assert!((crusher.chamber_mass(&scene) - feed).abs() < 1e-12 * feed);
+    // One feed sphere 0.1 m out at mid height, flying on at 15 m/s.
+    let k = 5;
+    scene.particles.pos[k] = bpm::Vec3::new(0.1, 0.0, 0.02);
+    scene.particles.vel[k] = bpm::Vec3::new(15.0, 0.0, 1.0);
+    let (m, inertia, w) = (scene.particles.mass[k], scene.particles.inertia[k], scene.particles.omega[k]);
+    let energy = 0.5 * m * (15.0f64.powi(2) + 1.0) + 0.5 * inertia * w.norm_squared() + m * 9.81 * 0.02;
+    let removed_before = scene.energy.removed;
+    crusher.discharge(&mut scene);
+    assert_eq!(scene.particles.len(), n - 1);
+    assert_eq!(crusher.state.escaped_spheres, 1);
+    assert!((crusher.state.escaped_mass - m).abs() <= 1e-15 * m);
+    assert!((crusher.chamber_mass(&scene) + crusher.state.escaped_mass - feed).abs() < 1e-12 * feed, "feed = in chamber + escaped");
+    assert!(crusher.discharged_mass() == 0.0, "an escaped sphere is no product");
+    let booked = scene.energy.removed - removed_before;
+    assert!((booked - energy).abs() < 1e-9 * energy, "energy removed {booked} J vs {energy} J");
+    // Nothing else is outside: a second check removes nothing.
+    crusher.discharge(&mut scene);
+    assert_eq!((scene.particles.len(), crusher.state.escaped_spheres), (n - 1, 1));
+    let _ = std::fs::remove_dir_all(&d);
+}
