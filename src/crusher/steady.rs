@@ -110,6 +110,17 @@ pub enum Evidence {
     NoDrift,
 }
 
+impl Evidence {
+    /// The drift a window is judged by, given the fitted drift and its standard error: the
+    /// window passes this signal where it is at most `max_drift`.
+    fn judged(self, drift: f64, se: f64) -> f64 {
+        match self {
+            Evidence::Level => drift.abs() + 2.0 * se,
+            Evidence::NoDrift => drift.abs() - 2.0 * se,
+        }
+    }
+}
+
 /// One signal's cycle means and what a steady window must show of it.
 pub struct Signal<'a> {
     pub name: &'a str,
@@ -124,20 +135,19 @@ pub fn find(signals: &[Signal], t0: f64, cycle: f64, rule: SteadyRule) -> Result
     let steady = |first: usize| {
         signals.iter().all(|s| {
             let (d, se) = drift(&s.values[first..n]);
-            match s.evidence {
-                Evidence::Level => d.abs() + 2.0 * se <= rule.max_drift,
-                Evidence::NoDrift => d.abs() - 2.0 * se <= rule.max_drift,
-            }
+            s.evidence.judged(d, se) <= rule.max_drift
         })
     };
     if n >= rule.min_cycles.max(3) {
         if let Some(first) = (0..=n - rule.min_cycles.max(3)).find(|&k| steady(k)) {
+            let drifts: Vec<(f64, f64)> = signals.iter().map(|s| drift(&s.values[first..n])).collect();
+            let named = |f: &dyn Fn(&(f64, f64)) -> f64| signals.iter().zip(&drifts).map(|(s, d)| (s.name.to_string(), f(d))).collect();
             return Ok(SteadyWindow {
                 start_s: t0 + first as f64 * cycle,
                 end_s: t0 + n as f64 * cycle,
                 cycles: n - first,
-                drift_percent: signals.iter().map(|s| (s.name.to_string(), 100.0 * drift(&s.values[first..n]).0)).collect(),
-                drift_two_se_percent: signals.iter().map(|s| (s.name.to_string(), 200.0 * drift(&s.values[first..n]).1)).collect(),
+                drift_percent: named(&|d| 100.0 * d.0),
+                drift_two_se_percent: named(&|d| 200.0 * d.1),
             });
         }
     }
@@ -147,11 +157,7 @@ pub fn find(signals: &[Signal], t0: f64, cycle: f64, rule: SteadyRule) -> Result
         .iter()
         .map(|s| {
             let (d, se) = if n > last + 2 { drift(&s.values[last..n]) } else { (f64::INFINITY, 0.0) };
-            let excess = match s.evidence {
-                Evidence::Level => d.abs() + 2.0 * se,
-                Evidence::NoDrift => d.abs() - 2.0 * se,
-            } - rule.max_drift;
-            (s.name.to_string(), d, 2.0 * se, excess)
+            (s.name.to_string(), d, 2.0 * se, s.evidence.judged(d, se))
         })
         .max_by(|a, b| a.3.total_cmp(&b.3))
         .map_or(("none".into(), f64::INFINITY, 0.0), |(name, d, two_se, _)| (name, d, two_se));
