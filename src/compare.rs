@@ -144,21 +144,53 @@ struct Datum {
     sd: f64,
 }
 
+/// Where a run's value of a compared quantity is in its summary's `crusher` section: a field,
+/// or the ratio of two (a derived quantity, from the same window as its parts).
+#[derive(Clone, Copy)]
+enum Source {
+    At(&'static [&'static str]),
+    Ratio(&'static [&'static str], &'static [&'static str]),
+}
+
+impl Source {
+    fn read(self, c: &Value) -> Option<f64> {
+        match self {
+            Source::At(path) => at(c, path).and_then(Value::as_f64),
+            Source::Ratio(a, b) => Some(at(c, a)?.as_f64()? / at(c, b)?.as_f64()?),
+        }
+    }
+}
+
 /// The cone crusher's observables that measured data can name, with the unit of the data file
-/// (the workflow's: SI but P80 in mm) and the runs' values compared with each: label, path in
-/// summary.json within the steady window and over the whole run.
-const MEASURED: [(&str, &[(&str, &[&str], &[&str])]); 4] = [
-    ("p80", &[("P80, product with fines counted", &["steady", "p80_mm"], &["p80_mm"]), ("P80, clusters ≥ 0.5 mm (seed 004's)", &["steady", "p80_clusters_exact_mm"], &["p80_clusters_exact_mm"])]),
-    ("mass_flow", &[("mass flow (full machine)", &["steady", "mass_flow_kg_s", "full_machine"], &["mass_flow_mean_kg_s", "full_machine"])]),
+/// (the workflow's: SI but P80 in mm) and the runs' values compared with each: label, the value
+/// within the steady window and over the whole run.
+const MEASURED: [(&str, &[(&str, Source, Source)]); 4] = [
+    (
+        "p80",
+        &[
+            ("P80, product with fines counted", Source::At(&["steady", "p80_mm"]), Source::At(&["p80_mm"])),
+            ("P80, clusters ≥ 0.5 mm (seed 004's)", Source::At(&["steady", "p80_clusters_exact_mm"]), Source::At(&["p80_clusters_exact_mm"])),
+        ],
+    ),
+    ("mass_flow", &[("mass flow (full machine)", Source::At(&["steady", "mass_flow_kg_s", "full_machine"]), Source::At(&["mass_flow_mean_kg_s", "full_machine"]))]),
     (
         "power",
         &[
-            ("power F·v (full machine)", &["steady", "power_fv_w", "full_machine"], &["power_fv_mean_w", "full_machine"]),
-            ("power draw: radial torque + no-load (full machine)", &["steady", "power_draw_w"], &["power_draw_w"]),
-            ("power of the eccentric −ω T_z (full machine)", &["steady", "power_eccentric_w", "full_machine"], &["power_eccentric_mean_w", "full_machine"]),
+            ("power F·v (full machine)", Source::At(&["steady", "power_fv_w", "full_machine"]), Source::At(&["power_fv_mean_w", "full_machine"])),
+            ("power draw: radial torque + no-load (full machine)", Source::At(&["steady", "power_draw_w"]), Source::At(&["power_draw_w"])),
+            ("power of the eccentric −ω T_z (full machine)", Source::At(&["steady", "power_eccentric_w", "full_machine"]), Source::At(&["power_eccentric_mean_w", "full_machine"])),
         ],
     ),
-    ("specific_energy", &[("specific energy, power over flow", &["steady", "specific_energy_j_kg"], &["specific_energy_power_over_flow_j_kg"])]),
+    // Σ F·v over the flow in both (the steady section's own `specific_energy_j_kg` is the
+    // eccentric power's; the whole run's field is Σ F·v's).
+    (
+        "specific_energy",
+        &[(
+            "specific energy, Σ F·v over flow",
+            Source::Ratio(&["steady", "power_fv_w", "full_machine"], &["steady", "mass_flow_kg_s", "full_machine"]),
+            Source::At(&["specific_energy_power_over_flow_j_kg"]),
+        )],
+    ),
 ];
 
 /// Reads the rows of `m.file` at `m.condition` (all rows without one) whose observable the cone
@@ -224,9 +256,9 @@ fn measured_table(runs: &[Run], data: &[Datum]) -> Vec<Vec<String>> {
             let mut row = vec![format!("{} — {label}", d.observable), format!("{} ± {}", num(d.value), num(d.sd))];
             for r in runs {
                 let c = &r.summary["crusher"];
-                let (v, mark) = match at(c, steady).and_then(Value::as_f64) {
+                let (v, mark) = match steady.read(c) {
                     Some(v) => (Some(v), ""),
-                    None if c["steady"].is_null() => (at(c, whole).and_then(Value::as_f64), " (whole run: not steady)"),
+                    None if c["steady"].is_null() => (whole.read(c), " (whole run: not steady)"),
                     None => (None, ""),
                 };
                 match v {
@@ -344,16 +376,29 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("bpm-compare-measured-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let f = dir.join("measured.csv");
-        std::fs::write(&f, "test,eccentric_speed_hz,observable,value,sd\ncrusher,10,mass_flow,0.12,0.006\ncrusher,20,mass_flow,0.11,0.0055\ncrusher,20,p80,1.72,0.086\n").unwrap();
+        std::fs::write(
+            &f,
+            "test,eccentric_speed_hz,observable,value,sd\ncrusher,10,mass_flow,0.12,0.006\ncrusher,20,mass_flow,0.11,0.0055\ncrusher,20,p80,1.72,0.086\ncrusher,20,specific_energy,27274,3700\n",
+        )
+        .unwrap();
         let m = Measured { file: &f, condition: Some(("eccentric_speed_hz".into(), 20.0)) };
         let data = read_measured(&m).unwrap();
-        assert_eq!(data, vec![Datum { observable: "mass_flow".into(), value: 0.11, sd: 0.0055 }, Datum { observable: "p80".into(), value: 1.72, sd: 0.086 }]);
-        let steady = run("steady", serde_json::json!({ "steady": { "mass_flow_kg_s": { "full_machine": 0.055 }, "p80_mm": 2.0 }, "mass_flow_mean_kg_s": { "full_machine": 0.03 }, "p80_mm": 9.0 }));
-        let batch = run("batch", serde_json::json!({ "steady": null, "mass_flow_mean_kg_s": { "full_machine": 0.022 }, "p80_mm": 3.44, "p80_clusters_exact_mm": 2.58 }));
+        assert_eq!(data[..2], [Datum { observable: "mass_flow".into(), value: 0.11, sd: 0.0055 }, Datum { observable: "p80".into(), value: 1.72, sd: 0.086 }]);
+        let steady = run(
+            "steady",
+            serde_json::json!({ "steady": { "mass_flow_kg_s": { "full_machine": 0.055 }, "p80_mm": 2.0, "power_fv_w": { "full_machine": 110.0 }, "specific_energy_j_kg": 700.0 }, "mass_flow_mean_kg_s": { "full_machine": 0.03 }, "p80_mm": 9.0 }),
+        );
+        let batch = run(
+            "batch",
+            serde_json::json!({ "steady": null, "mass_flow_mean_kg_s": { "full_machine": 0.022 }, "p80_mm": 3.44, "p80_clusters_exact_mm": 2.58, "specific_energy_power_over_flow_j_kg": 1500.0 }),
+        );
         let t = measured_table(&[steady, batch], &data);
         assert_eq!(t[0], ["mass_flow — mass flow (full machine)", "0.1100 ± 5.500e-3", "0.05500", "0.500", "0.02200 (whole run: not steady)", "0.200"]);
         assert_eq!(t[1][2..], ["2.000", "1.163", "3.440 (whole run: not steady)", "2.000"]);
         assert_eq!(t[2][2..], ["–", "–", "2.580 (whole run: not steady)", "1.500"], "the clusters' P80 row");
+        // Specific energy is Σ F·v over the flow in a window as over the whole run (110 W /
+        // 0.055 kg/s), not the window's eccentric-power figure.
+        assert_eq!(t[3][2..], ["2000", "0.073", "1500 (whole run: not steady)", "0.055"]);
         std::fs::write(&f, "test,eccentric_speed_hz,observable,value,sd\ncrusher,20,tensile_strength,9e6,1e6\n").unwrap();
         let e = read_measured(&m).unwrap_err().to_string();
         assert!(e.contains("row 2") && e.contains("tensile_strength") && e.contains("allowed: p80"), "{e}");
