@@ -77,6 +77,11 @@ impl Vec3Column {
         (0..self.len()).map(|k| self.get(k))
     }
 
+    /// Mutable views of consecutive runs of `size` entries (the last may be shorter).
+    pub fn chunks_mut(&mut self, size: usize) -> impl Iterator<Item = Vec3ColumnMut<'_>> {
+        self.x.chunks_mut(size).zip(self.y.chunks_mut(size)).zip(self.z.chunks_mut(size)).map(|((x, y), z)| Vec3ColumnMut { x, y, z })
+    }
+
     /// Mutable views of consecutive runs of `size` entries (the last may be shorter), for rayon.
     pub fn par_chunks_mut(&mut self, size: usize) -> impl rayon::iter::IndexedParallelIterator<Item = Vec3ColumnMut<'_>> {
         use rayon::prelude::*;

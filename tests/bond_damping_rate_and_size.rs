@@ -43,7 +43,7 @@ fn damped_pair_rings_down_with_the_decrement_of_its_damping_ratio() {
         let (mut prev, mut prev2) = (0.0f64, 0.0f64);
         for _ in 0..steps {
             s.step();
-            let f = s.bonds.force_n[0];
+            let f = s.bonds.parallel.force_n[0];
             if prev > prev2 && prev > f && prev > 0.0 {
                 peaks.push(prev);
             }
@@ -119,7 +119,7 @@ fn production_step_run(zeta: f64) -> (Scene, f64) {
         e.residual,
         100.0 * share,
         s.energy.dissipated_bond_damping,
-        s.bonds.force_n[0]
+        s.bonds.parallel.force_n[0]
     );
     assert!(s.find_non_finite().is_none());
     (s, share)
@@ -133,11 +133,11 @@ fn damped_bond_is_stable_and_booked_at_the_production_step() {
     for (zeta, tolerance) in [(0.1, 0.01), (0.5, 0.02), (1.0, 0.03)] {
         let (s, share) = production_step_run(zeta);
         assert!(share < tolerance, "ζ = {zeta}: residual {share}");
-        assert!(s.bonds.force_n[0].abs() < 1e-2);
+        assert!(s.bonds.parallel.force_n[0].abs() < 1e-2);
     }
     // Heavily overdamped: still stable and at rest.
     let (s, share) = production_step_run(4.0);
-    assert!(s.bonds.force_n[0].abs() < 1e-3, "overdamped bond still loaded: {}", s.bonds.force_n[0]);
+    assert!(s.bonds.parallel.force_n[0].abs() < 1e-3, "overdamped bond still loaded: {}", s.bonds.parallel.force_n[0]);
     assert!(share < 0.05);
 }
 

@@ -38,6 +38,7 @@
 //! flat-jointed material.
 
 use super::FailureMode;
+use super::model::{BondModel, Dissipated, Failure, Kinematics, ModelColumns, Outcome, Props};
 use crate::math::Vec3;
 use serde::{Deserialize, Serialize};
 
@@ -295,13 +296,51 @@ fn perpendicular(n: &Vec3) -> Vec3 {
     n.cross(&a).normalize()
 }
 
-/// An element that failed this step.
-pub(crate) struct ElementFailure {
-    pub element: usize,
-    pub mode: FailureMode,
-    pub released: f64,
-    pub sigma: f64,
-    pub tau: f64,
+/// [`Joints`] over one chunk of the pass: its bonds' frame axes and flags, and the elements
+/// of its bonds (contiguous, in bond order).
+pub(crate) struct Columns<'a> {
+    pub axis: &'a mut [Vec3],
+    pub acting: &'a mut [bool],
+    pub elements: &'a mut [Element],
+    /// Index of the chunk's first element, and every bond's first element (the whole set's).
+    pub base: u32,
+    pub start: &'a [u32],
+}
+
+/// A flat-joint family's kernel: its parameters and tan φb (found once per pass).
+pub(super) struct Kernel {
+    params: FlatJoint,
+    tan_friction: f64,
+}
+
+impl Kernel {
+    pub fn new(fj: &FlatJoint) -> Kernel {
+        Kernel { params: *fj, tan_friction: fj.friction_angle.tan() }
+    }
+}
+
+impl BondModel for Kernel {
+    const NAME: &'static str = "flat_joint";
+    type Columns<'a> = Columns<'a>;
+
+    fn columns<'c, 'a>(chunk: &'c mut ModelColumns<'a>) -> &'c mut Columns<'a> {
+        &mut chunk.flat_joint
+    }
+
+    fn step(&self, props: &Props, kin: &Kinematics, cols: &mut Columns<'_>, k: usize, b: usize, lost: &mut Dissipated, failures: &mut Vec<Failure>) -> Outcome {
+        let e1 = kin.turn.carry(cols.axis[k]);
+        let e1 = e1 * (1.0 / e1.norm());
+        cols.axis[k] = e1;
+        let dt = kin.dt;
+        let motion = FaceMotion { normal: kin.normal, un: kin.stretch, us: kin.vs * dt, tn: kin.wn * dt, ts: kin.ws * dt };
+        let strengths =
+            Strengths { radius: props.radius, kn: props.kn, ks: props.ks, tensile: props.strength * props.sigma_c, cohesion: props.strength * props.tau_c, tan_friction: self.tan_friction };
+        let els = &mut cols.elements[(cols.start[b] - cols.base) as usize..(cols.start[b + 1] - cols.base) as usize];
+        let load = step(&self.params, &strengths, els, &e1, &motion, failures);
+        lost.friction += load.friction;
+        cols.acting[k] = !load.parted;
+        Outcome { load: Some((load.force, load.moment)), stored: load.stored, bonded: load.bonded }
+    }
 }
 
 /// What one interface does over a step.
@@ -347,7 +386,8 @@ pub(crate) struct FaceMotion {
 }
 
 /// Advances every element of one interface (frame axis e₁ already carried to the new plane).
-pub(crate) fn step(fj: &FlatJoint, s: &Strengths, els: &mut [Element], e1: &Vec3, m: &FaceMotion, failures: &mut Vec<ElementFailure>) -> InterfaceLoad {
+/// A failed element is pushed to `failures`, placed at its centroid.
+pub(super) fn step(fj: &FlatJoint, s: &Strengths, els: &mut [Element], e1: &Vec3, m: &FaceMotion, failures: &mut Vec<Failure>) -> InterfaceLoad {
     let n = m.normal;
     let e2 = n.cross(e1);
     let tan_phi = s.tan_friction;
@@ -387,7 +427,7 @@ pub(crate) fn step(fj: &FlatJoint, s: &Strengths, els: &mut [Element], e1: &Vec3
                 // Work of the faces over the step with the old load in the first half kick and
                 // the post-failure load in the second, less the change of the store.
                 let released = 0.5 * (e_old + e_trial) - e_new + 0.5 * (f * dg + sh[0] * ds[0] + sh[1] * ds[1]);
-                failures.push(ElementFailure { element: k, mode, released, sigma, tau });
+                failures.push(Failure { mode, released, sigma, tau, offset: Some([e1 * el.x, e2 * el.y]), element: Some(k as u32) });
                 inelastic = false;
             }
         } else if el.carries() {

@@ -2,6 +2,7 @@
 //! scene. Failures are returned as events in bond order (deterministic).
 
 use super::Bonds;
+use super::model::{BondModel, Dissipated, Failure, Kernel, Kinematics, ModelColumns, Props};
 use crate::math::{Vec3, Vec3ColumnMut};
 use crate::particles::Particles;
 use rayon::prelude::*;
@@ -116,31 +117,13 @@ impl Bonds {
         if self.length.len() != n {
             self.length = self.i.iter().zip(&self.j).map(|(&i, &j)| (p.pos[j as usize] - p.pos[i as usize]).norm()).collect();
         }
-        if self.damper.len() != n && self.laws.iter().any(|l| l.damping_ratio > 0.0) {
-            self.damper.resize(n, [Vec3::zeros(); 2]);
+        if self.parallel.damper.len() != n && self.laws.iter().any(|l| l.damping_ratio > 0.0) {
+            self.parallel.damper.resize(n, [Vec3::zeros(); 2]);
         }
         let nchunks = n.div_ceil(CHUNK);
-        let dampers: Vec<&mut [[Vec3; 2]]> = if self.damper.is_empty() { (0..nchunks).map(|_| Default::default()).collect() } else { self.damper.chunks_mut(CHUNK).collect() };
+        let models = model_columns(&mut self.parallel, &mut self.joints, n, CHUNK, nchunks);
         let laws = &self.laws;
-        // Flat-joint interfaces: per chunk its bonds' frame axes and flags, and the elements of
-        // its bonds (contiguous, in bond order).
-        let joints = &mut self.joints;
-        let jstart = &joints.start;
-        type JointChunk<'a> = (&'a mut [Vec3], &'a mut [bool], &'a mut [super::flat_joint::Element], u32);
-        let joint_chunks: Vec<JointChunk> = if jstart.is_empty() {
-            (0..nchunks).map(|_| (Default::default(), Default::default(), Default::default(), 0)).collect()
-        } else {
-            let mut rest = joints.elements.as_mut_slice();
-            let mut out = Vec::with_capacity(nchunks);
-            for ((c, axis), acting) in joints.axis.chunks_mut(CHUNK).enumerate().zip(joints.acting.chunks_mut(CHUNK)) {
-                let (lo, hi) = (jstart[c * CHUNK], jstart[(c * CHUNK + axis.len()).min(n)]);
-                let (mine, tail) = std::mem::take(&mut rest).split_at_mut((hi - lo) as usize);
-                rest = tail;
-                out.push((axis, acting, mine, lo));
-            }
-            out
-        };
-        let tan_friction: Vec<f64> = laws.iter().map(|l| l.flat_joint.map_or(0.0, |f| f.friction_angle.tan())).collect();
+        let kernels: Vec<Kernel> = laws.iter().map(Kernel::of).collect();
         // Strain-rate filter weight per family for this step (first-order low pass).
         let filter: Vec<f64> = laws.iter().map(|l| l.rate.map_or(0.0, |r| -(-dt / r.filter_time).exp_m1())).collect();
         let in_lanes: Vec<bool> = laws.iter().map(|l| use_lanes && super::lanes::takes(l)).collect();
@@ -156,9 +139,8 @@ impl Bonds {
             tau_c: &self.tau_c,
             family: &self.family,
             laws,
-            tan_friction: &tan_friction,
+            kernels: &kernels,
             filter: &filter,
-            jstart,
             in_lanes: &in_lanes,
             rated: &rated,
             dt,
@@ -166,81 +148,52 @@ impl Bonds {
         };
         let chunks: Vec<Chunk> = results
             .par_chunks_mut(CHUNK)
-            .zip(self.force_n.par_chunks_mut(CHUNK))
-            .zip(self.force_s.par_chunks_mut(CHUNK))
-            .zip(self.moment_n.par_chunks_mut(CHUNK))
-            .zip(self.moment_s.par_chunks_mut(CHUNK))
             .zip(self.normal.par_chunks_mut(CHUNK).zip(self.length.par_chunks_mut(CHUNK)))
             .zip(self.intact.par_chunks_mut(CHUNK))
             .zip(self.strain_rate.par_chunks_mut(CHUNK))
-            .zip(dampers.into_par_iter())
-            .zip(joint_chunks.into_par_iter())
+            .zip(models.into_par_iter())
             .enumerate()
-            .map_init(
-                Box::<super::lanes::Stage>::default,
-                |stage, (c, (((((((((res, force_n), force_s), moment_n), moment_s), (normal, length)), intact), strain_rate), damper), (joint_axis, joint_acting, joint_elements, joint_base)))| {
-                    let mut chunk = Chunk {
-                        first: c * CHUNK,
-                        res,
-                        force_n,
-                        force_s,
-                        moment_n,
-                        moment_s,
-                        normal,
-                        length,
-                        intact,
-                        strain_rate,
-                        damper,
-                        joint_axis,
-                        joint_acting,
-                        joint_elements,
-                        joint_base,
-                        energy: 0.0,
-                        damped: 0.0,
-                        friction: 0.0,
-                        failures: Vec::new(),
-                        element_failures: Vec::new(),
-                    };
-                    // Bonds in order: parallel bonds without dashpots wait in the stage; any other
-                    // bond first flushes it, so every sum and event keeps bond order.
-                    stage.used = 0;
-                    let (n, batch) = (chunk.res.len(), super::lanes::BATCH);
-                    let mut k = 0;
-                    while k < n {
-                        // An aligned block the lanes take whole (the usual case) skips the
-                        // gather of its state.
-                        if use_lanes && k % batch == 0 && k + batch <= n {
-                            if let Some(dead) = super::lanes::block_mask(&shared, &chunk, k) {
-                                super::lanes::flush(stage, &shared, &mut chunk);
-                                super::lanes::block(stage, &shared, &mut chunk, k, dead);
-                                k += batch;
-                                continue;
-                            }
-                        }
-                        // A flat joint acts after its last element broke while its faces touch.
-                        if !chunk.intact[k] && !chunk.joint_acting.get(k).copied().unwrap_or(false) {
-                            chunk.res[k].active = false;
-                        } else if shared.in_lanes[shared.family[chunk.first + k] as usize] {
-                            super::lanes::push(stage, k);
-                            if stage.used == super::lanes::BATCH {
-                                super::lanes::flush(stage, &shared, &mut chunk);
-                            }
-                        } else {
+            .map_init(Box::<super::lanes::Stage>::default, |stage, (c, ((((res, (normal, length)), intact), strain_rate), models))| {
+                let mut chunk = Chunk { first: c * CHUNK, res, normal, length, intact, strain_rate, models, energy: 0.0, lost: Dissipated::default(), failures: Vec::new(), failed: Vec::new() };
+                // Bonds in order: parallel bonds without dashpots wait in the stage; any other
+                // bond first flushes it, so every sum and event keeps bond order.
+                stage.used = 0;
+                let (n, batch) = (chunk.res.len(), super::lanes::BATCH);
+                let mut k = 0;
+                while k < n {
+                    // An aligned block the lanes take whole (the usual case) skips the
+                    // gather of its state.
+                    if use_lanes && k % batch == 0 && k + batch <= n {
+                        if let Some(dead) = super::lanes::block_mask(&shared, &chunk, k) {
                             super::lanes::flush(stage, &shared, &mut chunk);
-                            chunk.general(&shared, k);
+                            super::lanes::block(stage, &shared, &mut chunk, k, dead);
+                            k += batch;
+                            continue;
                         }
-                        k += 1;
                     }
-                    super::lanes::flush(stage, &shared, &mut chunk);
-                    chunk
-                },
-            )
+                    // A flat joint acts after its last element broke while its faces touch.
+                    if !chunk.intact[k] && !chunk.models.flat_joint.acting.get(k).copied().unwrap_or(false) {
+                        chunk.res[k].active = false;
+                    } else if shared.in_lanes[shared.family[chunk.first + k] as usize] {
+                        super::lanes::push(stage, k);
+                        if stage.used == super::lanes::BATCH {
+                            super::lanes::flush(stage, &shared, &mut chunk);
+                        }
+                    } else {
+                        super::lanes::flush(stage, &shared, &mut chunk);
+                        chunk.general(&shared, k);
+                    }
+                    k += 1;
+                }
+                super::lanes::flush(stage, &shared, &mut chunk);
+                chunk
+            })
             .collect();
         let mut pass = BondPass::default();
         for c in chunks {
             pass.stored += c.energy;
-            pass.damped += c.damped;
-            pass.friction += c.friction;
+            pass.damped += c.lost.damped;
+            pass.friction += c.lost.friction;
             pass.failures.extend(c.failures);
         }
         pass
@@ -260,9 +213,9 @@ pub(super) struct Shared<'a> {
     pub tau_c: &'a [f64],
     pub family: &'a [u16],
     pub laws: &'a [super::BondLaw],
-    pub tan_friction: &'a [f64],
+    /// Per family: its model, prepared for this pass.
+    pub kernels: &'a [Kernel],
     pub filter: &'a [f64],
-    pub jstart: &'a [u32],
     /// Per family: whether its bonds go through the lanes ([`super::lanes::takes`]).
     pub in_lanes: &'a [bool],
     /// Per family: 1 where it has a rate law, 0 otherwise.
@@ -276,56 +229,56 @@ pub(super) struct Shared<'a> {
 pub(super) struct Chunk<'a> {
     pub first: usize,
     pub res: &'a mut [BondResult],
-    pub force_n: &'a mut [f64],
-    pub force_s: Vec3ColumnMut<'a>,
-    pub moment_n: &'a mut [f64],
-    pub moment_s: Vec3ColumnMut<'a>,
     pub normal: Vec3ColumnMut<'a>,
     pub length: &'a mut [f64],
     pub intact: &'a mut [bool],
     pub strain_rate: &'a mut [f64],
-    /// Last step's relative velocity and spin (empty unless a family is damped).
-    pub damper: &'a mut [[Vec3; 2]],
-    pub joint_axis: &'a mut [Vec3],
-    pub joint_acting: &'a mut [bool],
-    pub joint_elements: &'a mut [super::flat_joint::Element],
-    /// Index of the chunk's first flat-joint element.
-    pub joint_base: u32,
+    /// Every model's state over the chunk.
+    pub models: ModelColumns<'a>,
     pub energy: f64,
-    pub damped: f64,
-    pub friction: f64,
+    pub lost: Dissipated,
     pub failures: Vec<BondFailure>,
-    element_failures: Vec<super::flat_joint::ElementFailure>,
+    /// A kernel's failures of the bond being stepped (emptied into `failures`).
+    failed: Vec<Failure>,
+}
+
+/// Every model's state columns over n bonds, split into the pass's chunks of `chunk` bonds.
+fn model_columns<'a>(st: &'a mut super::parallel::State, joints: &'a mut super::flat_joint::Joints, n: usize, chunk: usize, nchunks: usize) -> Vec<ModelColumns<'a>> {
+    {
+        let mut dampers = if st.damper.is_empty() { Vec::new() } else { st.damper.chunks_mut(chunk).collect::<Vec<_>>() }.into_iter();
+        let mut parallel = st
+            .force_n
+            .chunks_mut(chunk)
+            .zip(st.force_s.chunks_mut(chunk))
+            .zip(st.moment_n.chunks_mut(chunk))
+            .zip(st.moment_s.chunks_mut(chunk))
+            .map(|(((force_n, force_s), moment_n), moment_s)| super::parallel::Columns { force_n, force_s, moment_n, moment_s, damper: dampers.next().unwrap_or_default() });
+        // Flat-joint interfaces: per chunk its bonds' frame axes and flags, and the elements of
+        // its bonds (contiguous, in bond order).
+        let start = joints.start.as_slice();
+        let mut joint_chunks = Vec::with_capacity(nchunks);
+        if start.is_empty() {
+            joint_chunks.extend((0..nchunks).map(|_| super::flat_joint::Columns { axis: Default::default(), acting: Default::default(), elements: Default::default(), base: 0, start }));
+        } else {
+            let mut rest = joints.elements.as_mut_slice();
+            for ((c, axis), acting) in joints.axis.chunks_mut(chunk).enumerate().zip(joints.acting.chunks_mut(chunk)) {
+                let (lo, hi) = (start[c * chunk], start[(c * chunk + axis.len()).min(n)]);
+                let (mine, tail) = std::mem::take(&mut rest).split_at_mut((hi - lo) as usize);
+                rest = tail;
+                joint_chunks.push(super::flat_joint::Columns { axis, acting, elements: mine, base: lo, start });
+            }
+        }
+        joint_chunks.into_iter().map(|flat_joint| ModelColumns { parallel: parallel.next().expect("one parallel chunk per chunk"), flat_joint }).collect()
+    }
 }
 
 impl Chunk<'_> {
     /// Any intact (or still acting) bond k, one at a time: parallel bonds with dashpots, flat
     /// joints (and every bond when the lanes are switched off).
     fn general(&mut self, s: &Shared, k: usize) {
-        let Shared { p, bi, bj, radius, kn, ks, sigma_c, tau_c, family, laws, tan_friction, filter, jstart, dt, time, .. } = *s;
+        let Shared { p, bi, bj, radius, kn, ks, sigma_c, tau_c, family, laws, kernels, filter, dt, time, .. } = *s;
         let b = self.first + k;
-        let Chunk {
-            res,
-            force_n: fnv,
-            force_s: fsv,
-            moment_n: mnv,
-            moment_s: msv,
-            normal: nv,
-            length: len,
-            intact: alive,
-            strain_rate: rate,
-            damper: prev,
-            joint_axis: jaxis,
-            joint_acting: jacting,
-            joint_elements: jelements,
-            joint_base: jbase,
-            energy,
-            damped,
-            friction,
-            failures,
-            element_failures,
-            ..
-        } = self;
+        let Chunk { res, normal: nv, length: len, intact: alive, strain_rate: rate, models, energy, lost, failures, failed, .. } = self;
         let (i, j) = (bi[b] as usize, bj[b] as usize);
         let d = p.pos[j] - p.pos[i];
         let dist = d.norm();
@@ -334,7 +287,6 @@ impl Chunk<'_> {
         // Contact point: mid-way across the gap (or overlap) between the surfaces.
         let li = ri + 0.5 * (dist - ri - rj);
         let lj = dist - li;
-        let rb = radius[b];
         // Frame rotation of the stored shear force and bending moment.
         let mean_spin = (p.omega[i] + p.omega[j]) * 0.5;
         let twist = mean_spin.dot(&nrm) * dt;
@@ -357,99 +309,55 @@ impl Chunk<'_> {
         let vs = vrel - nrm * vn;
         let wn = wrel.dot(&nrm);
         let ws = wrel - nrm * wn;
-        let law = &laws[family[b] as usize];
+        let f = family[b] as usize;
         // Strength factor of a rate-dependent family at its filtered strain rate.
-        let strength = match &law.rate {
+        let strength = match &laws[f].rate {
             Some(r) => {
                 if dt > 0.0 {
-                    rate[k] += filter[family[b] as usize] * (vrel.norm() / dist - rate[k]);
+                    rate[k] += filter[f] * (vrel.norm() / dist - rate[k]);
                 }
                 r.factor(rate[k])
             }
             None => 1.0,
         };
-        if let Some(fj) = &law.flat_joint {
-            nv.set(k, nrm);
-            let e1 = turn.carry(jaxis[k]);
-            let e1 = e1 * (1.0 / e1.norm());
-            jaxis[k] = e1;
-            let motion = super::flat_joint::FaceMotion { normal: nrm, un: dl, us: vs * dt, tn: wn * dt, ts: ws * dt };
-            let strengths =
-                super::flat_joint::Strengths { radius: radius[b], kn: kn[b], ks: ks[b], tensile: strength * sigma_c[b], cohesion: strength * tau_c[b], tan_friction: tan_friction[family[b] as usize] };
-            let els = &mut jelements[(jstart[b] - *jbase) as usize..(jstart[b + 1] - *jbase) as usize];
-            let load = super::flat_joint::step(fj, &strengths, els, &e1, &motion, element_failures);
-            let e2 = nrm.cross(&e1);
-            for f in element_failures.drain(..) {
-                let el = &els[f.element];
-                failures.push(BondFailure {
-                    time,
-                    bond: b,
-                    particle_i: p.id[i],
-                    particle_j: p.id[j],
-                    position: p.pos[i] + nrm * li + e1 * el.x + e2 * el.y,
-                    mode: f.mode,
-                    energy: f.released,
-                    sigma_max: f.sigma,
-                    tau_max: f.tau,
-                    strain_rate: rate[k],
-                    element: Some(f.element as u32),
-                });
-            }
-            *energy += load.stored;
-            *friction += load.friction;
-            alive[k] = load.bonded;
-            jacting[k] = !load.parted;
-            res[k] = BondResult {
-                force: load.force,
-                torque_i: (nrm * li).cross(&load.force) + load.moment,
-                torque_j: (nrm * lj).cross(&load.force) - load.moment, // (−lj n) × (−F) − M
-                active: true,
-            };
-            return;
-        }
         nv.set(k, nrm);
-        let damping = (law.damping_ratio > 0.0).then(|| {
-            let (mi, mj) = (p.mass[i], p.mass[j]);
-            let (ii, ij) = (p.inertia[i], p.inertia[j]);
-            super::parallel::Damping { ratio: law.damping_ratio, reduced_mass: mi * mj / (mi + mj), reduced_inertia: ii * ij / (ii + ij) }
-        });
-        let props = super::parallel::Props { radius: rb, kn: kn[b], ks: ks[b], sigma_c: sigma_c[b], tau_c: tau_c[b], strength };
-        let motion = super::parallel::Motion { normal: nrm, old_normal: old_n, turn: &turn, stretch: dl, vrel, wrel, vn, vs, wn, ws, dt };
-        let mut loads = super::parallel::Loads { force_n: fnv[k], force_s: fsv.get(k), moment_n: mnv[k], moment_s: msv.get(k) };
-        let previous = if prev.is_empty() { None } else { Some(&mut prev[k]) };
-        let outcome = super::parallel::step(&props, &motion, &mut loads, damping, previous, damped);
-        fnv[k] = loads.force_n;
-        fsv.set(k, loads.force_s);
-        mnv[k] = loads.moment_n;
-        msv.set(k, loads.moment_s);
-        match outcome {
-            super::parallel::Outcome::Fails { mode, released, sigma_max, tau_max } => {
-                alive[k] = false;
-                res[k].active = false;
-                failures.push(BondFailure {
-                    time,
-                    bond: b,
-                    particle_i: p.id[i],
-                    particle_j: p.id[j],
-                    position: p.pos[i] + nrm * li,
-                    mode,
-                    energy: released,
-                    sigma_max,
-                    tau_max,
-                    strain_rate: rate[k],
-                    element: None,
-                });
-            }
-            super::parallel::Outcome::Holds { force: f_i, moment: m_i, stored } => {
-                *energy += stored;
-                res[k] = BondResult {
-                    force: f_i,
-                    torque_i: (nrm * li).cross(&f_i) + m_i,
-                    torque_j: (nrm * lj).cross(&f_i) - m_i, // (−lj n) × (−f_i) − m_i
-                    active: true,
-                };
-            }
+        let (mi, mj) = (p.mass[i], p.mass[j]);
+        let (ii, ij) = (p.inertia[i], p.inertia[j]);
+        let kin = Kinematics { normal: nrm, old_normal: old_n, turn: &turn, stretch: dl, vrel, wrel, vn, vs, wn, ws, reduced_mass: mi * mj / (mi + mj), reduced_inertia: ii * ij / (ii + ij), dt };
+        let props = Props { radius: radius[b], kn: kn[b], ks: ks[b], sigma_c: sigma_c[b], tau_c: tau_c[b], strength };
+        let outcome = match &kernels[f] {
+            Kernel::Parallel(m) => m.step(&props, &kin, super::parallel::Kernel::columns(models), k, b, lost, failed),
+            Kernel::FlatJoint(m) => m.step(&props, &kin, super::flat_joint::Kernel::columns(models), k, b, lost, failed),
+        };
+        for f in failed.drain(..) {
+            let centre = p.pos[i] + nrm * li;
+            failures.push(BondFailure {
+                time,
+                bond: b,
+                particle_i: p.id[i],
+                particle_j: p.id[j],
+                position: f.offset.map_or(centre, |[a, c]| centre + a + c),
+                mode: f.mode,
+                energy: f.released,
+                sigma_max: f.sigma,
+                tau_max: f.tau,
+                strain_rate: rate[k],
+                element: f.element,
+            });
         }
+        alive[k] = outcome.bonded;
+        res[k] = match outcome.load {
+            Some((force, moment)) => {
+                *energy += outcome.stored;
+                BondResult {
+                    force,
+                    torque_i: (nrm * li).cross(&force) + moment,
+                    torque_j: (nrm * lj).cross(&force) - moment, // (−lj n) × (−F) − M
+                    active: true,
+                }
+            }
+            None => BondResult { active: false, ..res[k] },
+        };
     }
 }
 

@@ -74,7 +74,7 @@ pub(super) fn block_mask(s: &Shared, chunk: &Chunk, k0: usize) -> Option<u32> {
             if !s.in_lanes[s.family[chunk.first + k] as usize] {
                 return None;
             }
-        } else if chunk.joint_acting.get(k).copied().unwrap_or(false) {
+        } else if chunk.models.flat_joint.acting.get(k).copied().unwrap_or(false) {
             return None;
         } else {
             dead |= 1 << l;
@@ -146,13 +146,13 @@ pub(super) fn block(stage: &mut Stage, s: &Shared, chunk: &mut Chunk, k0: usize,
     evaluate(stage, s, chunk, dead);
     if dead == 0 {
         let c = &mut *chunk;
-        let (force_s, moment_s, normal) = (&mut c.force_s, &mut c.moment_s, &mut c.normal);
+        let (force_s, moment_s, normal) = (&mut c.models.parallel.force_s, &mut c.models.parallel.moment_s, &mut c.normal);
         let mut to = [
-            whole_mut(&mut c.force_n[run.clone()]),
+            whole_mut(&mut c.models.parallel.force_n[run.clone()]),
             whole_mut(&mut force_s.x[run.clone()]),
             whole_mut(&mut force_s.y[run.clone()]),
             whole_mut(&mut force_s.z[run.clone()]),
-            whole_mut(&mut c.moment_n[run.clone()]),
+            whole_mut(&mut c.models.parallel.moment_n[run.clone()]),
             whole_mut(&mut moment_s.x[run.clone()]),
             whole_mut(&mut moment_s.y[run.clone()]),
             whole_mut(&mut moment_s.z[run.clone()]),
@@ -182,14 +182,14 @@ fn block_inputs<'a>(s: &Shared<'a>, chunk: &'a Chunk, run: std::ops::Range<usize
         &chunk.normal.y[run.clone()],
         &chunk.normal.z[run.clone()],
         &chunk.length[run.clone()],
-        &chunk.force_n[run.clone()],
-        &chunk.force_s.x[run.clone()],
-        &chunk.force_s.y[run.clone()],
-        &chunk.force_s.z[run.clone()],
-        &chunk.moment_n[run.clone()],
-        &chunk.moment_s.x[run.clone()],
-        &chunk.moment_s.y[run.clone()],
-        &chunk.moment_s.z[run.clone()],
+        &chunk.models.parallel.force_n[run.clone()],
+        &chunk.models.parallel.force_s.x[run.clone()],
+        &chunk.models.parallel.force_s.y[run.clone()],
+        &chunk.models.parallel.force_s.z[run.clone()],
+        &chunk.models.parallel.moment_n[run.clone()],
+        &chunk.models.parallel.moment_s.x[run.clone()],
+        &chunk.models.parallel.moment_s.y[run.clone()],
+        &chunk.models.parallel.moment_s.z[run.clone()],
         &chunk.strain_rate[run],
         &s.radius[bonds.clone()],
         &s.kn[bonds.clone()],
@@ -216,16 +216,16 @@ fn gather(stage: &mut Stage, s: &Shared, chunk: &Chunk) {
     let n = chunk.res.len();
     let bonds = chunk.first..chunk.first + n;
     let (radius, kn, ks, sigma_c, tau_c, family) = (&s.radius[bonds.clone()], &s.kn[bonds.clone()], &s.ks[bonds.clone()], &s.sigma_c[bonds.clone()], &s.tau_c[bonds.clone()], &s.family[bonds]);
-    let (length, force_n, moment_n, strain_rate) = (&chunk.length[..n], &chunk.force_n[..n], &chunk.moment_n[..n], &chunk.strain_rate[..n]);
+    let (length, force_n, moment_n, strain_rate) = (&chunk.length[..n], &chunk.models.parallel.force_n[..n], &chunk.models.parallel.moment_n[..n], &chunk.strain_rate[..n]);
     for l in 0..stage.used {
         let k = stage.item[l];
         assert!(k < n);
         put3(&mut stage.onx, &mut stage.ony, &mut stage.onz, l, chunk.normal.get(k));
         stage.length[l] = length[k];
         stage.fn0[l] = force_n[k];
-        put3(&mut stage.fsx, &mut stage.fsy, &mut stage.fsz, l, chunk.force_s.get(k));
+        put3(&mut stage.fsx, &mut stage.fsy, &mut stage.fsz, l, chunk.models.parallel.force_s.get(k));
         stage.mn0[l] = moment_n[k];
-        put3(&mut stage.msx, &mut stage.msy, &mut stage.msz, l, chunk.moment_s.get(k));
+        put3(&mut stage.msx, &mut stage.msy, &mut stage.msz, l, chunk.models.parallel.moment_s.get(k));
         stage.rb[l] = radius[k];
         stage.kn[l] = kn[k];
         stage.ks[l] = ks[k];
@@ -315,7 +315,7 @@ fn evaluate(stage: &mut Stage, s: &Shared, chunk: &Chunk, dead: u32) {
 fn write_state(stage: &Stage, s: &Shared, chunk: &mut Chunk, dead: u32) {
     let st = stage;
     let n = chunk.res.len();
-    let (force_n, moment_n, length) = (&mut chunk.force_n[..n], &mut chunk.moment_n[..n], &mut chunk.length[..n]);
+    let (force_n, moment_n, length) = (&mut chunk.models.parallel.force_n[..n], &mut chunk.models.parallel.moment_n[..n], &mut chunk.length[..n]);
     for l in 0..st.used {
         if dead & (1 << l) != 0 {
             continue;
@@ -323,9 +323,9 @@ fn write_state(stage: &Stage, s: &Shared, chunk: &mut Chunk, dead: u32) {
         let k = st.item[l];
         assert!(k < n);
         force_n[k] = st.fn1[l];
-        chunk.force_s.set(k, get3(&st.fsx1, &st.fsy1, &st.fsz1, l));
+        chunk.models.parallel.force_s.set(k, get3(&st.fsx1, &st.fsy1, &st.fsz1, l));
         moment_n[k] = st.mn1[l];
-        chunk.moment_s.set(k, get3(&st.msx1, &st.msy1, &st.msz1, l));
+        chunk.models.parallel.moment_s.set(k, get3(&st.msx1, &st.msy1, &st.msz1, l));
         chunk.normal.set(k, get3(&st.nx, &st.ny, &st.nz, l));
         if s.dt > 0.0 {
             length[k] = st.dist[l];
@@ -377,8 +377,8 @@ fn finish(stage: &mut Stage, s: &Shared, chunk: &mut Chunk, dead: u32) {
             continue;
         }
         chunk.energy += st.stored[l];
-        if !chunk.damper.is_empty() {
-            chunk.damper[k] = [Vec3::zeros(); 2];
+        if !chunk.models.parallel.damper.is_empty() {
+            chunk.models.parallel.damper[k] = [Vec3::zeros(); 2];
         }
         res[k] = BondResult { force: get3(&st.fx, &st.fy, &st.fz, l), torque_i: get3(&st.tix, &st.tiy, &st.tiz, l), torque_j: get3(&st.tjx, &st.tjy, &st.tjz, l), active: true };
     }
@@ -559,10 +559,10 @@ mod tests {
             let (sigma, tau) = (rng.random_range(5e6..5e7), rng.random_range(5e6..5e7));
             bonds.push(i as u32, j as u32, old, dist * rng.random_range(0.9999..1.0001), rb, &params, sigma, tau);
             let in_plane = |v: Vec3| v - old * old.dot(&v);
-            bonds.force_n[b] = rng.random_range(-1.0..1.0) * 30e6 * area;
-            bonds.force_s.set(b, in_plane(unit(&mut rng)) * rng.random_range(0.0..30e6) * area);
-            bonds.moment_n[b] = rng.random_range(-1.0..1.0) * 10e6 * area * rb;
-            bonds.moment_s.set(b, in_plane(unit(&mut rng)) * rng.random_range(0.0..5e6) * area * rb);
+            bonds.parallel.force_n[b] = rng.random_range(-1.0..1.0) * 30e6 * area;
+            bonds.parallel.force_s.set(b, in_plane(unit(&mut rng)) * rng.random_range(0.0..30e6) * area);
+            bonds.parallel.moment_n[b] = rng.random_range(-1.0..1.0) * 10e6 * area * rb;
+            bonds.parallel.moment_s.set(b, in_plane(unit(&mut rng)) * rng.random_range(0.0..5e6) * area * rb);
             let u = rng.random_range(0.0..1.0);
             bonds.family[b] = if mixed && u < 0.3 {
                 1

@@ -17,13 +17,20 @@
 //! ([`laws`]); without them it is exactly the elastic-brittle bond above. A family may instead
 //! be flat joints ([`flat_joint`], Potyondy 2012): the same topology, stiffnesses and
 //! strengths, an interface of elements that break one by one.
+//!
+//! [`Bonds`] holds what every model shares — the topology (pairs, intact flags, normals,
+//! lengths, gather adjacency), the section and micro-parameters, the families — and each
+//! model's own state arrays ([`parallel::State`], [`flat_joint::Joints`]). The bond pass
+//! ([`force`]) reaches a model only through the seam in [`model`]: its kernel and the chunk
+//! view of its state; the registry there lists the models.
 
 mod create;
 pub mod flat_joint;
 pub(crate) mod force;
 mod lanes;
 pub mod laws;
-mod parallel;
+mod model;
+pub mod parallel;
 
 pub use create::{BondFamily, BondRule, RadiusRule as BondRadius, StrengthScatter, cluster_diameters, create_bonds, create_bonds_where, create_family};
 pub use flat_joint::FlatJoint;
@@ -31,6 +38,9 @@ pub use force::{BondFailure, FailureMode};
 pub use laws::{BondLaw, RateForm, RateStrength, SizeStrength};
 
 use crate::math::{Vec3, Vec3Column};
+
+/// The bond models' `[[bond]] model` names, in the registry's order ([`model`]).
+pub const MODEL_NAMES: [&str; 2] = model::Kernel::NAMES;
 use serde::{Deserialize, Serialize};
 
 /// Micro-parameters of a bond family (SI).
@@ -90,11 +100,10 @@ pub struct Bonds {
     pub ks: Vec<f64>,
     pub sigma_c: Vec<f64>,
     pub tau_c: Vec<f64>,
-    /// State: normal force (tension > 0), shear force on i, twist and bending moment on i.
-    pub force_n: Vec<f64>,
-    pub force_s: Vec3Column,
-    pub moment_n: Vec<f64>,
-    pub moment_s: Vec3Column,
+    /// The parallel bonds' state: loads on i and the dashpots' last velocities
+    /// ([`parallel::State`]; stored in a checkpoint as fields of this table).
+    #[serde(flatten)]
+    pub parallel: parallel::State,
     /// Bond normal (i → j) at the last step, for the frame rotation.
     pub normal: Vec3Column,
     /// Centre distance at the last step, m: the normal increment is the change of this length
@@ -111,10 +120,6 @@ pub struct Bonds {
     /// Filtered strain rate ε̇ of each bond, 1/s (tracked for families with a rate law).
     #[serde(default)]
     pub strain_rate: Vec<f64>,
-    /// Relative velocity and spin at the last step, for the second half of the dashpots' work
-    /// (empty unless a family is damped; see `force.rs`).
-    #[serde(default)]
-    pub damper: Vec<[Vec3; 2]>,
     /// Flat-joint interfaces (empty unless a family is a flat joint; see `flat_joint.rs`).
     /// A flat-joint bond is `intact` while any element is bonded.
     #[serde(default)]
@@ -158,10 +163,7 @@ impl Bonds {
         self.ks.push(params.shear_stiffness);
         self.sigma_c.push(sigma_c);
         self.tau_c.push(tau_c);
-        self.force_n.push(0.0);
-        self.force_s.push(Vec3::zeros());
-        self.moment_n.push(0.0);
-        self.moment_s.push(Vec3::zeros());
+        self.parallel.push();
         self.normal.push(n);
         self.length.push(length);
         self.intact.push(true);
@@ -178,10 +180,7 @@ impl Bonds {
         } else {
             self.length.extend_from_slice(&other.length);
         }
-        if !self.damper.is_empty() || !other.damper.is_empty() {
-            self.damper.resize(self.len(), [Vec3::zeros(); 2]);
-            self.damper.extend(other.damper.iter().copied().chain(std::iter::repeat([Vec3::zeros(); 2])).take(other.len()));
-        }
+        self.parallel.append(self.len(), &other.parallel, other.len());
         let map: Vec<u16> = other
             .laws
             .iter()
@@ -202,10 +201,6 @@ impl Bonds {
         self.ks.extend_from_slice(&other.ks);
         self.sigma_c.extend_from_slice(&other.sigma_c);
         self.tau_c.extend_from_slice(&other.tau_c);
-        self.force_n.extend_from_slice(&other.force_n);
-        self.force_s.extend_from(&other.force_s);
-        self.moment_n.extend_from_slice(&other.moment_n);
-        self.moment_s.extend_from(&other.moment_s);
         self.normal.extend_from(&other.normal);
         self.intact.extend_from_slice(&other.intact);
     }
@@ -226,10 +221,7 @@ impl Bonds {
         filter(&mut self.ks, &keep);
         filter(&mut self.sigma_c, &keep);
         filter(&mut self.tau_c, &keep);
-        filter(&mut self.force_n, &keep);
-        self.force_s.retain_flagged(&keep);
-        filter(&mut self.moment_n, &keep);
-        self.moment_s.retain_flagged(&keep);
+        self.parallel.retain(&keep);
         self.normal.retain_flagged(&keep);
         if self.length.len() == keep.len() {
             filter(&mut self.length, &keep);
@@ -237,9 +229,6 @@ impl Bonds {
         filter(&mut self.intact, &keep);
         filter(&mut self.family, &keep);
         filter(&mut self.strain_rate, &keep);
-        if !self.damper.is_empty() {
-            filter(&mut self.damper, &keep);
-        }
         self.joints.retain(&keep);
     }
 
@@ -251,7 +240,8 @@ impl Bonds {
 
     /// Elastic energy stored in bond b ([`Section::strain_energy`]).
     pub fn stored_energy(&self, b: usize) -> f64 {
-        self.section(b).strain_energy(self.kn[b], self.ks[b], self.force_n[b], &self.force_s.get(b), self.moment_n[b], &self.moment_s.get(b))
+        let l = self.parallel.loads(b);
+        self.section(b).strain_energy(self.kn[b], self.ks[b], l.force_n, &l.force_s, l.moment_n, &l.moment_s)
     }
 
     /// `√(m/k)` of the stiffest bond spring for the lighter of its spheres (time-step rule),

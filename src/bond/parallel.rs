@@ -1,16 +1,109 @@
-//! The parallel bond's kernel: one bond over one step, after Potyondy & Cundall (2004),
-//! *Int. J. Rock Mech. Min. Sci.* 41, 1329–1364, eqs. 10–11 (the module note of [`super`]).
+//! The parallel bond as a bond model ([`super::model`]): its state (the stored loads, and
+//! the dashpots' last velocities) and its kernel, one bond over one step, after Potyondy &
+//! Cundall (2004), *Int. J. Rock Mech. Min. Sci.* 41, 1329–1364, eqs. 10–11 (the module note
+//! of [`super`]).
 //!
 //! The bond pass ([`super::force`]) finds what every bond model needs — the bond's normal, the
 //! turn of its frame, the stretch over the step and the faces' relative motion — and hands it
-//! here with the bond's stored loads; this kernel carries the loads into the new frame, adds
+//! here with the bond's stored loads; the kernel carries the loads into the new frame, adds
 //! the step's increments, tests eq. 11 and says whether the bond holds (and what it pushes on
 //! sphere i with) or failed (and how). It reads no particle and no other bond. The lanes
 //! ([`super::lanes`]) evaluate the same operations, in the same order, 32 bonds at a time.
 
 use super::Section;
-use super::force::{FailureMode, FrameTurn};
-use crate::math::Vec3;
+use super::force::FailureMode;
+use super::model::{BondModel, Dissipated, Failure, Kinematics, ModelColumns, Outcome, Props};
+use crate::math::{Vec3, Vec3Column, Vec3ColumnMut};
+use serde::{Deserialize, Serialize};
+
+/// The parallel bonds' state, one entry per bond of the set (a flat joint's entries stay
+/// zero): the stored loads on sphere i — normal force (tension > 0), shear force, twist and
+/// bending moment — and, for damped families, the relative velocity and spin the dashpots saw
+/// last step.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct State {
+    pub force_n: Vec<f64>,
+    pub force_s: Vec3Column,
+    pub moment_n: Vec<f64>,
+    pub moment_s: Vec3Column,
+    /// Empty unless a family is damped (see [`step`]).
+    #[serde(default)]
+    pub damper: Vec<[Vec3; 2]>,
+}
+
+impl State {
+    pub(super) fn push(&mut self) {
+        self.force_n.push(0.0);
+        self.force_s.push(Vec3::zeros());
+        self.moment_n.push(0.0);
+        self.moment_s.push(Vec3::zeros());
+    }
+
+    /// Appends another set's state (`mine`, `theirs`: the two sets' bond counts).
+    pub(super) fn append(&mut self, mine: usize, other: &State, theirs: usize) {
+        if !self.damper.is_empty() || !other.damper.is_empty() {
+            self.damper.resize(mine, [Vec3::zeros(); 2]);
+            self.damper.extend(other.damper.iter().copied().chain(std::iter::repeat([Vec3::zeros(); 2])).take(theirs));
+        }
+        self.force_n.extend_from_slice(&other.force_n);
+        self.force_s.extend_from(&other.force_s);
+        self.moment_n.extend_from_slice(&other.moment_n);
+        self.moment_s.extend_from(&other.moment_s);
+    }
+
+    pub(super) fn retain(&mut self, keep: &[bool]) {
+        use crate::particles::retain_flagged as filter;
+        filter(&mut self.force_n, keep);
+        self.force_s.retain_flagged(keep);
+        filter(&mut self.moment_n, keep);
+        self.moment_s.retain_flagged(keep);
+        if !self.damper.is_empty() {
+            filter(&mut self.damper, keep);
+        }
+    }
+
+    /// The stored loads of bond b.
+    pub(super) fn loads(&self, b: usize) -> Loads {
+        Loads { force_n: self.force_n[b], force_s: self.force_s.get(b), moment_n: self.moment_n[b], moment_s: self.moment_s.get(b) }
+    }
+}
+
+/// [`State`] over one chunk of the pass.
+pub(crate) struct Columns<'a> {
+    pub force_n: &'a mut [f64],
+    pub force_s: Vec3ColumnMut<'a>,
+    pub moment_n: &'a mut [f64],
+    pub moment_s: Vec3ColumnMut<'a>,
+    /// Empty unless a family is damped.
+    pub damper: &'a mut [[Vec3; 2]],
+}
+
+/// A parallel-bond family's kernel: the bond of P&C eqs. 10–11, with dashpots when ζ̄ > 0
+/// (`laws.rs`).
+pub(super) struct Kernel {
+    pub damping_ratio: f64,
+}
+
+impl BondModel for Kernel {
+    const NAME: &'static str = "parallel";
+    type Columns<'a> = Columns<'a>;
+
+    fn columns<'c, 'a>(chunk: &'c mut ModelColumns<'a>) -> &'c mut Columns<'a> {
+        &mut chunk.parallel
+    }
+
+    fn step(&self, props: &Props, kin: &Kinematics, cols: &mut Columns<'_>, k: usize, _b: usize, lost: &mut Dissipated, failures: &mut Vec<Failure>) -> Outcome {
+        let damping = (self.damping_ratio > 0.0).then_some(Damping { ratio: self.damping_ratio, reduced_mass: kin.reduced_mass, reduced_inertia: kin.reduced_inertia });
+        let mut loads = Loads { force_n: cols.force_n[k], force_s: cols.force_s.get(k), moment_n: cols.moment_n[k], moment_s: cols.moment_s.get(k) };
+        let previous = if cols.damper.is_empty() { None } else { Some(&mut cols.damper[k]) };
+        let outcome = step(props, kin, &mut loads, damping, previous, &mut lost.damped, failures);
+        cols.force_n[k] = loads.force_n;
+        cols.force_s.set(k, loads.force_s);
+        cols.moment_n[k] = loads.moment_n;
+        cols.moment_s.set(k, loads.moment_s);
+        outcome
+    }
+}
 
 /// A bond's stored loads on sphere i: normal force (tension > 0), shear force, twist and
 /// bending moment. On entry in the last step's frame, on return in this step's.
@@ -22,37 +115,6 @@ pub(super) struct Loads {
     pub moment_s: Vec3,
 }
 
-/// One bond's section and micro-parameters at this step (strengths before a rate factor).
-#[derive(Clone, Copy, Debug)]
-pub(super) struct Props {
-    pub radius: f64,
-    pub kn: f64,
-    pub ks: f64,
-    pub sigma_c: f64,
-    pub tau_c: f64,
-    /// Rate-law factor on σ̄c and τ̄c (1 without a rate law).
-    pub strength: f64,
-}
-
-/// What the pass found of the bond's motion over the step.
-pub(super) struct Motion<'a> {
-    /// Unit normal i → j now, and at the last step.
-    pub normal: Vec3,
-    pub old_normal: Vec3,
-    pub turn: &'a FrameTurn,
-    /// Change of the centre distance over the step, m (0 on a refresh).
-    pub stretch: f64,
-    /// Relative velocity and spin of j against i at the contact point, and their normal and
-    /// shear parts.
-    pub vrel: Vec3,
-    pub wrel: Vec3,
-    pub vn: f64,
-    pub vs: Vec3,
-    pub wn: f64,
-    pub ws: Vec3,
-    pub dt: f64,
-}
-
 /// A damped family's bond (`laws.rs`): ζ̄ and the pair's reduced mass and moment of inertia.
 #[derive(Clone, Copy, Debug)]
 pub(super) struct Damping {
@@ -61,22 +123,13 @@ pub(super) struct Damping {
     pub reduced_inertia: f64,
 }
 
-/// The bond after the step.
-pub(super) enum Outcome {
-    /// It holds and pushes sphere i with `force` and `moment` (beyond the lever arm), storing
-    /// `stored` J.
-    Holds { force: Vec3, moment: Vec3, stored: f64 },
-    /// It failed (eq. 11) and released `released` J; σ̄max and τ̄max at failure.
-    Fails { mode: FailureMode, released: f64, sigma_max: f64, tau_max: f64 },
-}
-
 /// One step of one parallel bond. `damping` is set for a damped family, and `previous` holds
 /// the relative velocity and spin the bond's dashpots saw last step (None when no family is
 /// damped); the dashpots' work over the step is added to `damped` in two halves, as velocity
-/// Verlet applies their force.
-pub(super) fn step(props: &Props, m: &Motion, loads: &mut Loads, damping: Option<Damping>, mut previous: Option<&mut [Vec3; 2]>, damped: &mut f64) -> Outcome {
+/// Verlet applies their force. A failure is pushed to `failures` (then the bond no longer acts).
+fn step(props: &Props, m: &Kinematics, loads: &mut Loads, damping: Option<Damping>, mut previous: Option<&mut [Vec3; 2]>, damped: &mut f64, failures: &mut Vec<Failure>) -> Outcome {
     let Props { radius: rb, kn, ks, sigma_c, tau_c, strength } = *props;
-    let Motion { normal: nrm, old_normal: old_n, turn, stretch: dl, vrel, wrel, vn, vs, wn, ws, dt } = *m;
+    let Kinematics { normal: nrm, old_normal: old_n, turn, stretch: dl, vrel, wrel, vn, vs, wn, ws, dt, .. } = *m;
     let sec = Section::of(rb);
     let (area, inertia, polar) = (sec.area, sec.inertia, sec.polar);
     // c = 2ζ̄√(m* k) beside each of the four springs (laws.rs).
@@ -130,7 +183,9 @@ pub(super) fn step(props: &Props, m: &Motion, loads: &mut Loads, damping: Option
         // half of the increment's work on it; booking the whole of it made ½ ΔE out of
         // nothing per failure (0.1 mJ for one bond of b90-quick sheared at 10 m/s).
         let before = sec.strain_energy(kn, ks, held.0, &held.1, held.2, &held.3);
-        return Outcome::Fails { mode, released: 0.5 * (before + stored), sigma_max: fnv * inv_area + ms.norm() * r_over_i, tau_max: fs.norm() * inv_area + mnv.abs() * (0.5 * r_over_i) };
+        let (sigma, tau) = (fnv * inv_area + ms.norm() * r_over_i, fs.norm() * inv_area + mnv.abs() * (0.5 * r_over_i));
+        failures.push(Failure { mode, released: 0.5 * (before + stored), sigma, tau, offset: None, element: None });
+        return Outcome { load: None, stored: 0.0, bonded: false };
     }
     // Loads on i: tension pulls i towards j; shear drags i along with j.
     let mut f_i = nrm * fnv + fs;
@@ -143,5 +198,5 @@ pub(super) fn step(props: &Props, m: &Motion, loads: &mut Loads, damping: Option
     } else if let Some(prev) = previous {
         *prev = [Vec3::zeros(); 2];
     }
-    Outcome::Holds { force: f_i, moment: m_i, stored }
+    Outcome { load: Some((f_i, m_i)), stored, bonded: true }
 }

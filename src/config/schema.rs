@@ -395,3 +395,20 @@ pub struct ParticlesCsv {
     /// Cluster id for every sphere (replaces any `cluster` column), e.g. to bond a packing.
     pub cluster: Option<u32>,
 }
+
+#[cfg(test)]
+mod bond_model_names {
+    /// The config's `model` values are the bond registry's names, both ways.
+    #[test]
+    fn config_names_are_the_registry_names() {
+        #[derive(serde::Deserialize, serde::Serialize)]
+        struct T {
+            model: super::BondModelCfg,
+        }
+        for name in crate::bond::MODEL_NAMES {
+            let t: T = toml::from_str(&format!("model = \"{name}\"")).unwrap_or_else(|e| panic!("{name}: {e}"));
+            assert_eq!(toml::to_string(&t).unwrap().trim(), format!("model = \"{name}\""));
+        }
+        assert!(toml::from_str::<T>("model = \"beam\"").is_err());
+    }
+}

@@ -107,14 +107,15 @@ pub fn bonds_vtu(p: &Particles, b: &crate::bond::Bonds) -> String {
     s.push_str("<CellData Scalars=\"normal_force\">\n");
     data_array(&mut s, "Int32", "intact", 1, b.intact.iter().map(|&x| (x as i32).to_string()));
     if b.joints.is_empty() {
-        data_array(&mut s, "Float64", "normal_force", 1, b.force_n.iter().map(|x| x.to_string()));
-        data_array(&mut s, "Float64", "shear_force", 1, b.force_s.iter().map(|x| x.norm().to_string()));
-        data_array(&mut s, "Float64", "bending_moment", 1, b.moment_s.iter().map(|x| x.norm().to_string()));
+        data_array(&mut s, "Float64", "normal_force", 1, b.parallel.force_n.iter().map(|x| x.to_string()));
+        data_array(&mut s, "Float64", "shear_force", 1, b.parallel.force_s.iter().map(|x| x.norm().to_string()));
+        data_array(&mut s, "Float64", "bending_moment", 1, b.parallel.moment_s.iter().map(|x| x.norm().to_string()));
     } else {
         // Flat joints: the interface's resultants, and the fraction of its elements bonded
         // (1 for an intact parallel bond, 0 for a broken one).
-        let loads: Vec<(f64, f64, f64, f64)> =
-            (0..nb).map(|k| b.joints.resultants(k, b.kn[k]).unwrap_or((b.force_n[k], b.force_s.get(k).norm(), b.moment_s.get(k).norm(), b.intact[k] as u8 as f64))).collect();
+        let loads: Vec<(f64, f64, f64, f64)> = (0..nb)
+            .map(|k| b.joints.resultants(k, b.kn[k]).unwrap_or((b.parallel.force_n[k], b.parallel.force_s.get(k).norm(), b.parallel.moment_s.get(k).norm(), b.intact[k] as u8 as f64)))
+            .collect();
         data_array(&mut s, "Float64", "normal_force", 1, loads.iter().map(|l| l.0.to_string()));
         data_array(&mut s, "Float64", "shear_force", 1, loads.iter().map(|l| l.1.to_string()));
         data_array(&mut s, "Float64", "bending_moment", 1, loads.iter().map(|l| l.2.to_string()));
