@@ -60,3 +60,41 @@ fn an_edited_include_file_is_a_different_run_and_scenario_keys_win() {
     assert!(study.runs.iter().all(|r| r.loaded.scenario.bonds[0].elements_angular == Some(6)), "the rest of the included set stays");
     std::fs::remove_dir_all(&d).ok();
 }
+
+/// `[[test]] bonds` in a calibration: a stage names the set it starts from, so it reruns as
+/// it ran after the scenario's shipped set has moved on; a bad path or a scenario with no
+/// include to replace is refused with the key named.
+#[test]
+fn a_calibration_test_may_name_the_bond_set_it_starts_from() {
+    let d = std::env::temp_dir().join(format!("bpm-test-bonds-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    let start = std::fs::read_to_string(root().join("scenarios/bonds/granite-flat-joint.toml")).unwrap().replace("elements_angular = 4", "elements_angular = 5");
+    std::fs::write(d.join("start.toml"), &start).unwrap();
+    let scn = root().join("scenarios/granite-ucs.toml");
+    let cal = |bonds: &str, scenario: &std::path::Path| {
+        format!(
+            "[calibration]\nname = \"t\"\n\n[[test]]\nscenario = {scenario:?}\n{bonds}\n[[target]]\nproperty = \"ucs\"\nvalue = 2.0e8\nuncertainty = 2.0e7\n\n[[parameter]]\nname = \"bond.tensile_strength\"\nlower = 1.4e7\nupper = 2.1e7\n\n[driver]\ndoe = {{ design = \"latin_hypercube\", samples = 3 }}\n"
+        )
+    };
+    let file = d.join("cal.toml");
+    std::fs::write(&file, cal("bonds = \"start.toml\"", &scn)).unwrap();
+    let c = bpm::calibrate::load(&file).unwrap();
+    let text = bpm::calibrate::evaluate::scenario_text(&c, &c.tests[0], None, &[1.5e7]).unwrap();
+    let doc: toml::Table = text.parse().unwrap();
+    let b = &doc["bond"].as_array().unwrap()[0];
+    assert_eq!(b["elements_angular"].as_integer(), Some(5), "the test's own set replaces the scenario's include");
+    assert_eq!(b["tensile_strength"].as_float(), Some(1.5e7), "free parameters still apply");
+    // Without the key the scenario's shipped set is used.
+    std::fs::write(&file, cal("", &scn)).unwrap();
+    let c = bpm::calibrate::load(&file).unwrap();
+    let text = bpm::calibrate::evaluate::scenario_text(&c, &c.tests[0], None, &[1.5e7]).unwrap();
+    assert!(text.contains("elements_angular = 4"));
+    // Bad input names the key.
+    std::fs::write(&file, cal("bonds = \"missing.toml\"", &scn)).unwrap();
+    let e = bpm::calibrate::load(&file).unwrap_err().to_string();
+    assert!(e.contains("test[0].bonds") && e.contains("missing.toml"), "{e}");
+    std::fs::write(&file, cal("bonds = \"start.toml\"", &root().join("scenarios/ucs-small.toml"))).unwrap();
+    let e = bpm::calibrate::load(&file).unwrap_err().to_string();
+    assert!(e.contains("test[0].bonds") && e.contains("no `[[bond]] include`"), "{e}");
+    std::fs::remove_dir_all(&d).ok();
+}

@@ -55,6 +55,10 @@ pub struct TestCfg {
     /// σ3 of a `[triaxial]` test's series, Pa (at least two): the friction angle, cohesion
     /// and Hoek–Brown mᵢ are fitted to its peaks, one fit per replicate packing.
     pub confining: Option<Vec<f64>>,
+    /// The bond set this test starts from (a `calibrated.toml`, relative to this file), in
+    /// place of the one its scenario's `[[bond]] include` names: a stage of a calibration
+    /// stays reproducible after its scenario's shipped set has moved on.
+    pub bonds: Option<String>,
 }
 
 #[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq, PartialOrd, Ord, Hash)]
@@ -229,6 +233,36 @@ pub struct Test {
     pub packings: Vec<Option<PathBuf>>,
     /// σ3 of each run of a triaxial series, Pa (empty for the other tests).
     pub confining: Vec<f64>,
+    /// The bond set replacing the scenario's `[[bond]] include` (absolute path), if any.
+    pub bonds: Option<PathBuf>,
+}
+
+impl Test {
+    /// The scenario as a TOML table with its `[[bond]] include`s resolved (the test's own
+    /// bond set in their place when it names one).
+    pub fn resolved_doc(&self, text: &str) -> Result<toml::Table, ConfigError> {
+        let mut doc: toml::Table = text.parse().map_err(|e| ConfigError::Parse { file: self.scenario.clone(), message: format!("{e}") })?;
+        if let Some(set) = &self.bonds {
+            redirect_bond_includes(&mut doc, set);
+        }
+        crate::config::resolve_bond_includes(&mut doc, &self.scenario)?;
+        Ok(doc)
+    }
+}
+
+/// Points every `[[bond]] include` of a scenario at `set`; false when none has one.
+fn redirect_bond_includes(doc: &mut toml::Table, set: &Path) -> bool {
+    let Some(toml::Value::Array(bonds)) = doc.get_mut("bond") else { return false };
+    let mut any = false;
+    for b in bonds.iter_mut() {
+        if let toml::Value::Table(b) = b {
+            if let Some(inc) = b.get_mut("include") {
+                *inc = toml::Value::String(set.to_string_lossy().into_owned());
+                any = true;
+            }
+        }
+    }
+    any
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -416,10 +450,25 @@ pub fn load_base(file: &Path, machines: Machines) -> Result<(CalibrationFile, Ba
         if tests.iter().any(|x| x.name == name) {
             return Err(bad(format!("test[{k}].name"), format!("two tests are called \"{name}\"; give each a `name`")));
         }
-        let mut doc: toml::Table = loaded.text.parse().map_err(|e| bad(format!("test[{k}].scenario"), format!("{e}")))?;
-        crate::config::resolve_bond_includes(&mut doc, &scenario)?;
+        let bonds = match &t.bonds {
+            None => None,
+            Some(rel) => {
+                let path = dir.join(rel);
+                if !path.is_file() {
+                    return Err(bad(format!("test[{k}].bonds"), format!("{} does not exist (a calibrated.toml with a [bond] table)", path.display())));
+                }
+                let raw_doc: toml::Table = std::fs::read_to_string(&scenario).ok().and_then(|t| t.parse().ok()).unwrap_or_default();
+                if !redirect_bond_includes(&mut raw_doc.clone(), &path) {
+                    return Err(bad(format!("test[{k}].bonds"), format!("{} has no `[[bond]] include` for this set to replace", scenario.display())));
+                }
+                Some(std::path::absolute(&path).unwrap_or(path))
+            }
+        };
+        let test = Test { name, scenario: std::path::absolute(&scenario).unwrap_or(scenario), machine, packings, confining, bonds };
+        let raw_text = std::fs::read_to_string(&test.scenario).map_err(|e| ConfigError::Io { file: test.scenario.clone(), message: e.to_string() })?;
+        let doc = test.resolved_doc(&raw_text).map_err(|e| bad(format!("test[{k}].bonds"), e.to_string()))?;
         docs.push(doc);
-        tests.push(Test { name, scenario: std::path::absolute(&scenario).unwrap_or(scenario), machine, packings, confining });
+        tests.push(test);
     }
     if tests.is_empty() {
         return Err(bad("test".into(), "at least one [[test]] (a Brazilian or UCS scenario) is needed".into()));

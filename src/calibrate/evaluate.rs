@@ -74,9 +74,9 @@ pub fn scenario_text(cal: &Calibration, test: &Test, packing: Option<&Path>, par
 /// As [`scenario_text`], with a triaxial test's confining stress set to `confining` (Pa).
 pub fn scenario_text_at(cal: &Calibration, test: &Test, packing: Option<&Path>, params: &[f64], confining: Option<f64>) -> Result<String> {
     let text = std::fs::read_to_string(&test.scenario).with_context(|| format!("cannot read {}", test.scenario.display()))?;
-    let mut doc: toml::Table = text.parse().with_context(|| format!("{}: not TOML", test.scenario.display()))?;
-    // A [[bond]] that includes a calibrated.toml: its values are the ones to start from.
-    crate::config::resolve_bond_includes(&mut doc, &test.scenario).map_err(|e| anyhow!("{e}"))?;
+    // A [[bond]] that includes a calibrated.toml (or the test's own bond set): its values are
+    // the ones to start from.
+    let mut doc = test.resolved_doc(&text).map_err(|e| anyhow!("{e}"))?;
     let free = |n: &str| cal.parameters.iter().position(|p| p.name == n).map(|k| params[k]).or_else(|| cal.fixed.iter().find(|(f, _)| f == n).map(|(_, v)| *v));
     let mut materials = Vec::new();
     if let Some(toml::Value::Array(bonds)) = doc.get_mut("bond") {
@@ -368,7 +368,7 @@ mod tests {
             seed: 1,
             parallel: 1,
             source: None,
-            tests: vec![Test { name: "ucs".into(), scenario: file.clone(), machine: "ucs", packings: vec![None], confining: Vec::new() }],
+            tests: vec![Test { name: "ucs".into(), scenario: file.clone(), machine: "ucs", packings: vec![None], confining: Vec::new(), bonds: None }],
             targets: vec![],
             parameters: vec![p("bond.friction_angle"), p("bond.slit_fraction")],
             fixed: vec![],

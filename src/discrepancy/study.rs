@@ -571,7 +571,11 @@ pub fn load(file: &Path) -> Result<Study, ConfigError> {
                 seed: bm.seed,
                 parallel: 1,
                 source: bm.source.clone(),
-                tests: bm.tests.iter().map(|t| Test { name: t.name.clone(), scenario: t.scenario.clone(), machine: t.machine, packings: t.packings.clone(), confining: t.confining.clone() }).collect(),
+                tests: bm
+                    .tests
+                    .iter()
+                    .map(|t| Test { name: t.name.clone(), scenario: t.scenario.clone(), machine: t.machine, packings: t.packings.clone(), confining: t.confining.clone(), bonds: t.bonds.clone() })
+                    .collect(),
                 targets: Vec::new(),
                 parameters: bm.parameters.iter().map(|p| Parameter { name: p.name.clone(), lower: p.lower, upper: p.upper, scale: p.scale }).collect(),
                 fixed: bm.fixed.clone(),
