@@ -21,7 +21,7 @@
 //! [`Bonds`] holds what every model shares — the topology (pairs, intact flags, normals,
 //! lengths, gather adjacency), the section and micro-parameters, the families — and each
 //! model's own state arrays ([`parallel::State`], [`flat_joint::Joints`]). The bond pass
-//! ([`force`]) reaches a model only through the seam in [`model`]: its kernel and the chunk
+//! (`force.rs`) reaches a model only through the seam in `model.rs`: its kernel and the chunk
 //! view of its state; the registry there lists the models.
 
 mod create;
@@ -39,7 +39,7 @@ pub use laws::{BondLaw, RateForm, RateStrength, SizeStrength};
 
 use crate::math::{Vec3, Vec3Column};
 
-/// The bond models' `[[bond]] model` names, in the registry's order ([`model`]).
+/// The bond models' `[[bond]] model` names, in the registry's order (`model.rs`).
 pub const MODEL_NAMES: [&str; 2] = model::Kernel::NAMES;
 use serde::{Deserialize, Serialize};
 

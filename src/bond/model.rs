@@ -12,8 +12,10 @@
 //!
 //! **The registry** is [`Kernel`]: one variant per model, prepared from a family's
 //! [`super::BondLaw`] once per pass. A new model is its own file — its parameters, its state
-//! arrays (on [`super::Bonds`]) with their chunk view, and a kernel implementing
-//! [`BondModel`] — and a variant here. The parallel bond's common case also has a batched
+//! arrays with their chunk view, and a kernel implementing [`BondModel`] — plus its entries
+//! here (a [`Kernel`] variant and its name, a [`ModelColumns`] field) and its state field on
+//! [`super::Bonds`] (pushed, appended, retained and split into chunks with the others), and
+//! its `model = "…"` value in the config. The parallel bond's common case also has a batched
 //! twin, [`super::lanes`], which performs the same IEEE operations in the same order.
 
 use super::force::{FailureMode, FrameTurn};

@@ -1,14 +1,14 @@
-//! The parallel bond as a bond model ([`super::model`]): its state (the stored loads, and
+//! The parallel bond as a bond model (`model.rs`): its state (the stored loads, and
 //! the dashpots' last velocities) and its kernel, one bond over one step, after Potyondy &
 //! Cundall (2004), *Int. J. Rock Mech. Min. Sci.* 41, 1329–1364, eqs. 10–11 (the module note
 //! of [`super`]).
 //!
-//! The bond pass ([`super::force`]) finds what every bond model needs — the bond's normal, the
+//! The bond pass (`force.rs`) finds what every bond model needs — the bond's normal, the
 //! turn of its frame, the stretch over the step and the faces' relative motion — and hands it
 //! here with the bond's stored loads; the kernel carries the loads into the new frame, adds
 //! the step's increments, tests eq. 11 and says whether the bond holds (and what it pushes on
 //! sphere i with) or failed (and how). It reads no particle and no other bond. The lanes
-//! ([`super::lanes`]) evaluate the same operations, in the same order, 32 bonds at a time.
+//! (`lanes.rs`) evaluate the same operations, in the same order, 32 bonds at a time.
 
 use super::Section;
 use super::force::FailureMode;
@@ -26,7 +26,7 @@ pub struct State {
     pub force_s: Vec3Column,
     pub moment_n: Vec<f64>,
     pub moment_s: Vec3Column,
-    /// Empty unless a family is damped (see [`step`]).
+    /// Empty unless a family is damped (see `step`).
     #[serde(default)]
     pub damper: Vec<[Vec3; 2]>,
 }
