@@ -38,7 +38,7 @@
 //! flat-jointed material.
 
 use super::FailureMode;
-use super::model::{BondModel, Dissipated, Failure, Kinematics, ModelColumns, Outcome, Props};
+use super::model::{BondModel, Dissipated, Failure, Kinematics, ModelColumns, ModelState, Outcome, Props};
 use crate::math::Vec3;
 use serde::{Deserialize, Serialize};
 
@@ -198,13 +198,6 @@ impl Joints {
         }
     }
 
-    /// The entry of a new parallel bond, number `bond` (nothing while the set has no joints).
-    pub fn push_parallel(&mut self, bond: usize) {
-        if !self.is_empty() {
-            self.pad(bond + 1);
-        }
-    }
-
     /// Makes the last bond, number `bond`, an interface of radius `rb` normal to `n`: bonded,
     /// or slit with the family's installation gap.
     pub fn set(&mut self, bond: usize, fj: &FlatJoint, rb: f64, n: Vec3, slit: bool) {
@@ -221,40 +214,6 @@ impl Joints {
         self.axis.push(perpendicular(&n));
         self.acting.push(true);
         self.start.push(self.elements.len() as u32);
-    }
-
-    /// Appends another set's interfaces (`mine` and `theirs` bonds in each set).
-    pub fn append(&mut self, mine: usize, other: &Joints, theirs: usize) {
-        if self.is_empty() && other.is_empty() {
-            return;
-        }
-        self.pad(mine);
-        let base = self.elements.len() as u32;
-        if other.is_empty() {
-            self.pad(mine + theirs);
-            return;
-        }
-        self.start.extend(other.start[1..].iter().map(|s| s + base));
-        self.elements.extend_from_slice(&other.elements);
-        self.axis.extend_from_slice(&other.axis);
-        self.acting.extend_from_slice(&other.acting);
-    }
-
-    /// Keeps the entries of the kept bonds.
-    pub fn retain(&mut self, keep: &[bool]) {
-        if self.is_empty() {
-            return;
-        }
-        let mut out = Joints { start: vec![0], ..Default::default() };
-        for (b, &k) in keep.iter().enumerate() {
-            if k {
-                out.elements.extend_from_slice(self.of(b));
-                out.start.push(out.elements.len() as u32);
-                out.axis.push(self.axis[b]);
-                out.acting.push(self.acting[b]);
-            }
-        }
-        *self = out;
     }
 
     /// Bond b's interface resultants for output: the normal force (N, tension > 0), the
@@ -278,8 +237,51 @@ impl Joints {
         }
         Some((fn_sum, sx.hypot(sy), mx.hypot(my), bonded as f64 / els.len() as f64))
     }
+}
 
-    pub fn heap_bytes(&self) -> usize {
+impl ModelState for Joints {
+    /// (Nothing while the set has no joints.)
+    fn push(&mut self, bond: usize) {
+        if !self.is_empty() {
+            self.pad(bond + 1);
+        }
+    }
+
+    /// Appends another set's interfaces (`mine` and `theirs` bonds in each set).
+    fn append(&mut self, mine: usize, other: &Joints, theirs: usize) {
+        if self.is_empty() && other.is_empty() {
+            return;
+        }
+        self.pad(mine);
+        let base = self.elements.len() as u32;
+        if other.is_empty() {
+            self.pad(mine + theirs);
+            return;
+        }
+        self.start.extend(other.start[1..].iter().map(|s| s + base));
+        self.elements.extend_from_slice(&other.elements);
+        self.axis.extend_from_slice(&other.axis);
+        self.acting.extend_from_slice(&other.acting);
+    }
+
+    /// Keeps the entries of the kept bonds.
+    fn retain(&mut self, keep: &[bool]) {
+        if self.is_empty() {
+            return;
+        }
+        let mut out = Joints { start: vec![0], ..Default::default() };
+        for (b, &k) in keep.iter().enumerate() {
+            if k {
+                out.elements.extend_from_slice(self.of(b));
+                out.start.push(out.elements.len() as u32);
+                out.axis.push(self.axis[b]);
+                out.acting.push(self.acting[b]);
+            }
+        }
+        *self = out;
+    }
+
+    fn heap_bytes(&self) -> usize {
         self.start.capacity() * 4 + self.elements.capacity() * std::mem::size_of::<Element>() + self.axis.capacity() * 24 + self.acting.capacity()
     }
 }

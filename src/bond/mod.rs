@@ -36,6 +36,7 @@ pub use create::{BondFamily, BondRule, RadiusRule as BondRadius, StrengthScatter
 pub use flat_joint::FlatJoint;
 pub use force::{BondFailure, FailureMode};
 pub use laws::{BondLaw, RateForm, RateStrength, SizeStrength};
+use model::ModelState;
 
 use crate::math::{Vec3, Vec3Column};
 
@@ -163,11 +164,13 @@ impl Bonds {
         self.ks.push(params.shear_stiffness);
         self.sigma_c.push(sigma_c);
         self.tau_c.push(tau_c);
-        self.parallel.push();
         self.normal.push(n);
         self.length.push(length);
         self.intact.push(true);
-        self.joints.push_parallel(self.i.len() - 1);
+        // Every model's state gets the new bond's entry (create.rs sets up its own model's).
+        let bond = self.i.len() - 1;
+        self.parallel.push(bond);
+        self.joints.push(bond);
     }
 
     /// Appends another set of bonds (indices refer to the same particles); its families join
@@ -309,6 +312,6 @@ impl Bonds {
     }
 
     pub fn heap_bytes(&self) -> usize {
-        self.len() * (4 + 4 + 5 * 8 + 8 + 24 + 8 + 24 + 24 + 8 + 1 + 2 + 8) + self.adj.capacity() * 4 + self.offsets.capacity() * 4 + self.joints.heap_bytes()
+        self.len() * (4 + 4 + 5 * 8 + 24 + 8 + 1 + 2 + 8) + self.parallel.heap_bytes() + self.adj.capacity() * 4 + self.offsets.capacity() * 4 + self.joints.heap_bytes()
     }
 }

@@ -94,6 +94,21 @@ pub(super) struct Dissipated {
     pub friction: f64,
 }
 
+/// A model's per-bond state arrays on [`super::Bonds`], kept in step with the topology: each
+/// bond of the set has an entry (inert for a bond of another model), or none at all while the
+/// set has no bond of this model, so that the pass splits every model's state by the same
+/// chunks of bond indices.
+pub(super) trait ModelState {
+    /// Bond `bond` (the last) joined the set, in this model's inert state (the creation rule
+    /// sets up a bond of this model afterwards).
+    fn push(&mut self, bond: usize);
+    /// Another set's `theirs` bonds appended after this set's `mine`.
+    fn append(&mut self, mine: usize, other: &Self, theirs: usize);
+    /// Keeps the bonds flagged in `keep`, in order.
+    fn retain(&mut self, keep: &[bool]);
+    fn heap_bytes(&self) -> usize;
+}
+
 /// A bond model's kernel: one bond over one step.
 pub(super) trait BondModel {
     /// The `[[bond]] model = "…"` name.

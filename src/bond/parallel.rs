@@ -12,7 +12,7 @@
 
 use super::Section;
 use super::force::FailureMode;
-use super::model::{BondModel, Dissipated, Failure, Kinematics, ModelColumns, Outcome, Props};
+use super::model::{BondModel, Dissipated, Failure, Kinematics, ModelColumns, ModelState, Outcome, Props};
 use crate::math::{Vec3, Vec3Column, Vec3ColumnMut};
 use serde::{Deserialize, Serialize};
 
@@ -31,16 +31,15 @@ pub struct State {
     pub damper: Vec<[Vec3; 2]>,
 }
 
-impl State {
-    pub(super) fn push(&mut self) {
+impl ModelState for State {
+    fn push(&mut self, _bond: usize) {
         self.force_n.push(0.0);
         self.force_s.push(Vec3::zeros());
         self.moment_n.push(0.0);
         self.moment_s.push(Vec3::zeros());
     }
 
-    /// Appends another set's state (`mine`, `theirs`: the two sets' bond counts).
-    pub(super) fn append(&mut self, mine: usize, other: &State, theirs: usize) {
+    fn append(&mut self, mine: usize, other: &State, theirs: usize) {
         if !self.damper.is_empty() || !other.damper.is_empty() {
             self.damper.resize(mine, [Vec3::zeros(); 2]);
             self.damper.extend(other.damper.iter().copied().chain(std::iter::repeat([Vec3::zeros(); 2])).take(theirs));
@@ -51,7 +50,7 @@ impl State {
         self.moment_s.extend_from(&other.moment_s);
     }
 
-    pub(super) fn retain(&mut self, keep: &[bool]) {
+    fn retain(&mut self, keep: &[bool]) {
         use crate::particles::retain_flagged as filter;
         filter(&mut self.force_n, keep);
         self.force_s.retain_flagged(keep);
@@ -62,6 +61,12 @@ impl State {
         }
     }
 
+    fn heap_bytes(&self) -> usize {
+        self.force_n.capacity() * 8 + self.force_s.len() * 24 + self.moment_n.capacity() * 8 + self.moment_s.len() * 24 + self.damper.capacity() * 48
+    }
+}
+
+impl State {
     /// The stored loads of bond b.
     pub(super) fn loads(&self, b: usize) -> Loads {
         Loads { force_n: self.force_n[b], force_s: self.force_s.get(b), moment_n: self.moment_n[b], moment_s: self.moment_s.get(b) }
