@@ -126,7 +126,7 @@ impl Bonds {
         let kernels: Vec<Kernel> = laws.iter().map(Kernel::of).collect();
         // Strain-rate filter weight per family for this step (first-order low pass).
         let filter: Vec<f64> = laws.iter().map(|l| l.rate.map_or(0.0, |r| -(-dt / r.filter_time).exp_m1())).collect();
-        let in_lanes: Vec<bool> = laws.iter().map(|l| use_lanes && super::lanes::takes(l)).collect();
+        let in_lanes: Vec<bool> = kernels.iter().map(|k| use_lanes && super::lanes::takes(k)).collect();
         let rated: Vec<f64> = laws.iter().map(|l| if l.rate.is_some() { 1.0 } else { 0.0 }).collect();
         let shared = Shared {
             p,

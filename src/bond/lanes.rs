@@ -14,17 +14,17 @@
 //!
 //! Equations: Potyondy & Cundall (2004) eqs. 8–11 (DESIGN §4.2).
 
+use super::Section;
 use super::force::{BondFailure, BondResult, Chunk, FailureMode, Shared};
-use super::{BondLaw, Section};
 use crate::math::Vec3;
 
 /// Bonds per batch (the stage's 75 arrays × 32 × 8 B = 19 kB stay in L1).
 pub(super) const BATCH: usize = 32;
 
 /// Whether a family's bonds go through the lanes: parallel bonds without dashpots (with or
-/// without a rate law).
-pub(super) fn takes(law: &BondLaw) -> bool {
-    law.flat_joint.is_none() && !(law.damping_ratio > 0.0)
+/// without a rate law); decided on the family's kernel, so a model of its own never does.
+pub(super) fn takes(kernel: &super::model::Kernel) -> bool {
+    matches!(kernel, super::model::Kernel::Parallel(p) if !(p.damping_ratio > 0.0))
 }
 
 crate::lanes::stage! {
@@ -518,7 +518,7 @@ fn load_lanes(s: &mut Stage, dt: f64) {
 
 #[cfg(test)]
 mod tests {
-    use super::super::{BondParams, Bonds, RateStrength};
+    use super::super::{BondLaw, BondParams, Bonds, RateStrength};
     use super::*;
     use crate::particles::Particles;
     use rand::{RngExt, SeedableRng};

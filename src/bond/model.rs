@@ -12,10 +12,15 @@
 //!
 //! **The registry** is [`Kernel`]: one variant per model, prepared from a family's
 //! [`super::BondLaw`] once per pass. A new model is its own file — its parameters, its state
-//! arrays with their chunk view, and a kernel implementing [`BondModel`] — plus its entries
-//! here (a [`Kernel`] variant and its name, a [`ModelColumns`] field) and its state field on
-//! [`super::Bonds`] (pushed, appended, retained and split into chunks with the others), and
-//! its `model = "…"` value in the config. The parallel bond's common case also has a batched
+//! arrays ([`ModelState`]) with their chunk view, and a kernel implementing [`BondModel`] —
+//! plus its entries elsewhere, each a line or an arm: here a [`Kernel`] variant, its case in
+//! `Kernel::of` and its name in `Kernel::NAMES`, a [`ModelColumns`] field; in `force.rs` its
+//! arm of the dispatch in `Chunk::general` and its chunks in `model_columns`; its state field
+//! on [`super::Bonds`] with its push, append, retain and heap lines; its parameters on
+//! `BondLaw` and its `model = "…"` value in the config (`BondModelCfg`, checked against
+//! `NAMES` by a test); its set-up in `create.rs`; and, if its bonds may act once broken (as a
+//! flat joint's faces do while they touch), the pass's `acting` test. Output reads
+//! `Bonds::stored_energy` and the VTK writer's resultants. The parallel bond's common case also has a batched
 //! twin, [`super::lanes`], which performs the same IEEE operations in the same order.
 
 use super::force::{FailureMode, FrameTurn};

@@ -37,6 +37,9 @@ impl ModelState for State {
         self.force_s.push(Vec3::zeros());
         self.moment_n.push(0.0);
         self.moment_s.push(Vec3::zeros());
+        if !self.damper.is_empty() {
+            self.damper.push([Vec3::zeros(); 2]);
+        }
     }
 
     fn append(&mut self, mine: usize, other: &State, theirs: usize) {
@@ -62,7 +65,7 @@ impl ModelState for State {
     }
 
     fn heap_bytes(&self) -> usize {
-        self.force_n.capacity() * 8 + self.force_s.len() * 24 + self.moment_n.capacity() * 8 + self.moment_s.len() * 24 + self.damper.capacity() * 48
+        (self.force_n.len() + self.moment_n.len()) * 8 + (self.force_s.len() + self.moment_s.len()) * 24 + self.damper.len() * 48
     }
 }
 

@@ -56,8 +56,9 @@ pub struct TestCfg {
     /// and Hoek–Brown mᵢ are fitted to its peaks, one fit per replicate packing.
     pub confining: Option<Vec<f64>>,
     /// The bond set this test starts from (a `calibrated.toml`, relative to this file), in
-    /// place of the one its scenario's `[[bond]] include` names: a stage of a calibration
-    /// stays reproducible after its scenario's shipped set has moved on.
+    /// place of the one its scenario's `[[bond]] include` names (every `[[bond]]` with an
+    /// include takes it): a stage of a calibration stays reproducible after its scenario's
+    /// shipped set has moved on.
     pub bonds: Option<String>,
 }
 
@@ -450,6 +451,7 @@ pub fn load_base(file: &Path, machines: Machines) -> Result<(CalibrationFile, Ba
         if tests.iter().any(|x| x.name == name) {
             return Err(bad(format!("test[{k}].name"), format!("two tests are called \"{name}\"; give each a `name`")));
         }
+        let raw_text = std::fs::read_to_string(&scenario).map_err(|e| ConfigError::Io { file: scenario.clone(), message: e.to_string() })?;
         let bonds = match &t.bonds {
             None => None,
             Some(rel) => {
@@ -457,16 +459,17 @@ pub fn load_base(file: &Path, machines: Machines) -> Result<(CalibrationFile, Ba
                 if !path.is_file() {
                     return Err(bad(format!("test[{k}].bonds"), format!("{} does not exist (a calibrated.toml with a [bond] table)", path.display())));
                 }
-                let raw_doc: toml::Table = std::fs::read_to_string(&scenario).ok().and_then(|t| t.parse().ok()).unwrap_or_default();
-                if !redirect_bond_includes(&mut raw_doc.clone(), &path) {
+                // (The scenario parsed in config::load above.) Every `[[bond]] include` takes the set.
+                let mut raw_doc: toml::Table = raw_text.parse().map_err(|e| bad(format!("test[{k}].scenario"), format!("{e}")))?;
+                if !redirect_bond_includes(&mut raw_doc, &path) {
                     return Err(bad(format!("test[{k}].bonds"), format!("{} has no `[[bond]] include` for this set to replace", scenario.display())));
                 }
                 Some(std::path::absolute(&path).unwrap_or(path))
             }
         };
+        let key = if t.bonds.is_some() { format!("test[{k}].bonds") } else { format!("test[{k}].scenario") };
         let test = Test { name, scenario: std::path::absolute(&scenario).unwrap_or(scenario), machine, packings, confining, bonds };
-        let raw_text = std::fs::read_to_string(&test.scenario).map_err(|e| ConfigError::Io { file: test.scenario.clone(), message: e.to_string() })?;
-        let doc = test.resolved_doc(&raw_text).map_err(|e| bad(format!("test[{k}].bonds"), e.to_string()))?;
+        let doc = test.resolved_doc(&raw_text).map_err(|e| bad(key, e.to_string()))?;
         docs.push(doc);
         tests.push(test);
     }

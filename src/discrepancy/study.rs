@@ -537,8 +537,8 @@ pub fn load(file: &Path) -> Result<Study, ConfigError> {
                     None => Vec::new(),
                 };
                 let text = std::fs::read_to_string(&t.scenario).map_err(|e| bad("study.base", format!("{}: {e}", t.scenario.display())))?;
-                let mut doc: toml::Table = text.parse().map_err(|e| bad("study.base", format!("{}: {e}", t.scenario.display())))?;
-                crate::config::resolve_bond_includes(&mut doc, &t.scenario)?;
+                // The set its simulations start from: the test's own `bonds`, else the include.
+                let doc = t.resolved_doc(&text).map_err(|e| bad("study.base", format!("{}: {e}", t.scenario.display())))?;
                 docs.push(doc);
                 tests.push(TestSpec {
                     name: t.name.clone(),
