@@ -329,6 +329,12 @@ impl BondModel for Kernel {
         &mut chunk.flat_joint
     }
 
+    /// An interface whose last element broke still acts while its faces touch (friction and
+    /// rotational resistance under compression; Potyondy 2012).
+    fn acts_unbonded(cols: &Columns<'_>, k: usize) -> bool {
+        cols.acting.get(k).copied().unwrap_or(false)
+    }
+
     fn step(&self, props: &Props, kin: &Kinematics, cols: &mut Columns<'_>, k: usize, b: usize, lost: &mut Dissipated, failures: &mut Vec<Failure>) -> Outcome {
         let e1 = kin.turn.carry(cols.axis[k]);
         let e1 = e1 * (1.0 / e1.norm());

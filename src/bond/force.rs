@@ -171,8 +171,8 @@ impl Bonds {
                             continue;
                         }
                     }
-                    // A flat joint acts after its last element broke while its faces touch.
-                    if !chunk.intact[k] && !chunk.models.flat_joint.acting.get(k).copied().unwrap_or(false) {
+                    // A broken bond is skipped unless its model says it still acts.
+                    if !chunk.intact[k] && !chunk.models.acts_unbonded(k) {
                         chunk.res[k].active = false;
                     } else if shared.in_lanes[shared.family[chunk.first + k] as usize] {
                         super::lanes::push(stage, k);
@@ -321,9 +321,7 @@ impl Chunk<'_> {
             None => 1.0,
         };
         nv.set(k, nrm);
-        let (mi, mj) = (p.mass[i], p.mass[j]);
-        let (ii, ij) = (p.inertia[i], p.inertia[j]);
-        let kin = Kinematics { normal: nrm, old_normal: old_n, turn: &turn, stretch: dl, vrel, wrel, vn, vs, wn, ws, reduced_mass: mi * mj / (mi + mj), reduced_inertia: ii * ij / (ii + ij), dt };
+        let kin = Kinematics { normal: nrm, old_normal: old_n, turn: &turn, stretch: dl, vrel, wrel, vn, vs, wn, ws, mass: [p.mass[i], p.mass[j]], inertia: [p.inertia[i], p.inertia[j]], dt };
         let props = Props { radius: radius[b], kn: kn[b], ks: ks[b], sigma_c: sigma_c[b], tau_c: tau_c[b], strength };
         let outcome = match &kernels[f] {
             Kernel::Parallel(m) => m.step(&props, &kin, super::parallel::Kernel::columns(models), k, b, lost, failed),

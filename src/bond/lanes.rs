@@ -62,7 +62,7 @@ pub(super) fn push(stage: &mut Stage, k: usize) {
 const MAX_DEAD: u32 = 8;
 
 /// A whole aligned block: chunk bonds `k0..k0 + BATCH` when each is intact and of a family the
-/// lanes take, or broken for good (a flat joint still acting is neither). Returns the mask of
+/// lanes take, or broken for good (a broken bond its model says still acts is neither). Returns the mask of
 /// its broken bonds, or None when a bond of the block must go one at a time or when more than
 /// [`MAX_DEAD`] but not all of them are broken.
 #[inline]
@@ -74,7 +74,7 @@ pub(super) fn block_mask(s: &Shared, chunk: &Chunk, k0: usize) -> Option<u32> {
             if !s.in_lanes[s.family[chunk.first + k] as usize] {
                 return None;
             }
-        } else if chunk.models.flat_joint.acting.get(k).copied().unwrap_or(false) {
+        } else if chunk.models.acts_unbonded(k) {
             return None;
         } else {
             dead |= 1 << l;

@@ -19,7 +19,8 @@
 //! on [`super::Bonds`] with its push, append, retain and heap lines; its parameters on
 //! `BondLaw` and its `model = "…"` value in the config (`BondModelCfg`, checked against
 //! `NAMES` by a test); its set-up in `create.rs`; and, if its bonds may act once broken (as a
-//! flat joint's faces do while they touch), the pass's `acting` test. Output reads
+//! flat joint's faces do while they touch), its `acts_unbonded` and a term in
+//! `ModelColumns::acts_unbonded`. Output reads
 //! `Bonds::stored_energy` and the VTK writer's resultants. The parallel bond's common case also has a batched
 //! twin, [`super::lanes`], which performs the same IEEE operations in the same order.
 
@@ -43,9 +44,10 @@ pub(super) struct Kinematics<'a> {
     pub vs: Vec3,
     pub wn: f64,
     pub ws: Vec3,
-    /// Reduced mass and moment of inertia of the pair (for dashpots).
-    pub reduced_mass: f64,
-    pub reduced_inertia: f64,
+    /// Masses and moments of inertia of spheres i and j (a model that needs the pair's
+    /// reduced ones, as dashpots do, forms them itself: most bond-steps never read them).
+    pub mass: [f64; 2],
+    pub inertia: [f64; 2],
     pub dt: f64,
 }
 
@@ -127,12 +129,24 @@ pub(super) trait BondModel {
     /// pushed in the order they happen.
     #[allow(clippy::too_many_arguments)]
     fn step(&self, props: &Props, kin: &Kinematics, cols: &mut Self::Columns<'_>, k: usize, b: usize, lost: &mut Dissipated, failures: &mut Vec<Failure>) -> Outcome;
+    /// Whether chunk bond k, with no part bonded any more, still acts (a flat joint's faces
+    /// while they touch); a bond that does not is skipped by the pass for good.
+    fn acts_unbonded(_cols: &Self::Columns<'_>, _k: usize) -> bool {
+        false
+    }
 }
 
 /// Every model's state columns over one chunk of the pass.
 pub(super) struct ModelColumns<'a> {
     pub parallel: super::parallel::Columns<'a>,
     pub flat_joint: super::flat_joint::Columns<'a>,
+}
+
+impl ModelColumns<'_> {
+    /// Whether broken chunk bond k still acts under its model ([`BondModel::acts_unbonded`]).
+    pub fn acts_unbonded(&self, k: usize) -> bool {
+        super::parallel::Kernel::acts_unbonded(&self.parallel, k) || super::flat_joint::Kernel::acts_unbonded(&self.flat_joint, k)
+    }
 }
 
 /// The registry: every bond model, prepared from its family's law for one pass.

@@ -101,7 +101,10 @@ impl BondModel for Kernel {
     }
 
     fn step(&self, props: &Props, kin: &Kinematics, cols: &mut Columns<'_>, k: usize, _b: usize, lost: &mut Dissipated, failures: &mut Vec<Failure>) -> Outcome {
-        let damping = (self.damping_ratio > 0.0).then_some(Damping { ratio: self.damping_ratio, reduced_mass: kin.reduced_mass, reduced_inertia: kin.reduced_inertia });
+        let damping = (self.damping_ratio > 0.0).then(|| {
+            let ([mi, mj], [ii, ij]) = (kin.mass, kin.inertia);
+            Damping { ratio: self.damping_ratio, reduced_mass: mi * mj / (mi + mj), reduced_inertia: ii * ij / (ii + ij) }
+        });
         let mut loads = Loads { force_n: cols.force_n[k], force_s: cols.force_s.get(k), moment_n: cols.moment_n[k], moment_s: cols.moment_s.get(k) };
         let previous = if cols.damper.is_empty() { None } else { Some(&mut cols.damper[k]) };
         let outcome = step(props, kin, &mut loads, damping, previous, &mut lost.damped, failures);

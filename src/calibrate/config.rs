@@ -244,7 +244,9 @@ impl Test {
     pub fn resolved_doc(&self, text: &str) -> Result<toml::Table, ConfigError> {
         let mut doc: toml::Table = text.parse().map_err(|e| ConfigError::Parse { file: self.scenario.clone(), message: format!("{e}") })?;
         if let Some(set) = &self.bonds {
-            redirect_bond_includes(&mut doc, set);
+            if !redirect_bond_includes(&mut doc, set) {
+                return Err(ConfigError::invalid(&self.scenario, "bond.include", "missing: this scenario has no `[[bond]] include` for the test's bond set to replace"));
+            }
         }
         crate::config::resolve_bond_includes(&mut doc, &self.scenario)?;
         Ok(doc)
@@ -459,11 +461,8 @@ pub fn load_base(file: &Path, machines: Machines) -> Result<(CalibrationFile, Ba
                 if !path.is_file() {
                     return Err(bad(format!("test[{k}].bonds"), format!("{} does not exist (a calibrated.toml with a [bond] table)", path.display())));
                 }
-                // (The scenario parsed in config::load above.) Every `[[bond]] include` takes the set.
-                let mut raw_doc: toml::Table = raw_text.parse().map_err(|e| bad(format!("test[{k}].scenario"), format!("{e}")))?;
-                if !redirect_bond_includes(&mut raw_doc, &path) {
-                    return Err(bad(format!("test[{k}].bonds"), format!("{} has no `[[bond]] include` for this set to replace", scenario.display())));
-                }
+                // Every `[[bond]] include` takes the set; `resolved_doc` below refuses a
+                // scenario without one.
                 Some(std::path::absolute(&path).unwrap_or(path))
             }
         };
