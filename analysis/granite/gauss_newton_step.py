@@ -1,0 +1,74 @@
+#!/usr/bin/env python3
+"""One Gauss–Newton step of a bond calibration from the elasticities a `bpm calibrate` report
+prints (d ln property / d ln parameter at its result) and the properties measured at that
+result on a larger set of packings: solves  E · Δln p = ln(target / measured)  for the five
+free parameters (square system; a property left out of --measured is held, Δ = 0) and prints
+the new set. Standard library only.
+
+Used for the granite's fifth stage (calibration/granite-fj-20.toml):
+  python3 analysis/granite/gauss_newton_step.py calibration/out/granite-fj-nu/report.md \
+      --measured tensile_strength=10.13e6 ucs=198.6e6 youngs_modulus=66.06e9 poisson_ratio=0.2936
+"""
+import argparse
+import math
+import re
+
+TARGETS = {"tensile_strength": 9.3e6, "ucs": 200.0e6, "youngs_modulus": 69.0e9, "poisson_ratio": 0.26, "hoek_brown_mi": 28.0}
+
+
+def read_report(path):
+    text = open(path, encoding="utf-8").read()
+    # Parameter table: | name | bounds | calibrated |
+    params = {}
+    for m in re.finditer(r"^\| (bond\.[a-z_]+) \| [^|]+ \| ([0-9.eE+-]+) \|$", text, re.M):
+        params[m.group(1)] = float(m.group(2))
+    # Elasticity table after "Elasticities".
+    block = text.split("Elasticities", 1)[1]
+    lines = [line for line in block.splitlines() if line.startswith("|")]
+    header = [c.strip() for c in lines[0].strip("|").split("|")][1:]
+    rows = {}
+    for line in lines[2:]:
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        if cells[0] in TARGETS:
+            rows[cells[0]] = [float(c) for c in cells[1:]]
+    return params, header, rows
+
+
+def solve(a, b):
+    n = len(a)
+    m = [row[:] + [v] for row, v in zip(a, b)]
+    for i in range(n):
+        p = max(range(i, n), key=lambda r: abs(m[r][i]))
+        m[i], m[p] = m[p], m[i]
+        for r in range(n):
+            if r != i:
+                f = m[r][i] / m[i][i]
+                m[r] = [x - f * y for x, y in zip(m[r], m[i])]
+    return [m[i][n] / m[i][i] for i in range(n)]
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("report")
+    ap.add_argument("--measured", nargs="+", required=True, help="property=value at the report's result, on the packings the step is for")
+    args = ap.parse_args()
+    params, names, rows = read_report(args.report)
+    measured = dict((k, float(v)) for k, v in (s.split("=") for s in args.measured))
+    props = list(rows)
+    a = [rows[p] for p in props]
+    b = [math.log(TARGETS[p] / measured[p]) if p in measured else 0.0 for p in props]
+    step = solve(a, b)
+    print("property        Δln wanted   Δln predicted")
+    for p, row, want in zip(props, a, b):
+        print(f"{p:16s} {want:+.4f}      {sum(e * s for e, s in zip(row, step)):+.4f}")
+    print("\nparameter                 stage result      Δln      new")
+    new = {}
+    for n, s in zip(names, step):
+        new[n] = params[n] * math.exp(s)
+        print(f"{n:25s} {params[n]:.6e}  {s:+.4f}  {new[n]:.6e}")
+    kn, ratio, sc, cr = new["bond.normal_stiffness"], new["bond.stiffness_ratio"], new["bond.tensile_strength"], new["bond.strength_ratio"]
+    print(f"\n[bond] normal_stiffness = {kn:.6e}, shear_stiffness = {kn * ratio:.6e}, tensile_strength = {sc:.6e}, shear_strength = {sc * cr:.6e}, friction_angle = {new['bond.friction_angle']:.4f}")
+
+
+if __name__ == "__main__":
+    main()
