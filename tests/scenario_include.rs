@@ -98,3 +98,30 @@ fn a_calibration_test_may_name_the_bond_set_it_starts_from() {
     assert!(e.contains("test[0].bonds") && e.contains("no `[[bond]] include`"), "{e}");
     std::fs::remove_dir_all(&d).ok();
 }
+
+/// Every kept bond set (`scenarios/bonds/*.toml`: the shipped one and those earlier stages
+/// start from) loads where the granite scenarios include it, so a stage or a held-out
+/// comparison that names one cannot find it broken.
+#[test]
+fn every_kept_bond_set_loads_in_the_granite_scenarios() {
+    let d = std::env::temp_dir().join(format!("bpm-bond-sets-{}", std::process::id()));
+    std::fs::create_dir_all(d.join("bonds")).unwrap();
+    let packing = root().join("rocks/packed/ucs-4x8mm/packing.csv");
+    let scn = std::fs::read_to_string(root().join("scenarios/granite-ucs.toml")).unwrap().replace("../rocks/packed/ucs-4x8mm/packing.csv", packing.to_str().unwrap());
+    let mut sets = 0;
+    for e in std::fs::read_dir(root().join("scenarios/bonds")).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().is_none_or(|x| x != "toml") {
+            continue;
+        }
+        let text = std::fs::read_to_string(&p).unwrap();
+        let table: toml::Table = text.parse().unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+        let sigma = table["bond"]["tensile_strength"].as_float().unwrap_or_else(|| panic!("{}: no [bond] tensile_strength", p.display()));
+        std::fs::write(d.join("bonds/granite-flat-joint.toml"), &text).unwrap();
+        let loaded = bpm::config::parse(&scn, &d.join("s.toml")).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+        assert_eq!(loaded.scenario.bonds[0].tensile_strength, sigma, "{}", p.display());
+        sets += 1;
+    }
+    assert!(sets >= 4, "only {sets} bond sets found");
+    std::fs::remove_dir_all(&d).ok();
+}

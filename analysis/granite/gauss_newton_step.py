@@ -55,6 +55,11 @@ def main():
     params, names, rows = read_report(args.report)
     measured = dict((k, float(v)) for k, v in (s.split("=") for s in args.measured))
     props = list(rows)
+    unknown = sorted(set(measured) - set(props))
+    if unknown:
+        raise SystemExit(f"--measured: {', '.join(unknown)} not in the report's elasticity table (it has {', '.join(props)})")
+    if len(props) != len(names) or any(len(rows[p]) != len(names) for p in props):
+        raise SystemExit(f"the elasticity table is {len(props)} properties × {len(names)} parameters: one step needs it square")
     a = [rows[p] for p in props]
     b = [math.log(TARGETS[p] / measured[p]) if p in measured else 0.0 for p in props]
     step = solve(a, b)
