@@ -8,6 +8,13 @@ fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
+/// `scenarios/granite-ucs.toml` with its packing as an absolute path, so that it parses as a
+/// file in a temporary folder whose `bonds/granite-flat-joint.toml` the test writes.
+fn granite_ucs_elsewhere() -> String {
+    let packing = root().join("rocks/packed/ucs-4x8mm/packing.csv");
+    std::fs::read_to_string(root().join("scenarios/granite-ucs.toml")).unwrap().replace("../rocks/packed/ucs-4x8mm/packing.csv", packing.to_str().unwrap())
+}
+
 #[test]
 fn the_granite_scenarios_share_one_flat_joint_set() {
     let set: toml::Table = std::fs::read_to_string(root().join("scenarios/bonds/granite-flat-joint.toml")).unwrap().parse().unwrap();
@@ -30,9 +37,7 @@ fn the_granite_scenarios_share_one_flat_joint_set() {
 #[test]
 fn an_edited_include_file_is_a_different_run_and_scenario_keys_win() {
     let d = std::env::temp_dir().join(format!("bpm-include-{}", std::process::id()));
-    let scn = std::fs::read_to_string(root().join("scenarios/granite-ucs.toml")).unwrap();
-    let packing = root().join("rocks/packed/ucs-4x8mm/packing.csv");
-    let scn = scn.replace("../rocks/packed/ucs-4x8mm/packing.csv", packing.to_str().unwrap());
+    let scn = granite_ucs_elsewhere();
     std::fs::create_dir_all(d.join("bonds")).unwrap();
     let set = std::fs::read_to_string(root().join("scenarios/bonds/granite-flat-joint.toml")).unwrap();
     std::fs::write(d.join("bonds/granite-flat-joint.toml"), &set).unwrap();
@@ -106,8 +111,7 @@ fn a_calibration_test_may_name_the_bond_set_it_starts_from() {
 fn every_kept_bond_set_loads_in_the_granite_scenarios() {
     let d = std::env::temp_dir().join(format!("bpm-bond-sets-{}", std::process::id()));
     std::fs::create_dir_all(d.join("bonds")).unwrap();
-    let packing = root().join("rocks/packed/ucs-4x8mm/packing.csv");
-    let scn = std::fs::read_to_string(root().join("scenarios/granite-ucs.toml")).unwrap().replace("../rocks/packed/ucs-4x8mm/packing.csv", packing.to_str().unwrap());
+    let scn = granite_ucs_elsewhere();
     let mut sets = 0;
     for e in std::fs::read_dir(root().join("scenarios/bonds")).unwrap() {
         let p = e.unwrap().path();

@@ -401,7 +401,10 @@ pub fn load_base(file: &Path, machines: Machines) -> Result<(CalibrationFile, Ba
     let mut docs = Vec::new();
     for (k, t) in raw.tests.iter().enumerate() {
         let scenario = dir.join(&t.scenario);
-        let loaded = crate::config::load(&scenario).map_err(|e| bad(format!("test[{k}].scenario"), e.to_string()))?;
+        // Read once: parsed here, and again as a table below, where a test's own bond set
+        // replaces the include before the include is resolved.
+        let raw_text = std::fs::read_to_string(&scenario).map_err(|e| bad(format!("test[{k}].scenario"), ConfigError::Io { file: scenario.clone(), message: e.to_string() }.to_string()))?;
+        let loaded = crate::config::parse(&raw_text, &scenario).map_err(|e| bad(format!("test[{k}].scenario"), e.to_string()))?;
         let sc = &loaded.scenario;
         // The machine registry says which tables a calibration (or a study's base model) runs.
         use crate::machine::CalibrationUse;
@@ -453,7 +456,6 @@ pub fn load_base(file: &Path, machines: Machines) -> Result<(CalibrationFile, Ba
         if tests.iter().any(|x| x.name == name) {
             return Err(bad(format!("test[{k}].name"), format!("two tests are called \"{name}\"; give each a `name`")));
         }
-        let raw_text = std::fs::read_to_string(&scenario).map_err(|e| ConfigError::Io { file: scenario.clone(), message: e.to_string() })?;
         let bonds = match &t.bonds {
             None => None,
             Some(rel) => {
