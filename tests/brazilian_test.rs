@@ -14,22 +14,38 @@ use common::repo;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-/// The shipped disc scenario with the given bond strengths (MPa) and platen speed (m/s).
-fn run(name: &str, sigma_mpa: f64, tau_mpa: f64, speed: f64) -> serde_json::Value {
+/// The shipped parallel-bond disc scenario, its packing path made absolute.
+fn disc_text() -> String {
+    std::fs::read_to_string(repo().join("scenarios/brazilian-disc.toml")).unwrap().replace("../rocks", &repo().join("rocks").display().to_string())
+}
+
+/// `text` as scenario.toml in a fresh temporary folder named after `name`; returns its path.
+fn scenario_in_temp(name: &str, text: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("bpm-brazilian-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
-    let text = std::fs::read_to_string(repo().join("scenarios/brazilian-disc.toml"))
-        .unwrap()
-        .replace("../rocks", &repo().join("rocks").display().to_string())
+    let scn = d.join("scenario.toml");
+    std::fs::write(&scn, text).unwrap();
+    scn
+}
+
+/// `bpm run SCENARIO --out OUT --quiet EXTRA…`.
+fn bpm_run(scn: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+    let mut args = vec!["run", scn.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"];
+    args.extend_from_slice(extra);
+    Command::new(env!("CARGO_BIN_EXE_bpm")).args(&args).output().unwrap()
+}
+
+/// The shipped disc scenario with the given bond strengths (MPa) and platen speed (m/s).
+fn run(name: &str, sigma_mpa: f64, tau_mpa: f64, speed: f64) -> serde_json::Value {
+    let text = disc_text()
         .replace("tensile_strength = 18.0e6", &format!("tensile_strength = {}e6", sigma_mpa))
         .replace("shear_strength = 54.0e6", &format!("shear_strength = {}e6", tau_mpa))
         .replace("platen_speed = 0.1\n", &format!("platen_speed = {speed}\n"))
         .replace("vtk_interval = 0.0002\n", "");
-    let scn = d.join("scenario.toml");
-    std::fs::write(&scn, text).unwrap();
-    let out = d.join("out");
-    let o = Command::new(env!("CARGO_BIN_EXE_bpm")).args(["run", scn.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]).output().unwrap();
+    let scn = scenario_in_temp(name, &text);
+    let out = scn.with_file_name("out");
+    let o = bpm_run(&scn, &out, &[]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let mut s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     s["out"] = serde_json::Value::String(out.display().to_string());
@@ -87,4 +103,112 @@ fn tensile_strength_does_not_depend_on_the_platen_speed_below_quasi_static() {
     eprintln!("σt at 0.1 m/s: {:.4e} Pa; at 0.05 m/s: {:.4e} Pa ({:+.2} %)", sigma_t(base()), sigma_t(&slow), 100.0 * change);
     assert!(change.abs() < 0.05, "halving the platen speed changed σt by {:+.2} %", 100.0 * change);
     assert!(slow["brazilian"]["platen_force_imbalance_at_peak"].as_f64().unwrap() < 0.01);
+}
+
+/// The parallel-bond disc splits at its peak: the split reading equals the peak, although the
+/// force fell 3 % at 168 N before it (a local failure of 15 bonds at the jaws, two in the
+/// centre — a plain "first 2 % fall" rule reads σt there, a third low).
+#[test]
+fn a_parallel_bond_disc_splits_at_its_peak() {
+    let b = &base()["brazilian"];
+    let (peak, split) = (b["peak_force_n"].as_f64().unwrap(), b["split_force_n"].as_f64().expect("the disc split"));
+    eprintln!("peak {peak:.1} N, split {split:.1} N, central bonds {}", b["central_bonds"]);
+    assert_eq!(split, peak);
+    assert_eq!(b["bond_failures_at_split"], b["bond_failures_at_peak"]);
+    assert_eq!(b["strength_at"], "peak");
+    // A quarter of the disc's area holds about a quarter of its bonds.
+    let central = b["central_bonds"].as_u64().unwrap();
+    assert!((300..=600).contains(&central), "central bonds {central}");
+}
+
+/// The granite disc on packing 25 splits at about 300 N (a burst of element failures across
+/// the loading diameter while the force falls 6 %) and then, its halves held by the curved
+/// jaws, takes load to about four times that. `strength_at = "split"` reads σt at the split, the peak reading stays
+/// reported; the split comes before the peak in closure and in failures.
+#[test]
+fn a_flat_joint_disc_that_reloads_after_its_split_reads_sigma_t_at_the_split() {
+    let scenarios = repo().join("scenarios");
+    let text = std::fs::read_to_string(scenarios.join("granite-brazilian.toml"))
+        .unwrap()
+        .replace("../rocks/packed/disc-8x3mm/", &format!("{}/", repo().join("rocks/packed/disc-8x3mm-seed25").display()))
+        .replace("\"bonds/", &format!("\"{}/bonds/", scenarios.display()))
+        .replace("vtk_interval = 0.0002\n", "");
+    assert!(text.contains("strength_at = \"split\""), "the granite disc reads σt at the split");
+    let scn = scenario_in_temp("fj-split", &text);
+    let out = scn.with_file_name("out");
+    let o = bpm_run(&scn, &out, &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let b = &s["brazilian"];
+    eprintln!("{}", serde_json::to_string_pretty(b).unwrap());
+    let f = |k: &str| b[k].as_f64().unwrap();
+    let (peak, split) = (f("peak_force_n"), f("split_force_n"));
+    assert!(split < 0.5 * peak, "split {split:.1} N against peak {peak:.1} N");
+    assert!(f("closure_at_split_m") < f("closure_at_peak_m"));
+    assert!(b["bond_failures_at_split"].as_u64().unwrap() < b["bond_failures_at_peak"].as_u64().unwrap());
+    let area = std::f64::consts::PI * f("diameter_m") * f("thickness_m");
+    assert!((f("tensile_strength_pa") - 2.0 * split / area).abs() < 1e-9 * f("tensile_strength_pa"));
+    assert!((f("split_tensile_strength_pa") - f("tensile_strength_pa")).abs() < 1e-9 * f("tensile_strength_pa"));
+    assert!((f("peak_tensile_strength_pa") - 2.0 * peak / area).abs() < 1e-9 * f("peak_tensile_strength_pa"));
+    // The split is a crack through the centre: of the failures within 2 µm of closure after
+    // it, more than a third lie within D/4 of the disc's axis (a quarter of its area).
+    let c_split = f("closure_at_split_m");
+    let failures = std::fs::read_to_string(out.join("bond_failures.csv")).unwrap();
+    let speed = f("platen_speed_m_s");
+    let near: Vec<(f64, f64)> = failures
+        .lines()
+        .skip(1)
+        .filter_map(|l| {
+            let v: Vec<&str> = l.split(',').collect();
+            let c = v[0].parse::<f64>().unwrap() * speed;
+            (c >= c_split && c <= c_split + 2e-6).then(|| (v[4].parse().unwrap(), v[5].parse().unwrap()))
+        })
+        .collect();
+    let (cx, cy) = (near.iter().map(|p| p.0).sum::<f64>() / near.len() as f64, near.iter().map(|p| p.1).sum::<f64>() / near.len() as f64);
+    let r = 0.25 * f("diameter_m");
+    let central = near.iter().filter(|p| (p.0 - cx).powi(2) + (p.1 - cy).powi(2) < r * r).count();
+    eprintln!("{} failures within 2 µm after the split, {central} central", near.len());
+    assert!(near.len() > 100 && central as f64 > near.len() as f64 / 3.0, "{central} of {}", near.len());
+    assert!(cx.abs() < 1e-3 && cy.abs() < 1e-3, "failures centred at ({cx:.2e}, {cy:.2e})");
+}
+
+#[test]
+fn split_keys_out_of_range_are_refused_with_the_key_named() {
+    for (key, line, needle) in [
+        ("split_window", "split_window = 0.05\n", "brazilian.split_window"),
+        ("split_central_damage", "split_central_damage = 0.0\n", "brazilian.split_central_damage"),
+        ("split_stall", "split_stall = 1.0\n", "brazilian.split_stall"),
+        ("strength_at", "strength_at = \"first\"\n", "strength_at"),
+    ] {
+        let scn = scenario_in_temp(&format!("bad-{key}"), &disc_text().replace("[brazilian]\n", &format!("[brazilian]\n{line}")));
+        let o = bpm_run(&scn, &scn.with_file_name("out"), &[]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{key}: accepted");
+        assert!(err.contains(needle) && err.contains("scenario.toml"), "{key}: {err}");
+    }
+}
+
+/// The split detector's window is checkpointed: a run halted 0.7 µm of closure before the
+/// parallel-bond disc's split (its window holds the steps before) and resumed reads the same
+/// split, and writes the same curve, as the run that went through.
+#[test]
+fn a_resumed_disc_reads_the_same_split() {
+    let text = disc_text().replace("vtk_interval = 0.0002\n", "checkpoint_interval = 5.45e-4\n").replace("[brazilian]\n", "[brazilian]\nstrength_at = \"split\"\n");
+    let scn = scenario_in_temp("resume", &text);
+    let d = scn.parent().unwrap().to_path_buf();
+    let go = |out: &str, extra: &[&str]| bpm_run(&scn, &d.join(out), &[&["--threads", "1"], extra].concat());
+    assert!(go("full", &[]).status.success());
+    // 2.45e-8 s steps: the checkpoint at 5.45e-4 s is step ≈ 22 260, the split at ≈ 22 480.
+    assert!(!go("part", &["--halt-at-step", "22400"]).status.success());
+    let checkpoint = std::fs::read_to_string(d.join("part/checkpoint.json")).unwrap();
+    assert!(checkpoint.contains("central_failures") && checkpoint.contains("peak_force"), "the split watch and the loading record are saved");
+    let resumed = go("part", &["--resume"]);
+    assert!(resumed.status.success(), "{}", String::from_utf8_lossy(&resumed.stderr));
+    let summary = |out: &str| -> serde_json::Value { serde_json::from_str::<serde_json::Value>(&std::fs::read_to_string(d.join(out).join("summary.json")).unwrap()).unwrap()["brazilian"].clone() };
+    let (full, part) = (summary("full"), summary("part"));
+    assert!(full["split_force_n"].as_f64().is_some_and(|f| f > 0.0), "{full}");
+    assert_eq!(full, part);
+    let curve = |out: &str| std::fs::read_to_string(d.join(out).join("brazilian.csv")).unwrap();
+    assert_eq!(curve("full"), curve("part"));
+    std::fs::remove_dir_all(&d).ok();
 }

@@ -104,6 +104,38 @@ fn a_calibration_test_may_name_the_bond_set_it_starts_from() {
     std::fs::remove_dir_all(&d).ok();
 }
 
+/// A calibration test's `set` writes scenario keys after the bond set (the granite stages 1–5
+/// read σt at the peak while the shipped Brazilian reads the split); a key the scenario lacks
+/// or a value it refuses names `test[0].set` when the file loads.
+#[test]
+fn a_calibration_test_may_set_scenario_keys() {
+    let d = std::env::temp_dir().join(format!("bpm-test-set-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    let scn = root().join("scenarios/granite-brazilian.toml");
+    let cal = |set: &str| {
+        format!(
+            "[calibration]\nname = \"t\"\n\n[[test]]\nscenario = {scn:?}\n{set}\n[[target]]\nproperty = \"tensile_strength\"\nvalue = 9.3e6\nuncertainty = 1.3e6\n\n[[parameter]]\nname = \"bond.tensile_strength\"\nlower = 1.4e7\nupper = 2.1e7\n\n[driver]\ndoe = {{ design = \"latin_hypercube\", samples = 3 }}\n"
+        )
+    };
+    let file = d.join("cal.toml");
+    let text_of = |set: &str| {
+        std::fs::write(&file, cal(set)).unwrap();
+        let c = bpm::calibrate::load(&file).unwrap();
+        bpm::calibrate::evaluate::scenario_text(&c, &c.tests[0], None, &[1.5e7]).unwrap().parse::<toml::Table>().unwrap()
+    };
+    assert_eq!(text_of("")["brazilian"]["strength_at"].as_str(), Some("split"), "the shipped scenario reads the split");
+    let doc = text_of("set = { \"brazilian.strength_at\" = \"peak\", \"brazilian.split_window\" = 2.5e-4 }");
+    assert_eq!(doc["brazilian"]["strength_at"].as_str(), Some("peak"));
+    assert_eq!(doc["brazilian"]["split_window"].as_float(), Some(2.5e-4), "a key the scenario did not have is added");
+    assert_eq!(doc["bond"].as_array().unwrap()[0]["tensile_strength"].as_float(), Some(1.5e7), "free parameters still apply");
+    for (set, needle) in [("set = { \"brazilian.strength_at\" = \"top\" }", "unknown variant `top`"), ("set = { \"brazilian.no_table.key\" = 1.0 }", "no `brazilian.no_table`")] {
+        std::fs::write(&file, cal(set)).unwrap();
+        let e = bpm::calibrate::load(&file).unwrap_err().to_string();
+        assert!(e.contains("test[0].set") && e.contains(needle), "{e}");
+    }
+    std::fs::remove_dir_all(&d).ok();
+}
+
 /// Every kept bond set (`scenarios/bonds/*.toml`: the shipped one and those earlier stages
 /// start from) loads where the granite scenarios include it, so a stage or a held-out
 /// comparison that names one cannot find it broken.

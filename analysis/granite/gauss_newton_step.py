@@ -5,13 +5,21 @@ result on a larger set of packings: solves  E · Δln p = ln(target / measured) 
 free parameters (square system; a property left out of --measured is held, Δ = 0) and prints
 the new set. Standard library only.
 
+With --from SET.toml the step starts from that bond set (its [bond] table) instead of the
+report's result, with the report's elasticities (then --measured is at that set).
+
 Used for the granite's fifth stage (calibration/granite-fj-20.toml):
   python3 analysis/granite/gauss_newton_step.py calibration/out/granite-fj-nu/report.md \
       --measured tensile_strength=10.13e6 ucs=198.6e6 youngs_modulus=66.06e9 poisson_ratio=0.2936
+and its sixth (calibration/granite-fj-split.toml: σt read at the split):
+  python3 analysis/granite/gauss_newton_step.py calibration/out/granite-fj-nu/report.md \
+      --from scenarios/bonds/granite-flat-joint-stage5.toml \
+      --measured tensile_strength=7.591e6 ucs=200.5e6 youngs_modulus=69.5e9 poisson_ratio=0.261
 """
 import argparse
 import math
 import re
+import tomllib
 
 TARGETS = {"tensile_strength": 9.3e6, "ucs": 200.0e6, "youngs_modulus": 69.0e9, "poisson_ratio": 0.26, "hoek_brown_mi": 28.0}
 
@@ -34,6 +42,22 @@ def read_report(path):
     return params, header, rows
 
 
+def read_set(path):
+    """A bond set's [bond] table as the report's parameters (k̄s/k̄n and c/σc as ratios)."""
+    with open(path, "rb") as f:
+        bond = tomllib.load(f).get("bond")
+    keys = ["normal_stiffness", "shear_stiffness", "tensile_strength", "shear_strength", "friction_angle"]
+    if bond is None or any(k not in bond for k in keys):
+        raise SystemExit(f"--from {path}: needs a [bond] table with {', '.join(keys)}")
+    return {
+        "bond.normal_stiffness": bond["normal_stiffness"],
+        "bond.stiffness_ratio": bond["shear_stiffness"] / bond["normal_stiffness"],
+        "bond.tensile_strength": bond["tensile_strength"],
+        "bond.strength_ratio": bond["shear_strength"] / bond["tensile_strength"],
+        "bond.friction_angle": bond["friction_angle"],
+    }
+
+
 def solve(a, b):
     n = len(a)
     m = [row[:] + [v] for row, v in zip(a, b)]
@@ -50,9 +74,16 @@ def solve(a, b):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("report")
-    ap.add_argument("--measured", nargs="+", required=True, help="property=value at the report's result, on the packings the step is for")
+    ap.add_argument("--measured", nargs="+", required=True, help="property=value at the starting set, on the packings the step is for")
+    ap.add_argument("--from", dest="start", help="a bond set (TOML with [bond]) to step from instead of the report's result")
     args = ap.parse_args()
     params, names, rows = read_report(args.report)
+    if args.start:
+        start = read_set(args.start)
+        missing = [n for n in names if n not in start]
+        if missing:
+            raise SystemExit(f"--from {args.start}: the report's parameters {', '.join(missing)} are not in a bond set")
+        params = {n: start[n] for n in names}
     measured = dict((k, float(v)) for k, v in (s.split("=") for s in args.measured))
     props = list(rows)
     unknown = sorted(set(measured) - set(props))
@@ -66,7 +97,7 @@ def main():
     print("property        Δln wanted   Δln predicted")
     for p, row, want in zip(props, a, b):
         print(f"{p:16s} {want:+.4f}      {sum(e * s for e, s in zip(row, step)):+.4f}")
-    print("\nparameter                 stage result      Δln      new")
+    print("\nparameter                 start             Δln      new")
     new = {}
     for n, s in zip(names, step):
         new[n] = params[n] * math.exp(s)

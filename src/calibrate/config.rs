@@ -60,6 +60,11 @@ pub struct TestCfg {
     /// include takes it): a stage of a calibration stays reproducible after its scenario's
     /// shipped set has moved on.
     pub bonds: Option<String>,
+    /// Scenario keys this test sets, as dotted paths to values (`set = {
+    /// "brazilian.strength_at" = "peak" }`), applied after the bond set is resolved: like
+    /// `bonds`, it keeps a stage reproducible after its scenario has moved on.
+    #[serde(default)]
+    pub set: toml::Table,
 }
 
 #[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq, PartialOrd, Ord, Hash)]
@@ -236,6 +241,8 @@ pub struct Test {
     pub confining: Vec<f64>,
     /// The bond set replacing the scenario's `[[bond]] include` (absolute path), if any.
     pub bonds: Option<PathBuf>,
+    /// Scenario keys the test sets (dotted path, value), after the bond set.
+    pub set: Vec<(String, toml::Value)>,
 }
 
 impl Test {
@@ -249,6 +256,9 @@ impl Test {
             }
         }
         crate::config::resolve_bond_includes(&mut doc, &self.scenario)?;
+        for (path, value) in &self.set {
+            crate::config::edit::set_value(&mut doc, path, value.clone()).map_err(|e| ConfigError::invalid(&self.scenario, path.as_str(), e))?;
+        }
         Ok(doc)
     }
 }
@@ -468,9 +478,21 @@ pub fn load_base(file: &Path, machines: Machines) -> Result<(CalibrationFile, Ba
                 Some(std::path::absolute(&path).unwrap_or(path))
             }
         };
-        let key = if t.bonds.is_some() { format!("test[{k}].bonds") } else { format!("test[{k}].scenario") };
-        let test = Test { name, scenario: std::path::absolute(&scenario).unwrap_or(scenario), machine, packings, confining, bonds };
-        let doc = test.resolved_doc(&raw_text).map_err(|e| bad(key, e.to_string()))?;
+        let key = if !t.set.is_empty() {
+            format!("test[{k}].set")
+        } else if t.bonds.is_some() {
+            format!("test[{k}].bonds")
+        } else {
+            format!("test[{k}].scenario")
+        };
+        let set = t.set.iter().map(|(p, v)| (p.clone(), v.clone())).collect();
+        let test = Test { name, scenario: std::path::absolute(&scenario).unwrap_or(scenario), machine, packings, confining, bonds, set };
+        let doc = test.resolved_doc(&raw_text).map_err(|e| bad(key.clone(), e.to_string()))?;
+        if !test.set.is_empty() {
+            // A value the scenario does not allow is refused here, not at the first simulation.
+            let text = toml::to_string(&doc).map_err(|e| bad(key.clone(), e.to_string()))?;
+            crate::config::parse(&text, &test.scenario).map_err(|e| bad(key, e.to_string()))?;
+        }
         docs.push(doc);
         tests.push(test);
     }

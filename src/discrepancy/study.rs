@@ -574,7 +574,15 @@ pub fn load(file: &Path) -> Result<Study, ConfigError> {
                 tests: bm
                     .tests
                     .iter()
-                    .map(|t| Test { name: t.name.clone(), scenario: t.scenario.clone(), machine: t.machine, packings: t.packings.clone(), confining: t.confining.clone(), bonds: t.bonds.clone() })
+                    .map(|t| Test {
+                        name: t.name.clone(),
+                        scenario: t.scenario.clone(),
+                        machine: t.machine,
+                        packings: t.packings.clone(),
+                        confining: t.confining.clone(),
+                        bonds: t.bonds.clone(),
+                        set: t.set.clone(),
+                    })
                     .collect(),
                 targets: Vec::new(),
                 parameters: bm.parameters.iter().map(|p| Parameter { name: p.name.clone(), lower: p.lower, upper: p.upper, scale: p.scale }).collect(),

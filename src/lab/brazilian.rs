@@ -1,9 +1,22 @@
 //! Brazilian test (DESIGN §4.5; seed 003 calibrates its bonds on it): a bonded disc of
 //! diameter D and thickness t (axis z) between two rigid platens closing along x at constant
 //! speed, local damping for quasi-statics. The indirect tensile strength is
-//! `σt = 2 F_peak / (π D t)`. The run stops once the force has fallen to `stop_fraction` of its
-//! peak (or at `max_closure` without failure); the platen-force imbalance at the peak and the
-//! kinetic energy against the platens' work say whether the loading was quasi-static.
+//! `σt = 2 F / (π D t)`, with F the peak force or, with `strength_at = "split"`, the force at
+//! which the disc split. The ISRM suggested method (1978) takes the failure load, which in the
+//! laboratory is the split: the halves come apart and the load falls. A bonded disc between
+//! curved jaws can split and then take more load as its confined halves are crushed, the more
+//! so with flat joints, whose broken elements still carry compression; its global peak then
+//! measures the crushing of the halves, not the tensile split. The split is an unstable crack
+//! through the centre: over a closure window of `split_window` × D, at least
+//! `split_central_damage` of the bonds in the disc's centre (within D/4 of its axis, where the
+//! Brazilian's tensile stress is largest and the split starts) break while the force gains less
+//! than `split_stall` of what the secant stiffness at its maximum would add — it falls or
+//! stalls. σt is read at the force maximum up to that moment. A local failure under a jaw also
+//! stops the force but breaks nothing in the centre; diffuse damage before the split breaks
+//! central bonds while the force still climbs. Both readings are reported either way. The run
+//! stops once the force has fallen to `stop_fraction` of its peak (or at `max_closure` without
+//! failure); the platen-force imbalance at the peak and the kinetic energy against the platens'
+//! work say whether the loading was quasi-static.
 
 use super::loading::{LoadingState, StopRule, read_columns, require_positive, specimen_bounds};
 use crate::config::{ConfigError, LengthUnit};
@@ -42,6 +55,29 @@ pub struct BrazilianCfg {
     pub jaws: Jaws,
     /// Radius of the curved jaws in `length_unit` (default 1.5 × D/2, ISRM).
     pub jaw_radius: Option<f64>,
+    /// Which force σt is read from: `peak` (the largest, default) or `split`.
+    #[serde(default)]
+    pub strength_at: StrengthAt,
+    /// The split's closure window as a fraction of D (default 1.25e-4: 1 µm on an 8 mm disc,
+    /// about the closure over which a split's burst of failures happens at 0.1 m/s), in
+    /// (0, `recovery_window`] when that is set, else (0, 0.01].
+    pub split_window: Option<f64>,
+    /// The fraction of the central bonds that must break (any element of a flat joint) within
+    /// the window (default 0.05, in (0, 1]).
+    pub split_central_damage: Option<f64>,
+    /// The force gain over the window, as a fraction of the secant stiffness × window, below
+    /// which the force has stalled (default 0.5, in (0, 1)). The quasi-static force is smooth
+    /// to 0.1 % step by step, so a stall is no noise.
+    pub split_stall: Option<f64>,
+}
+
+/// The force the indirect tensile strength is read from.
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq)]
+#[serde(rename_all = "snake_case")]
+pub enum StrengthAt {
+    #[default]
+    Peak,
+    Split,
 }
 
 #[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq)]
@@ -57,6 +93,14 @@ pub struct Brazilian {
     pub thickness: f64,
     pub speed: f64,
     pub rule: StopRule,
+    pub strength_at: StrengthAt,
+    /// Split window (m of closure), central damage fraction, stall fraction.
+    pub split_window: f64,
+    pub split_central_damage: f64,
+    pub split_stall: f64,
+    /// The disc's axis (x, y) at the start.
+    pub centre: (f64, f64),
+    pub split: SplitWatch,
     /// Wall indices of the platens at −x and +x.
     pub left: usize,
     pub right: usize,
@@ -69,8 +113,19 @@ pub struct BrazilianSummary {
     pub thickness_m: f64,
     pub platen_speed_m_s: f64,
     pub peak_force_n: f64,
-    /// σt = 2 F_peak / (π D t), Pa.
+    /// σt = 2 F / (π D t), Pa, with F read as `strength_at` says.
     pub tensile_strength_pa: f64,
+    pub strength_at: StrengthAt,
+    /// 2 F_peak / (π D t), Pa.
+    pub peak_tensile_strength_pa: f64,
+    /// The force maximum at which the disc split, with its σt, closure and failures (null when
+    /// no split was seen: then σt is read at the peak whatever `strength_at` says).
+    pub split_force_n: Option<f64>,
+    pub split_tensile_strength_pa: Option<f64>,
+    pub closure_at_split_m: Option<f64>,
+    pub bond_failures_at_split: Option<u64>,
+    /// Bonds within D/4 of the disc's axis, the split's central zone.
+    pub central_bonds: usize,
     pub closure_at_peak_m: f64,
     /// |F_left − F_right| / mean at the peak: near 0 when quasi-static.
     pub platen_force_imbalance_at_peak: f64,
@@ -96,6 +151,19 @@ impl Brazilian {
         require_positive(bad, &[("diameter", d), ("thickness", t), ("platen_speed", cfg.platen_speed)])?;
         // Closure limits as fractions of D.
         let rule = StopRule::checked(bad, cfg.stop_fraction.unwrap_or(0.5), ("max_closure", cfg.max_closure.unwrap_or(0.1)), cfg.recovery_window.unwrap_or(0.01), d)?;
+        let split_window = cfg.split_window.unwrap_or(1.25e-4);
+        let window_max = cfg.recovery_window.unwrap_or(0.01).max(1e-12);
+        if !(split_window > 0.0 && split_window <= window_max) {
+            return Err(bad("split_window", format!("must be in (0, {window_max}] × D (got {split_window})")));
+        }
+        let split_central_damage = cfg.split_central_damage.unwrap_or(0.05);
+        if !(split_central_damage > 0.0 && split_central_damage <= 1.0) {
+            return Err(bad("split_central_damage", format!("must be in (0, 1] (got {split_central_damage})")));
+        }
+        let split_stall = cfg.split_stall.unwrap_or(0.5);
+        if !(split_stall > 0.0 && split_stall < 1.0) {
+            return Err(bad("split_stall", format!("must be in (0, 1) (got {split_stall})")));
+        }
         if particles.is_empty() {
             return Err(bad("diameter", "no specimen: add its spheres with [[particles_csv]]".into()));
         }
@@ -142,7 +210,21 @@ impl Brazilian {
         };
         let left = walls.len();
         walls.extend(jaws);
-        Ok(Brazilian { diameter: d, thickness: t, speed: cfg.platen_speed, rule, left, right: left + 1, state: LoadingState::default() })
+        Ok(Brazilian {
+            diameter: d,
+            thickness: t,
+            speed: cfg.platen_speed,
+            rule,
+            strength_at: cfg.strength_at,
+            split_window: split_window * d,
+            split_central_damage,
+            split_stall,
+            centre: (0.5 * (lo.x + hi.x), 0.5 * (lo.y + hi.y)),
+            split: SplitWatch::default(),
+            left,
+            right: left + 1,
+            state: LoadingState::default(),
+        })
     }
 
     /// Platen forces (compressive, N): left, right.
@@ -203,6 +285,73 @@ fn clear_jaw_centre(p: &Particles, mut cx: f64, yc: f64, r: f64, side: f64, widt
     cx
 }
 
+/// What the split detector keeps between steps (checkpointed with the loading record).
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct SplitWatch {
+    /// Bonds whose contact point lies within D/4 of the disc's axis (counted at the first step).
+    pub central_bonds: Option<usize>,
+    /// (closure, force) of the steps in the window, and the last one before it.
+    pub forces: std::collections::VecDeque<(f64, f64)>,
+    /// (closure, bond) of the central failures (any element) in the window.
+    pub central_failures: std::collections::VecDeque<(f64, usize)>,
+    /// Time of the last failure looked at, s.
+    pub seen_until: f64,
+}
+
+impl SplitWatch {
+    /// Books this step's force and central failures and says whether the disc splits now (see
+    /// the module's doc). The scene keeps failures until the recorder drains them, so the new
+    /// ones are those after `seen_until`.
+    fn look(&mut self, scene: &Scene, test: &Brazilian, closure: f64, force: f64) -> bool {
+        let (cx, cy) = test.centre;
+        let radius = 0.25 * test.diameter;
+        let central = |p: &Vec3| (p.x - cx).powi(2) + (p.y - cy).powi(2) < radius * radius;
+        let n_central = *self.central_bonds.get_or_insert_with(|| {
+            let (b, pos, r) = (&scene.bonds, &scene.particles.pos, &scene.particles.radius);
+            (0..b.len())
+                .filter(|&k| {
+                    let (i, j) = (b.i[k] as usize, b.j[k] as usize);
+                    // The contact point between the two spheres, where failures are reported.
+                    b.intact[k] && central(&(pos[i] + (pos[j] - pos[i]) * (r[i] / (r[i] + r[j]))))
+                })
+                .count()
+        });
+        let mut latest = self.seen_until;
+        let fresh: Vec<usize> =
+            scene.failures.iter().rev().take_while(|f| f.time > self.seen_until).inspect(|f| latest = latest.max(f.time)).filter(|f| central(&f.position)).map(|f| f.bond).collect();
+        self.seen_until = latest;
+        self.central_failures.extend(fresh.into_iter().rev().map(|b| (closure, b)));
+        self.forces.push_back((closure, force));
+        let start = closure - test.split_window;
+        while self.forces.len() > 1 && self.forces[1].0 <= start {
+            self.forces.pop_front();
+        }
+        while self.central_failures.front().is_some_and(|&(c, _)| c <= start) {
+            self.central_failures.pop_front();
+        }
+        let needed = test.split_central_damage * n_central as f64;
+        let Some(&(c0, f0)) = self.forces.front() else { return false };
+        if c0 > start || self.central_failures.is_empty() || (self.central_failures.len() as f64) < needed || closure <= 0.0 {
+            return false;
+        }
+        let mut bonds: Vec<usize> = self.central_failures.iter().map(|&(_, b)| b).collect();
+        bonds.sort_unstable();
+        bonds.dedup();
+        let secant = test.state.peak_force / closure;
+        bonds.len() as f64 >= needed && force - f0 < test.split_stall * secant * (closure - c0)
+    }
+}
+
+/// A checkpoint's Brazilian state: the loading record's fields and the split detector's.
+#[derive(Serialize, Deserialize)]
+struct Saved {
+    #[serde(flatten)]
+    loading: LoadingState,
+    /// Absent from checkpoints written before the split reading existed.
+    #[serde(default)]
+    split: SplitWatch,
+}
+
 impl Machine for Brazilian {
     fn name(&self) -> &'static str {
         "brazilian"
@@ -215,7 +364,18 @@ impl Machine for Brazilian {
     fn after_step(&mut self, scene: &mut Scene) -> Control {
         let (fl, fr) = self.forces(scene);
         let closure = self.closure(scene);
-        self.state.update(&self.rule, scene, fl, fr, closure)
+        let control = self.state.update(&self.rule, scene, fl, fr, closure);
+        if self.state.split.is_none() {
+            let mut watch = std::mem::take(&mut self.split);
+            // A test that ends because the force fell to `stop_fraction` of its peak has seen
+            // the disc fail, though not always the detector's burst (a parallel-bond disc can
+            // fall more slowly than the window): its split is then at the peak.
+            let fell = control == Control::Stop && self.state.below_since.is_some();
+            let split_now = watch.look(scene, self, closure, 0.5 * (fl + fr)) || fell;
+            self.split = watch;
+            self.state.note_split(split_now);
+        }
+        control
     }
 
     fn row(&mut self, scene: &Scene) -> Vec<f64> {
@@ -226,11 +386,12 @@ impl Machine for Brazilian {
     }
 
     fn save(&self) -> serde_json::Value {
-        serde_json::to_value(&self.state).expect("state serialises")
+        serde_json::to_value(Saved { loading: self.state.clone(), split: self.split.clone() }).expect("state serialises")
     }
 
     fn restore(&mut self, state: serde_json::Value) -> anyhow::Result<()> {
-        self.state = serde_json::from_value(state)?;
+        let saved: Saved = serde_json::from_value(state)?;
+        (self.state, self.split) = (saved.loading, saved.split);
         Ok(())
     }
 
@@ -243,12 +404,24 @@ impl Machine for Brazilian {
             &Axes { title: "Brazilian test: platen force vs closure", x_label: "platen closure [mm]", y_label: "force [N]", log_x: false },
             &[Series { label: "mean platen force", points: curve }],
         )?;
+        let split = st.split;
+        let read = match (self.strength_at, split) {
+            (StrengthAt::Split, Some(d)) => d.force,
+            _ => st.peak_force,
+        };
         let s = BrazilianSummary {
             diameter_m: self.diameter,
             thickness_m: self.thickness,
             platen_speed_m_s: self.speed,
             peak_force_n: st.peak_force,
-            tensile_strength_pa: self.tensile_strength(st.peak_force),
+            tensile_strength_pa: self.tensile_strength(read),
+            strength_at: self.strength_at,
+            peak_tensile_strength_pa: self.tensile_strength(st.peak_force),
+            split_force_n: split.map(|d| d.force),
+            split_tensile_strength_pa: split.map(|d| self.tensile_strength(d.force)),
+            closure_at_split_m: split.map(|d| d.closure),
+            bond_failures_at_split: split.map(|d| d.failures),
+            central_bonds: self.split.central_bonds.unwrap_or(0),
             closure_at_peak_m: st.closure_at_peak,
             platen_force_imbalance_at_peak: st.imbalance_at_peak,
             kinetic_over_work_at_peak: st.kinetic_over_work_at_peak,

@@ -59,6 +59,18 @@ pub struct LoadingState {
     pub stop: Option<String>,
     /// Closure at which the force last fell below the stop fraction (None while above).
     pub below_since: Option<f64>,
+    /// The force maximum at which the specimen first broke through (see
+    /// [`LoadingState::note_split`]). Absent from checkpoints written before it existed.
+    #[serde(default)]
+    pub split: Option<PeakReading>,
+}
+
+/// A force maximum and what the specimen looked like there.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
+pub struct PeakReading {
+    pub force: f64,
+    pub closure: f64,
+    pub failures: u64,
 }
 
 impl LoadingState {
@@ -90,6 +102,17 @@ impl LoadingState {
             return Control::Stop;
         }
         Control::Continue
+    }
+
+    /// Keeps the peak so far as the split's the first time the caller says the specimen has
+    /// broken through (`split_now`): the failure load of a specimen that, held by the platens,
+    /// takes load again afterwards (a split disc whose halves the curved jaws still confine).
+    /// Call after [`LoadingState::update`] each step; the running maximum is the peak before
+    /// the split, so nothing else needs tracking.
+    pub fn note_split(&mut self, split_now: bool) {
+        if self.split.is_none() && split_now {
+            self.split = Some(PeakReading { force: self.peak_force, closure: self.closure_at_peak, failures: self.failures_at_peak });
+        }
     }
 
     pub fn end(&self) -> String {
