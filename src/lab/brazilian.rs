@@ -399,11 +399,13 @@ impl Machine for Brazilian {
         let st = &self.state;
         let (_, cols) = read_columns(&out.join("brazilian.csv"))?;
         let curve: Vec<(f64, f64)> = cols[1].iter().zip(&cols[4]).map(|(c, f)| (c * 1e3, *f)).collect();
-        line_plot(
-            &out.join("brazilian.png"),
-            &Axes { title: "Brazilian test: platen force vs closure", x_label: "platen closure [mm]", y_label: "force [N]", log_x: false },
-            &[Series { label: "mean platen force", points: curve }],
-        )?;
+        // Both readings as vertical marks, so a split that is not the peak shows.
+        let mark = |c: f64, f: f64| vec![(c * 1e3, 0.0), (c * 1e3, f)];
+        let mut series = vec![Series { label: "mean platen force", points: curve }, Series { label: "peak", points: mark(st.closure_at_peak, st.peak_force) }];
+        if let Some(sp) = st.split {
+            series.push(Series { label: "split", points: mark(sp.closure, sp.force) });
+        }
+        line_plot(&out.join("brazilian.png"), &Axes { title: "Brazilian test: platen force vs closure", x_label: "platen closure [mm]", y_label: "force [N]", log_x: false }, &series)?;
         let split = st.split;
         let read = match (self.strength_at, split) {
             (StrengthAt::Split, Some(d)) => d.force,
