@@ -114,7 +114,8 @@ fn a_parallel_bond_disc_splits_at_its_peak() {
     let (peak, split) = (b["peak_force_n"].as_f64().unwrap(), b["split_force_n"].as_f64().expect("the disc split"));
     eprintln!("peak {peak:.1} N, split {split:.1} N, central bonds {}", b["central_bonds"]);
     assert_eq!(split, peak);
-    assert_eq!(b["bond_failures_at_split"], b["bond_failures_at_peak"]);
+    // Found by the burst of central failures after the peak, not by the end-of-test rule.
+    assert_eq!(b["split_found_by"], "burst");
     assert_eq!(b["strength_at"], "peak");
     // A quarter of the disc's area holds about a quarter of its bonds.
     let central = b["central_bonds"].as_u64().unwrap();
@@ -124,7 +125,8 @@ fn a_parallel_bond_disc_splits_at_its_peak() {
 /// The granite disc on packing 25 splits at about 300 N (a burst of element failures across
 /// the loading diameter while the force falls 6 %) and then, its halves held by the curved
 /// jaws, takes load to about four times that. `strength_at = "split"` reads σt at the split, the peak reading stays
-/// reported; the split comes before the peak in closure and in failures.
+/// reported; the split comes before the peak in closure and in failures. A run halted after
+/// the split (and its checkpoint) and resumed reads the same split and writes the same curve.
 #[test]
 fn a_flat_joint_disc_that_reloads_after_its_split_reads_sigma_t_at_the_split() {
     let scenarios = repo().join("scenarios");
@@ -132,7 +134,7 @@ fn a_flat_joint_disc_that_reloads_after_its_split_reads_sigma_t_at_the_split() {
         .unwrap()
         .replace("../rocks/packed/disc-8x3mm/", &format!("{}/", repo().join("rocks/packed/disc-8x3mm-seed25").display()))
         .replace("\"bonds/", &format!("\"{}/bonds/", scenarios.display()))
-        .replace("vtk_interval = 0.0002\n", "");
+        .replace("vtk_interval = 0.0002\n", "checkpoint_interval = 3.0e-4\n");
     assert!(text.contains("strength_at = \"split\""), "the granite disc reads σt at the split");
     let scn = scenario_in_temp("fj-split", &text);
     let out = scn.with_file_name("out");
@@ -140,6 +142,7 @@ fn a_flat_joint_disc_that_reloads_after_its_split_reads_sigma_t_at_the_split() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     let b = &s["brazilian"];
+    assert_eq!(b["split_found_by"], "burst");
     eprintln!("{}", serde_json::to_string_pretty(b).unwrap());
     let f = |k: &str| b[k].as_f64().unwrap();
     let (peak, split) = (f("peak_force_n"), f("split_force_n"));
@@ -152,6 +155,15 @@ fn a_flat_joint_disc_that_reloads_after_its_split_reads_sigma_t_at_the_split() {
     assert!((f("peak_tensile_strength_pa") - 2.0 * peak / area).abs() < 1e-9 * f("peak_tensile_strength_pa"));
     // The split is a crack through the centre: of the failures within 2 µm of closure after
     // it, more than a third lie within D/4 of the disc's axis (a quarter of its area).
+    let packing = std::fs::read_to_string(repo().join("rocks/packed/disc-8x3mm-seed25/packing.csv")).unwrap();
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for l in packing.lines().skip(1) {
+        let v: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+        for a in 0..2 {
+            (lo[a], hi[a]) = (lo[a].min(v[a] - v[3]), hi[a].max(v[a] + v[3]));
+        }
+    }
+    let (cx, cy) = (0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]));
     let c_split = f("closure_at_split_m");
     let failures = std::fs::read_to_string(out.join("bond_failures.csv")).unwrap();
     let speed = f("platen_speed_m_s");
@@ -164,12 +176,24 @@ fn a_flat_joint_disc_that_reloads_after_its_split_reads_sigma_t_at_the_split() {
             (c >= c_split && c <= c_split + 2e-6).then(|| (v[4].parse().unwrap(), v[5].parse().unwrap()))
         })
         .collect();
-    let (cx, cy) = (near.iter().map(|p| p.0).sum::<f64>() / near.len() as f64, near.iter().map(|p| p.1).sum::<f64>() / near.len() as f64);
     let r = 0.25 * f("diameter_m");
     let central = near.iter().filter(|p| (p.0 - cx).powi(2) + (p.1 - cy).powi(2) < r * r).count();
-    eprintln!("{} failures within 2 µm after the split, {central} central", near.len());
+    eprintln!("{} failures within 2 µm after the split, {central} within D/4 of the axis", near.len());
     assert!(near.len() > 100 && central as f64 > near.len() as f64 / 3.0, "{central} of {}", near.len());
-    assert!(cx.abs() < 1e-3 && cy.abs() < 1e-3, "failures centred at ({cx:.2e}, {cy:.2e})");
+
+    // Halted after the checkpoint at 3e-4 s (30 µm of closure, past the split at ≈ 19 µm; steps
+    // of 1.67e-8 s: step ≈ 18 000) and resumed: the split is kept, not found again later.
+    assert!(c_split < 0.1 * 3.0e-4, "the split at {c_split:.2e} m comes before the checkpoint");
+    let part = scn.with_file_name("part");
+    assert!(!bpm_run(&scn, &part, &["--halt-at-step", "19000"]).status.success());
+    let checkpoint = std::fs::read_to_string(part.join("checkpoint.json")).unwrap();
+    assert!(checkpoint.contains("split_watch") && checkpoint.contains("found_by"), "the split watch is saved");
+    let resumed = bpm_run(&scn, &part, &["--resume"]);
+    assert!(resumed.status.success(), "{}", String::from_utf8_lossy(&resumed.stderr));
+    let again: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(part.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(&again["brazilian"], b, "the resumed run reads another split");
+    let curve = |o: &Path| std::fs::read_to_string(o.join("brazilian.csv")).unwrap();
+    assert_eq!(curve(&out), curve(&part));
 }
 
 #[test]
@@ -186,29 +210,4 @@ fn split_keys_out_of_range_are_refused_with_the_key_named() {
         assert!(!o.status.success(), "{key}: accepted");
         assert!(err.contains(needle) && err.contains("scenario.toml"), "{key}: {err}");
     }
-}
-
-/// The split detector's window is checkpointed: a run halted 0.7 µm of closure before the
-/// parallel-bond disc's split (its window holds the steps before) and resumed reads the same
-/// split, and writes the same curve, as the run that went through.
-#[test]
-fn a_resumed_disc_reads_the_same_split() {
-    let text = disc_text().replace("vtk_interval = 0.0002\n", "checkpoint_interval = 5.45e-4\n").replace("[brazilian]\n", "[brazilian]\nstrength_at = \"split\"\n");
-    let scn = scenario_in_temp("resume", &text);
-    let d = scn.parent().unwrap().to_path_buf();
-    let go = |out: &str, extra: &[&str]| bpm_run(&scn, &d.join(out), &[&["--threads", "1"], extra].concat());
-    assert!(go("full", &[]).status.success());
-    // 2.45e-8 s steps: the checkpoint at 5.45e-4 s is step ≈ 22 260, the split at ≈ 22 480.
-    assert!(!go("part", &["--halt-at-step", "22400"]).status.success());
-    let checkpoint = std::fs::read_to_string(d.join("part/checkpoint.json")).unwrap();
-    assert!(checkpoint.contains("central_failures") && checkpoint.contains("peak_force"), "the split watch and the loading record are saved");
-    let resumed = go("part", &["--resume"]);
-    assert!(resumed.status.success(), "{}", String::from_utf8_lossy(&resumed.stderr));
-    let summary = |out: &str| -> serde_json::Value { serde_json::from_str::<serde_json::Value>(&std::fs::read_to_string(d.join(out).join("summary.json")).unwrap()).unwrap()["brazilian"].clone() };
-    let (full, part) = (summary("full"), summary("part"));
-    assert!(full["split_force_n"].as_f64().is_some_and(|f| f > 0.0), "{full}");
-    assert_eq!(full, part);
-    let curve = |out: &str| std::fs::read_to_string(d.join(out).join("brazilian.csv")).unwrap();
-    assert_eq!(curve("full"), curve("part"));
-    std::fs::remove_dir_all(&d).ok();
 }

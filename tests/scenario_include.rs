@@ -128,7 +128,11 @@ fn a_calibration_test_may_set_scenario_keys() {
     assert_eq!(doc["brazilian"]["strength_at"].as_str(), Some("peak"));
     assert_eq!(doc["brazilian"]["split_window"].as_float(), Some(2.5e-4), "a key the scenario did not have is added");
     assert_eq!(doc["bond"].as_array().unwrap()[0]["tensile_strength"].as_float(), Some(1.5e7), "free parameters still apply");
-    for (set, needle) in [("set = { \"brazilian.strength_at\" = \"top\" }", "unknown variant `top`"), ("set = { \"brazilian.no_table.key\" = 1.0 }", "no `brazilian.no_table`")] {
+    for (set, needle) in [
+        ("set = { \"brazilian.strength_at\" = \"top\" }", "unknown variant `top`"),
+        ("set = { \"brazilian.no_table.key\" = 1.0 }", "no `brazilian.no_table`"),
+        ("set = { brazilian.strength_at = \"peak\" }", "quotes"),
+    ] {
         std::fs::write(&file, cal(set)).unwrap();
         let e = bpm::calibrate::load(&file).unwrap_err().to_string();
         assert!(e.contains("test[0].set") && e.contains(needle), "{e}");

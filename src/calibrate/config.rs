@@ -61,8 +61,9 @@ pub struct TestCfg {
     /// shipped set has moved on.
     pub bonds: Option<String>,
     /// Scenario keys this test sets, as dotted paths to values (`set = {
-    /// "brazilian.strength_at" = "peak" }`), applied after the bond set is resolved: like
-    /// `bonds`, it keeps a stage reproducible after its scenario has moved on.
+    /// "brazilian.strength_at" = "peak" }`, each key quoted), applied after the bond set is
+    /// resolved and before the free parameters (which win on the same key): like `bonds`, it
+    /// keeps a stage reproducible after its scenario has moved on.
     #[serde(default)]
     pub set: toml::Table,
 }
@@ -485,6 +486,9 @@ pub fn load_base(file: &Path, machines: Machines) -> Result<(CalibrationFile, Ba
         } else {
             format!("test[{k}].scenario")
         };
+        if let Some((path, _)) = t.set.iter().find(|(_, v)| v.is_table()) {
+            return Err(bad(format!("test[{k}].set.{path}"), "is a table: write each dotted key in quotes (`set = { \"brazilian.strength_at\" = \"peak\" }`), one value per key".into()));
+        }
         let set = t.set.iter().map(|(p, v)| (p.clone(), v.clone())).collect();
         let test = Test { name, scenario: std::path::absolute(&scenario).unwrap_or(scenario), machine, packings, confining, bonds, set };
         let doc = test.resolved_doc(&raw_text).map_err(|e| bad(key.clone(), e.to_string()))?;

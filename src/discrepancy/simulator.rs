@@ -394,7 +394,11 @@ impl Simulator for Dem<'_> {
         let mut out = Vec::new();
         for (t, spec) in study.tests.iter().enumerate() {
             let text = std::fs::read_to_string(spec.scenario.as_ref().expect("DEM"))?;
-            let mut doc: toml::Table = text.parse()?;
+            // As the base calibration's test resolves it (its `bonds` and `set`), where it has one.
+            let mut doc: toml::Table = match study.base.as_ref().and_then(|b| b.tests.get(t)) {
+                Some(test) => test.resolved_doc(&text).map_err(|e| anyhow::anyhow!("{e}"))?,
+                None => text.parse()?,
+            };
             out.push(study.conditions.iter().map(|c| c.keys[t].as_ref().and_then(|k| crate::config::edit::get_number(&mut doc, k))).collect());
         }
         Ok(out)

@@ -10,8 +10,8 @@
 //! through the centre: over a closure window of `split_window` × D, at least
 //! `split_central_damage` of the bonds in the disc's centre (within D/4 of its axis, where the
 //! Brazilian's tensile stress is largest and the split starts) break while the force gains less
-//! than `split_stall` of what the secant stiffness at its maximum would add — it falls or
-//! stalls. σt is read at the force maximum up to that moment. A local failure under a jaw also
+//! than `split_stall` of what the secant stiffness (the force maximum over the current
+//! closure) would add — it falls or stalls. σt is read at the force maximum up to that moment. A local failure under a jaw also
 //! stops the force but breaks nothing in the centre; diffuse damage before the split breaks
 //! central bonds while the force still climbs. Both readings are reported either way. The run
 //! stops once the force has fallen to `stop_fraction` of its peak (or at `max_closure` without
@@ -60,13 +60,13 @@ pub struct BrazilianCfg {
     pub strength_at: StrengthAt,
     /// The split's closure window as a fraction of D (default 1.25e-4: 1 µm on an 8 mm disc,
     /// about the closure over which a split's burst of failures happens at 0.1 m/s), in
-    /// (0, `recovery_window`] when that is set, else (0, 0.01].
+    /// (0, 0.01].
     pub split_window: Option<f64>,
     /// The fraction of the central bonds that must break (any element of a flat joint) within
     /// the window (default 0.05, in (0, 1]).
     pub split_central_damage: Option<f64>,
-    /// The force gain over the window, as a fraction of the secant stiffness × window, below
-    /// which the force has stalled (default 0.5, in (0, 1)). The quasi-static force is smooth
+    /// The force gain over the window, as a fraction of the secant stiffness (force maximum /
+    /// closure) × window, below which the force has stalled (default 0.5, in (0, 1)). The quasi-static force is smooth
     /// to 0.1 % step by step, so a stall is no noise.
     pub split_stall: Option<f64>,
 }
@@ -124,6 +124,8 @@ pub struct BrazilianSummary {
     pub split_tensile_strength_pa: Option<f64>,
     pub closure_at_split_m: Option<f64>,
     pub bond_failures_at_split: Option<u64>,
+    /// `burst` or `fall` (see [`SplitFoundBy`]).
+    pub split_found_by: Option<SplitFoundBy>,
     /// Bonds within D/4 of the disc's axis, the split's central zone.
     pub central_bonds: usize,
     pub closure_at_peak_m: f64,
@@ -152,9 +154,8 @@ impl Brazilian {
         // Closure limits as fractions of D.
         let rule = StopRule::checked(bad, cfg.stop_fraction.unwrap_or(0.5), ("max_closure", cfg.max_closure.unwrap_or(0.1)), cfg.recovery_window.unwrap_or(0.01), d)?;
         let split_window = cfg.split_window.unwrap_or(1.25e-4);
-        let window_max = cfg.recovery_window.unwrap_or(0.01).max(1e-12);
-        if !(split_window > 0.0 && split_window <= window_max) {
-            return Err(bad("split_window", format!("must be in (0, {window_max}] × D (got {split_window})")));
+        if !(split_window > 0.0 && split_window <= 0.01) {
+            return Err(bad("split_window", format!("must be in (0, 0.01] × D (got {split_window})")));
         }
         let split_central_damage = cfg.split_central_damage.unwrap_or(0.05);
         if !(split_central_damage > 0.0 && split_central_damage <= 1.0) {
@@ -296,6 +297,18 @@ pub struct SplitWatch {
     pub central_failures: std::collections::VecDeque<(f64, usize)>,
     /// Time of the last failure looked at, s.
     pub seen_until: f64,
+    /// How the split was found, once it was.
+    #[serde(default)]
+    pub found_by: Option<SplitFoundBy>,
+}
+
+/// How the split was found: a burst of central failures while the force fell or stalled, or
+/// (no burst seen) the test's end on the force's fall to `stop_fraction` of its peak.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(rename_all = "snake_case")]
+pub enum SplitFoundBy {
+    Burst,
+    Fall,
 }
 
 impl SplitWatch {
@@ -347,9 +360,10 @@ impl SplitWatch {
 struct Saved {
     #[serde(flatten)]
     loading: LoadingState,
-    /// Absent from checkpoints written before the split reading existed.
+    /// Absent from checkpoints written before the split reading existed. Not `split`: the
+    /// flattened loading record has a field of that name (the split's reading).
     #[serde(default)]
-    split: SplitWatch,
+    split_watch: SplitWatch,
 }
 
 impl Machine for Brazilian {
@@ -370,10 +384,13 @@ impl Machine for Brazilian {
             // A test that ends because the force fell to `stop_fraction` of its peak has seen
             // the disc fail, though not always the detector's burst (a parallel-bond disc can
             // fall more slowly than the window): its split is then at the peak.
-            let fell = control == Control::Stop && self.state.below_since.is_some();
-            let split_now = watch.look(scene, self, closure, 0.5 * (fl + fr)) || fell;
+            let fell = control == Control::Stop && self.state.below_since.is_some_and(|since| closure - since >= self.rule.window);
+            let burst = watch.look(scene, self, closure, 0.5 * (fl + fr));
+            if burst || fell {
+                watch.found_by = Some(if burst { SplitFoundBy::Burst } else { SplitFoundBy::Fall });
+            }
             self.split = watch;
-            self.state.note_split(split_now);
+            self.state.note_split(burst || fell);
         }
         control
     }
@@ -386,12 +403,12 @@ impl Machine for Brazilian {
     }
 
     fn save(&self) -> serde_json::Value {
-        serde_json::to_value(Saved { loading: self.state.clone(), split: self.split.clone() }).expect("state serialises")
+        serde_json::to_value(Saved { loading: self.state.clone(), split_watch: self.split.clone() }).expect("state serialises")
     }
 
     fn restore(&mut self, state: serde_json::Value) -> anyhow::Result<()> {
         let saved: Saved = serde_json::from_value(state)?;
-        (self.state, self.split) = (saved.loading, saved.split);
+        (self.state, self.split) = (saved.loading, saved.split_watch);
         Ok(())
     }
 
@@ -423,6 +440,7 @@ impl Machine for Brazilian {
             split_tensile_strength_pa: split.map(|d| self.tensile_strength(d.force)),
             closure_at_split_m: split.map(|d| d.closure),
             bond_failures_at_split: split.map(|d| d.failures),
+            split_found_by: self.split.found_by,
             central_bonds: self.split.central_bonds.unwrap_or(0),
             closure_at_peak_m: st.closure_at_peak,
             platen_force_imbalance_at_peak: st.imbalance_at_peak,
