@@ -12,7 +12,6 @@ mod common;
 use common::repo;
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 /// The shipped parallel-bond disc scenario, its packing path made absolute.
 fn disc_text() -> String {
@@ -21,19 +20,14 @@ fn disc_text() -> String {
 
 /// `text` as scenario.toml in a fresh temporary folder named after `name`; returns its path.
 fn scenario_in_temp(name: &str, text: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("bpm-brazilian-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    let scn = d.join("scenario.toml");
+    let scn = common::fresh_dir(&format!("brazilian-{name}")).join("scenario.toml");
     std::fs::write(&scn, text).unwrap();
     scn
 }
 
 /// `bpm run SCENARIO --out OUT --quiet EXTRA…`.
 fn bpm_run(scn: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
-    let mut args = vec!["run", scn.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"];
-    args.extend_from_slice(extra);
-    Command::new(env!("CARGO_BIN_EXE_bpm")).args(&args).output().unwrap()
+    common::bpm(&[&["run", scn.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"], extra].concat())
 }
 
 /// The shipped disc scenario with the given bond strengths (MPa) and platen speed (m/s).
@@ -47,7 +41,7 @@ fn run(name: &str, sigma_mpa: f64, tau_mpa: f64, speed: f64) -> serde_json::Valu
     let out = scn.with_file_name("out");
     let o = bpm_run(&scn, &out, &[]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let mut s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let mut s = common::read_json(&out.join("summary.json"));
     s["out"] = serde_json::Value::String(out.display().to_string());
     s
 }
@@ -140,7 +134,7 @@ fn a_flat_joint_disc_that_reloads_after_its_split_reads_sigma_t_at_the_split() {
     let out = scn.with_file_name("out");
     let o = bpm_run(&scn, &out, &[]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let s = common::read_json(&out.join("summary.json"));
     let b = &s["brazilian"];
     assert_eq!(b["split_found_by"], "burst");
     eprintln!("{}", serde_json::to_string_pretty(b).unwrap());
@@ -190,7 +184,7 @@ fn a_flat_joint_disc_that_reloads_after_its_split_reads_sigma_t_at_the_split() {
     assert!(checkpoint.contains("split_watch") && checkpoint.contains("found_by"), "the split watch is saved");
     let resumed = bpm_run(&scn, &part, &["--resume"]);
     assert!(resumed.status.success(), "{}", String::from_utf8_lossy(&resumed.stderr));
-    let again: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(part.join("summary.json")).unwrap()).unwrap();
+    let again = common::read_json(&part.join("summary.json"));
     assert_eq!(&again["brazilian"], b, "the resumed run reads another split");
     let curve = |o: &Path| std::fs::read_to_string(o.join("brazilian.csv")).unwrap();
     assert_eq!(curve(&out), curve(&part));

@@ -242,8 +242,8 @@ pub struct Test {
     pub confining: Vec<f64>,
     /// The bond set replacing the scenario's `[[bond]] include` (absolute path), if any.
     pub bonds: Option<PathBuf>,
-    /// Scenario keys the test sets (dotted path, value), after the bond set.
-    pub set: Vec<(String, toml::Value)>,
+    /// Scenario keys the test sets (quoted dotted path = value), after the bond set.
+    pub set: toml::Table,
 }
 
 impl Test {
@@ -489,8 +489,7 @@ pub fn load_base(file: &Path, machines: Machines) -> Result<(CalibrationFile, Ba
         if let Some((path, _)) = t.set.iter().find(|(_, v)| v.is_table()) {
             return Err(bad(format!("test[{k}].set.{path}"), "is a table: write each dotted key in quotes (`set = { \"brazilian.strength_at\" = \"peak\" }`), one value per key".into()));
         }
-        let set = t.set.iter().map(|(p, v)| (p.clone(), v.clone())).collect();
-        let test = Test { name, scenario: std::path::absolute(&scenario).unwrap_or(scenario), machine, packings, confining, bonds, set };
+        let test = Test { name, scenario: std::path::absolute(&scenario).unwrap_or(scenario), machine, packings, confining, bonds, set: t.set.clone() };
         let doc = test.resolved_doc(&raw_text).map_err(|e| bad(key.clone(), e.to_string()))?;
         if !test.set.is_empty() {
             // A value the scenario does not allow is refused here, not at the first simulation.

@@ -368,7 +368,7 @@ mod tests {
             seed: 1,
             parallel: 1,
             source: None,
-            tests: vec![Test { name: "ucs".into(), scenario: file.clone(), machine: "ucs", packings: vec![None], confining: Vec::new(), bonds: None, set: Vec::new() }],
+            tests: vec![Test { name: "ucs".into(), scenario: file.clone(), machine: "ucs", packings: vec![None], confining: Vec::new(), bonds: None, set: toml::Table::new() }],
             targets: vec![],
             parameters: vec![p("bond.friction_angle"), p("bond.slit_fraction")],
             fixed: vec![],

@@ -100,7 +100,7 @@ pub struct Brazilian {
     pub split_stall: f64,
     /// The disc's axis (x, y) at the start.
     pub centre: (f64, f64),
-    pub split: SplitWatch,
+    pub split_watch: SplitWatch,
     /// Wall indices of the platens at −x and +x.
     pub left: usize,
     pub right: usize,
@@ -221,7 +221,7 @@ impl Brazilian {
             split_central_damage,
             split_stall,
             centre: (0.5 * (lo.x + hi.x), 0.5 * (lo.y + hi.y)),
-            split: SplitWatch::default(),
+            split_watch: SplitWatch::default(),
             left,
             right: left + 1,
             state: LoadingState::default(),
@@ -329,11 +329,10 @@ impl SplitWatch {
                 })
                 .count()
         });
-        let mut latest = self.seen_until;
-        let fresh: Vec<usize> =
-            scene.failures.iter().rev().take_while(|f| f.time > self.seen_until).inspect(|f| latest = latest.max(f.time)).filter(|f| central(&f.position)).map(|f| f.bond).collect();
-        self.seen_until = latest;
-        self.central_failures.extend(fresh.into_iter().rev().map(|b| (closure, b)));
+        // Failures are appended in time order, and this step's all get this closure.
+        let seen = self.seen_until;
+        self.central_failures.extend(scene.failures.iter().rev().take_while(|f| f.time > seen).filter(|f| central(&f.position)).map(|f| (closure, f.bond)));
+        self.seen_until = scene.failures.last().map_or(seen, |f| f.time.max(seen));
         self.forces.push_back((closure, force));
         let start = closure - test.split_window;
         while self.forces.len() > 1 && self.forces[1].0 <= start {
@@ -380,16 +379,16 @@ impl Machine for Brazilian {
         let closure = self.closure(scene);
         let control = self.state.update(&self.rule, scene, fl, fr, closure);
         if self.state.split.is_none() {
-            let mut watch = std::mem::take(&mut self.split);
+            let mut watch = std::mem::take(&mut self.split_watch);
             // A test that ends because the force fell to `stop_fraction` of its peak has seen
             // the disc fail, though not always the detector's burst (a parallel-bond disc can
             // fall more slowly than the window): its split is then at the peak.
-            let fell = control == Control::Stop && self.state.below_since.is_some_and(|since| closure - since >= self.rule.window);
+            let fell = control == Control::Stop && self.state.fall_held(&self.rule, closure);
             let burst = watch.look(scene, self, closure, 0.5 * (fl + fr));
             if burst || fell {
                 watch.found_by = Some(if burst { SplitFoundBy::Burst } else { SplitFoundBy::Fall });
             }
-            self.split = watch;
+            self.split_watch = watch;
             self.state.note_split(burst || fell);
         }
         control
@@ -403,12 +402,12 @@ impl Machine for Brazilian {
     }
 
     fn save(&self) -> serde_json::Value {
-        serde_json::to_value(Saved { loading: self.state.clone(), split_watch: self.split.clone() }).expect("state serialises")
+        serde_json::to_value(Saved { loading: self.state.clone(), split_watch: self.split_watch.clone() }).expect("state serialises")
     }
 
     fn restore(&mut self, state: serde_json::Value) -> anyhow::Result<()> {
         let saved: Saved = serde_json::from_value(state)?;
-        (self.state, self.split) = (saved.loading, saved.split_watch);
+        (self.state, self.split_watch) = (saved.loading, saved.split_watch);
         Ok(())
     }
 
@@ -440,8 +439,8 @@ impl Machine for Brazilian {
             split_tensile_strength_pa: split.map(|d| self.tensile_strength(d.force)),
             closure_at_split_m: split.map(|d| d.closure),
             bond_failures_at_split: split.map(|d| d.failures),
-            split_found_by: self.split.found_by,
-            central_bonds: self.split.central_bonds.unwrap_or(0),
+            split_found_by: self.split_watch.found_by,
+            central_bonds: self.split_watch.central_bonds.unwrap_or(0),
             closure_at_peak_m: st.closure_at_peak,
             platen_force_imbalance_at_peak: st.imbalance_at_peak,
             kinetic_over_work_at_peak: st.kinetic_over_work_at_peak,

@@ -89,8 +89,8 @@ impl LoadingState {
             self.kinetic_over_work_at_peak = if work > 0.0 { (e.kinetic_translational + e.kinetic_rotational) / work } else { 0.0 };
         }
         if self.failures > 0 && self.peak_force > 0.0 && f < rule.fraction * self.peak_force {
-            let since = *self.below_since.get_or_insert(closure);
-            if closure - since >= rule.window {
+            self.below_since.get_or_insert(closure);
+            if self.fall_held(rule, closure) {
                 self.stop = Some(format!("force fell below {} of its peak and stayed there", rule.fraction));
                 return Control::Stop;
             }
@@ -102,6 +102,12 @@ impl LoadingState {
             return Control::Stop;
         }
         Control::Continue
+    }
+
+    /// Whether the force has stayed below the stop fraction over the recovery window at
+    /// `closure`: the fall that ends the test.
+    pub fn fall_held(&self, rule: &StopRule, closure: f64) -> bool {
+        self.below_since.is_some_and(|since| closure - since >= rule.window)
     }
 
     /// Keeps the peak so far as the split's the first time the caller says the specimen has
