@@ -157,8 +157,9 @@ pub struct BondedOptions {
     pub particles: usize,
     pub steps: u64,
     pub threads: usize,
-    /// Flat joints (1 × 3 elements) instead of parallel bonds, same stiffnesses and strengths.
-    pub flat_joint: bool,
+    /// The bond model (`bond::MODEL_NAMES`) at its default parameters (flat joints: 1 × 3
+    /// elements), the same stiffnesses and strengths.
+    pub model: String,
 }
 
 pub struct BondedReport {
@@ -200,7 +201,8 @@ pub fn bonded(opts: &BondedOptions) -> Result<BondedReport> {
         }
         let n = p.len();
         let params = BondParams { normal_stiffness: 1.67e12, shear_stiffness: 6.70e11, tensile_strength: 36e6, shear_strength: 24e6 };
-        let law = crate::bond::BondLaw { flat_joint: opts.flat_joint.then(crate::bond::FlatJoint::default), ..Default::default() };
+        let model = crate::bond::ModelLaw::named(&opts.model).ok_or_else(|| anyhow::anyhow!("--model: unknown bond model {:?} (allowed: {})", opts.model, crate::bond::MODEL_NAMES.join(", ")))?;
+        let law = crate::bond::BondLaw { model, ..Default::default() };
         let family = crate::bond::BondFamily { rule: BondRule::ContactRadius(1.05), radius: BondRadius::Multiplier(1.0), params, scatter: StrengthScatter::Weibull { modulus: 5.0 }, law, size: None };
         let bonds = crate::bond::create_family(&p, |_| true, &family, &mut rng);
         let nb = bonds.len();

@@ -376,8 +376,8 @@ enum BenchCommand {
         steps: u64,
         #[arg(long, default_value_t = 1)]
         threads: usize,
-        /// Bond model: `parallel` or `flat_joint` (1 × 3 elements, the same k̄n, k̄s, σc and c).
-        #[arg(long, default_value = "parallel", value_parser = ["parallel", "flat_joint"])]
+        /// Bond model (`parallel`, `flat_joint`: 1 × 3 elements), the same k̄n, k̄s, σc and c.
+        #[arg(long, default_value = "parallel", value_parser = clap::builder::PossibleValuesParser::new(bpm::bond::MODEL_NAMES.iter().copied()))]
         model: String,
         /// Print one JSON row instead of text.
         #[arg(long)]
@@ -617,7 +617,7 @@ fn dispatch(cli: Cli) -> Result<()> {
             print!("{}", bench::phase_table(&r.phases, particle_steps, r.seconds));
         }
         Command::Bench(BenchCommand::Bonded { particles, steps, threads, json, model }) => {
-            let r = bench::bonded(&bench::BondedOptions { particles, steps, threads, flat_joint: model == "flat_joint" })?;
+            let r = bench::bonded(&bench::BondedOptions { particles, steps, threads, model: model.clone() })?;
             let particle_steps = r.particles as f64 * r.steps as f64;
             if json {
                 let row = bench::JsonRow::new("bonded", r.particles, r.steps, threads, r.seconds, particle_steps, r.contacts_per_particle, r.peak_memory_bytes, r.scene_heap_bytes, &r.phases);

@@ -177,7 +177,7 @@ fn flat_joint_parameters_out_of_range() {
     expect_error("fj-slit", &fj("slit_fraction = 1.2\n"), &["bond[0].slit_fraction", "[0, 1]"]);
     expect_error("fj-gap", &fj("installation_gap = -1e-6\n"), &["bond[0].installation_gap", "≥ 0"]);
     expect_error("fj-angle", &fj("friction_angle = 90.0\n"), &["bond[0].friction_angle", "[0°, 90°)"]);
-    expect_error("fj-damped", &fj("damping_ratio = 0.1\n"), &["bond[0].damping_ratio", "not implemented for flat joints"]);
+    expect_error("fj-damped", &fj("damping_ratio = 0.1\n"), &["bond[0].damping_ratio", "not implemented for flat_joint bonds"]);
     // A flat-joint key on a parallel bond.
     expect_error("fj-on-parallel", &format!("{GOOD}{BOND}slit_fraction = 0.1\n"), &["bond[0].slit_fraction", "model = \"flat_joint\""]);
     expect_error("fj-model", &format!("{GOOD}{BOND}model = \"flat\"\n"), &["model", "flat_joint"]);

@@ -30,7 +30,7 @@ fn damped_pair_rings_down_with_the_decrement_of_its_damping_ratio() {
     let params = seed_bond_params(1e30, 1e30);
     for zeta in [0.02, 0.1] {
         let mut s = pair(2650.0, &params, 2e-9);
-        s.bonds.laws[0] = BondLaw { damping_ratio: zeta, rate: None, flat_joint: None };
+        s.bonds.laws[0] = BondLaw { damping_ratio: zeta, rate: None, model: Default::default() };
         let (k, m_red) = axial_oscillator(&s);
         let omega = (k / m_red).sqrt();
         // Opposite velocities along the bond: a pure axial oscillation (1 m/s → ~1 µm, the
@@ -43,7 +43,7 @@ fn damped_pair_rings_down_with_the_decrement_of_its_damping_ratio() {
         let (mut prev, mut prev2) = (0.0f64, 0.0f64);
         for _ in 0..steps {
             s.step();
-            let f = s.bonds.parallel.force_n[0];
+            let f = s.bonds.models.parallel.force_n[0];
             if prev > prev2 && prev > f && prev > 0.0 {
                 peaks.push(prev);
             }
@@ -72,7 +72,7 @@ fn damped_pair_rings_down_with_the_decrement_of_its_damping_ratio() {
 fn every_mode_of_a_damped_bond_is_damped_and_booked() {
     let params = seed_bond_params(1e30, 1e30);
     let mut s = pair(2650.0, &params, 2e-9);
-    s.bonds.laws[0] = BondLaw { damping_ratio: 0.3, rate: None, flat_joint: None };
+    s.bonds.laws[0] = BondLaw { damping_ratio: 0.3, rate: None, model: Default::default() };
     // Shear, twist and bending at once, with no net momentum or angular momentum: spins s on
     // both spheres cancel the orbital angular momentum m x ex × (v1 − v0), so the pair must
     // come to rest.
@@ -99,7 +99,7 @@ fn every_mode_of_a_damped_bond_is_damped_and_booked() {
 fn production_step_run(zeta: f64) -> (Scene, f64) {
     let params = seed_bond_params(1e30, 1e30);
     let mut s = pair(2650.0, &params, 1.0);
-    let law = BondLaw { damping_ratio: zeta, rate: None, flat_joint: None };
+    let law = BondLaw { damping_ratio: zeta, rate: None, model: Default::default() };
     s.bonds.laws[0] = law;
     // The time step bpm would choose: 0.2 × √(m/k) × (√(1+ζ²) − ζ) of the worse mode of
     // either sphere (here the translation of one sphere on one bond: ζ_node = ζ/√2).
@@ -119,7 +119,7 @@ fn production_step_run(zeta: f64) -> (Scene, f64) {
         e.residual,
         100.0 * share,
         s.energy.dissipated_bond_damping,
-        s.bonds.parallel.force_n[0]
+        s.bonds.models.parallel.force_n[0]
     );
     assert!(s.find_non_finite().is_none());
     (s, share)
@@ -133,11 +133,11 @@ fn damped_bond_is_stable_and_booked_at_the_production_step() {
     for (zeta, tolerance) in [(0.1, 0.01), (0.5, 0.02), (1.0, 0.03)] {
         let (s, share) = production_step_run(zeta);
         assert!(share < tolerance, "ζ = {zeta}: residual {share}");
-        assert!(s.bonds.parallel.force_n[0].abs() < 1e-2);
+        assert!(s.bonds.models.parallel.force_n[0].abs() < 1e-2);
     }
     // Heavily overdamped: still stable and at rest.
     let (s, share) = production_step_run(4.0);
-    assert!(s.bonds.parallel.force_n[0].abs() < 1e-3, "overdamped bond still loaded: {}", s.bonds.parallel.force_n[0]);
+    assert!(s.bonds.models.parallel.force_n[0].abs() < 1e-3, "overdamped bond still loaded: {}", s.bonds.models.parallel.force_n[0]);
     assert!(share < 0.05);
 }
 
@@ -166,7 +166,7 @@ fn rate_dependent_bond_fails_at_its_dynamic_strength() {
     let d = 2.0 * R + GAP;
     for form in [RateForm::LogLinear, RateForm::Power] {
         let rate = RateStrength { form, coefficient: 0.1, reference_rate: 10.0, static_rate: None, filter_time: 1e-6 };
-        let law = BondLaw { damping_ratio: 0.0, rate: Some(rate), flat_joint: None };
+        let law = BondLaw { damping_ratio: 0.0, rate: Some(rate), model: Default::default() };
         for v in [0.005, 0.02, 0.2] {
             let (sigma, measured_rate) = pull_to_failure(law, v, sigma_c);
             let eps = v / d;

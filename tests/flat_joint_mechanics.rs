@@ -46,7 +46,7 @@ fn fj_scene_of(m: bpm::material::Material, spheres: &[(Vec3, Vec3, f64)], p: &Bo
         radius: BondRadius::Multiplier(1.0),
         params: p.clone(),
         scatter: StrengthScatter::None,
-        law: BondLaw { damping_ratio: 0.0, rate: None, flat_joint: Some(fj) },
+        law: BondLaw { damping_ratio: 0.0, rate: None, model: bpm::bond::ModelLaw::FlatJoint(fj) },
         size: None,
     };
     let bonds = bpm::bond::create_family(&parts, |_| true, &family, &mut rng);
@@ -62,7 +62,7 @@ fn pair(p: &BondParams, fj: FlatJoint) -> Scene {
 
 /// Global centroids (relative to the interface centre) and areas of bond 0's elements.
 fn centroids(s: &Scene) -> Vec<(Vec3, f64)> {
-    let j = &s.bonds.joints;
+    let j = &s.bonds.models.flat_joint;
     let n = s.bonds.normal.get(0);
     let e1 = j.axis[0];
     let e2 = n.cross(&e1);
@@ -70,7 +70,7 @@ fn centroids(s: &Scene) -> Vec<(Vec3, f64)> {
 }
 
 fn broken(s: &Scene) -> usize {
-    s.bonds.joints.of(0).iter().filter(|e| !e.bonded).count()
+    s.bonds.models.flat_joint.of(0).iter().filter(|e| !e.bonded).count()
 }
 
 #[test]
@@ -165,7 +165,7 @@ fn a_broken_interface_slides_with_residual_friction_and_books_it() {
     let delta = -v_press * n_press as f64 * DT;
     let normal = p.normal_stiffness * area * delta;
     assert!(rel_err(-s.particles.force[0].x, normal) < 1e-6, "compression {:e} vs {normal:e}", -s.particles.force[0].x);
-    assert!(s.bonds.joints.acts(0) && !s.bonds.intact[0]);
+    assert!(s.bonds.models.flat_joint.acts(0) && !s.bonds.intact[0]);
     let friction0 = s.energy.dissipated_joint_friction;
     // Slide 2 µm: the centre distance grows by only y²/2d = 1 nm of the 200 nm closure.
     let v_slide = 1e-2;
@@ -261,7 +261,7 @@ fn a_rigidly_moving_joined_cluster_builds_no_interface_load() {
     assert_eq!(s.bonds.intact_count(), 6);
     // The frame axis stayed a unit vector in the interface plane.
     for b in 0..6 {
-        let (e1, n) = (s.bonds.joints.axis[b], s.bonds.normal.get(b));
+        let (e1, n) = (s.bonds.models.flat_joint.axis[b], s.bonds.normal.get(b));
         assert!((e1.norm() - 1.0).abs() < 1e-12 && e1.dot(&n).abs() < 1e-12);
     }
 }

@@ -44,7 +44,7 @@ fn each_loading_mode_alone_matches_its_closed_form() {
     let mut s = pair(&p);
     drive(&mut s, steps, Vec3::new(0.0, 1e-3, 0.0), Vec3::zeros());
     let expected = p.shear_stiffness * area * 1e-3 * t;
-    let got = s.bonds.parallel.force_s.get(0).norm();
+    let got = s.bonds.models.parallel.force_s.get(0).norm();
     eprintln!("shear: F = {got:e}, k̄s A Δs = {expected:e}");
     assert!(rel_err(got, expected) < 0.01);
     assert!(rel_err(s.particles.force[0].y, expected) < 0.01);
@@ -54,9 +54,9 @@ fn each_loading_mode_alone_matches_its_closed_form() {
     drive(&mut s, steps, Vec3::zeros(), Vec3::new(0.0, 0.0, 1.0));
     let expected = p.normal_stiffness * inertia * 1.0 * t;
     let got = s.particles.torque[0].z;
-    eprintln!("bending: M = {got:e}, k̄n I θ = {expected:e}; shear force {:e}", s.bonds.parallel.force_s.get(0).norm());
+    eprintln!("bending: M = {got:e}, k̄n I θ = {expected:e}; shear force {:e}", s.bonds.models.parallel.force_s.get(0).norm());
     assert!(rel_err(got, expected) < 0.01);
-    assert!(s.bonds.parallel.force_s.get(0).norm() < 1e-9 * p.shear_stiffness * area * 1e-6);
+    assert!(s.bonds.models.parallel.force_s.get(0).norm() < 1e-9 * p.shear_stiffness * area * 1e-6);
 
     // Twist: M = k̄s J θ.
     let mut s = pair(&p);
@@ -108,8 +108,8 @@ fn bonds_fail_exactly_at_the_criterion() {
     let (s, f) = load_to_failure(&p, Vec3::new(5e-3, 0.0, 0.0), Vec3::new(0.0, 0.0, 2.0), 1_000_000);
     let f = f.expect("combined failure");
     assert_eq!(f.mode, FailureMode::Tension);
-    let fnorm = s.bonds.parallel.force_n[0] / area;
-    let bend = s.bonds.parallel.moment_s.get(0).norm() * R / inertia;
+    let fnorm = s.bonds.models.parallel.force_n[0] / area;
+    let bend = s.bonds.models.parallel.moment_s.get(0).norm() * R / inertia;
     eprintln!("tension+bending: σmax = {:e} = {fnorm:e} + {bend:e}, σ̄c = {sc:e}", f.sigma_max);
     assert!(rel_err(fnorm + bend, sc) < 0.01);
     assert!(fnorm > 0.2 * sc && bend > 0.2 * sc, "both parts must matter");
@@ -117,7 +117,7 @@ fn bonds_fail_exactly_at_the_criterion() {
     // Pure compression never breaks the bond, even far beyond σ̄c.
     let (s, f) = load_to_failure(&p, Vec3::new(-0.1, 0.0, 0.0), Vec3::zeros(), 8_000);
     assert!(f.is_none(), "compression broke the bond");
-    let stress = -s.bonds.parallel.force_n[0] / area;
+    let stress = -s.bonds.models.parallel.force_n[0] / area;
     eprintln!("compression: {stress:e} Pa and intact");
     assert!(stress > 3.0 * sc);
 }
@@ -133,7 +133,12 @@ fn rigidly_moving_bonded_cluster_builds_no_bond_load() {
     move_rigidly(&mut s, &x0, 100_000, 1e-6);
     let failure_load = 24e6 * std::f64::consts::PI * R * R;
     let worst = (0..6)
-        .map(|b| s.bonds.parallel.force_n[b].abs().max(s.bonds.parallel.force_s.get(b).norm()).max((s.bonds.parallel.moment_n[b].abs() + s.bonds.parallel.moment_s.get(b).norm()) / R))
+        .map(|b| {
+            s.bonds.models.parallel.force_n[b]
+                .abs()
+                .max(s.bonds.models.parallel.force_s.get(b).norm())
+                .max((s.bonds.models.parallel.moment_n[b].abs() + s.bonds.models.parallel.moment_s.get(b).norm()) / R)
+        })
         .fold(0.0, f64::max);
     eprintln!("rigid motion: worst bond load {worst:e} N vs failure load {failure_load:e} N");
     assert!(worst < 1e-9 * failure_load);
@@ -210,7 +215,7 @@ fn a_spinning_bonded_pair_keeps_its_energy() {
         s.step();
         worst = worst.max(s.energy_report().residual.abs() / total);
     }
-    eprintln!("spinning bonded pair: worst residual {worst:e} of the total energy, bond tension {:e} N", s.bonds.parallel.force_n[0]);
+    eprintln!("spinning bonded pair: worst residual {worst:e} of the total energy, bond tension {:e} N", s.bonds.models.parallel.force_n[0]);
     assert!(worst < 1e-7, "{worst:e}");
-    assert!(s.bonds.parallel.force_n[0] > 0.0, "the bond holds the pair together");
+    assert!(s.bonds.models.parallel.force_n[0] > 0.0, "the bond holds the pair together");
 }

@@ -24,7 +24,7 @@ fn the_granite_scenarios_share_one_flat_joint_set() {
         let loaded = bpm::config::load(&root().join(format!("scenarios/{name}.toml"))).unwrap();
         let b = &loaded.scenario.bonds[0];
         assert_eq!(b.normal_stiffness, kn, "{name}: k̄n");
-        assert_eq!(b.slit_fraction, Some(slit), "{name}: slit fraction");
+        assert_eq!(b.model_keys.get("slit_fraction").and_then(toml::Value::as_float), Some(slit), "{name}: slit fraction");
         assert!(!loaded.text.contains("include ="), "{name}: the run text must be the resolved scenario");
         assert!(loaded.text.contains(&format!("normal_stiffness = {kn:?}")) || loaded.text.contains(&format!("normal_stiffness = {kn}")), "{name}: the run text must hold the included k̄n");
         // The resolved text loads by itself to the same scenario (a run folder's copy stands alone).
@@ -47,11 +47,11 @@ fn an_edited_include_file_is_a_different_run_and_scenario_keys_win() {
     assert_ne!(edited, set);
     std::fs::write(d.join("bonds/granite-flat-joint.toml"), &edited).unwrap();
     let second = bpm::config::parse(&scn, &file).unwrap();
-    assert_eq!(second.scenario.bonds[0].elements_angular, Some(6));
+    assert_eq!(angular(&second.scenario.bonds[0]), Some(6));
     assert_ne!(bpm::output::fnv1a(&first.text), bpm::output::fnv1a(&second.text), "the run hash must follow the included file");
     // A key set in the scenario's own [[bond]] wins over the included one.
     let own = scn.replace("contact_radius_factor = 1.15\n", "contact_radius_factor = 1.15\nelements_angular = 3\n");
-    assert_eq!(bpm::config::parse(&own, &file).unwrap().scenario.bonds[0].elements_angular, Some(3));
+    assert_eq!(angular(&bpm::config::parse(&own, &file).unwrap().scenario.bonds[0]), Some(3));
     // A sweep can vary an included key (its edits act on the resolved scenario).
     std::fs::write(&file, &scn).unwrap();
     std::fs::write(
@@ -62,7 +62,7 @@ fn an_edited_include_file_is_a_different_run_and_scenario_keys_win() {
     let study = bpm::study::load(&d.join("sweep.toml")).unwrap();
     let sigma: Vec<f64> = study.runs.iter().map(|r| r.loaded.scenario.bonds[0].tensile_strength).collect();
     assert_eq!(sigma, vec![1.5e7, 2.5e7]);
-    assert!(study.runs.iter().all(|r| r.loaded.scenario.bonds[0].elements_angular == Some(6)), "the rest of the included set stays");
+    assert!(study.runs.iter().all(|r| angular(&r.loaded.scenario.bonds[0]) == Some(6)), "the rest of the included set stays");
     std::fs::remove_dir_all(&d).ok();
 }
 
@@ -164,4 +164,9 @@ fn every_kept_bond_set_loads_in_the_granite_scenarios() {
     }
     assert!(sets >= 4, "only {sets} bond sets found");
     std::fs::remove_dir_all(&d).ok();
+}
+
+/// A flat-joint table's `elements_angular`, as written.
+fn angular(b: &bpm::config::BondCfg) -> Option<i64> {
+    b.model_keys.get("elements_angular").and_then(toml::Value::as_integer)
 }

@@ -136,12 +136,10 @@ pub fn create_family(p: &Particles, include: impl Fn(usize) -> bool, family: &Bo
         }
         let n = (p.pos[b] - p.pos[a]) / d;
         bonds.push(i, j, n, d, rb, &family.params, sc, tc);
-        if let Some(fj) = &family.law.flat_joint {
-            // Drawn only for flat joints, after the strengths: a parallel family's draws
-            // are unchanged.
-            let slit = fj.slit_fraction > 0.0 && rng.random_range(0.0..1.0) < fj.slit_fraction;
-            bonds.joints.set(bonds.len() - 1, fj, rb, n, slit);
-        }
+        // The model's own set-up (and draws, after the strengths: a model that draws nothing
+        // leaves the strength draws of the others unchanged).
+        let last = bonds.len() - 1;
+        family.law.model.install(&mut bonds.models, last, rb, n, rng);
     }
     bonds.build_adjacency(p.len());
     bonds

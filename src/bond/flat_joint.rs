@@ -37,8 +37,9 @@
 //! fraction of interfaces (all their elements unbonded with the installation gap), as in PFC's
 //! flat-jointed material.
 
+use super::BondLaw;
 use super::FailureMode;
-use super::model::{BondModel, Dissipated, Failure, Kinematics, ModelColumns, ModelState, Outcome, Props};
+use super::model::{BondModel, Dissipated, Failure, Kinematics, ModelKey, ModelState, Outcome, Props, Resultants};
 use crate::math::Vec3;
 use serde::{Deserialize, Serialize};
 
@@ -300,7 +301,7 @@ fn perpendicular(n: &Vec3) -> Vec3 {
 
 /// [`Joints`] over one chunk of the pass: its bonds' frame axes and flags, and the elements
 /// of its bonds (contiguous, in bond order).
-pub(crate) struct Columns<'a> {
+pub struct Columns<'a> {
     pub axis: &'a mut [Vec3],
     pub acting: &'a mut [bool],
     pub elements: &'a mut [Element],
@@ -310,23 +311,92 @@ pub(crate) struct Columns<'a> {
 }
 
 /// A flat-joint family's kernel: its parameters and tan φb (found once per pass).
-pub(super) struct Kernel {
+pub struct Kernel {
     params: FlatJoint,
     tan_friction: f64,
 }
 
-impl Kernel {
-    pub fn new(fj: &FlatJoint) -> Kernel {
-        Kernel { params: *fj, tan_friction: fj.friction_angle.tan() }
-    }
+/// The flat-joint keys of a `[[bond]]` table as written (angles in degrees); the missing ones
+/// take [`FlatJoint::default`].
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Keys {
+    elements_radial: Option<u32>,
+    elements_angular: Option<u32>,
+    friction_angle: Option<f64>,
+    residual_friction: Option<f64>,
+    installation_gap: Option<f64>,
+    slit_fraction: Option<f64>,
 }
 
 impl BondModel for Kernel {
-    const NAME: &'static str = "flat_joint";
+    const KEYS: &'static [ModelKey] = &[
+        ModelKey { name: "elements_radial", about: "flat joints: rings of elements across the radius (default 1)", free: false, may_be_zero: false },
+        ModelKey { name: "elements_angular", about: "flat joints: sectors of elements round the centre (default 3)", free: false, may_be_zero: false },
+        ModelKey { name: "friction_angle", about: "flat joints: local friction angle φb of bonded elements, degrees", free: true, may_be_zero: true },
+        ModelKey { name: "residual_friction", about: "flat joints: friction coefficient μ of unbonded elements", free: true, may_be_zero: true },
+        ModelKey { name: "slit_fraction", about: "flat joints: fraction of interfaces installed slit", free: true, may_be_zero: true },
+        ModelKey { name: "installation_gap", about: "flat joints: installation gap of slit interfaces, m", free: true, may_be_zero: true },
+    ];
+    const DASHPOTS: bool = false;
+    const PARTIAL: bool = true;
+    type Params = FlatJoint;
+    type State = Joints;
     type Columns<'a> = Columns<'a>;
 
-    fn columns<'c, 'a>(chunk: &'c mut ModelColumns<'a>) -> &'c mut Columns<'a> {
-        &mut chunk.flat_joint
+    fn read(keys: &toml::Table) -> Result<FlatJoint, (String, String)> {
+        let k: Keys = super::model::read_keys(keys)?;
+        let d = FlatJoint::default();
+        let fj = FlatJoint {
+            radial: k.elements_radial.unwrap_or(d.radial),
+            angular: k.elements_angular.unwrap_or(d.angular),
+            friction_angle: k.friction_angle.map_or(d.friction_angle, f64::to_radians),
+            residual_friction: k.residual_friction.unwrap_or(d.residual_friction),
+            installation_gap: k.installation_gap.unwrap_or(d.installation_gap),
+            slit_fraction: k.slit_fraction.unwrap_or(d.slit_fraction),
+        };
+        fj.check()?;
+        Ok(fj)
+    }
+
+    fn kernel(_law: &BondLaw, fj: &FlatJoint) -> Kernel {
+        Kernel { params: *fj, tan_friction: fj.friction_angle.tan() }
+    }
+
+    /// Bonded, or slit (drawn from `rng` at the family's slit fraction) with its installation
+    /// gap.
+    fn install<R: rand::Rng + ?Sized>(joints: &mut Joints, bond: usize, fj: &FlatJoint, radius: f64, normal: Vec3, rng: &mut R) {
+        use rand::RngExt;
+        let slit = fj.slit_fraction > 0.0 && rng.random_range(0.0..1.0) < fj.slit_fraction;
+        joints.set(bond, fj, radius, normal, slit);
+    }
+
+    /// Per chunk its bonds' frame axes and flags, and the elements of its bonds (contiguous,
+    /// in bond order); views of nothing while the set has no joints.
+    fn split(joints: &mut Joints, n: usize, chunk: usize, nchunks: usize) -> Vec<Columns<'_>> {
+        let start = joints.start.as_slice();
+        let mut out = Vec::with_capacity(nchunks);
+        if start.is_empty() {
+            out.extend((0..nchunks).map(|_| Columns { axis: Default::default(), acting: Default::default(), elements: Default::default(), base: 0, start }));
+        } else {
+            let mut rest = joints.elements.as_mut_slice();
+            for ((c, axis), acting) in joints.axis.chunks_mut(chunk).enumerate().zip(joints.acting.chunks_mut(chunk)) {
+                let (lo, hi) = (start[c * chunk], start[(c * chunk + axis.len()).min(n)]);
+                let (mine, tail) = std::mem::take(&mut rest).split_at_mut((hi - lo) as usize);
+                rest = tail;
+                out.push(Columns { axis, acting, elements: mine, base: lo, start });
+            }
+        }
+        out
+    }
+
+    /// What its elements store (the kernel's `stored`).
+    fn stored_energy(joints: &Joints, b: usize, _radius: f64, kn: f64, ks: f64) -> f64 {
+        joints.of(b).iter().map(|e| e.energy(kn, ks, e.normal_force(kn), e.shear)).sum()
+    }
+
+    fn resultants(joints: &Joints, b: usize, kn: f64, intact: bool) -> Resultants {
+        joints.resultants(b, kn).map_or([0.0, 0.0, 0.0, intact as u8 as f64], |(f, s, m, bonded)| [f, s, m, bonded])
     }
 
     /// An interface whose last element broke still acts while its faces touch (friction and

@@ -2,7 +2,7 @@
 //! scene. Failures are returned as events in bond order (deterministic).
 
 use super::Bonds;
-use super::model::{BondModel, Dissipated, Failure, Kernel, Kinematics, ModelColumns, Props};
+use super::model::{Dissipated, Failure, Kernel, Kinematics, ModelColumns, Props};
 use crate::math::{Vec3, Vec3ColumnMut};
 use crate::particles::Particles;
 use rayon::prelude::*;
@@ -49,7 +49,7 @@ pub(crate) struct BondResult {
 /// The turn of a bond's frame over one step: the minimal rotation taking the old normal to the
 /// new one, then a twist about the new normal. Found once per bond and applied to both stored
 /// vectors (shear force and bending moment).
-pub(super) struct FrameTurn {
+pub struct FrameTurn {
     new: Vec3,
     /// `old × new` (sin of the angle times the unit axis), `old · new` (its cosine) and
     /// `1/(1 + cos)`; Rodrigues' formula in these terms needs no root and no unit axis.
@@ -117,11 +117,9 @@ impl Bonds {
         if self.length.len() != n {
             self.length = self.i.iter().zip(&self.j).map(|(&i, &j)| (p.pos[j as usize] - p.pos[i as usize]).norm()).collect();
         }
-        if self.parallel.damper.len() != n && self.laws.iter().any(|l| l.damping_ratio > 0.0) {
-            self.parallel.damper.resize(n, [Vec3::zeros(); 2]);
-        }
+        self.models.prepare(n, &self.laws);
         let nchunks = n.div_ceil(CHUNK);
-        let models = model_columns(&mut self.parallel, &mut self.joints, n, CHUNK, nchunks);
+        let models = self.models.columns(n, CHUNK, nchunks);
         let laws = &self.laws;
         let kernels: Vec<Kernel> = laws.iter().map(Kernel::of).collect();
         // Strain-rate filter weight per family for this step (first-order low pass).
@@ -242,36 +240,6 @@ pub(super) struct Chunk<'a> {
     failed: Vec<Failure>,
 }
 
-/// Every model's state columns over n bonds, split into the pass's chunks of `chunk` bonds.
-fn model_columns<'a>(st: &'a mut super::parallel::State, joints: &'a mut super::flat_joint::Joints, n: usize, chunk: usize, nchunks: usize) -> Vec<ModelColumns<'a>> {
-    {
-        let mut dampers = if st.damper.is_empty() { Vec::new() } else { st.damper.chunks_mut(chunk).collect::<Vec<_>>() }.into_iter();
-        let mut parallel = st
-            .force_n
-            .chunks_mut(chunk)
-            .zip(st.force_s.chunks_mut(chunk))
-            .zip(st.moment_n.chunks_mut(chunk))
-            .zip(st.moment_s.chunks_mut(chunk))
-            .map(|(((force_n, force_s), moment_n), moment_s)| super::parallel::Columns { force_n, force_s, moment_n, moment_s, damper: dampers.next().unwrap_or_default() });
-        // Flat-joint interfaces: per chunk its bonds' frame axes and flags, and the elements of
-        // its bonds (contiguous, in bond order).
-        let start = joints.start.as_slice();
-        let mut joint_chunks = Vec::with_capacity(nchunks);
-        if start.is_empty() {
-            joint_chunks.extend((0..nchunks).map(|_| super::flat_joint::Columns { axis: Default::default(), acting: Default::default(), elements: Default::default(), base: 0, start }));
-        } else {
-            let mut rest = joints.elements.as_mut_slice();
-            for ((c, axis), acting) in joints.axis.chunks_mut(chunk).enumerate().zip(joints.acting.chunks_mut(chunk)) {
-                let (lo, hi) = (start[c * chunk], start[(c * chunk + axis.len()).min(n)]);
-                let (mine, tail) = std::mem::take(&mut rest).split_at_mut((hi - lo) as usize);
-                rest = tail;
-                joint_chunks.push(super::flat_joint::Columns { axis, acting, elements: mine, base: lo, start });
-            }
-        }
-        joint_chunks.into_iter().map(|flat_joint| ModelColumns { parallel: parallel.next().expect("one parallel chunk per chunk"), flat_joint }).collect()
-    }
-}
-
 impl Chunk<'_> {
     /// Any intact (or still acting) bond k, one at a time: parallel bonds with dashpots, flat
     /// joints (and every bond when the lanes are switched off).
@@ -323,10 +291,7 @@ impl Chunk<'_> {
         nv.set(k, nrm);
         let kin = Kinematics { normal: nrm, old_normal: old_n, turn: &turn, stretch: dl, vrel, wrel, vn, vs, wn, ws, mass: [p.mass[i], p.mass[j]], inertia: [p.inertia[i], p.inertia[j]], dt };
         let props = Props { radius: radius[b], kn: kn[b], ks: ks[b], sigma_c: sigma_c[b], tau_c: tau_c[b], strength };
-        let outcome = match &kernels[f] {
-            Kernel::Parallel(m) => m.step(&props, &kin, super::parallel::Kernel::columns(models), k, b, lost, failed),
-            Kernel::FlatJoint(m) => m.step(&props, &kin, super::flat_joint::Kernel::columns(models), k, b, lost, failed),
-        };
+        let outcome = kernels[f].step(&props, &kin, models, k, b, lost, failed);
         for f in failed.drain(..) {
             let centre = p.pos[i] + nrm * li;
             failures.push(BondFailure {

@@ -559,10 +559,10 @@ mod tests {
             let (sigma, tau) = (rng.random_range(5e6..5e7), rng.random_range(5e6..5e7));
             bonds.push(i as u32, j as u32, old, dist * rng.random_range(0.9999..1.0001), rb, &params, sigma, tau);
             let in_plane = |v: Vec3| v - old * old.dot(&v);
-            bonds.parallel.force_n[b] = rng.random_range(-1.0..1.0) * 30e6 * area;
-            bonds.parallel.force_s.set(b, in_plane(unit(&mut rng)) * rng.random_range(0.0..30e6) * area);
-            bonds.parallel.moment_n[b] = rng.random_range(-1.0..1.0) * 10e6 * area * rb;
-            bonds.parallel.moment_s.set(b, in_plane(unit(&mut rng)) * rng.random_range(0.0..5e6) * area * rb);
+            bonds.models.parallel.force_n[b] = rng.random_range(-1.0..1.0) * 30e6 * area;
+            bonds.models.parallel.force_s.set(b, in_plane(unit(&mut rng)) * rng.random_range(0.0..30e6) * area);
+            bonds.models.parallel.moment_n[b] = rng.random_range(-1.0..1.0) * 10e6 * area * rb;
+            bonds.models.parallel.moment_s.set(b, in_plane(unit(&mut rng)) * rng.random_range(0.0..5e6) * area * rb);
             let u = rng.random_range(0.0..1.0);
             bonds.family[b] = if mixed && u < 0.3 {
                 1

@@ -142,9 +142,9 @@ pub struct BondLaw {
     /// ζ̄, fraction of critical damping of each bond spring (0: none).
     pub damping_ratio: f64,
     pub rate: Option<RateStrength>,
-    /// The bonds are flat joints with these parameters (None: parallel bonds).
-    #[serde(default)]
-    pub flat_joint: Option<super::FlatJoint>,
+    /// The bond model and its own parameters (`[[bond]] model = "…"`; `model.rs`).
+    #[serde(flatten)]
+    pub model: super::ModelLaw,
 }
 
 /// Equivalent diameter `(6V/π)^⅓` of the spheres' total volume.

@@ -20,9 +20,10 @@
 //!
 //! [`Bonds`] holds what every model shares — the topology (pairs, intact flags, normals,
 //! lengths, gather adjacency), the section and micro-parameters, the families — and each
-//! model's own state arrays ([`parallel::State`], [`flat_joint::Joints`]). The bond pass
-//! (`force.rs`) reaches a model only through the seam in `model.rs`: its kernel and the chunk
-//! view of its state; the registry there lists the models.
+//! model's own state arrays ([`ModelStates`]: [`parallel::State`], [`flat_joint::Joints`]).
+//! Nothing here and in the bond pass (`force.rs`) names a model: they reach the models
+//! through the seam in `model.rs`, whose registry lists them (a new model is one file and
+//! one line there).
 
 mod create;
 pub mod flat_joint;
@@ -37,11 +38,12 @@ pub use flat_joint::FlatJoint;
 pub use force::{BondFailure, FailureMode};
 pub use laws::{BondLaw, RateForm, RateStrength, SizeStrength};
 use model::ModelState;
+pub use model::{ModelKey, ModelLaw, ModelStates};
 
 use crate::math::{Vec3, Vec3Column};
 
 /// The bond models' `[[bond]] model` names, in the registry's order (`model.rs`).
-pub const MODEL_NAMES: [&str; 2] = model::Kernel::NAMES;
+pub const MODEL_NAMES: &[&str] = ModelLaw::NAMES;
 use serde::{Deserialize, Serialize};
 
 /// Micro-parameters of a bond family (SI).
@@ -101,10 +103,11 @@ pub struct Bonds {
     pub ks: Vec<f64>,
     pub sigma_c: Vec<f64>,
     pub tau_c: Vec<f64>,
-    /// The parallel bonds' state: loads on i and the dashpots' last velocities
-    /// ([`parallel::State`]; stored in a checkpoint as fields of this table).
+    /// Every bond model's state arrays, one entry per bond in each (`model.rs`; in a
+    /// checkpoint the parallel bonds' arrays are fields of this table, the flat joints' are
+    /// `joints`).
     #[serde(flatten)]
-    pub parallel: parallel::State,
+    pub models: ModelStates,
     /// Bond normal (i → j) at the last step, for the frame rotation.
     pub normal: Vec3Column,
     /// Centre distance at the last step, m: the normal increment is the change of this length
@@ -121,10 +124,6 @@ pub struct Bonds {
     /// Filtered strain rate ε̇ of each bond, 1/s (tracked for families with a rate law).
     #[serde(default)]
     pub strain_rate: Vec<f64>,
-    /// Flat-joint interfaces (empty unless a family is a flat joint; see `flat_joint.rs`).
-    /// A flat-joint bond is `intact` while any element is bonded.
-    #[serde(default)]
-    pub joints: flat_joint::Joints,
     /// Gather adjacency (CSR) like the pair list's: `2·bond + role`.
     #[serde(skip)]
     offsets: Vec<u32>,
@@ -168,22 +167,19 @@ impl Bonds {
         self.length.push(length);
         self.intact.push(true);
         // Every model's state gets the new bond's entry (create.rs sets up its own model's).
-        let bond = self.i.len() - 1;
-        self.parallel.push(bond);
-        self.joints.push(bond);
+        self.models.push(self.i.len() - 1);
     }
 
     /// Appends another set of bonds (indices refer to the same particles); its families join
     /// this set's, an equal law sharing its family (rocks added during a run bring their
     /// family each time).
     pub fn append(&mut self, other: &Bonds) {
-        self.joints.append(self.len(), &other.joints, other.len());
+        self.models.append(self.len(), &other.models, other.len());
         if self.length.len() != self.len() || other.length.len() != other.len() {
             self.length.clear(); // refilled from the positions at the next pass
         } else {
             self.length.extend_from_slice(&other.length);
         }
-        self.parallel.append(self.len(), &other.parallel, other.len());
         let map: Vec<u16> = other
             .laws
             .iter()
@@ -224,7 +220,7 @@ impl Bonds {
         filter(&mut self.ks, &keep);
         filter(&mut self.sigma_c, &keep);
         filter(&mut self.tau_c, &keep);
-        self.parallel.retain(&keep);
+        self.models.retain(&keep);
         self.normal.retain_flagged(&keep);
         if self.length.len() == keep.len() {
             filter(&mut self.length, &keep);
@@ -232,7 +228,6 @@ impl Bonds {
         filter(&mut self.intact, &keep);
         filter(&mut self.family, &keep);
         filter(&mut self.strain_rate, &keep);
-        self.joints.retain(&keep);
     }
 
     /// The family law of bond b.
@@ -241,10 +236,20 @@ impl Bonds {
         &self.laws[self.family[b] as usize]
     }
 
-    /// Elastic energy stored in bond b ([`Section::strain_energy`]).
+    /// Elastic energy stored in bond b, under its family's model.
     pub fn stored_energy(&self, b: usize) -> f64 {
-        let l = self.parallel.loads(b);
-        self.section(b).strain_energy(self.kn[b], self.ks[b], l.force_n, &l.force_s, l.moment_n, &l.moment_s)
+        self.models.stored_energy(&self.law(b).model, b, self.radius[b], self.kn[b], self.ks[b])
+    }
+
+    /// Bond b's resultants for output: normal force (N, tension > 0), shear force and
+    /// bending moment magnitudes (N, N·m), and the fraction of it still bonded.
+    pub fn resultants(&self, b: usize) -> [f64; 4] {
+        self.models.resultants(&self.law(b).model, b, self.kn[b], self.intact[b])
+    }
+
+    /// Whether any family's bonds break part by part (flat joints' elements).
+    pub fn any_partial(&self) -> bool {
+        self.laws.iter().any(|l| l.model.partial())
     }
 
     /// `√(m/k)` of the stiffest bond spring for the lighter of its spheres (time-step rule),
@@ -312,6 +317,6 @@ impl Bonds {
     }
 
     pub fn heap_bytes(&self) -> usize {
-        self.len() * (4 + 4 + 5 * 8 + 24 + 8 + 1 + 2 + 8) + self.parallel.heap_bytes() + self.adj.capacity() * 4 + self.offsets.capacity() * 4 + self.joints.heap_bytes()
+        self.len() * (4 + 4 + 5 * 8 + 24 + 8 + 1 + 2 + 8) + self.models.heap_bytes() + self.adj.capacity() * 4 + self.offsets.capacity() * 4
     }
 }

@@ -10,9 +10,10 @@
 //! sphere i with) or failed (and how). It reads no particle and no other bond. The lanes
 //! (`lanes.rs`) evaluate the same operations, in the same order, 32 bonds at a time.
 
+use super::BondLaw;
 use super::Section;
 use super::force::FailureMode;
-use super::model::{BondModel, Dissipated, Failure, Kinematics, ModelColumns, ModelState, Outcome, Props};
+use super::model::{BondModel, Dissipated, Failure, Kinematics, ModelKey, ModelState, Outcome, Props, Resultants};
 use crate::math::{Vec3, Vec3Column, Vec3ColumnMut};
 use serde::{Deserialize, Serialize};
 
@@ -77,7 +78,7 @@ impl State {
 }
 
 /// [`State`] over one chunk of the pass.
-pub(crate) struct Columns<'a> {
+pub struct Columns<'a> {
     pub force_n: &'a mut [f64],
     pub force_s: Vec3ColumnMut<'a>,
     pub moment_n: &'a mut [f64],
@@ -88,16 +89,54 @@ pub(crate) struct Columns<'a> {
 
 /// A parallel-bond family's kernel: the bond of P&C eqs. 10–11, with dashpots when ζ̄ > 0
 /// (`laws.rs`).
-pub(super) struct Kernel {
+pub struct Kernel {
     pub damping_ratio: f64,
 }
 
+/// A parallel-bond family's own parameters: none beyond the common `[[bond]]` keys (its
+/// damping, rate and size laws are common keys too).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Params {}
+
 impl BondModel for Kernel {
-    const NAME: &'static str = "parallel";
+    const KEYS: &'static [ModelKey] = &[];
+    const DASHPOTS: bool = true;
+    const PARTIAL: bool = false;
+    type Params = Params;
+    type State = State;
     type Columns<'a> = Columns<'a>;
 
-    fn columns<'c, 'a>(chunk: &'c mut ModelColumns<'a>) -> &'c mut Columns<'a> {
-        &mut chunk.parallel
+    fn read(_keys: &toml::Table) -> Result<Params, (String, String)> {
+        Ok(Params {})
+    }
+
+    fn kernel(law: &BondLaw, _params: &Params) -> Kernel {
+        Kernel { damping_ratio: law.damping_ratio }
+    }
+
+    /// A new bond's entries are already its stress-free state.
+    fn install<R: rand::Rng + ?Sized>(_state: &mut State, _bond: usize, _params: &Params, _radius: f64, _normal: Vec3, _rng: &mut R) {}
+
+    /// The dashpots' last velocities are kept only while some family is damped.
+    fn prepare(state: &mut State, n: usize, laws: &[BondLaw]) {
+        if state.damper.len() != n && laws.iter().any(|l| l.damping_ratio > 0.0) {
+            state.damper.resize(n, [Vec3::zeros(); 2]);
+        }
+    }
+
+    fn split(st: &mut State, _n: usize, chunk: usize, nchunks: usize) -> Vec<Columns<'_>> {
+        let mut dampers = if st.damper.is_empty() { Vec::new() } else { st.damper.chunks_mut(chunk).collect::<Vec<_>>() }.into_iter();
+        let mut out = Vec::with_capacity(nchunks);
+        out.extend(
+            st.force_n
+                .chunks_mut(chunk)
+                .zip(st.force_s.chunks_mut(chunk))
+                .zip(st.moment_n.chunks_mut(chunk))
+                .zip(st.moment_s.chunks_mut(chunk))
+                .map(|(((force_n, force_s), moment_n), moment_s)| Columns { force_n, force_s, moment_n, moment_s, damper: dampers.next().unwrap_or_default() }),
+        );
+        out
     }
 
     fn step(&self, props: &Props, kin: &Kinematics, cols: &mut Columns<'_>, k: usize, _b: usize, lost: &mut Dissipated, failures: &mut Vec<Failure>) -> Outcome {
@@ -113,6 +152,16 @@ impl BondModel for Kernel {
         cols.moment_n[k] = loads.moment_n;
         cols.moment_s.set(k, loads.moment_s);
         outcome
+    }
+
+    /// [`Section::strain_energy`] of the stored loads.
+    fn stored_energy(state: &State, b: usize, radius: f64, kn: f64, ks: f64) -> f64 {
+        let l = state.loads(b);
+        Section::of(radius).strain_energy(kn, ks, l.force_n, &l.force_s, l.moment_n, &l.moment_s)
+    }
+
+    fn resultants(state: &State, b: usize, _kn: f64, intact: bool) -> Resultants {
+        [state.force_n[b], state.force_s.get(b).norm(), state.moment_s.get(b).norm(), intact as u8 as f64]
     }
 }
 

@@ -198,8 +198,9 @@ pub struct OptimiserCfg {
 /// (`scenario:breakage.granite.e_inf`; see `config::edit`): set wherever the key exists.
 pub const SCENARIO_KEY: &str = "scenario:";
 
-/// The micro-parameters a calibration may free (DESIGN §4.2 names), besides `scenario:` keys.
-pub const PARAMETERS: [(&str, &str); 11] = [
+/// The micro-parameters every bond model has that a calibration may free (DESIGN §4.2
+/// names), besides `scenario:` keys and the models' own (`model_parameters`).
+pub const COMMON_PARAMETERS: [(&str, &str); 7] = [
     ("bond.normal_stiffness", "k̄n, N/m³ (k̄s follows at the scenario's k̄s/k̄n unless bond.stiffness_ratio is free)"),
     ("bond.stiffness_ratio", "k̄s/k̄n"),
     ("bond.tensile_strength", "σ̄c, Pa (τ̄c follows at the scenario's τ̄c/σ̄c unless bond.shear_strength or bond.strength_ratio is free)"),
@@ -207,14 +208,18 @@ pub const PARAMETERS: [(&str, &str); 11] = [
     ("bond.strength_ratio", "τ̄c/σ̄c"),
     ("bond.radius_multiplier", "λ̄"),
     ("contact.friction", "friction coefficient of the bonded material's own unbonded contacts"),
-    ("bond.friction_angle", "flat joints: local friction angle φb of bonded elements, degrees"),
-    ("bond.residual_friction", "flat joints: friction coefficient μ of unbonded elements"),
-    ("bond.slit_fraction", "flat joints: fraction of interfaces installed slit"),
-    ("bond.installation_gap", "flat joints: installation gap of slit interfaces, m"),
 ];
 
-/// The flat-joint keys of `[[bond]]` a calibration may free (set as they are).
-pub const FLAT_JOINT_KEYS: [&str; 4] = ["friction_angle", "residual_friction", "slit_fraction", "installation_gap"];
+/// The bond models' own keys a calibration may free (`bond.<key>`, set as they are), from
+/// the bond registry.
+pub fn model_parameters() -> impl Iterator<Item = &'static crate::bond::ModelKey> {
+    crate::bond::ModelLaw::all_keys().map(|(_, k)| k).filter(|k| k.free)
+}
+
+/// Every parameter name a calibration may free, with what it sets (besides `scenario:` keys).
+pub fn parameters() -> Vec<(String, &'static str)> {
+    COMMON_PARAMETERS.iter().map(|(n, a)| (n.to_string(), *a)).chain(model_parameters().map(|k| (format!("bond.{}", k.name), k.about))).collect()
+}
 
 /// A checked calibration: paths resolved, targets and bounds valid.
 #[derive(Debug)]
@@ -509,10 +514,11 @@ pub fn load_base(file: &Path, machines: Machines) -> Result<(CalibrationFile, Ba
             }
             return Err(format!("no test's scenario has a numeric key `{path}`"));
         }
-        if PARAMETERS.iter().any(|(n, _)| *n == name) {
+        let all = parameters();
+        if all.iter().any(|(n, _)| n == name) {
             return Ok(());
         }
-        let names: Vec<&str> = PARAMETERS.iter().map(|(n, _)| *n).collect();
+        let names: Vec<&str> = all.iter().map(|(n, _)| n.as_str()).collect();
         Err(format!("unknown parameter \"{name}\"; allowed: {}, or {SCENARIO_KEY}<dotted key of a test scenario>", names.join(", ")))
     };
     let mut parameters = Vec::new();
@@ -535,9 +541,10 @@ pub fn load_base(file: &Path, machines: Machines) -> Result<(CalibrationFile, Ba
         if parameters.iter().any(|p| &p.name == name) {
             return Err(bad(format!("set.\"{name}\""), "is also a free [[parameter]]".into()));
         }
-        // A flat joint's friction angle, slit fraction and gap may be 0 (a calibration stage
-        // pins them so); every other parameter is a stiffness, strength or ratio.
-        let may_be_zero = name.strip_prefix("bond.").is_some_and(|k| FLAT_JOINT_KEYS.contains(&k));
+        // A model key may be 0 where the model says so (a calibration stage pins a flat
+        // joint's friction angle, slit fraction or gap so); every other parameter is a
+        // stiffness, strength or ratio.
+        let may_be_zero = name.strip_prefix("bond.").is_some_and(|k| model_parameters().any(|m| m.name == k && m.may_be_zero));
         if !(v.is_finite() && (*v > 0.0 || (may_be_zero && *v == 0.0))) {
             return Err(bad(format!("set.\"{name}\""), format!("must be positive{} (got {v})", if may_be_zero { " or 0" } else { "" })));
         }

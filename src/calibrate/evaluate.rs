@@ -105,9 +105,9 @@ pub fn scenario_text_at(cal: &Calibration, test: &Test, packing: Option<&Path>, 
             if let Some(l) = free("bond.radius_multiplier") {
                 set(b, "radius_multiplier", l);
             }
-            for key in super::config::FLAT_JOINT_KEYS {
-                if let Some(v) = free(&format!("bond.{key}")) {
-                    set(b, key, v);
+            for key in super::config::model_parameters() {
+                if let Some(v) = free(&format!("bond.{}", key.name)) {
+                    set(b, key.name, v);
                 }
             }
         }

@@ -33,22 +33,10 @@ fn bond_values(cal: &Calibration, e: &Evaluation) -> Result<toml::Table> {
     if let Some(toml::Value::Array(b)) = doc.get("bond")
         && let Some(toml::Value::Table(b)) = b.first()
     {
-        // With a flat-joint bond its model and element keys too, so that the set includes as
-        // it was calibrated.
-        for k in [
-            "normal_stiffness",
-            "shear_stiffness",
-            "tensile_strength",
-            "shear_strength",
-            "radius_multiplier",
-            "model",
-            "elements_radial",
-            "elements_angular",
-            "friction_angle",
-            "residual_friction",
-            "slit_fraction",
-            "installation_gap",
-        ] {
+        // With the model and the model's own keys too (a flat joint's elements), so that the
+        // set includes as it was calibrated.
+        let common = ["normal_stiffness", "shear_stiffness", "tensile_strength", "shear_strength", "radius_multiplier", "model"];
+        for k in common.into_iter().chain(crate::bond::ModelLaw::all_keys().map(|(_, m)| m.name)) {
             if let Some(v) = b.get(k) {
                 out.insert(k.into(), v.clone());
             }

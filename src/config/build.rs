@@ -359,7 +359,7 @@ pub fn build_with(loaded: &LoadedScenario, extra: Option<&dyn crate::machine::Ma
             radius,
             params,
             scatter,
-            law: crate::bond::BondLaw { damping_ratio: b.damping_ratio, rate: b.rate_strength, flat_joint: b.flat_joint() },
+            law: crate::bond::BondLaw { damping_ratio: b.damping_ratio, rate: b.rate_strength, model: b.model_law().expect("validated") },
             size: b.size_strength,
         };
         // Only spheres of this material take part.

@@ -81,7 +81,6 @@ pub enum ScatterCfg {
 }
 
 #[derive(Clone, Debug, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
 pub struct BondCfg {
     pub material: String,
     pub rule: BondRuleCfg,
@@ -113,58 +112,48 @@ pub struct BondCfg {
     /// Strengths scaled by the size of the bonded cluster (bond/laws.rs), e.g.
     /// `{ form = "power", exponent = 0.2, reference_size = 0.005 }`.
     pub size_strength: Option<crate::bond::SizeStrength>,
-    /// `parallel` (default: Potyondy & Cundall 2004) or `flat_joint` (Potyondy 2012; then
-    /// `tensile_strength` is each element's σc and `shear_strength` its cohesion c).
-    #[serde(default)]
-    pub model: BondModelCfg,
-    /// Flat joints: rings and sectors of elements (default 1 × 3).
-    pub elements_radial: Option<u32>,
-    pub elements_angular: Option<u32>,
-    /// Flat joints: local friction angle φb of bonded elements, degrees (default 0).
-    pub friction_angle: Option<f64>,
-    /// Flat joints: friction coefficient μ of unbonded elements (default 0.5).
-    pub residual_friction: Option<f64>,
-    /// Flat joints: installation gap of slit interfaces, m (default 0).
-    pub installation_gap: Option<f64>,
-    /// Flat joints: fraction of interfaces installed slit (unbonded), 0–1 (default 0).
-    pub slit_fraction: Option<f64>,
+    /// The bond model (`crate::bond::MODEL_NAMES`): `parallel` (default: Potyondy & Cundall
+    /// 2004) or `flat_joint` (Potyondy 2012; then `tensile_strength` is each element's σc and
+    /// `shear_strength` its cohesion c).
+    #[serde(default = "default_bond_model")]
+    pub model: String,
+    /// Every other key: the model's own (e.g. a flat joint's `elements_radial`), read and
+    /// checked by the model (`ModelLaw::read`); a key of no model is refused there. (This
+    /// table therefore cannot deny unknown fields itself: serde does not combine that with
+    /// `flatten`.)
+    #[serde(flatten)]
+    pub model_keys: toml::Table,
 }
 
-#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
-#[serde(rename_all = "snake_case")]
-pub enum BondModelCfg {
-    #[default]
-    Parallel,
-    FlatJoint,
+fn default_bond_model() -> String {
+    crate::bond::MODEL_NAMES[0].to_string()
 }
+
+/// The `[[bond]]` keys every bond model has (those of [`BondCfg`] besides its model's own).
+pub const BOND_COMMON_KEYS: [&str; 17] = [
+    "material",
+    "rule",
+    "contact_radius_factor",
+    "gap",
+    "radius_multiplier",
+    "bond_radius",
+    "normal_stiffness",
+    "shear_stiffness",
+    "tensile_strength",
+    "shear_strength",
+    "strength_scatter",
+    "strength_cov",
+    "weibull_modulus",
+    "damping_ratio",
+    "rate_strength",
+    "size_strength",
+    "model",
+];
 
 impl BondCfg {
-    /// The flat-joint parameters of a `model = "flat_joint"` table (defaults filled in).
-    pub fn flat_joint(&self) -> Option<crate::bond::FlatJoint> {
-        (self.model == BondModelCfg::FlatJoint).then(|| {
-            let d = crate::bond::FlatJoint::default();
-            crate::bond::FlatJoint {
-                radial: self.elements_radial.unwrap_or(d.radial),
-                angular: self.elements_angular.unwrap_or(d.angular),
-                friction_angle: self.friction_angle.map_or(d.friction_angle, f64::to_radians),
-                residual_friction: self.residual_friction.unwrap_or(d.residual_friction),
-                installation_gap: self.installation_gap.unwrap_or(d.installation_gap),
-                slit_fraction: self.slit_fraction.unwrap_or(d.slit_fraction),
-            }
-        })
-    }
-
-    /// The first flat-joint key this table sets (refused on a parallel bond).
-    pub fn first_flat_joint_key(&self) -> Option<&'static str> {
-        let set = [
-            ("elements_radial", self.elements_radial.is_some()),
-            ("elements_angular", self.elements_angular.is_some()),
-            ("friction_angle", self.friction_angle.is_some()),
-            ("residual_friction", self.residual_friction.is_some()),
-            ("installation_gap", self.installation_gap.is_some()),
-            ("slit_fraction", self.slit_fraction.is_some()),
-        ];
-        set.iter().find(|(_, on)| *on).map(|(k, _)| *k)
+    /// The family's model with its parameters (checked; an error names the key).
+    pub fn model_law(&self) -> Result<crate::bond::ModelLaw, (String, String)> {
+        crate::bond::ModelLaw::read(&self.model, &self.model_keys)
     }
 }
 
@@ -398,17 +387,39 @@ pub struct ParticlesCsv {
 
 #[cfg(test)]
 mod bond_model_names {
-    /// The config's `model` values are the bond registry's names, both ways.
+    const TABLE: &str = "material = \"rock\"\nrule = \"contact_radius\"\nnormal_stiffness = 1e12\nshear_stiffness = 4e11\ntensile_strength = 2e7\nshear_strength = 4e7\n";
+
+    /// Every registered model reads from a table with none of its own keys (its defaults), and
+    /// an unknown model is refused under `model`.
     #[test]
-    fn config_names_are_the_registry_names() {
-        #[derive(serde::Deserialize, serde::Serialize)]
-        struct T {
-            model: super::BondModelCfg,
-        }
+    fn every_registered_model_reads_with_its_defaults() {
         for name in crate::bond::MODEL_NAMES {
-            let t: T = toml::from_str(&format!("model = \"{name}\"")).unwrap_or_else(|e| panic!("{name}: {e}"));
-            assert_eq!(toml::to_string(&t).unwrap().trim(), format!("model = \"{name}\""));
+            let b: super::BondCfg = toml::from_str(&format!("{TABLE}model = \"{name}\"\n")).unwrap();
+            assert_eq!(b.model_law().unwrap_or_else(|e| panic!("{name}: {e:?}")).name(), *name);
         }
-        assert!(toml::from_str::<T>("model = \"beam\"").is_err());
+        let b: super::BondCfg = toml::from_str(&format!("{TABLE}model = \"beam\"\n")).unwrap();
+        let (key, msg) = b.model_law().unwrap_err();
+        assert_eq!(key, "model");
+        assert!(msg.contains("flat_joint"), "{msg}");
+    }
+
+    /// The common keys are the table's fields: none of them lands among the model's keys, and
+    /// no model claims one of them.
+    #[test]
+    fn the_common_keys_are_the_fields_of_the_table() {
+        let full = format!(
+            "{TABLE}contact_radius_factor = 1.1\ngap = 0.0\nradius_multiplier = 1.0\nbond_radius = 1e-3\nstrength_scatter = \"none\"\nstrength_cov = 0.1\nweibull_modulus = 5.0\ndamping_ratio = 0.0\nrate_strength = {{ coefficient = 0.1, reference_rate = 1.0 }}\nsize_strength = {{ form = \"power\", exponent = 0.1, reference_size = 1e-3 }}\nmodel = \"parallel\"\n"
+        );
+        let doc: toml::Table = full.parse().unwrap();
+        let mut keys: Vec<&str> = doc.keys().map(String::as_str).collect();
+        let mut common = super::BOND_COMMON_KEYS.to_vec();
+        keys.sort();
+        common.sort();
+        assert_eq!(keys, common);
+        let b: super::BondCfg = toml::from_str(&full).unwrap();
+        assert!(b.model_keys.is_empty(), "{:?}", b.model_keys);
+        for (model, k) in crate::bond::ModelLaw::all_keys() {
+            assert!(!common.contains(&k.name), "{model} claims the common key {}", k.name);
+        }
     }
 }

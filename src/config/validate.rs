@@ -214,18 +214,12 @@ pub(super) fn validate(s: &Scenario, file: &Path) -> Result<(), ConfigError> {
         if let Some(z) = &b.size_strength {
             z.check().map_err(|(k2, m)| c.err(&key(&format!("size_strength.{k2}")), m))?;
         }
-        match b.flat_joint() {
-            None => {
-                if let Some(k2) = b.first_flat_joint_key() {
-                    return Err(c.err(&key(k2), "a flat-joint key: set `model = \"flat_joint\"` or leave it out (this table makes parallel bonds)".into()));
-                }
-            }
-            Some(fj) => {
-                fj.check().map_err(|(k2, m)| c.err(&key(&k2), m))?;
-                if b.damping_ratio > 0.0 {
-                    return Err(c.err(&key("damping_ratio"), "bond dashpots are not implemented for flat joints; leave damping_ratio out (or 0)".into()));
-                }
-            }
+        let law = b.model_law().map_err(|(k2, m)| {
+            let m = if m.starts_with("unknown field") { format!("{m}; the keys every bond has: {}", super::schema::BOND_COMMON_KEYS.join(", ")) } else { m };
+            c.err(&key(&k2), m)
+        })?;
+        if b.damping_ratio > 0.0 && !law.has_dashpots() {
+            return Err(c.err(&key("damping_ratio"), format!("bond dashpots are not implemented for {} bonds; leave damping_ratio out (or 0)", law.name())));
         }
     }
     if s.inserts.is_empty() && s.inlets.is_empty() && s.csv.is_empty() && s.rocks.is_empty() && !crate::machine::tables(s).iter().any(|m| m.brings_particles()) {

@@ -106,20 +106,14 @@ pub fn bonds_vtu(p: &Particles, b: &crate::bond::Bonds) -> String {
     header(&mut s, n, nb);
     s.push_str("<CellData Scalars=\"normal_force\">\n");
     data_array(&mut s, "Int32", "intact", 1, b.intact.iter().map(|&x| (x as i32).to_string()));
-    if b.joints.is_empty() {
-        data_array(&mut s, "Float64", "normal_force", 1, b.parallel.force_n.iter().map(|x| x.to_string()));
-        data_array(&mut s, "Float64", "shear_force", 1, b.parallel.force_s.iter().map(|x| x.norm().to_string()));
-        data_array(&mut s, "Float64", "bending_moment", 1, b.parallel.moment_s.iter().map(|x| x.norm().to_string()));
-    } else {
-        // Flat joints: the interface's resultants, and the fraction of its elements bonded
-        // (1 for an intact parallel bond, 0 for a broken one).
-        let loads: Vec<(f64, f64, f64, f64)> = (0..nb)
-            .map(|k| b.joints.resultants(k, b.kn[k]).unwrap_or((b.parallel.force_n[k], b.parallel.force_s.get(k).norm(), b.parallel.moment_s.get(k).norm(), b.intact[k] as u8 as f64)))
-            .collect();
-        data_array(&mut s, "Float64", "normal_force", 1, loads.iter().map(|l| l.0.to_string()));
-        data_array(&mut s, "Float64", "shear_force", 1, loads.iter().map(|l| l.1.to_string()));
-        data_array(&mut s, "Float64", "bending_moment", 1, loads.iter().map(|l| l.2.to_string()));
-        data_array(&mut s, "Float64", "bonded_elements", 1, loads.iter().map(|l| l.3.to_string()));
+    // Each bond's resultants under its model; with flat joints also the fraction of each
+    // interface's elements bonded (1 for an intact parallel bond, 0 for a broken one).
+    let loads: Vec<[f64; 4]> = (0..nb).map(|k| b.resultants(k)).collect();
+    data_array(&mut s, "Float64", "normal_force", 1, loads.iter().map(|l| l[0].to_string()));
+    data_array(&mut s, "Float64", "shear_force", 1, loads.iter().map(|l| l[1].to_string()));
+    data_array(&mut s, "Float64", "bending_moment", 1, loads.iter().map(|l| l[2].to_string()));
+    if b.any_partial() {
+        data_array(&mut s, "Float64", "bonded_elements", 1, loads.iter().map(|l| l[3].to_string()));
     }
     s.push_str("</CellData>\n<Points>\n");
     data_array(&mut s, "Float64", "Points", 3, p.pos.iter().flat_map(|v| [v.x, v.y, v.z]).map(|x| x.to_string()));
