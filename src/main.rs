@@ -377,7 +377,7 @@ enum BenchCommand {
         #[arg(long, default_value_t = 1)]
         threads: usize,
         /// Bond model (`parallel`, `flat_joint`: 1 × 3 elements), the same k̄n, k̄s, σc and c.
-        #[arg(long, default_value = "parallel", value_parser = clap::builder::PossibleValuesParser::new(bpm::bond::MODEL_NAMES.iter().copied()))]
+        #[arg(long, default_value = bpm::bond::DEFAULT_MODEL, value_parser = clap::builder::PossibleValuesParser::new(bpm::bond::MODEL_NAMES.iter().copied()))]
         model: String,
         /// Print one JSON row instead of text.
         #[arg(long)]

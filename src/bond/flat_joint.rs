@@ -390,6 +390,10 @@ impl BondModel for Kernel {
         out
     }
 
+    fn still_acts(joints: &Joints, b: usize) -> bool {
+        joints.acts(b)
+    }
+
     /// What its elements store (the kernel's `stored`).
     fn stored_energy(joints: &Joints, b: usize, _radius: f64, kn: f64, ks: f64) -> f64 {
         joints.of(b).iter().map(|e| e.energy(kn, ks, e.normal_force(kn), e.shear)).sum()

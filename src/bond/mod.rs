@@ -38,7 +38,7 @@ pub use flat_joint::FlatJoint;
 pub use force::{BondFailure, FailureMode};
 pub use laws::{BondLaw, RateForm, RateStrength, SizeStrength};
 use model::ModelState;
-pub use model::{ModelKey, ModelLaw, ModelStates};
+pub use model::{DEFAULT_MODEL, ModelKey, ModelLaw, ModelStates};
 
 use crate::math::{Vec3, Vec3Column};
 
@@ -247,9 +247,15 @@ impl Bonds {
         self.models.resultants(&self.law(b).model, b, self.kn[b], self.intact[b])
     }
 
-    /// Whether any family's bonds break part by part (flat joints' elements).
+    /// Whether any bond of the set breaks part by part (a flat joint's elements).
     pub fn any_partial(&self) -> bool {
-        self.laws.iter().any(|l| l.model.partial())
+        self.family.iter().any(|&f| self.laws[f as usize].model.partial())
+    }
+
+    /// Whether bond b still acts: intact, or broken with its model keeping it acting (a flat
+    /// joint whose faces still touch).
+    pub fn acts(&self, b: usize) -> bool {
+        self.intact[b] || self.models.acts_unbonded(&self.law(b).model, b)
     }
 
     /// `√(m/k)` of the stiffest bond spring for the lighter of its spheres (time-step rule),

@@ -169,7 +169,12 @@ pub trait BondModel: Sized {
     fn acts_unbonded(_cols: &Self::Columns<'_>, _k: usize) -> bool {
         false
     }
-    /// Strain energy bond b stores (radius R̄, k̄n, k̄s).
+    /// Whether bond b, no part of it bonded any more, still acts ([`Self::acts_unbonded`] on
+    /// the whole set's state).
+    fn still_acts(_state: &Self::State, _b: usize) -> bool {
+        false
+    }
+    /// Strain energy bond b stores while it acts (radius R̄, k̄n, k̄s).
     fn stored_energy(state: &Self::State, b: usize, radius: f64, kn: f64, ks: f64) -> f64;
     /// Output resultants of bond b.
     fn resultants(state: &Self::State, b: usize, kn: f64, intact: bool) -> Resultants;
@@ -199,7 +204,7 @@ macro_rules! registry {
 
         /// [`ModelLaw`] as a checkpoint stores it: the chosen model's parameters under its
         /// name (a law written before the registry, with `flat_joint` null or absent, reads as
-        /// the first model).
+        /// [`DEFAULT_MODEL`], the parallel bond it was).
         #[derive(Default, Serialize, Deserialize)]
         pub struct ModelRecord {
             $( #[serde(default, skip_serializing_if = "Option::is_none")] $name: Option<<$model as BondModel>::Params>, )+
@@ -221,9 +226,9 @@ macro_rules! registry {
         }
 
         impl Default for ModelLaw {
-            /// The first registered model with its default parameters.
+            /// [`DEFAULT_MODEL`] with its default parameters.
             fn default() -> ModelLaw {
-                ModelLaw::named(ModelLaw::NAMES[0]).expect("the registry's first model")
+                ModelLaw::named(DEFAULT_MODEL).expect("the default model is registered")
             }
         }
 
@@ -328,6 +333,11 @@ macro_rules! registry {
                 match law { $( ModelLaw::$variant(_) => <$model as BondModel>::stored_energy(&self.$name, b, radius, kn, ks), )+ }
             }
 
+            /// Whether bond b of model `law`, no part of it bonded any more, still acts.
+            pub(super) fn acts_unbonded(&self, law: &ModelLaw, b: usize) -> bool {
+                match law { $( ModelLaw::$variant(_) => <$model as BondModel>::still_acts(&self.$name, b), )+ }
+            }
+
             /// Output resultants of bond b of model `law`.
             pub(super) fn resultants(&self, law: &ModelLaw, b: usize, kn: f64, intact: bool) -> Resultants {
                 match law { $( ModelLaw::$variant(_) => <$model as BondModel>::resultants(&self.$name, b, kn, intact), )+ }
@@ -365,6 +375,10 @@ macro_rules! registry {
         }
     };
 }
+
+/// The model of a `[[bond]]` table without `model`, and of a checkpoint's law written before
+/// the registry.
+pub const DEFAULT_MODEL: &str = "parallel";
 
 // The registry: one line per bond model — its variant, its `model = "…"` name, its kernel
 // (in its own file); in front, how its state sits in a checkpoint's bond table.
@@ -411,6 +425,37 @@ mod tests {
             assert!((results[0].force.x / expected - 1.0).abs() < 1e-9, "{name}: force on i {:?}", results[0].force);
             let one_by_one = bonds.stored_energy(0);
             assert!(pass.stored > 0.0 && (one_by_one / pass.stored - 1.0).abs() < 1e-12, "{name}: {one_by_one:e} against the pass's {:e}", pass.stored);
+        }
+    }
+
+    /// A flat joint broken in tension and pushed back into contact still acts and stores
+    /// energy (what leaves with it when its spheres are removed); a broken parallel bond
+    /// does not act.
+    #[test]
+    fn a_broken_flat_joint_in_contact_still_acts_and_stores() {
+        let (r, dl, dt) = (1e-3, 1e-8, 1e-7);
+        let params = BondParams { normal_stiffness: 1e14, shear_stiffness: 4e13, tensile_strength: 1.0, shear_strength: 1e9 };
+        for name in ModelLaw::NAMES {
+            let mut p = Particles::default();
+            p.push(Vec3::zeros(), Vec3::zeros(), r, 2650.0, 0, 0);
+            p.push(Vec3::new(2.0 * r, 0.0, 0.0), Vec3::zeros(), r, 2650.0, 0, 0);
+            let law = BondLaw { model: ModelLaw::named(name).unwrap(), ..Default::default() };
+            let family = BondFamily { rule: BondRule::ContactRadius(1.05), radius: BondRadius::Multiplier(1.0), params: params.clone(), scatter: StrengthScatter::None, law, size: None };
+            let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(1);
+            let mut bonds = create_family(&p, |_| true, &family, &mut rng);
+            let mut results = Vec::new();
+            p.pos[1].x += dl;
+            let pass = bonds.compute(&p, dt, 0.0, &mut results);
+            assert!(!pass.failures.is_empty() && !bonds.intact[0], "{name}: the bond breaks in tension");
+            p.pos[1].x -= 2.0 * dl;
+            let pass = bonds.compute(&p, dt, dt, &mut results);
+            if ModelLaw::named(name).unwrap().partial() {
+                assert!(bonds.acts(0), "{name}: the broken interface in contact acts");
+                let e = bonds.stored_energy(0);
+                assert!(e > 0.0 && (e / pass.stored - 1.0).abs() < 1e-12, "{name}: {e:e} against the pass's {:e}", pass.stored);
+            } else {
+                assert!(!bonds.acts(0), "{name}: a broken bond does not act");
+            }
         }
     }
 

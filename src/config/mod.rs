@@ -1,4 +1,5 @@
-//! TOML scenario schema (serde, `deny_unknown_fields`), validation with errors that name the
+//! TOML scenario schema (serde, `deny_unknown_fields`; a `[[bond]]` table's keys beyond the
+//! common ones are read by its bond model, which refuses any it does not know), validation with errors that name the
 //! file, key and allowed range, and scene construction. Units are SI unless a key says
 //! otherwise (`frequency_hz`, `unit = "mm"`), converted once at load.
 

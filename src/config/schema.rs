@@ -126,7 +126,7 @@ pub struct BondCfg {
 }
 
 fn default_bond_model() -> String {
-    crate::bond::MODEL_NAMES[0].to_string()
+    crate::bond::DEFAULT_MODEL.to_string()
 }
 
 /// The `[[bond]]` keys every bond model has (those of [`BondCfg`] besides its model's own).

@@ -173,6 +173,12 @@ pub(super) fn validate(s: &Scenario, file: &Path) -> Result<(), ConfigError> {
     }
     for (k, b) in s.bonds.iter().enumerate() {
         let key = |f: &str| format!("bond[{k}].{f}");
+        // The model's keys first: every key the table does not know lands among them, so a
+        // mistyped common key is named here before a check misses the key it meant.
+        let law = b.model_law().map_err(|(k2, m)| {
+            let m = if m.starts_with("unknown field") { format!("{m}; the keys every bond has: {}", super::schema::BOND_COMMON_KEYS.join(", ")) } else { m };
+            c.err(&key(&k2), m)
+        })?;
         c.material(&key("material"), &b.material, &names)?;
         match b.rule {
             BondRuleCfg::ContactRadius => match b.contact_radius_factor {
@@ -214,10 +220,6 @@ pub(super) fn validate(s: &Scenario, file: &Path) -> Result<(), ConfigError> {
         if let Some(z) = &b.size_strength {
             z.check().map_err(|(k2, m)| c.err(&key(&format!("size_strength.{k2}")), m))?;
         }
-        let law = b.model_law().map_err(|(k2, m)| {
-            let m = if m.starts_with("unknown field") { format!("{m}; the keys every bond has: {}", super::schema::BOND_COMMON_KEYS.join(", ")) } else { m };
-            c.err(&key(&k2), m)
-        })?;
         if b.damping_ratio > 0.0 && !law.has_dashpots() {
             return Err(c.err(&key("damping_ratio"), format!("bond dashpots are not implemented for {} bonds; leave damping_ratio out (or 0)", law.name())));
         }

@@ -328,7 +328,9 @@ impl Scene {
         }
         for b in 0..self.bonds.len() {
             let cut = !keep[self.bonds.i[b] as usize] || !keep[self.bonds.j[b] as usize];
-            if cut && self.bonds.intact[b] {
+            // What a bond still acting stores leaves with it (a broken flat joint whose
+            // faces touch stores energy in the pass's elastic term too).
+            if cut && self.bonds.acts(b) {
                 self.energy.removed += self.bonds.stored_energy(b);
             }
         }
