@@ -394,6 +394,22 @@ mod tests {
     use crate::particles::Particles;
     use rand::SeedableRng;
 
+    const R: f64 = 1e-3;
+
+    /// Two touching spheres of radius R along x, the second moving at `v`, joined by one bond of
+    /// model `name`.
+    fn bonded_pair(name: &str, params: &BondParams, v: Vec3) -> (Particles, super::super::Bonds) {
+        let mut p = Particles::default();
+        p.push(Vec3::zeros(), Vec3::zeros(), R, 2650.0, 0, 0);
+        p.push(Vec3::new(2.0 * R, 0.0, 0.0), v, R, 2650.0, 0, 0);
+        let law = BondLaw { model: ModelLaw::named(name).unwrap(), ..Default::default() };
+        let family = BondFamily { rule: BondRule::ContactRadius(1.05), radius: BondRadius::Multiplier(1.0), params: params.clone(), scatter: StrengthScatter::None, law, size: None };
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(1);
+        let bonds = create_family(&p, |_| true, &family, &mut rng);
+        assert_eq!(bonds.len(), 1, "{name}");
+        (p, bonds)
+    }
+
     /// Every registered model through the generic seam: a pair bonded by it, stretched by Δl
     /// with a shear velocity, carries k̄n A Δl (a flat joint's elements open uniformly, so their
     /// sum is the parallel bond's), and the energy the bonds report one by one
@@ -401,17 +417,10 @@ mod tests {
     /// stored.
     #[test]
     fn every_model_loads_and_stores_through_the_registry() {
-        let (r, dl, dt) = (1e-3, 1e-8, 1e-7);
+        let (r, dl, dt) = (R, 1e-8, 1e-7);
         let params = BondParams { normal_stiffness: 1e14, shear_stiffness: 4e13, tensile_strength: 1e9, shear_strength: 1e9 };
         for name in ModelLaw::NAMES {
-            let mut p = Particles::default();
-            p.push(Vec3::zeros(), Vec3::zeros(), r, 2650.0, 0, 0);
-            p.push(Vec3::new(2.0 * r, 0.0, 0.0), Vec3::new(0.0, 1e-3, 0.0), r, 2650.0, 0, 0);
-            let law = BondLaw { model: ModelLaw::named(name).unwrap(), ..Default::default() };
-            let family = BondFamily { rule: BondRule::ContactRadius(1.05), radius: BondRadius::Multiplier(1.0), params: params.clone(), scatter: StrengthScatter::None, law, size: None };
-            let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(1);
-            let mut bonds = create_family(&p, |_| true, &family, &mut rng);
-            assert_eq!(bonds.len(), 1, "{name}");
+            let (mut p, mut bonds) = bonded_pair(name, &params, Vec3::new(0.0, 1e-3, 0.0));
             p.pos[1].x += dl;
             let mut results = Vec::new();
             let pass = bonds.compute(&p, dt, 0.0, &mut results);
@@ -433,16 +442,10 @@ mod tests {
     /// does not act.
     #[test]
     fn a_broken_flat_joint_in_contact_still_acts_and_stores() {
-        let (r, dl, dt) = (1e-3, 1e-8, 1e-7);
+        let (dl, dt) = (1e-8, 1e-7);
         let params = BondParams { normal_stiffness: 1e14, shear_stiffness: 4e13, tensile_strength: 1.0, shear_strength: 1e9 };
         for name in ModelLaw::NAMES {
-            let mut p = Particles::default();
-            p.push(Vec3::zeros(), Vec3::zeros(), r, 2650.0, 0, 0);
-            p.push(Vec3::new(2.0 * r, 0.0, 0.0), Vec3::zeros(), r, 2650.0, 0, 0);
-            let law = BondLaw { model: ModelLaw::named(name).unwrap(), ..Default::default() };
-            let family = BondFamily { rule: BondRule::ContactRadius(1.05), radius: BondRadius::Multiplier(1.0), params: params.clone(), scatter: StrengthScatter::None, law, size: None };
-            let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(1);
-            let mut bonds = create_family(&p, |_| true, &family, &mut rng);
+            let (mut p, mut bonds) = bonded_pair(name, &params, Vec3::zeros());
             let mut results = Vec::new();
             p.pos[1].x += dl;
             let pass = bonds.compute(&p, dt, 0.0, &mut results);
