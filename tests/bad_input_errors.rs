@@ -182,6 +182,7 @@ fn flat_joint_parameters_out_of_range() {
     expect_error("fj-on-parallel", &format!("{GOOD}{BOND}slit_fraction = 0.1\n"), &["bond[0].slit_fraction", "model = \"flat_joint\""]);
     expect_error("fj-model", &format!("{GOOD}{BOND}model = \"flat\"\n"), &["model", "flat_joint"]);
     // A mistyped optional key of every bond is named (not the key it meant reported missing).
+    expect_error("bond-typo-required", &format!("{GOOD}{}", BOND.replace("normal_stiffness", "normal_stifness")), &["missing field `normal_stiffness`", "bond[0].normal_stifness"]);
     expect_error("bond-typo", &format!("{GOOD}{}", BOND.replace("contact_radius_factor", "contact_radius_facter")), &["bond[0].contact_radius_facter", "unknown field", "contact_radius_factor"]);
 }
 

@@ -58,12 +58,32 @@ pub fn parse(text: &str, file: &Path) -> Result<LoadedScenario, ConfigError> {
             true => format!("# {RESOLVED_HEADER}\n{}", toml::to_string(&doc).map_err(|e| parse_err(&e))?),
             false => text.to_string(),
         };
-        (doc.try_into().map_err(|e| parse_err(&e))?, run_text)
+        let resolved = doc.clone();
+        (doc.try_into().map_err(|e| parse_err(&with_unknown_bond_keys(e.to_string(), &resolved)))?, run_text)
     } else {
-        (toml::from_str(text).map_err(|e| parse_err(&e))?, text.to_string())
+        (toml::from_str(text).map_err(|e| parse_err(&with_unknown_bond_keys(e.to_string(), &text.parse().unwrap_or_default())))?, text.to_string())
     };
     validate::validate(&scenario, file)?;
     Ok(LoadedScenario { scenario, text, file: file.to_path_buf() })
+}
+
+/// A `[[bond]]` table is read without `deny_unknown_fields` (its model reads the keys it does
+/// not know, `schema::BondCfg`), so a misspelt *required* key shows only as the missing one.
+/// Such a parse error gets the `[[bond]]` keys that no bond model knows added, so the
+/// misspelling is named too.
+fn with_unknown_bond_keys(message: String, doc: &toml::Table) -> String {
+    if !message.contains("missing field") {
+        return message;
+    }
+    let Some(toml::Value::Array(bonds)) = doc.get("bond") else { return message };
+    let known = |k: &str| k == "include" || BOND_COMMON_KEYS.contains(&k) || crate::bond::ModelLaw::all_keys().any(|(_, m)| m.name == k);
+    let mut unknown = Vec::new();
+    for (n, b) in bonds.iter().enumerate() {
+        if let Some(t) = b.as_table() {
+            unknown.extend(t.keys().filter(|k| !known(k)).map(|k| format!("bond[{n}].{k}")));
+        }
+    }
+    if unknown.is_empty() { message } else { format!("{message}\n(keys no [[bond]] table knows: {}; misspelt?)", unknown.join(", ")) }
 }
 
 /// First line of a scenario text whose `[[bond]] include`s were resolved into it.
