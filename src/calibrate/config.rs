@@ -237,7 +237,7 @@ pub struct Calibration {
     pub optimiser: Option<OptimiserCfg>,
 }
 
-#[derive(Debug)]
+#[derive(Clone, Debug)]
 pub struct Test {
     pub name: String,
     pub scenario: PathBuf,

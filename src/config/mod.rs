@@ -58,10 +58,11 @@ pub fn parse(text: &str, file: &Path) -> Result<LoadedScenario, ConfigError> {
             true => format!("# {RESOLVED_HEADER}\n{}", toml::to_string(&doc).map_err(|e| parse_err(&e))?),
             false => text.to_string(),
         };
-        let resolved = doc.clone();
-        (doc.try_into().map_err(|e| parse_err(&with_unknown_bond_keys(e.to_string(), &resolved)))?, run_text)
+        // On an error its keys are looked up in the run's text, which holds the included ones.
+        let scenario = doc.try_into().map_err(|e| parse_err(&with_unknown_bond_keys(e.to_string(), &run_text)))?;
+        (scenario, run_text)
     } else {
-        (toml::from_str(text).map_err(|e| parse_err(&with_unknown_bond_keys(e.to_string(), &text.parse().unwrap_or_default())))?, text.to_string())
+        (toml::from_str(text).map_err(|e| parse_err(&with_unknown_bond_keys(e.to_string(), text)))?, text.to_string())
     };
     validate::validate(&scenario, file)?;
     Ok(LoadedScenario { scenario, text, file: file.to_path_buf() })
@@ -70,11 +71,13 @@ pub fn parse(text: &str, file: &Path) -> Result<LoadedScenario, ConfigError> {
 /// A `[[bond]]` table is read without `deny_unknown_fields` (its model reads the keys it does
 /// not know, `schema::BondCfg`), so a misspelt *required* key shows only as the missing one.
 /// Such a parse error gets the `[[bond]]` keys that no bond model knows added, so the
-/// misspelling is named too.
-fn with_unknown_bond_keys(message: String, doc: &toml::Table) -> String {
+/// misspelling is named too. `text` is the scenario as parsed (included keys resolved into it);
+/// it is read again only on this error path.
+fn with_unknown_bond_keys(message: String, text: &str) -> String {
     if !message.contains("missing field") {
         return message;
     }
+    let Ok(doc) = text.parse::<toml::Table>() else { return message };
     let Some(toml::Value::Array(bonds)) = doc.get("bond") else { return message };
     let known = |k: &str| k == "include" || BOND_COMMON_KEYS.contains(&k) || crate::bond::ModelLaw::all_keys().any(|(_, m)| m.name == k);
     let mut unknown = Vec::new();

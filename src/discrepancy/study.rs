@@ -6,7 +6,7 @@
 
 use super::effects::{self, Effect};
 use super::observable::{Observable, Transform};
-use crate::calibrate::config::{Machines, Parameter, Scale, Test, load_base};
+use crate::calibrate::config::{Machines, Scale, load_base};
 use crate::config::ConfigError;
 use serde::Deserialize;
 use std::collections::BTreeMap;
@@ -571,21 +571,9 @@ pub fn load(file: &Path) -> Result<Study, ConfigError> {
                 seed: bm.seed,
                 parallel: 1,
                 source: bm.source.clone(),
-                tests: bm
-                    .tests
-                    .iter()
-                    .map(|t| Test {
-                        name: t.name.clone(),
-                        scenario: t.scenario.clone(),
-                        machine: t.machine,
-                        packings: t.packings.clone(),
-                        confining: t.confining.clone(),
-                        bonds: t.bonds.clone(),
-                        set: t.set.clone(),
-                    })
-                    .collect(),
+                tests: bm.tests.clone(),
                 targets: Vec::new(),
-                parameters: bm.parameters.iter().map(|p| Parameter { name: p.name.clone(), lower: p.lower, upper: p.upper, scale: p.scale }).collect(),
+                parameters: bm.parameters.clone(),
                 fixed: bm.fixed.clone(),
                 doe: None,
                 optimiser: None,

@@ -324,7 +324,8 @@ impl SplitWatch {
             (0..b.len())
                 .filter(|&k| {
                     let (i, j) = (b.i[k] as usize, b.j[k] as usize);
-                    // The contact point between the two spheres, where failures are reported.
+                    // The point on the centre line dividing it as the radii do: where failures
+                    // are reported (mid-gap) for touching spheres, within half the gap otherwise.
                     b.intact[k] && central(&(pos[i] + (pos[j] - pos[i]) * (r[i] / (r[i] + r[j]))))
                 })
                 .count()
