@@ -162,6 +162,28 @@ fn effects_these_data_cannot_separate_are_indistinguishable_with_a_next_test() {
 }
 
 #[test]
+fn an_effect_fitted_beyond_its_design_levels_is_simulated_there_before_it_is_named() {
+    // A head spin of +0.03, three times the design's ±0.01: extrapolated from 0.01 its
+    // signature made the CSS offset (simulated at ±0.3 mm, near where the data put it) fit
+    // better, and the workflow named css_offset on these seeds. With a level added at the
+    // first fit, the spin is named or tied with the CSS offset — never the offset alone.
+    for seed in [1, 3] {
+        let (s, _) = twin_and_run("crusher.toml", "spin-beyond", &["head_spin=0.03"], &[], seed);
+        let e: Vec<&str> = s["effects"].as_array().unwrap().iter().map(|v| v.as_str().unwrap()).collect();
+        assert!(e.contains(&"head_spin"), "seed {seed}: {} {e:?}", s["verdict"]);
+        assert!(s["verdict"] == "named" || s["verdict"] == "indistinguishable", "seed {seed}: {}", s["verdict"]);
+        let added = s["design"]["added_levels"].as_array().unwrap();
+        let spin = added.iter().find(|a| a["effect"] == "head_spin").expect("a head-spin level added");
+        let level = spin["level"].as_f64().unwrap();
+        assert!((0.02..=0.05).contains(&level), "seed {seed}: level {level}");
+        if s["verdict"] == "named" {
+            let got = s["parameters"]["head_spin.ratio"]["value"].as_f64().unwrap();
+            assert!((got / 0.03 - 1.0).abs() < 0.25, "seed {seed}: ratio {got}");
+        }
+    }
+}
+
+#[test]
 fn a_ratio_change_is_detected_by_the_contrast_across_tests() {
     // μr = 0.1 raises σc and lowers σt by a few per cent each: the base fit splits the change
     // between them, so neither mean z nor any trend is significant after Holm; their contrast

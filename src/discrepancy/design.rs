@@ -5,7 +5,10 @@
 //! - the base: a Latin hypercube over the base parameters in a box of ±`span` (ln θ) about
 //!   the base point, plus the centre; the centre also on every replicate packing;
 //! - each physics candidate that touches an observable of the data, at two levels (typical
-//!   and twice typical, or ± typical for a two-sided effect) at the base point.
+//!   and twice typical, or ± typical for a two-sided effect) at the base point;
+//! - after a first naming, a level where a candidate's fit put it far beyond its levels
+//!   ([`levels_to_add`]): its signature is then simulated where the data need it instead of
+//!   extrapolated from a level a third of the way there.
 //!
 //! Per datum the surrogate is a regression of the transformed observable on the base design
 //! (linear or with diagonal quadratic terms, whichever predicts its left-out points better),
@@ -37,6 +40,8 @@ pub struct Plan {
     /// all of them and its signature is their mean against the surface, so that one run's
     /// chaotic scatter is averaged down.
     pub jitter: Vec<Vec<f64>>,
+    /// Levels added after a first naming: (candidate, level, the fitted value that asked for it).
+    pub added: Vec<(usize, f64, f64)>,
 }
 
 /// Jitter of the base coordinates that decorrelates a DEM's chaotic response (a 1 % change of
@@ -89,7 +94,17 @@ impl Plan {
             l.dedup();
             levels.push((k, l));
         }
-        Plan { points, base_xi, replicates: (0..r).collect(), levels, jitter: jitters(study.design.effect_runs.max(1), p, study.seed) }
+        Plan { points, base_xi, replicates: (0..r).collect(), levels, jitter: jitters(study.design.effect_runs.max(1), p, study.seed), added: Vec::new() }
+    }
+
+    /// Adds levels (candidate, level, fitted value) to the design.
+    pub fn add_levels(&mut self, extra: &[(usize, f64, f64)]) {
+        for &(k, level, fitted) in extra {
+            if let Some((_, ls)) = self.levels.iter_mut().find(|(kk, _)| *kk == k) {
+                ls.push(level);
+                self.added.push((k, level, fitted));
+            }
+        }
     }
 
     fn base_values(study: &Study, xi: &[f64]) -> Vec<f64> {
@@ -123,13 +138,36 @@ impl Plan {
 pub struct Curve {
     /// (φ, Δy), sorted by φ, including (null, 0).
     pub pts: Vec<(f64, f64)>,
+    /// The effect's null φ.
+    pub null: f64,
 }
 
 impl Curve {
     /// Quadratic through the three points (linear through two), linear beyond the ends with
-    /// the end slope.
+    /// the end slope. With more points (a level added where the data put the effect), the
+    /// quadratic through the null and its two neighbours holds between those neighbours, the
+    /// curve runs straight from point to point beyond them, and on past the outermost point
+    /// with its last segment's slope: continuous, and through every simulated level.
     pub fn at(&self, phi: f64) -> f64 {
         let p = &self.pts;
+        if p.len() > 3 {
+            let z = p.iter().position(|q| q.0 == self.null).unwrap_or(0);
+            let first = z.saturating_sub(1).min(p.len() - 3);
+            let core = Curve { pts: p[first..first + 3].to_vec(), null: self.null };
+            let (lo, hi) = (p[first].0, p[first + 2].0);
+            if (lo..=hi).contains(&phi) {
+                return core.at(phi);
+            }
+            let line = |a: (f64, f64), b: (f64, f64)| a.1 + (phi - a.0) * (b.1 - a.1) / (b.0 - a.0);
+            // The segment holding φ, or the outermost one on its side.
+            return if phi > hi {
+                let k = (first + 2..p.len() - 1).find(|&k| phi <= p[k + 1].0).unwrap_or(p.len() - 2);
+                if k < first + 2 { core.at(phi) } else { line(p[k], p[k + 1]) }
+            } else {
+                let k = (1..=first).rev().find(|&k| phi >= p[k - 1].0).unwrap_or(1);
+                if first == 0 { core.at(phi) } else { line(p[k - 1], p[k]) }
+            };
+        }
         match p.len() {
             0 => 0.0,
             1 => p[0].1,
@@ -274,6 +312,50 @@ impl Records {
     }
 }
 
+/// A single-effect fit beyond this many times the candidate's farthest simulated level on
+/// that side of the null asks for a level at the fitted value. Two, not less: up to twice
+/// its reach a signature's end slope carries the noise of its levels about twice, no worse
+/// than one more replicate's scatter, while a new level of a DEM study brings scatter of its
+/// own (on the tiny DEM twin a level added at 1.78× moved the rate coefficient from 0.178 to
+/// 0.133, away from the hidden 0.2); at 3× (the crusher's head spin against levels ±0.01)
+/// the extrapolation named the wrong effect.
+pub const EXTRAPOLATION_LIMIT: f64 = 2.0;
+
+/// Levels to add after a first naming (candidate, level, fitted value): for each fitted
+/// single-effect model whose parameter lies more than [`EXTRAPOLATION_LIMIT`] × beyond its
+/// farthest level on that side, one at the fitted value, to two significant digits (so that
+/// near data sets share the runs) and within the bounds. Measurement effects are applied to
+/// predictions exactly and need none.
+pub fn levels_to_add(study: &Study, plan: &Plan, models: &[super::name::Ranked]) -> Vec<(usize, f64, f64)> {
+    let mut out: Vec<(usize, f64, f64)> = Vec::new();
+    for m in models.iter().filter(|m| m.spec.effects.len() == 1 && !m.spec.trend) {
+        let k = m.spec.effects[0];
+        let (Some((_, levels)), Some(&(_, v, ..))) = (plan.levels.iter().find(|(kk, _)| *kk == k), m.effect_parameters.first()) else {
+            continue;
+        };
+        let c = &study.candidates[k];
+        let null = c.null()[0];
+        let side = (v - null).signum();
+        let reach = levels.iter().map(|l| (l - null) * side).fold(0.0, f64::max);
+        if !((v - null).abs() > EXTRAPOLATION_LIMIT * reach) {
+            continue;
+        }
+        let level = two_significant(v).clamp(c.lower[0], c.upper[0]);
+        if level != null && !levels.contains(&level) && !out.iter().any(|e| e.0 == k) {
+            out.push((k, level, v));
+        }
+    }
+    out
+}
+
+fn two_significant(v: f64) -> f64 {
+    if v == 0.0 || !v.is_finite() {
+        return v;
+    }
+    let unit = 10f64.powf(v.abs().log10().floor() - 1.0);
+    (v / unit).round() * unit
+}
+
 /// Transformed value of a datum's observable in a record.
 pub fn observe(rec: &Record, d: &Datum, t: Transform) -> Option<f64> {
     rec.value(d.observable, d.x).filter(|v| t == Transform::Identity || *v > 0.0).map(|v| t.apply(v))
@@ -328,7 +410,7 @@ pub fn surrogates(study: &Study, plan: &Plan, recs: &Records, data: &[Datum]) ->
                     pts.push((*l, dev.iter().sum::<f64>() / dev.len() as f64));
                 }
                 pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-                Some(Curve { pts })
+                Some(Curve { pts, null: c.null()[0] })
             })
             .collect();
         let slope = d.x.map_or(0.0, |x| recs.base[pi][0].passing_slope(x));
@@ -440,4 +522,33 @@ pub fn failed_effects(study: &Study, plan: &Plan, recs: &Records) -> Vec<(String
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Curve;
+
+    #[test]
+    fn three_points_keep_the_quadratic_and_more_pass_through_every_level() {
+        // Δy = φ² + φ through (−1, 0, 1): the quadratic itself, and its end slope beyond.
+        let three = Curve { pts: vec![(-1.0, 0.0), (0.0, 0.0), (1.0, 2.0)], null: 0.0 };
+        assert!((three.at(0.5) - 0.75).abs() < 1e-12);
+        assert!((three.at(3.0) - (2.0 + 2.0 * 3.0)).abs() < 1e-12);
+        // A level added at 3 where the response flattens: the curve meets it, runs straight
+        // from 1 to 3, and on with that slope; inside (−1, 1) the quadratic is unchanged.
+        let four = Curve { pts: vec![(-1.0, 0.0), (0.0, 0.0), (1.0, 2.0), (3.0, 4.0)], null: 0.0 };
+        for (phi, want) in [(-1.0, 0.0), (0.0, 0.0), (1.0, 2.0), (3.0, 4.0), (0.5, 0.75), (2.0, 3.0), (5.0, 6.0), (-2.0, three.at(-2.0))] {
+            assert!((four.at(phi) - want).abs() < 1e-12, "φ = {phi}: {} against {want}", four.at(phi));
+        }
+        // Continuous at the knots.
+        for k in [1.0, 3.0] {
+            assert!((four.at(k - 1e-9) - four.at(k + 1e-9)).abs() < 1e-6);
+        }
+        // A one-sided effect (null at the lower end) with a level added below the null's
+        // neighbours' span on the far side, and one beyond: the segments on both sides.
+        let one_sided = Curve { pts: vec![(0.0, 0.0), (0.1, 1.0), (0.2, 1.5), (0.5, 2.0), (1.0, 2.2)], null: 0.0 };
+        assert!((one_sided.at(0.35) - 1.75).abs() < 1e-12);
+        assert!((one_sided.at(0.75) - 2.1).abs() < 1e-12);
+        assert!((one_sided.at(1.5) - 2.4).abs() < 1e-12);
+    }
 }

@@ -59,6 +59,9 @@ pub fn simulator<'a>(study: &'a study::Study, cache: &Path, scratch: &Path, thre
     })
 }
 
+/// Rounds of levels added where a candidate's fit lies beyond its simulated levels.
+const ADAPT_ROUNDS: usize = 2;
+
 /// Runs the whole workflow; writes OUT/summary.json last (its presence means it finished).
 pub fn run(args: &RunArgs) -> Result<serde_json::Value> {
     let start = std::time::Instant::now();
@@ -78,7 +81,7 @@ pub fn run(args: &RunArgs) -> Result<serde_json::Value> {
     let all = data::read(&measured, &study, &defaults)?;
     let (fit, held) = data::split(&study, &all)?;
     // The design, checked against the budget before anything runs.
-    let plan = design::Plan::new(&study, sim.as_ref(), &fit);
+    let mut plan = design::Plan::new(&study, sim.as_ref(), &fit);
     let jobs = plan.jobs(&study);
     let distinct = distinct_jobs(sim.as_ref(), &jobs)?;
     let held_points = data::points(&held).len();
@@ -98,33 +101,61 @@ pub fn run(args: &RunArgs) -> Result<serde_json::Value> {
     let cached_before = jobs.iter().filter(|j| sim.cached(j)).count();
     say(format!("design: {} simulations ({} cached), {} fit points, {} held-out points", jobs.len(), cached_before, plan.points.len(), held_points));
     let recs = sim.run_progress(&jobs, args.progress, "design")?;
-    let records = design::Records::sort(&plan, recs);
-    // The base design must run; an effect level that fails leaves that effect out there.
-    if let Some(e) = records.base.iter().chain(&records.reps).flatten().find_map(|r| r.error.clone()) {
-        bail!("a base design simulation failed: {e}");
+    let mut done: std::collections::HashMap<String, simulator::Record> = std::collections::HashMap::new();
+    for (j, r) in jobs.iter().zip(recs) {
+        done.insert(sim.job_key(j)?, r);
     }
-    design::write_csv(out, &study, &plan, &records)?;
-    let models = design::surrogates(&study, &plan, &records, &fit)?;
-    let s = model::Surrogate::new(&study, fit.clone(), models);
-    let base_fit = s.fit(&model::Spec::base(), &s.used);
-    let failed = design::failed_effects(&study, &plan, &records);
-    let scr = screen::screen(&s, &base_fit.x, &failed);
-    let det = detect::detect(&s, base_fit, &scr, &study.rules, study.seed, &failed);
-    say(format!("detection: {} (χ² = {:.2} on {} dof)", if det.fired { "fired" } else { "nothing fired" }, det.chi2, det.dof));
-    let survivors: Vec<usize> = scr.iter().enumerate().filter(|(_, x)| x.survivor).map(|(k, _)| k).collect();
-    let naming = if det.fired {
-        name::name(&s, &survivors, study.seed)
-    } else {
-        name::Naming {
-            verdict: "none".into(),
-            effects: vec![],
-            models: vec![],
-            inclusion: vec![],
-            next_test: None,
-            reasons: vec![format!("no detection test fired ({})", det.correction)],
-            chosen: None,
+    // Analyse; where a candidate's fit lies far beyond its simulated levels, simulate it
+    // there and analyse again (at most twice), within the budget.
+    let mut round = 0;
+    let (records, s, scr, det, naming) = loop {
+        let records = design::Records::sort(&plan, plan.jobs(&study).iter().map(|j| Ok(done[&sim.job_key(j)?].clone())).collect::<Result<Vec<_>>>()?);
+        // The base design must run; an effect level that fails leaves that effect out there.
+        if let Some(e) = records.base.iter().chain(&records.reps).flatten().find_map(|r| r.error.clone()) {
+            bail!("a base design simulation failed: {e}");
         }
+        let models = design::surrogates(&study, &plan, &records, &fit)?;
+        let s = model::Surrogate::new(&study, fit.clone(), models);
+        let base_fit = s.fit(&model::Spec::base(), &s.used);
+        let failed = design::failed_effects(&study, &plan, &records);
+        let scr = screen::screen(&s, &base_fit.x, &failed);
+        let det = detect::detect(&s, base_fit, &scr, &study.rules, study.seed, &failed);
+        say(format!("detection: {} (χ² = {:.2} on {} dof)", if det.fired { "fired" } else { "nothing fired" }, det.chi2, det.dof));
+        let survivors: Vec<usize> = scr.iter().enumerate().filter(|(_, x)| x.survivor).map(|(k, _)| k).collect();
+        let mut naming = if det.fired {
+            name::name(&s, &survivors, study.seed)
+        } else {
+            name::Naming {
+                verdict: "none".into(),
+                effects: vec![],
+                models: vec![],
+                inclusion: vec![],
+                next_test: None,
+                reasons: vec![format!("no detection test fired ({})", det.correction)],
+                chosen: None,
+            }
+        };
+        let extra = if round < ADAPT_ROUNDS { design::levels_to_add(&study, &plan, &naming.models) } else { vec![] };
+        if extra.is_empty() {
+            break (records, s, scr, det, naming);
+        }
+        let mut wider = plan.clone();
+        wider.add_levels(&extra);
+        let new_jobs: Vec<simulator::Job> = wider.jobs(&study).into_iter().filter(|j| sim.job_key(j).is_ok_and(|k| !done.contains_key(&k))).collect();
+        let needed = done.len() + distinct_jobs(sim.as_ref(), &new_jobs)? + show_sims;
+        let what = extra.iter().map(|(k, l, v)| format!("{} at {l} (fitted {v:.4})", study.candidates[*k].name())).collect::<Vec<_>>().join(", ");
+        if needed > study.budget {
+            naming.reasons.push(format!("signatures extrapolated beyond their levels ({what}): a level there needs {needed} simulations in all, more than the budget of {}", study.budget));
+            break (records, s, scr, det, naming);
+        }
+        say(format!("levels added where the fits lie beyond the design: {what} ({} simulations)", new_jobs.len()));
+        for (j, r) in new_jobs.iter().zip(sim.run_progress(&new_jobs, args.progress, "levels")?) {
+            done.insert(sim.job_key(j)?, r);
+        }
+        plan = wider;
+        round += 1;
     };
+    design::write_csv(out, &study, &plan, &records)?;
     say(format!("verdict: {} {:?}", naming.verdict, naming.effects));
     let chosen = naming.chosen.as_ref().map(|spec| {
         let m = naming.models.iter().find(|m| &m.spec == spec).expect("chosen model was ranked");

@@ -160,7 +160,7 @@ pub fn write(out: &Path, i: &Inputs) -> Result<serde_json::Value> {
         "inclusion": i.naming.inclusion,
         "next_test": i.naming.next_test,
         "reasons": i.naming.reasons,
-        "design": { "fit_points": i.plan.points.len(), "base_runs": i.plan.base_xi.len(), "replicates": i.plan.replicates.len(), "effect_levels": i.plan.levels.iter().map(|(k, l)| json!({ "effect": study.candidates[*k].name(), "levels": l })).collect::<Vec<_>>() },
+        "design": { "fit_points": i.plan.points.len(), "base_runs": i.plan.base_xi.len(), "replicates": i.plan.replicates.len(), "effect_levels": i.plan.levels.iter().map(|(k, l)| json!({ "effect": study.candidates[*k].name(), "levels": l })).collect::<Vec<_>>(), "added_levels": i.plan.added.iter().map(|(k, l, v)| json!({ "effect": study.candidates[*k].name(), "level": l, "fitted_before": v })).collect::<Vec<_>>() },
         "plots": plots,
         "wall_time_s": i.wall_time_s,
     });
@@ -206,6 +206,14 @@ fn report_md(i: &Inputs, verdict: &str, plots: &[String]) -> Result<String> {
         for d in &i.det.drift {
             writeln!(r, "- {}", d.sentence)?;
         }
+    }
+    if !i.plan.added.is_empty() {
+        writeln!(
+            r,
+            "\nLevels added to the design after a first naming, where a candidate's fit lay beyond {}× its farthest simulated level (its signature was extrapolated there); the analysis below is on the design with them: {}.",
+            super::design::EXTRAPOLATION_LIMIT,
+            i.plan.added.iter().map(|(k, l, v)| format!("{} at {l} (fitted {v:.4})", study.candidates[*k].name())).collect::<Vec<_>>().join(", ")
+        )?;
     }
     writeln!(
         r,
