@@ -321,6 +321,9 @@ impl Records {
 /// the extrapolation named the wrong effect.
 pub const EXTRAPOLATION_LIMIT: f64 = 2.0;
 
+/// The same for a candidate that already got a level added and whose refit lies beyond it.
+pub const REFIT_EXTRAPOLATION_LIMIT: f64 = 1.25;
+
 /// Levels to add after a first naming (candidate, level, fitted value): for each fitted
 /// single-effect model whose parameter lies more than [`EXTRAPOLATION_LIMIT`] × beyond its
 /// farthest level on that side, one at the fitted value, to two significant digits (so that
@@ -337,7 +340,10 @@ pub fn levels_to_add(study: &Study, plan: &Plan, models: &[super::name::Ranked])
         let null = c.null()[0];
         let side = (v - null).signum();
         let reach = levels.iter().map(|l| (l - null) * side).fold(0.0, f64::max);
-        if !((v - null).abs() > EXTRAPOLATION_LIMIT * reach) {
+        // A fit that moved on past a level added for it shows a signature bending there, so
+        // even a short extrapolation of it is not trusted.
+        let limit = if plan.added.iter().any(|a| a.0 == k) { REFIT_EXTRAPOLATION_LIMIT } else { EXTRAPOLATION_LIMIT };
+        if !((v - null).abs() > limit * reach) {
             continue;
         }
         let level = two_significant(v).clamp(c.lower[0], c.upper[0]);
@@ -352,8 +358,16 @@ fn two_significant(v: f64) -> f64 {
     if v == 0.0 || !v.is_finite() {
         return v;
     }
-    let unit = 10f64.powf(v.abs().log10().floor() - 1.0);
-    (v / unit).round() * unit
+    // Scaled by an exact power of ten on the side that keeps the result exact (0.94, not
+    // 0.9400000000000001).
+    let e = v.abs().log10().floor() as i32 - 1;
+    if e < 0 {
+        let m = 10f64.powi(-e);
+        (v * m).round() / m
+    } else {
+        let u = 10f64.powi(e);
+        (v / u).round() * u
+    }
 }
 
 /// Transformed value of a datum's observable in a record.
@@ -526,7 +540,15 @@ pub fn failed_effects(study: &Study, plan: &Plan, recs: &Records) -> Vec<(String
 
 #[cfg(test)]
 mod tests {
-    use super::Curve;
+    use super::{Curve, two_significant};
+
+    #[test]
+    fn added_levels_carry_two_significant_digits_exactly() {
+        assert_eq!(two_significant(0.93748), 0.94);
+        assert_eq!(two_significant(-0.02247), -0.022);
+        assert_eq!(two_significant(1523.0), 1500.0);
+        assert_eq!(two_significant(0.0), 0.0);
+    }
 
     #[test]
     fn three_points_keep_the_quadratic_and_more_pass_through_every_level() {
