@@ -326,7 +326,8 @@ pub const REFIT_EXTRAPOLATION_LIMIT: f64 = 1.25;
 
 /// Levels to add after a first naming (candidate, level, fitted value): for each fitted
 /// single-effect model whose parameter lies more than [`EXTRAPOLATION_LIMIT`] × beyond its
-/// farthest level on that side, one at the fitted value, to two significant digits (so that
+/// farthest level on that side ([`REFIT_EXTRAPOLATION_LIMIT`] × once a level was added for
+/// it), one at the fitted value, to two significant digits (so that
 /// near data sets share the runs) and within the bounds. Measurement effects are applied to
 /// predictions exactly and need none.
 pub fn levels_to_add(study: &Study, plan: &Plan, models: &[super::name::Ranked]) -> Vec<(usize, f64, f64)> {
