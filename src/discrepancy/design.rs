@@ -324,15 +324,28 @@ pub const EXTRAPOLATION_LIMIT: f64 = 2.0;
 /// The same for a candidate that already got a level added and whose refit lies beyond it.
 pub const REFIT_EXTRAPOLATION_LIMIT: f64 = 1.25;
 
+/// A single is within reach of the best single when its held-out gain over the base is at
+/// least this share of the best's…
+pub const REACH_FRACTION: f64 = 0.5;
+/// …or falls short of it by no more than this many nats. A better-simulated signature moves a
+/// fit's gain by a few nats (the crusher's head spin +0.03 extrapolated from ±0.01 sat 4–8
+/// nats behind a wrong leader, with 72–84 % of its gain); a candidate thousands of nats and
+/// two thirds of the gain behind (the head spin pinned at −0.05 on an idle-power twin) cannot
+/// be brought level by its signature's shape, and a level for it is a run for nothing.
+pub const REACH_NATS: f64 = 20.0;
+
 /// Levels to add after a first naming (candidate, level, fitted value): for each fitted
-/// single-effect model whose parameter lies more than [`EXTRAPOLATION_LIMIT`] × beyond its
+/// single-effect model within reach of the best single ([`REACH_FRACTION`], [`REACH_NATS`])
+/// whose parameter lies more than [`EXTRAPOLATION_LIMIT`] × beyond its
 /// farthest level on that side ([`REFIT_EXTRAPOLATION_LIMIT`] × once a level was added for
 /// it), one at the fitted value, to two significant digits (so that
 /// near data sets share the runs) and within the bounds. Measurement effects are applied to
 /// predictions exactly and need none.
 pub fn levels_to_add(study: &Study, plan: &Plan, models: &[super::name::Ranked]) -> Vec<(usize, f64, f64)> {
     let mut out: Vec<(usize, f64, f64)> = Vec::new();
-    for m in models.iter().filter(|m| m.spec.effects.len() == 1 && !m.spec.trend) {
+    let singles = || models.iter().filter(|m| m.spec.effects.len() == 1 && !m.spec.trend);
+    let best = singles().map(|m| m.gain).fold(f64::NEG_INFINITY, f64::max);
+    for m in singles().filter(|m| within_reach(m.gain, best)) {
         let k = m.spec.effects[0];
         let (Some((_, levels)), Some(&(_, v, ..))) = (plan.levels.iter().find(|(kk, _)| *kk == k), m.effect_parameters.first()) else {
             continue;
@@ -353,6 +366,12 @@ pub fn levels_to_add(study: &Study, plan: &Plan, models: &[super::name::Ranked])
         }
     }
     out
+}
+
+/// Whether a single with held-out gain `gain` over the base is within reach of the best
+/// single's `best`.
+fn within_reach(gain: f64, best: f64) -> bool {
+    gain >= REACH_FRACTION * best || best - gain <= REACH_NATS
 }
 
 fn two_significant(v: f64) -> f64 {
@@ -541,7 +560,7 @@ pub fn failed_effects(study: &Study, plan: &Plan, recs: &Records) -> Vec<(String
 
 #[cfg(test)]
 mod tests {
-    use super::{Curve, two_significant};
+    use super::{Curve, two_significant, within_reach};
 
     #[test]
     fn added_levels_carry_two_significant_digits_exactly() {
@@ -549,6 +568,22 @@ mod tests {
         assert_eq!(two_significant(-0.02247), -0.022);
         assert_eq!(two_significant(1523.0), 1500.0);
         assert_eq!(two_significant(0.0), 0.0);
+    }
+
+    #[test]
+    fn levels_go_to_the_singles_that_compete() {
+        // Gains measured on the closed-form crusher twins: the head spin +0.03 behind a wrong
+        // leader (seeds 1, 3) is in reach; the spin pinned at −0.05 on an idle-power twin, 35 %
+        // of the idle power's gain and 3000 nats behind, is not.
+        assert!(within_reach(20.10, 24.06));
+        assert!(within_reach(20.29, 28.33));
+        assert!(!within_reach(1617.85, 4677.0));
+        // The leader itself, and a small gain near a small best (within 20 nats).
+        assert!(within_reach(4677.0, 4677.0));
+        assert!(within_reach(3.0, 22.0));
+        assert!(!within_reach(3.0, 24.0));
+        // A single worse than the base is out of reach of a best that gained.
+        assert!(!within_reach(-30.0, 5.0));
     }
 
     #[test]
