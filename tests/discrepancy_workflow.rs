@@ -125,6 +125,10 @@ fn the_library_form_missing_natures_does_not_name_a_second_effect() {
         let (s, _) = twin_and_run("crusher.toml", "idle-form", &["idle_power=600"], &[], seed);
         assert_eq!(s["verdict"], "named", "seed {seed}");
         assert_eq!(s["effects"], serde_json::json!(["idle_power"]), "seed {seed}");
+        // The head spin fits these data only pinned at its bound, thousands of nats behind the
+        // idle power: out of reach, it gets no design level (it got one, 8 runs, before the
+        // reach rule).
+        assert_eq!(s["design"]["added_levels"], serde_json::json!([]), "seed {seed}");
     }
 }
 
