@@ -361,11 +361,16 @@ pub fn levels_to_add(study: &Study, plan: &Plan, models: &[super::name::Ranked])
             continue;
         }
         let level = two_significant(v).clamp(c.lower[0], c.upper[0]);
-        if level != null && !levels.contains(&level) && !out.iter().any(|e| e.0 == k) {
+        if level != null && !levels.contains(&level) {
             out.push((k, level, v));
         }
     }
     out
+}
+
+/// Added levels as text: "head_spin at 0.031 (fitted 0.0306), …".
+pub fn describe_levels(study: &Study, levels: &[(usize, f64, f64)]) -> String {
+    levels.iter().map(|(k, l, v)| format!("{} at {l} (fitted {v:.4})", study.candidates[*k].name())).collect::<Vec<_>>().join(", ")
 }
 
 /// Whether a single with held-out gain `gain` over the base is within reach of the best

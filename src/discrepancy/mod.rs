@@ -143,7 +143,7 @@ pub fn run(args: &RunArgs) -> Result<serde_json::Value> {
         wider.add_levels(&extra);
         let new_jobs: Vec<simulator::Job> = wider.jobs(&study).into_iter().filter(|j| sim.job_key(j).is_ok_and(|k| !done.contains_key(&k))).collect();
         let needed = done.len() + distinct_jobs(sim.as_ref(), &new_jobs)? + show_sims;
-        let what = extra.iter().map(|(k, l, v)| format!("{} at {l} (fitted {v:.4})", study.candidates[*k].name())).collect::<Vec<_>>().join(", ");
+        let what = design::describe_levels(&study, &extra);
         if needed > study.budget {
             naming.reasons.push(format!("signatures extrapolated beyond their levels ({what}): a level there needs {needed} simulations in all, more than the budget of {}", study.budget));
             break (records, s, scr, det, naming);

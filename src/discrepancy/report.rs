@@ -210,9 +210,10 @@ fn report_md(i: &Inputs, verdict: &str, plots: &[String]) -> Result<String> {
     if !i.plan.added.is_empty() {
         writeln!(
             r,
-            "\nLevels added to the design after a first naming, where a candidate's fit lay beyond {}× its farthest simulated level (its signature was extrapolated there); the analysis below is on the design with them: {}.",
+            "\nLevels added to the design after a first naming, where a competing candidate's fit lay beyond {}× its farthest simulated level ({}× once a level had been added for it; its signature was extrapolated there); the analysis below is on the design with them: {}.",
             super::design::EXTRAPOLATION_LIMIT,
-            i.plan.added.iter().map(|(k, l, v)| format!("{} at {l} (fitted {v:.4})", study.candidates[*k].name())).collect::<Vec<_>>().join(", ")
+            super::design::REFIT_EXTRAPOLATION_LIMIT,
+            super::design::describe_levels(study, &i.plan.added)
         )?;
     }
     writeln!(
