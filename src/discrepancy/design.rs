@@ -218,6 +218,10 @@ pub struct DatumModel {
     /// Jittered runs averaged into each signature level.
     pub signature_runs: usize,
     pub n_rep: usize,
+    /// Each replicate packing's deviation from the replicates' mean (transformed units; empty
+    /// unless every replicate reports): which way each packing moved this datum, so that
+    /// the offsets of one test's observables can be correlated as the packings move them.
+    pub rep_dev: Vec<f64>,
     /// The datum's point index in the plan.
     pub point: usize,
 }
@@ -424,6 +428,7 @@ pub fn surrogates(study: &Study, plan: &Plan, recs: &Records, data: &[Datum]) ->
         loo_pool.entry(key.clone()).or_default().extend(loo);
         let reps: Vec<f64> = recs.reps[pi].iter().filter_map(|r| observe(r, d, t)).collect();
         let mean = reps.iter().sum::<f64>() / reps.len() as f64;
+        let rep_dev: Vec<f64> = if reps.len() > 1 && reps.len() == recs.reps[pi].len() { reps.iter().map(|v| v - mean).collect() } else { vec![] };
         if reps.len() > 1 {
             let var = reps.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (reps.len() - 1) as f64;
             rep_pool.entry(key).or_default().push(var);
@@ -468,6 +473,7 @@ pub fn surrogates(study: &Study, plan: &Plan, recs: &Records, data: &[Datum]) ->
             h0,
             signature_runs: plan.jitter.len(),
             n_rep: reps.len().max(1),
+            rep_dev,
             point: pi,
         });
     }

@@ -108,9 +108,8 @@ fn null_family(s: &Surrogate, fit: &Fit, names: &[&str], count: usize, seed: u64
     (0..count)
         .map(|_| {
             let mut x = fit.x.clone();
-            for (g, o) in s.offsets.iter().enumerate() {
-                x[lay.offset_at + g] = o.tau * stats::gauss(&mut rng);
-            }
+            let delta = s.draw_offsets(&mut rng);
+            x[lay.offset_at..lay.offset_at + delta.len()].copy_from_slice(&delta);
             for i in 0..s.data.len() {
                 star.y[i] = s.predict(&base, &lay, &x, i) + s.s_of(&base, i) * stats::gauss(&mut rng);
             }
@@ -306,9 +305,8 @@ mod tests {
         let (mut fired, mut fired_holm) = (0, 0);
         for d in 0..sets {
             let mut x = x_true.clone();
-            for (g, o) in s.offsets.iter().enumerate() {
-                x[lay.offset_at + g] = o.tau * stats::gauss(&mut rng);
-            }
+            let delta = s.draw_offsets(&mut rng);
+            x[lay.offset_at..lay.offset_at + delta.len()].copy_from_slice(&delta);
             s.y = (0..s.data.len()).map(|i| s.predict(&base, &lay, &x, i) + s.s[i] * stats::gauss(&mut rng)).collect();
             let f = s.fit(&base, &s.used);
             let scr = screen::screen(&s, &f.x, &[]);

@@ -10,6 +10,19 @@
 //! covariance, written so that leave-one-condition-out folds learn it from their training
 //! data. Each datum keeps its independent variance (lab², the surface's error).
 //!
+//! One packing moves all of a test's observables at once (a denser specimen is stiffer and
+//! stronger; a feed that packs tighter draws more power and passes more mass), so the
+//! offsets of one test are correlated a priori: correlation = (1 − λ) R̂ + λ I, with R̂ the
+//! replicate packings' sample correlation of the groups (their deviations from the
+//! replicates' mean, averaged over the group's conditions) and λ the shrinkage towards
+//! independence of Schäfer & Strimmer (2005, Stat. Appl. Genet. Mol. Biol. 4(1) 32, eq. for
+//! λ* with target "diagonal, unit variance"), floored at `MIN_SHRINKAGE`, from three
+//! replicates on: two give R̂ = ±1 from one difference, which says which way the packings
+//! moved the observables but not how tightly, and keep independent offsets. Independent
+//! offsets price a shift common to every observable — the study's packings against the
+//! lab's specimens — once per group, and the base and effect parameters, whose priors are
+//! flat, take it instead.
+//!
 //! The trend term is the catch-all that keeps "something is missing that is not in the
 //! library" a real verdict: per observable a free level and, for every condition variable
 //! with at least two levels in the fit data, a slope on the condition's trend scale (Dakota's
@@ -22,6 +35,13 @@ use super::effects::Kind;
 use super::observable::Observable;
 use super::stats::{self, Fit};
 use super::study::Study;
+use nalgebra::DMatrix;
+
+/// The least shrinkage of the replicates' correlation towards independence: at most half
+/// of the sample correlation enters the prior (Schäfer–Strimmer's λ* rests on few
+/// replicates too). At half, a shift along the packings' direction costs (1 + (k − 1)/2)/k
+/// of its independent price over k groups, one against it at most twice.
+pub const MIN_SHRINKAGE: f64 = 0.5;
 
 /// Which terms a model has.
 #[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
@@ -61,6 +81,70 @@ pub struct OffsetGroup {
     pub key: (usize, String),
     pub tau: f64,
     pub dof: f64,
+    /// The replicate packings' deviations, averaged over the group's data (empty if unknown).
+    pub dev: Vec<f64>,
+}
+
+/// The offsets of one test with their prior correlation's lower Cholesky factor.
+#[derive(Clone, Debug)]
+pub struct OffsetBlock {
+    pub groups: Vec<usize>,
+    pub chol: DMatrix<f64>,
+    /// ln det of the prior correlation.
+    pub log_det: f64,
+    /// λ: 1 = independent offsets.
+    pub shrinkage: f64,
+}
+
+impl OffsetBlock {
+    /// Builds the block of `groups` (indices into `all`).
+    pub fn new(groups: Vec<usize>, all: &[OffsetGroup]) -> OffsetBlock {
+        let k = groups.len();
+        let devs: Vec<&[f64]> = groups.iter().map(|&g| all[g].dev.as_slice()).collect();
+        // Every replicate deviation vector has one entry per replicate: the groups that have them.
+        let n = devs.iter().map(|d| d.len()).max().unwrap_or(0);
+        let usable = |d: &[f64]| d.len() == n && n >= 2 && d.iter().any(|v| *v != 0.0);
+        // Standardised deviations x_ri (unit sample variance, n − 1 denominator).
+        let x: Vec<Option<Vec<f64>>> = devs
+            .iter()
+            .map(|d| {
+                usable(d).then(|| {
+                    let sd = (d.iter().map(|v| v * v).sum::<f64>() / (n as f64 - 1.0)).sqrt();
+                    d.iter().map(|v| v / sd).collect()
+                })
+            })
+            .collect();
+        let mut r = DMatrix::<f64>::identity(k, k);
+        let (mut var_sum, mut r2_sum) = (0.0, 0.0);
+        for i in 0..k {
+            for j in 0..i {
+                let (Some(xi), Some(xj)) = (&x[i], &x[j]) else { continue };
+                let w: Vec<f64> = xi.iter().zip(xj).map(|(a, b)| a * b).collect();
+                let wbar = w.iter().sum::<f64>() / n as f64;
+                let rij = n as f64 / (n as f64 - 1.0) * wbar;
+                r[(i, j)] = rij.clamp(-1.0, 1.0);
+                r[(j, i)] = r[(i, j)];
+                var_sum += n as f64 / (n as f64 - 1.0).powi(3) * w.iter().map(|v| (v - wbar).powi(2)).sum::<f64>();
+                r2_sum += rij * rij;
+            }
+        }
+        // λ* = Σ Var(r_ij) / Σ r_ij² (Schäfer & Strimmer 2005, table 1 target D), which needs
+        // three replicates at least; floored (see MIN_SHRINKAGE).
+        // Two packings give one difference: its sign pattern is no estimate of a correlation
+        // (measured: taken at half weight it cost the two-packing suites as much as it gave),
+        // so they keep independent offsets.
+        let lambda = if n < 3 {
+            1.0
+        } else if r2_sum > 0.0 {
+            (var_sum / r2_sum).clamp(MIN_SHRINKAGE, 1.0)
+        } else {
+            1.0
+        };
+        let c = DMatrix::<f64>::identity(k, k) * lambda + r * (1.0 - lambda);
+        let chol = c.clone().cholesky().map(|ch| ch.l()).unwrap_or_else(|| DMatrix::identity(k, k));
+        let log_det = 2.0 * chol.diagonal().iter().map(|v| v.ln()).sum::<f64>();
+        OffsetBlock { groups, chol, log_det, shrinkage: lambda }
+    }
 }
 
 /// The fit data with their surrogates and standardisation.
@@ -76,6 +160,8 @@ pub struct Surrogate<'a> {
     /// Data in the likelihood (derived observables excluded).
     pub used: Vec<usize>,
     pub offsets: Vec<OffsetGroup>,
+    /// The offsets by test, with their prior correlation.
+    pub blocks: Vec<OffsetBlock>,
     /// Offset group of each datum.
     pub group: Vec<Option<usize>>,
 }
@@ -118,6 +204,9 @@ impl<'a> Surrogate<'a> {
         }
         let mut offsets: Vec<OffsetGroup> = Vec::new();
         let mut group = vec![None; data.len()];
+        // Per group: the summed replicate deviations and how many data gave them (None once
+        // one datum lacks them).
+        let mut dev_sum: Vec<Option<(Vec<f64>, usize)>> = Vec::new();
         for &i in &used {
             let m = &models[i];
             // The model's packings are shared by every prediction of the group; the lab's
@@ -130,13 +219,37 @@ impl<'a> Surrogate<'a> {
             let g = match offsets.iter().position(|o| o.key == key) {
                 Some(g) => g,
                 None => {
-                    offsets.push(OffsetGroup { key, tau, dof: (m.n_rep as f64 - 1.0).max(1.0) });
+                    offsets.push(OffsetGroup { key, tau, dof: (m.n_rep as f64 - 1.0).max(1.0), dev: vec![] });
+                    dev_sum.push(Some((vec![0.0; m.rep_dev.len()], 0)));
                     offsets.len() - 1
                 }
             };
             group[i] = Some(g);
+            dev_sum[g] = dev_sum[g].take().filter(|(v, _)| !m.rep_dev.is_empty() && v.len() == m.rep_dev.len()).map(|(mut v, c)| {
+                v.iter_mut().zip(&m.rep_dev).for_each(|(a, b)| *a += b);
+                (v, c + 1)
+            });
         }
-        Surrogate { study, data, models, y, s, trend, used, offsets, group }
+        for (o, d) in offsets.iter_mut().zip(dev_sum) {
+            if let Some((v, c)) = d {
+                o.dev = v.iter().map(|x| x / c as f64).collect();
+            }
+        }
+        let mut tests: Vec<usize> = offsets.iter().map(|o| o.key.0).collect();
+        tests.sort();
+        tests.dedup();
+        let blocks = tests.into_iter().map(|t| OffsetBlock::new((0..offsets.len()).filter(|&g| offsets[g].key.0 == t).collect(), &offsets)).collect();
+        Surrogate { study, data, models, y, s, trend, used, offsets, blocks, group }
+    }
+
+    /// The offsets' prior residuals (`whiten_offsets`).
+    pub fn offset_rows(&self, delta: &[f64]) -> Vec<f64> {
+        whiten_offsets(&self.offsets, &self.blocks, delta)
+    }
+
+    /// Packing offsets drawn from their prior (`draw_offsets`).
+    pub fn draw_offsets(&self, rng: &mut impl rand::Rng) -> Vec<f64> {
+        draw_offsets(&self.offsets, &self.blocks, rng)
     }
 
     /// The offset group a datum (e.g. a held-out one) shares with the fit data, if any.
@@ -246,7 +359,7 @@ impl<'a> Surrogate<'a> {
                 if v.is_finite() { v } else { 1e3 }
             })
             .collect();
-        r.extend(self.offsets.iter().enumerate().map(|(g, o)| x[lay.offset_at + g] / o.tau));
+        r.extend(self.offset_rows(&x[lay.offset_at..lay.offset_at + self.offsets.len()]));
         r
     }
 
@@ -293,7 +406,41 @@ impl<'a> Surrogate<'a> {
     pub fn log_norm(&self, spec: &Spec, subset: &[usize]) -> f64 {
         let root = (2.0 * std::f64::consts::PI).sqrt();
         subset.iter().map(|&i| -(self.s_of(spec, i) * root).ln()).sum::<f64>() + self.offsets.iter().map(|o| -(o.tau * root).ln()).sum::<f64>()
+            - 0.5 * self.blocks.iter().map(|b| b.log_det).sum::<f64>()
     }
+}
+
+/// The offsets' prior residuals: δ/τ whitened by each test's prior correlation, one per
+/// group (their squares sum to δᵀ Σ⁻¹ δ).
+pub fn whiten_offsets(offsets: &[OffsetGroup], blocks: &[OffsetBlock], delta: &[f64]) -> Vec<f64> {
+    // Row i of a block goes where its group i is (independent offsets: δ_g/τ_g in place).
+    let mut rows = vec![0.0; offsets.len()];
+    for b in blocks {
+        let v: Vec<f64> = b.groups.iter().map(|&g| delta[g] / offsets[g].tau).collect();
+        // Forward substitution L w = v.
+        let mut w = vec![0.0; v.len()];
+        for i in 0..v.len() {
+            let s: f64 = (0..i).map(|j| b.chol[(i, j)] * w[j]).sum();
+            w[i] = (v[i] - s) / b.chol[(i, i)];
+        }
+        for (&g, wi) in b.groups.iter().zip(w) {
+            rows[g] = wi;
+        }
+    }
+    rows
+}
+
+/// Packing offsets drawn from their prior (δ = τ L z), by group.
+pub fn draw_offsets(offsets: &[OffsetGroup], blocks: &[OffsetBlock], rng: &mut impl rand::Rng) -> Vec<f64> {
+    // One normal per group, in group order.
+    let z: Vec<f64> = offsets.iter().map(|_| stats::gauss(rng)).collect();
+    let mut delta = vec![0.0; offsets.len()];
+    for b in blocks {
+        for (i, &g) in b.groups.iter().enumerate() {
+            delta[g] = offsets[g].tau * (0..=i).map(|j| b.chol[(i, j)] * z[b.groups[j]]).sum::<f64>();
+        }
+    }
+    delta
 }
 
 /// The packing offset (transformed), the measurement effects (raw scale) and the trend
@@ -332,4 +479,100 @@ pub fn finish_datum(study: &Study, d: &Datum, m: &DatumModel, spec: &Spec, lay: 
         }
     }
     y
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn group(dev: &[f64]) -> OffsetGroup {
+        OffsetGroup { key: (0, String::new()), tau: 1.0, dof: dev.len() as f64 - 1.0, dev: dev.to_vec() }
+    }
+
+    fn correlation(b: &OffsetBlock) -> DMatrix<f64> {
+        &b.chol * b.chol.transpose()
+    }
+
+    /// Two packings keep independent offsets (identity prior, δ/τ in place).
+    #[test]
+    fn two_packings_keep_independent_offsets() {
+        let all: Vec<OffsetGroup> = (0..3).map(|i| OffsetGroup { tau: 0.5 + i as f64, ..group(if i == 2 { &[0.01, -0.01] } else { &[-0.02, 0.02] }) }).collect();
+        let b = OffsetBlock::new(vec![0, 1, 2], &all);
+        assert_eq!((b.shrinkage, b.log_det), (1.0, 0.0));
+        assert_eq!(whiten_offsets(&all, &[b], &[1.0, 3.0, -5.0]), vec![2.0, 2.0, -2.0]);
+    }
+
+    /// Packings that move the groups in step (three replicates, deviations proportional up
+    /// to sign): the correlation is the sign of each pair's product, shrunk by the floor's
+    /// half; a shift along the packings' direction then costs 1.8 (not 9) over nine groups,
+    /// one against it at most twice its independent price; a group without replicate
+    /// deviations stays independent.
+    #[test]
+    fn packings_in_step_give_the_direction_shrunk_by_half() {
+        let mut all: Vec<OffsetGroup> = (0..9).map(|i| group(if i % 3 == 2 { &[0.01, -0.02, 0.01] } else { &[-0.02, 0.04, -0.02] })).collect();
+        all.push(group(&[]));
+        let b = OffsetBlock::new((0..10).collect(), &all);
+        assert_eq!(b.shrinkage, MIN_SHRINKAGE);
+        let c = correlation(&b);
+        assert!((c[(0, 1)] - 0.5).abs() < 1e-12 && (c[(0, 2)] + 0.5).abs() < 1e-12 && c[(0, 9)].abs() < 1e-12 && (c[(9, 9)] - 1.0).abs() < 1e-12, "{c}");
+        let blocks = vec![b.clone()];
+        let along: Vec<f64> = (0..9).map(|i| if i % 3 == 2 { -1.0 } else { 1.0 }).chain([0.0]).collect();
+        let cost = |d: &[f64]| whiten_offsets(&all, &blocks, d).iter().map(|r| r * r).sum::<f64>();
+        assert!((cost(&along) - 9.0 / 5.0).abs() < 1e-9, "{}", cost(&along));
+        let mut against = vec![0.0; 10];
+        against[0] = 1.0;
+        against[1] = -1.0;
+        assert!((cost(&against) - 4.0).abs() < 1e-9, "{}", cost(&against));
+        // ln det: (1 − ρ)^(k−1) (1 − ρ + kρ) on the nine, ρ = 1/2.
+        assert!((b.log_det - (8.0 * 0.5f64.ln() + 5.0f64.ln())).abs() < 1e-9);
+    }
+
+    /// Four packings whose deviations are unrelated: Schäfer–Strimmer's λ* is near one;
+    /// whatever it is, the prior is positive definite and within the floor.
+    #[test]
+    fn unrelated_packings_shrink_towards_independence() {
+        let all = vec![group(&[1.0, -1.0, 1.0, -1.0]), group(&[1.0, 1.0, -1.0, -1.0]), group(&[1.0, -1.0, -1.0, 1.0])];
+        let b = OffsetBlock::new(vec![0, 1, 2], &all);
+        assert!(b.shrinkage >= MIN_SHRINKAGE && b.shrinkage <= 1.0);
+        let c = correlation(&b);
+        for i in 0..3 {
+            for j in 0..3 {
+                assert!((c[(i, j)] - if i == j { 1.0 } else { 0.0 }).abs() < 1e-12, "{c}");
+            }
+        }
+        // Strongly related ones keep (1 − λ) of their correlation, λ ≥ the floor.
+        let all = vec![group(&[1.0, -1.0, 0.5, -0.5]), group(&[1.1, -0.9, 0.5, -0.7]), group(&[2.0, -2.1, 0.9, -0.8])];
+        let b = OffsetBlock::new(vec![0, 1, 2], &all);
+        let c = correlation(&b);
+        assert!(c[(0, 1)] > 0.45 && c[(0, 1)] <= 0.5 && b.shrinkage >= MIN_SHRINKAGE, "{c} λ = {}", b.shrinkage);
+        assert!(c.clone().cholesky().is_some());
+    }
+
+    /// Drawn offsets have the prior's covariance.
+    #[test]
+    fn drawn_offsets_have_the_prior_covariance() {
+        use rand::SeedableRng;
+        let all = vec![group(&[-0.02, 0.03, -0.01]), group(&[0.01, -0.01, 0.0]), group(&[-0.03, 0.03, 0.001])];
+        let b = OffsetBlock::new(vec![0, 1, 2], &all);
+        assert!(b.shrinkage < 1.0);
+        let blocks = vec![b.clone()];
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(3);
+        let n = 20000;
+        let mut cov = DMatrix::<f64>::zeros(3, 3);
+        for _ in 0..n {
+            let d = draw_offsets(&all, &blocks, &mut rng);
+            for i in 0..3 {
+                for j in 0..3 {
+                    cov[(i, j)] += d[i] * d[j] / n as f64;
+                }
+            }
+        }
+        let c = correlation(&b);
+        for i in 0..3 {
+            for j in 0..3 {
+                // sd of a sample covariance of unit-variance normals over n draws ≲ √2/√n.
+                assert!((cov[(i, j)] - c[(i, j)]).abs() < 4.0 * (2.0 / n as f64).sqrt(), "{cov} vs {c}");
+            }
+        }
+    }
 }

@@ -29,6 +29,18 @@ pub struct Inputs<'a> {
     pub wall_time_s: f64,
 }
 
+/// An offset group's key (`observable@None`, `observable@Some(x µm)`) as the report writes it.
+fn group_label(key: &str) -> String {
+    match key.split_once('@') {
+        Some((name, "None")) => name.to_string(),
+        Some((name, x)) => match x.trim_start_matches("Some(").trim_end_matches(')').parse::<f64>() {
+            Ok(um) => format!("{name}@{} mm", um * 1e-6),
+            Err(_) => key.to_string(),
+        },
+        None => key.to_string(),
+    }
+}
+
 fn sentence(i: &Inputs) -> String {
     let n = i.naming;
     let h = &i.shown.heldout;
@@ -194,9 +206,29 @@ fn report_md(i: &Inputs, verdict: &str, plots: &[String]) -> Result<String> {
     }
     writeln!(
         r,
-        "\nχ² = {:.2} on {} degrees of freedom. Per-datum variance = lab sd² + the response surface's estimation error (one run's scatter about it, its leave-one-out error, times the leverage), plus one signature's scatter per effect, plus one packing offset per test and observable with prior sd = replicate spread/√n (every prediction uses the same packings); residuals.csv has each part.\n",
+        "\nχ² = {:.2} on {} degrees of freedom. Per-datum variance = lab sd² + the response surface's estimation error (one run's scatter about it, its leave-one-out error, times the leverage), plus one signature's scatter per effect, plus one packing offset per test and observable with prior sd = replicate spread/√n (every prediction uses the same packings), correlated across a test's observables as its replicate packings move them; residuals.csv has each part.\n",
         i.det.chi2, i.det.dof
     )?;
+    for b in &i.s.blocks {
+        let o = &i.s.offsets;
+        let c = &b.chol * b.chol.transpose();
+        let mut pairs: Vec<String> = Vec::new();
+        for a in 0..b.groups.len() {
+            for d in 0..a {
+                pairs.push(format!("{}–{} {:+.2}", group_label(&o[b.groups[d]].key.1), group_label(&o[b.groups[a]].key.1), c[(a, d)]));
+            }
+        }
+        if !pairs.is_empty() && b.shrinkage < 1.0 {
+            writeln!(
+                r,
+                "Packing offsets of test {}: prior correlation (1 − λ) R̂ + λ I with λ = {:.2} (R̂ from {} replicates): {}.\n",
+                study.tests[o[b.groups[0]].key.0].name,
+                b.shrinkage,
+                o[b.groups[0]].dev.len(),
+                pairs.join(", ")
+            )?;
+        }
+    }
     writeln!(r, "## Detection (family-wise α = {}; {})\n\n| check | statistic | p | p (adjusted) | fired | detail |\n|---|---|---|---|---|---|", study.rules.alpha, i.det.correction)?;
     for c in &i.det.checks {
         writeln!(r, "| {} | {:.3} | {} | {} | {} | {} |", c.name, c.statistic, fmt_p(c.p), fmt_p(c.p_adjusted), if c.fired { "**yes**" } else { "no" }, c.detail)?;

@@ -117,6 +117,7 @@ fn bare_model(study: &Study, d: &Datum, rec: &Record, pool: &std::collections::B
         h0: 0.0,
         signature_runs: 1,
         n_rep,
+        rep_dev: vec![],
         point: 0,
     }
 }
@@ -141,7 +142,7 @@ fn real_fit_predictions(s: &Surrogate, recs: &[Record], spec: &Spec, x: &[f64]) 
 fn chi2_of(s: &Surrogate, lay: &super::model::Layout, x: &[f64], pred: &[Option<f64>]) -> f64 {
     // Real runs: one simulation's scatter, not the surface's.
     let data: f64 = s.used.iter().map(|&i| pred[i].map_or(1e6, |p| ((s.y[i] - p) / s.models[i].sd_single()).powi(2))).sum();
-    data + s.offsets.iter().enumerate().map(|(g, o)| (x[lay.offset_at + g] / o.tau).powi(2)).sum::<f64>()
+    data + s.offset_rows(&x[lay.offset_at..lay.offset_at + s.offsets.len()]).iter().map(|r| r * r).sum::<f64>()
 }
 
 /// Refits models by real simulation, each from its surrogate fit, in lockstep so that every
