@@ -16,6 +16,7 @@ use crate::neighbours::BLOCK;
 const PENDING: usize = pair_lanes::BATCH;
 use crate::walls::{MeshHit, WallHit, WallLoad};
 use rayon::prelude::*;
+use std::time::Instant;
 
 /// A later block's particle's share of a pair that crosses blocks.
 #[derive(Clone, Copy, Debug, Default)]
@@ -99,17 +100,25 @@ impl Scene {
         let lane_laws = pair_lanes::lane_laws(models);
         let lane_laws = &lane_laws;
         let (pi, pj) = (&self.pairs.i, &self.pairs.j);
-        let newborn = self.newborn.clone();
+        let newborn_range = self.newborn.clone();
+        let newborn = &newborn_range;
 
-        // (A) pair pass.
+        // (A) pair pass, and the bond pass beside it: the two write disjoint memory (the
+        // particles' sums and the pair states; the per-bond results and bond states) and read
+        // only the particles, so with two threads or more they run at once — a chamber of one
+        // block (one pair block, a bond chunk or two) would otherwise keep one thread idle.
         let states = layout.split_links(&mut self.pairs.state);
         let elastic = layout.split_links(&mut self.pair_elastic);
         let cross = layout.split_cross(&mut self.pair_cross);
-        let pair_sums: Vec<PairSums> = force
+        let beside = !self.bonds.is_empty() && rayon::current_num_threads() > 1;
+        let (force_ref, torque_ref, held_ref, cons_ref) = (&mut force, &mut torque, &mut held, &mut cons_buf);
+        let pair_pass = move || -> (Vec<PairSums>, f64) {
+            let started = Instant::now();
+            let sums = force_ref
             .par_chunks_mut(BLOCK)
-            .zip(torque.par_chunks_mut(BLOCK))
-            .zip(held.par_chunks_mut(BLOCK))
-            .zip(cons_buf.par_chunks_mut(BLOCK))
+            .zip(torque_ref.par_chunks_mut(BLOCK))
+            .zip(held_ref.par_chunks_mut(BLOCK))
+            .zip(cons_ref.par_chunks_mut(BLOCK))
             .zip(states.into_par_iter().zip(elastic.into_par_iter()).zip(cross.into_par_iter()))
             .enumerate()
             .map(|(b, ((((fs, ts), hs), cs), ((states, elastic), cross)))| {
@@ -193,11 +202,23 @@ impl Scene {
                 sums
             })
             .collect();
-        laps.lap(Phase::Pairs);
-
-        // Bond pass (per-bond results, gathered below).
-        if !self.bonds.is_empty() {
-            let crate::bond::force::BondPass { stored, damped, friction, failures } = self.bonds.compute(&self.particles, dt, self.time, &mut self.bond_results);
+            (sums, started.elapsed().as_secs_f64())
+        };
+        // Bond pass (per-bond results, gathered in the particle pass).
+        let (bonds, bond_results, time) = (&mut self.bonds, &mut self.bond_results, self.time);
+        let mut bond_pass = move || -> (Option<crate::bond::force::BondPass>, f64) {
+            let started = Instant::now();
+            let pass = (!bonds.is_empty()).then(|| bonds.compute(p, dt, time, bond_results));
+            (pass, started.elapsed().as_secs_f64())
+        };
+        let ((pair_sums, pair_seconds), (bond_pass, bond_seconds)) = if beside {
+            rayon::join(pair_pass, bond_pass)
+        } else {
+            let a = pair_pass();
+            (a, bond_pass())
+        };
+        laps.lap_shared(&[(Phase::Pairs, pair_seconds), (Phase::Bonds, bond_seconds)]);
+        if let Some(crate::bond::force::BondPass { stored, damped, friction, failures }) = bond_pass {
             self.energy.elastic_bond = stored;
             self.energy.dissipated_bond_damping += damped;
             self.energy.dissipated_joint_friction += friction;
@@ -209,7 +230,6 @@ impl Scene {
                 }
             }
             self.failures.extend(failures);
-            laps.lap(Phase::Bonds);
         }
         let bond_results = &self.bond_results;
         let bonds = &self.bonds;

@@ -72,6 +72,20 @@ impl Laps {
         }
     }
 
+    /// Books the time since the previous lap to phases that ran at once, in proportion to the
+    /// seconds each was busy (so the phases still add up to the step's wall time).
+    pub(crate) fn lap_shared(&mut self, busy: &[(Phase, f64)]) {
+        if let Some(last) = self.last {
+            let now = Instant::now();
+            let wall = (now - last).as_secs_f64();
+            let total: f64 = busy.iter().map(|b| b.1).sum();
+            for &(phase, seconds) in busy {
+                self.seconds[phase as usize] += if total > 0.0 { wall * seconds / total } else { wall / busy.len() as f64 };
+            }
+            self.last = Some(now);
+        }
+    }
+
     pub(crate) fn add_to(&self, times: &mut Option<PhaseTimes>) {
         if let Some(t) = times {
             for (a, b) in t.seconds.iter_mut().zip(self.seconds) {
