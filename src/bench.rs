@@ -265,6 +265,9 @@ pub struct CrusherReport {
     pub scene_heap_bytes: usize,
     pub phases: PhaseTimes,
     pub particle_steps: f64,
+    /// Pair-list builds during the timed steps, and the skin they use (m).
+    pub neighbour_builds: u64,
+    pub skin: f64,
 }
 
 /// Times a crusher scenario with its chamber loaded: runs `warmup` simulated seconds with the
@@ -294,10 +297,15 @@ pub fn crusher(opts: &CrusherOptions) -> Result<CrusherReport> {
         let start_time = scene.time;
         let t0 = Instant::now();
         let mut particle_steps = 0.0;
+        let (mut neighbour_builds, mut generation) = (0, scene.pairs.generation);
         for _ in 0..opts.steps {
             scene.step();
             machine.step_hook(&mut scene);
             particle_steps += scene.particles.len() as f64;
+            if scene.pairs.generation != generation {
+                neighbour_builds += 1;
+                generation = scene.pairs.generation;
+            }
         }
         let seconds = t0.elapsed().as_secs_f64();
         Ok(CrusherReport {
@@ -315,6 +323,8 @@ pub fn crusher(opts: &CrusherOptions) -> Result<CrusherReport> {
             steps_per_s: opts.steps as f64 / seconds,
             time_step: scene.settings.dt,
             peak_memory_bytes: crate::output::peak_memory_bytes(),
+            neighbour_builds,
+            skin: scene.pairs.skin,
         })
     })
 }

@@ -26,6 +26,14 @@ macro_rules! stage {
                 $stage { $($($name: [0.0; $n],)+)+ used: 0, item: [0; $n] }
             }
         }
+        impl $crate::lanes::Pooled for $stage {
+            fn pool<R>(f: impl FnOnce(&mut Vec<Box<Self>>) -> R) -> Option<R> {
+                thread_local! {
+                    static POOL: std::cell::RefCell<Vec<Box<$stage>>> = const { std::cell::RefCell::new(Vec::new()) };
+                }
+                POOL.try_with(|p| f(&mut p.borrow_mut())).ok()
+            }
+        }
         impl $stage {
             /// Fills the unused lanes with lane 0's values, so they compute finite numbers
             /// that nobody reads.
@@ -37,6 +45,45 @@ macro_rules! stage {
     };
 }
 pub(crate) use stage;
+
+/// A scratch value kept by each thread between uses ([`Reused`]).
+pub(crate) trait Pooled: Default + 'static {
+    /// Runs `f` on this thread's pool (None while the thread is being torn down).
+    fn pool<R>(f: impl FnOnce(&mut Vec<Box<Self>>) -> R) -> Option<R>;
+}
+
+/// A stage (or other scratch) taken from this thread's pool and given back when dropped: a
+/// stage is tens of kB, and allocating and zeroing one per block and step cost more than the
+/// small chamber's whole gather (it also flushed L1). What a reused stage still holds is never
+/// read: a batch fills its lanes and pads the rest before its loops run.
+pub(crate) struct Reused<T: Pooled>(Option<Box<T>>);
+
+impl<T: Pooled> Reused<T> {
+    pub(crate) fn take() -> Self {
+        Reused(Some(T::pool(|p| p.pop()).flatten().unwrap_or_default()))
+    }
+}
+
+impl<T: Pooled> std::ops::Deref for Reused<T> {
+    type Target = T;
+    fn deref(&self) -> &T {
+        self.0.as_deref().expect("taken until dropped")
+    }
+}
+
+impl<T: Pooled> std::ops::DerefMut for Reused<T> {
+    fn deref_mut(&mut self) -> &mut T {
+        self.0.as_deref_mut().expect("taken until dropped")
+    }
+}
+
+impl<T: Pooled> Drop for Reused<T> {
+    fn drop(&mut self) {
+        if let Some(b) = self.0.take() {
+            T::pool(|p| p.push(b));
+        }
+    }
+}
 
 /// Defines `fn $name(args)`: the kernel `$kernel(args)` (an `#[inline(always)]` fn of straight
 /// lane loops) run with AVX2 where the CPU has it, portable otherwise.

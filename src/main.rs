@@ -725,6 +725,7 @@ fn dispatch(cli: Cli) -> Result<()> {
             if let Some(m) = r.peak_memory_bytes {
                 println!("peak memory: {:.1} MB", m as f64 / 1e6);
             }
+            println!("neighbour builds: {} in {steps} steps (skin {:.3e} m)", r.neighbour_builds, r.skin);
             print!("{}", bench::phase_table(&r.phases, r.particle_steps, r.seconds));
         }
     }

@@ -151,7 +151,7 @@ impl Bonds {
             .zip(self.strain_rate.par_chunks_mut(CHUNK))
             .zip(models.into_par_iter())
             .enumerate()
-            .map_init(Box::<super::lanes::Stage>::default, |stage, (c, ((((res, (normal, length)), intact), strain_rate), models))| {
+            .map_init(crate::lanes::Reused::<super::lanes::Stage>::take, |stage, (c, ((((res, (normal, length)), intact), strain_rate), models))| {
                 let mut chunk = Chunk { first: c * CHUNK, res, normal, length, intact, strain_rate, models, energy: 0.0, lost: Dissipated::default(), failures: Vec::new(), failed: Vec::new() };
                 // Bonds in order: parallel bonds without dashpots wait in the stage; any other
                 // bond first flushes it, so every sum and event keeps bond order.

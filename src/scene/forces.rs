@@ -115,93 +115,93 @@ impl Scene {
         let pair_pass = move || -> (Vec<PairSums>, f64) {
             let started = Instant::now();
             let sums = force_ref
-            .par_chunks_mut(BLOCK)
-            .zip(torque_ref.par_chunks_mut(BLOCK))
-            .zip(held_ref.par_chunks_mut(BLOCK))
-            .zip(cons_ref.par_chunks_mut(BLOCK))
-            .zip(states.into_par_iter().zip(elastic.into_par_iter()).zip(cross.into_par_iter()))
-            .enumerate()
-            .map(|(b, ((((fs, ts), hs), cs), ((states, elastic), cross)))| {
-                fs.fill(Vec3::zeros());
-                ts.fill(Vec3::zeros());
-                hs.fill(0.0);
-                cs.fill(Vec3::zeros());
-                let base = b * BLOCK;
-                let end = base + fs.len();
-                let first = layout.link_start[b] as usize;
-                let mut sums = PairSums::default();
-                let mut slot = 0;
-                // Touching pairs wait in `pending` (a few at a time, so their loads stay in
-                // L1) and are evaluated together, in lanes where they can; their loads are
-                // then added in pair order, so the sums do not depend on the batching.
-                let mut pending: Vec<Touching> = Vec::with_capacity(PENDING);
-                let mut evaluated = pair_lanes::Evaluated::default();
-                let mut apply = |pending: &mut Vec<Touching>, states: &mut [ContactState], elastic: &mut [f64], cross: &mut [CrossLoad]| {
-                    pair_lanes::evaluate(p, models, lane_laws, n_mat, pending, states, dt, &newborn, &mut evaluated);
-                    for (k, t) in pending.iter().enumerate() {
-                        let (i, j) = (t.i as usize, t.j as usize);
-                        let Some(r) = evaluated.load(k) else {
-                            elastic[t.q as usize] = 0.0;
+                .par_chunks_mut(BLOCK)
+                .zip(torque_ref.par_chunks_mut(BLOCK))
+                .zip(held_ref.par_chunks_mut(BLOCK))
+                .zip(cons_ref.par_chunks_mut(BLOCK))
+                .zip(states.into_par_iter().zip(elastic.into_par_iter()).zip(cross.into_par_iter()))
+                .enumerate()
+                .map(|(b, ((((fs, ts), hs), cs), ((states, elastic), cross)))| {
+                    fs.fill(Vec3::zeros());
+                    ts.fill(Vec3::zeros());
+                    hs.fill(0.0);
+                    cs.fill(Vec3::zeros());
+                    let base = b * BLOCK;
+                    let end = base + fs.len();
+                    let first = layout.link_start[b] as usize;
+                    let mut sums = PairSums::default();
+                    let mut slot = 0;
+                    // Touching pairs wait in `pending` (a few at a time, so their loads stay in
+                    // L1) and are evaluated together, in lanes where they can; their loads are
+                    // then added in pair order, so the sums do not depend on the batching.
+                    let mut pending: Vec<Touching> = Vec::with_capacity(PENDING);
+                    let mut evaluated = crate::lanes::Reused::<pair_lanes::Evaluated>::take();
+                    let mut apply = |pending: &mut Vec<Touching>, states: &mut [ContactState], elastic: &mut [f64], cross: &mut [CrossLoad]| {
+                        pair_lanes::evaluate(p, models, lane_laws, n_mat, pending, states, dt, &newborn, &mut evaluated);
+                        for (k, t) in pending.iter().enumerate() {
+                            let (i, j) = (t.i as usize, t.j as usize);
+                            let Some(r) = evaluated.load(k) else {
+                                elastic[t.q as usize] = 0.0;
+                                if t.slot != NO_SLOT {
+                                    cross[t.slot as usize] = CrossLoad::default();
+                                }
+                                continue;
+                            };
+                            elastic[t.q as usize] = r.elastic;
+                            let half = 0.5 * r.elastic;
+                            let a = i - base;
+                            fs[a] += r.force;
+                            ts[a] += r.torque_i;
+                            hs[a] += half;
+                            cs[a] += r.conservative;
                             if t.slot != NO_SLOT {
-                                cross[t.slot as usize] = CrossLoad::default();
+                                cross[t.slot as usize] = CrossLoad { force: -r.force, torque: r.torque_j, energy: half, conservative: -r.conservative };
+                            } else {
+                                let c = j - base;
+                                fs[c] -= r.force;
+                                ts[c] += r.torque_j;
+                                hs[c] += half;
+                                cs[c] -= r.conservative;
+                            }
+                            sums.elastic += r.elastic;
+                            sums.dissipated += r.dissipated;
+                            sums.dissipated_tangential += r.dissipated_tangential;
+                            sums.stiffness_work += r.stiffness_work;
+                            sums.contacts += 1;
+                            if r.impact > 0.0 {
+                                sums.impacts.push((i as u32, j as u32, r.impact));
+                            }
+                        }
+                        pending.clear();
+                    };
+                    for q in 0..states.len() {
+                        let (i, j) = (pi[first + q] as usize, pj[first + q] as usize);
+                        let crossing = j >= end;
+                        let this_slot = if crossing {
+                            slot += 1;
+                            slot - 1
+                        } else {
+                            NO_SLOT as usize
+                        };
+                        let sum = p.radius[i] + p.radius[j];
+                        if (p.pos[j] - p.pos[i]).norm_squared() >= sum * sum {
+                            states[q] = ContactState::default();
+                            elastic[q] = 0.0;
+                            if crossing {
+                                cross[this_slot] = CrossLoad::default();
                             }
                             continue;
-                        };
-                        elastic[t.q as usize] = r.elastic;
-                        let half = 0.5 * r.elastic;
-                        let a = i - base;
-                        fs[a] += r.force;
-                        ts[a] += r.torque_i;
-                        hs[a] += half;
-                        cs[a] += r.conservative;
-                        if t.slot != NO_SLOT {
-                            cross[t.slot as usize] = CrossLoad { force: -r.force, torque: r.torque_j, energy: half, conservative: -r.conservative };
-                        } else {
-                            let c = j - base;
-                            fs[c] -= r.force;
-                            ts[c] += r.torque_j;
-                            hs[c] += half;
-                            cs[c] -= r.conservative;
                         }
-                        sums.elastic += r.elastic;
-                        sums.dissipated += r.dissipated;
-                        sums.dissipated_tangential += r.dissipated_tangential;
-                        sums.stiffness_work += r.stiffness_work;
-                        sums.contacts += 1;
-                        if r.impact > 0.0 {
-                            sums.impacts.push((i as u32, j as u32, r.impact));
+                        pending.push(Touching { q: q as u32, i: i as u32, j: j as u32, slot: this_slot as u32 });
+                        if pending.len() == PENDING {
+                            apply(&mut pending, states, elastic, cross);
                         }
                     }
-                    pending.clear();
-                };
-                for q in 0..states.len() {
-                    let (i, j) = (pi[first + q] as usize, pj[first + q] as usize);
-                    let crossing = j >= end;
-                    let this_slot = if crossing {
-                        slot += 1;
-                        slot - 1
-                    } else {
-                        NO_SLOT as usize
-                    };
-                    let sum = p.radius[i] + p.radius[j];
-                    if (p.pos[j] - p.pos[i]).norm_squared() >= sum * sum {
-                        states[q] = ContactState::default();
-                        elastic[q] = 0.0;
-                        if crossing {
-                            cross[this_slot] = CrossLoad::default();
-                        }
-                        continue;
-                    }
-                    pending.push(Touching { q: q as u32, i: i as u32, j: j as u32, slot: this_slot as u32 });
-                    if pending.len() == PENDING {
-                        apply(&mut pending, states, elastic, cross);
-                    }
-                }
-                apply(&mut pending, states, elastic, cross);
-                debug_assert_eq!(slot, cross.len());
-                sums
-            })
-            .collect();
+                    apply(&mut pending, states, elastic, cross);
+                    debug_assert_eq!(slot, cross.len());
+                    sums
+                })
+                .collect();
             (sums, started.elapsed().as_secs_f64())
         };
         // Bond pass (per-bond results, gathered in the particle pass).
@@ -235,7 +235,7 @@ impl Scene {
         let bonds = &self.bonds;
 
         // (B) particle pass.
-        let candidates = &self.wall_candidates;
+        let candidates = &self.wall_candidates.mask;
         let (layout, cross) = (&self.pairs.layout, &self.pair_cross);
         let walls = &self.walls;
         let nw = walls.len();
@@ -435,50 +435,110 @@ impl Scene {
 }
 
 impl Scene {
-    /// Finds which walls each particle may touch until the candidates are found again: at each
-    /// neighbour build, and when a moving wall has travelled a skin since they were found.
-    /// Between builds a particle moves less than half the skin from where it was at the build
-    /// (so less than a skin from where it was at any later search): a fixed wall further than
-    /// `r + skin` cannot be reached, nor a moving wall further than `r + 2 skin` before it has
-    /// travelled a skin. A candidate set larger than the contacts changes no result.
+    /// Keeps, per particle, the walls it may touch ([`WallCandidates`]). A mask found at
+    /// position x₀ with the wall at pose P₀ holds while the particle is within a skin of x₀ and
+    /// the wall has not moved (fixed walls, margin: the skin) or has travelled less than a skin
+    /// (moving meshes, margin: two skins). Between neighbour builds a particle stays within
+    /// half a skin of where it was at the build; so at each build only the particles that have
+    /// come half a skin from their x₀ are searched again, and a wall that moved has its bit
+    /// found again for every particle. Moving planes are cheap to test: every particle keeps
+    /// them. A candidate set larger than the contacts changes no result.
     fn update_wall_candidates(&mut self) {
-        let key = (self.pairs.generation, self.walls.len());
-        if self.walls.len() > 64 {
-            self.wall_candidates.clear();
+        let c = &mut self.wall_candidates;
+        let (walls, p) = (&self.walls, &self.particles);
+        if walls.len() > 64 || walls.is_empty() {
+            c.mask.clear();
             return;
         }
         let skin = self.pairs.skin;
-        let current = key == self.wall_candidates_key && self.wall_candidates.len() == self.particles.len() && self.wall_candidates_pose.len() == self.walls.len();
-        // Moving planes are cheap to test: every particle keeps them.
-        let tracked = |w: &crate::walls::Wall| !w.motion.is_fixed() && w.is_mesh();
-        let moved = || self.walls.iter().zip(&self.wall_candidates_pose).any(|(w, then)| tracked(w) && !(w.travel_since(then) < skin));
-        if self.walls.is_empty() || (current && !moved()) {
-            return;
-        }
-        let (walls, p) = (&self.walls, &self.particles);
         let margins: Vec<Option<f64>> = walls
             .iter()
             .map(|w| {
                 if w.motion.is_fixed() {
                     Some(skin)
-                } else if tracked(w) {
+                } else if w.is_mesh() {
                     Some(2.0 * skin)
                 } else {
                     None
                 }
             })
             .collect();
-        self.wall_candidates = (0..p.len())
-            .into_par_iter()
-            .map_init(Vec::new, |scratch, k| {
-                walls.iter().zip(&margins).enumerate().fold(0u64, |mask, (w, (wall, margin))| match margin {
-                    Some(m) if !wall.may_touch(&p.pos[k], p.radius[k], *m, scratch) => mask,
-                    _ => mask | (1 << w),
-                })
+        let bit = |w: usize, x: &Vec3, r: f64| -> u64 {
+            match margins[w] {
+                Some(m) if !walls[w].may_touch(x, r, m) => 0,
+                _ => 1 << w,
+            }
+        };
+        let all_walls = |x: &Vec3, r: f64| (0..walls.len()).fold(0u64, |mask, w| mask | bit(w, x, r));
+        let same_set = c.mask.len() == p.len() && c.id == p.id && c.skin == skin && c.margin == margins && c.pose.len() == walls.len();
+        if !same_set {
+            c.mask = (0..p.len()).into_par_iter().map(|k| all_walls(&p.pos[k], p.radius[k])).collect();
+            c.at = p.pos.clone();
+            c.radius = p.radius.clone();
+            c.id = p.id.clone();
+            c.skin = skin;
+            c.margin = margins;
+            c.pose = walls.iter().map(|w| w.pose()).collect();
+            c.generation = self.pairs.generation;
+            return;
+        }
+        // Walls that moved: a fixed one by any amount (its margin is the skin only), a moving
+        // mesh by a skin. Their bits are found again at the particles' x₀.
+        let moved: Vec<usize> = (0..walls.len())
+            .filter(|&w| match margins[w] {
+                Some(_) if walls[w].motion.is_fixed() => walls[w].pose() != c.pose[w],
+                Some(_) => !(walls[w].travel_since(&c.pose[w]) < skin),
+                None => false,
             })
             .collect();
-        self.wall_candidates_key = key;
-        self.wall_candidates_pose = walls.iter().map(|w| w.pose()).collect();
+        if !moved.is_empty() {
+            let clear = moved.iter().fold(u64::MAX, |m, &w| m & !(1 << w));
+            let (at, radius) = (&c.at, &c.radius);
+            c.mask.par_iter_mut().enumerate().for_each(|(k, mask)| {
+                *mask = moved.iter().fold(*mask & clear, |m, &w| m | bit(w, &at[k], radius[k]));
+            });
+            for &w in &moved {
+                c.pose[w] = walls[w].pose();
+            }
+        }
+        if c.generation != self.pairs.generation {
+            let half2 = (0.5 * skin).powi(2);
+            let WallCandidates { mask, at, radius, .. } = c;
+            mask.par_iter_mut().zip(at.par_iter_mut()).zip(radius.par_iter_mut()).enumerate().for_each(|(k, ((mask, at), radius))| {
+                if !((p.pos[k] - *at).norm_squared() < half2) || p.radius[k] > *radius {
+                    *mask = all_walls(&p.pos[k], p.radius[k]);
+                    *at = p.pos[k];
+                    *radius = p.radius[k];
+                }
+            });
+            c.generation = self.pairs.generation;
+        }
+    }
+}
+
+/// Per particle, the walls it may touch until they are found again
+/// ([`Scene::update_wall_candidates`]).
+#[derive(Clone, Debug, Default)]
+pub(crate) struct WallCandidates {
+    /// Bit w set when wall w must be tested (empty: test every wall; more than 64 walls are
+    /// never culled).
+    pub(crate) mask: Vec<u64>,
+    /// Where each particle was, and its radius, when its mask was found.
+    at: Vec<Vec3>,
+    radius: Vec<f64>,
+    /// The particle set and the skin the masks were found for.
+    id: Vec<u64>,
+    skin: f64,
+    /// Each wall's margin (None: always tested) and pose when its bits were found.
+    margin: Vec<Option<f64>>,
+    pose: Vec<(crate::math::Mat3, Vec3)>,
+    /// Pair-list generation at the last update.
+    generation: u64,
+}
+
+impl WallCandidates {
+    pub(crate) fn heap_bytes(&self) -> usize {
+        self.mask.capacity() * 8 + self.at.capacity() * 24 + self.radius.capacity() * 8 + self.id.capacity() * 8 + self.pose.capacity() * std::mem::size_of::<(crate::math::Mat3, Vec3)>()
     }
 }
 
@@ -696,5 +756,83 @@ impl WallPass<'_> {
         }
         old.clear();
         old.extend_from_slice(new_contacts);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::contact::ContactModel;
+    use crate::geometry::mesh::TriMesh;
+    use crate::material::{InteractionTable, Material};
+    use crate::math::Vec3;
+    use crate::particles::{NO_CLUSTER, Particles};
+    use crate::scene::{Scene, Settings};
+    use crate::walls::{Motion, Wall};
+    use rand::{RngExt, SeedableRng};
+
+    /// Every wall a sphere touches is among its candidates at every step, while spheres fly
+    /// through a turning box, an oscillating one, a fixed one and a plane at up to 6 m/s (a
+    /// neighbour build every few steps, most spheres slow) — and the lists do cull.
+    #[test]
+    fn wall_candidates_cover_every_contact() {
+        const STEPS: usize = 6000;
+        let rock = Material { name: "rock".into(), density: 2650.0, youngs_modulus: 5e7, poisson_ratio: 0.25 };
+        let mut table = InteractionTable::new(vec![rock.clone()]);
+        table.set(0, 0, ContactModel::hertz_mindlin(&rock, &rock, 0.5, 0.5, 0.0));
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(7);
+        let mut p = Particles::default();
+        for k in 0..300 {
+            let x = Vec3::new(rng.random_range(-0.02..0.02), rng.random_range(-0.02..0.02), rng.random_range(-0.02..0.02));
+            // A few fast spheres force frequent builds; the rest barely move between them.
+            let speed = if k % 30 == 0 { 6.0 } else { 0.05 };
+            let v = Vec3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)).normalize() * speed;
+            p.push(x, v, rng.random_range(0.0006..0.0012), rock.density, 0, NO_CLUSTER);
+        }
+        // Spheres at rest 1 mm above the oscillating box, which rises into them: only the
+        // box's own travel can make them candidates in time.
+        for a in 0..5 {
+            for b in 0..5 {
+                let x = Vec3::new(0.0085 + 0.0018 * a as f64, 0.0085 + 0.0018 * b as f64, 0.004 + 0.0008 + 0.001);
+                p.push(x, Vec3::zeros(), 0.0008, rock.density, 0, NO_CLUSTER);
+            }
+        }
+        let cube = |c: Vec3, h: f64| TriMesh::cuboid(c - Vec3::repeat(h), c + Vec3::repeat(h));
+        let walls = vec![
+            Wall::mesh("turning", cube(Vec3::zeros(), 0.006), 0.002, 0, Motion::Rotate { point: Vec3::zeros(), axis: Vec3::new(0.2, 0.0, 1.0), rate: 40.0 }),
+            Wall::mesh("oscillating", cube(Vec3::new(0.012, 0.012, 0.0), 0.004), 0.002, 0, Motion::Oscillate { amplitude: Vec3::new(0.0, 0.0, 0.004), frequency: 25.0 }),
+            Wall::mesh("fixed", cube(Vec3::new(-0.012, -0.012, 0.0), 0.004), 0.002, 0, Motion::Fixed),
+            Wall::plane("floor", Vec3::new(0.0, 0.0, -0.015), Vec3::z(), 0, Motion::Fixed),
+        ];
+        let settings = Settings { dt: 1e-6, gravity: Vec3::zeros(), local_damping: 0.0, skin: 2e-4 };
+        let mut scene = Scene::new(p, walls, table, settings).expect("valid scene");
+        scene.prepare();
+        let (mut hits, mut scratch) = (Vec::new(), Vec::new());
+        let (mut contacts, mut culled, builds0) = (0usize, 0usize, scene.pairs.builds);
+        let mut risen = 0usize;
+        for _ in 0..STEPS {
+            scene.step();
+            let mask = &scene.wall_candidates.mask;
+            assert_eq!(mask.len(), scene.particles.len());
+            for k in 0..scene.particles.len() {
+                for (w, wall) in scene.walls.iter().enumerate() {
+                    hits.clear();
+                    wall.detect(&scene.particles.pos[k], scene.particles.radius[k], &mut hits, &mut scratch);
+                    if !hits.is_empty() {
+                        contacts += 1;
+                        assert!(mask[k] & (1 << w) != 0, "step {}: sphere {k} touches wall {} but is not its candidate", scene.steps, wall.name);
+                    } else if mask[k] & (1 << w) == 0 {
+                        culled += 1;
+                    }
+                }
+            }
+        }
+        let n = scene.particles.len();
+        risen += scene.particles.vel[n - 25..].iter().filter(|v| v.z > 0.01).count();
+        let builds = scene.pairs.builds - builds0;
+        assert!(builds > 100, "neighbour builds: {builds}");
+        assert!(contacts > 1000, "sphere-wall contacts seen: {contacts}");
+        // Most sphere-wall tests are culled.
+        assert!(culled as f64 > 0.5 * (STEPS * n * 4) as f64, "culled {culled}");
+        assert!(risen >= 20, "spheres the rising box lifted: {risen} of 25");
     }
 }

@@ -140,14 +140,8 @@ pub struct Scene {
     pair_cross: Vec<forces::CrossLoad>,
     /// Elastic energy of every listed pair at the last force evaluation, J (0 when apart).
     pair_elastic: Vec<f64>,
-    /// Per particle, bit w set when wall w must be tested until the next neighbour build
-    /// (empty: test every wall; more than 64 walls are never culled).
-    wall_candidates: Vec<u64>,
-    /// Pair-list generation and wall count the candidates were found for.
-    wall_candidates_key: (u64, usize),
-    /// Each wall's pose when the candidates were found (a moving wall's candidates hold while
-    /// it has travelled less than the skin since).
-    wall_candidates_pose: Vec<(crate::math::Mat3, Vec3)>,
+    /// Per particle, the walls it may touch (forces.rs).
+    wall_candidates: forces::WallCandidates,
     bond_results: Vec<crate::bond::force::BondResult>,
 }
 
@@ -185,9 +179,7 @@ impl Scene {
             energy_initialised: false,
             pair_cross: Vec::new(),
             pair_elastic: Vec::new(),
-            wall_candidates: Vec::new(),
-            wall_candidates_key: (0, 0),
-            wall_candidates_pose: Vec::new(),
+            wall_candidates: Default::default(),
             bonds: Bonds::default(),
             failures: Vec::new(),
             failure_counts: (0, 0),
@@ -555,7 +547,7 @@ impl Scene {
             + self.pairs.heap_bytes()
             + self.pair_cross.capacity() * std::mem::size_of::<forces::CrossLoad>()
             + self.pair_elastic.capacity() * 8
-            + self.wall_candidates.capacity() * 8
+            + self.wall_candidates.heap_bytes()
             + self.wall_contacts.iter().map(|c| 24 + c.capacity() * std::mem::size_of::<WallContact>()).sum::<usize>()
     }
 }

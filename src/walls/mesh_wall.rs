@@ -93,6 +93,26 @@ impl MeshWall {
         }
     }
 
+    /// Whether any triangle comes within `r` of `p` — a superset of [`Self::contacts`] being
+    /// non-empty (no edge-activity or duplicate rules), for the walls' candidate lists, which
+    /// may hold more than the contacts. Stops at the first such triangle.
+    pub fn within(&self, p: &Vec3, r: f64) -> bool {
+        let near = |t: u32| {
+            let (centre, radius) = self.bounds[t as usize];
+            let reach = radius + r;
+            if (p - centre).norm_squared() >= reach * reach {
+                return false;
+            }
+            let [a, b, c] = self.mesh.corners(t as usize);
+            if (p - a).dot(&self.normals[t as usize]).abs() >= r {
+                return false;
+            }
+            let (q, _) = closest_point_on_triangle(p, &a, &b, &c);
+            (p - q).norm_squared() < r * r
+        };
+        if r <= self.grid.reach { self.grid.candidates(p).iter().any(|&t| near(t)) } else { self.grid.candidates_within(p, r).into_iter().any(near) }
+    }
+
     fn contacts_among(&self, candidates: &[u32], p: &Vec3, r: f64, out: &mut Vec<MeshHit>) {
         let start = out.len();
         for &t in candidates {

@@ -219,17 +219,13 @@ impl Wall {
     /// current pose. Used to cull wall tests between neighbour-list builds: a fixed wall is
     /// tested with the skin as the margin, a moving one with the skin plus the travel it is
     /// allowed before the candidates are found again ([`Wall::travel_since`]).
-    pub fn may_touch(&self, x: &Vec3, r: f64, margin: f64, scratch: &mut Vec<MeshHit>) -> bool {
+    pub fn may_touch(&self, x: &Vec3, r: f64, margin: f64) -> bool {
         match &self.shape {
             WallShape::Plane { .. } => {
                 let (p, n) = self.plane_world;
                 (x - p).dot(&n) < r + margin
             }
-            WallShape::Mesh(m) => {
-                scratch.clear();
-                m.contacts(&self.to_body(x), r + margin, scratch);
-                !scratch.is_empty()
-            }
+            WallShape::Mesh(m) => m.within(&self.to_body(x), r + margin),
         }
     }
 
