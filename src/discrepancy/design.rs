@@ -500,6 +500,14 @@ pub fn part_key(d: &Datum) -> (usize, String) {
     (d.test, format!("{}@{:?}", d.observable.name(), d.x.map(|x| (x * 1e6).round())))
 }
 
+/// [`part_key`]'s group as a reader sees it: the observable, and its size in mm if it has one.
+pub fn part_label(d: &Datum) -> String {
+    match d.x {
+        Some(x) => format!("{}@{} mm", d.observable.name(), (x * 1e6).round() * 1e-3),
+        None => d.observable.name().to_string(),
+    }
+}
+
 /// design.csv: every design simulation with its point, base parameters, effect level and
 /// what it reported (for a look at the surrogate's raw material).
 pub fn write_csv(out: &std::path::Path, study: &Study, plan: &Plan, recs: &Records) -> Result<()> {

@@ -79,6 +79,8 @@ pub struct TrendTerm {
 #[derive(Clone, Debug)]
 pub struct OffsetGroup {
     pub key: (usize, String),
+    /// The group as report.md names it ([`super::design::part_label`]).
+    pub label: String,
     pub tau: f64,
     pub dof: f64,
     /// The replicate packings' deviations, averaged over the group's data (empty if unknown).
@@ -103,6 +105,12 @@ impl OffsetBlock {
         let devs: Vec<&[f64]> = groups.iter().map(|&g| all[g].dev.as_slice()).collect();
         // Every replicate deviation vector has one entry per replicate: the groups that have them.
         let n = devs.iter().map(|d| d.len()).max().unwrap_or(0);
+        // Two packings give one difference: its sign pattern is no estimate of a correlation
+        // (measured: taken at half weight it cost the two-packing suites as much as it gave),
+        // so they, and a single packing, keep independent offsets.
+        if n < 3 {
+            return OffsetBlock { groups, chol: DMatrix::identity(k, k), log_det: 0.0, shrinkage: 1.0 };
+        }
         let usable = |d: &[f64]| d.len() == n && n >= 2 && d.iter().any(|v| *v != 0.0);
         // Standardised deviations x_ri (unit sample variance, n − 1 denominator).
         let x: Vec<Option<Vec<f64>>> = devs
@@ -130,16 +138,7 @@ impl OffsetBlock {
         }
         // λ* = Σ Var(r_ij) / Σ r_ij² (Schäfer & Strimmer 2005, table 1 target D), which needs
         // three replicates at least; floored (see MIN_SHRINKAGE).
-        // Two packings give one difference: its sign pattern is no estimate of a correlation
-        // (measured: taken at half weight it cost the two-packing suites as much as it gave),
-        // so they keep independent offsets.
-        let lambda = if n < 3 {
-            1.0
-        } else if r2_sum > 0.0 {
-            (var_sum / r2_sum).clamp(MIN_SHRINKAGE, 1.0)
-        } else {
-            1.0
-        };
+        let lambda = if r2_sum > 0.0 { (var_sum / r2_sum).clamp(MIN_SHRINKAGE, 1.0) } else { 1.0 };
         let c = DMatrix::<f64>::identity(k, k) * lambda + r * (1.0 - lambda);
         let chol = c.clone().cholesky().map(|ch| ch.l()).unwrap_or_else(|| DMatrix::identity(k, k));
         let log_det = 2.0 * chol.diagonal().iter().map(|v| v.ln()).sum::<f64>();
@@ -219,7 +218,7 @@ impl<'a> Surrogate<'a> {
             let g = match offsets.iter().position(|o| o.key == key) {
                 Some(g) => g,
                 None => {
-                    offsets.push(OffsetGroup { key, tau, dof: (m.n_rep as f64 - 1.0).max(1.0), dev: vec![] });
+                    offsets.push(OffsetGroup { key, label: super::design::part_label(&data[i]), tau, dof: (m.n_rep as f64 - 1.0).max(1.0), dev: vec![] });
                     dev_sum.push(Some((vec![0.0; m.rep_dev.len()], 0)));
                     offsets.len() - 1
                 }
@@ -486,7 +485,7 @@ mod tests {
     use super::*;
 
     fn group(dev: &[f64]) -> OffsetGroup {
-        OffsetGroup { key: (0, String::new()), tau: 1.0, dof: dev.len() as f64 - 1.0, dev: dev.to_vec() }
+        OffsetGroup { key: (0, String::new()), label: String::new(), tau: 1.0, dof: dev.len() as f64 - 1.0, dev: dev.to_vec() }
     }
 
     fn correlation(b: &OffsetBlock) -> DMatrix<f64> {

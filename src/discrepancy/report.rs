@@ -29,18 +29,6 @@ pub struct Inputs<'a> {
     pub wall_time_s: f64,
 }
 
-/// An offset group's key (`observable@None`, `observable@Some(x µm)`) as the report writes it.
-fn group_label(key: &str) -> String {
-    match key.split_once('@') {
-        Some((name, "None")) => name.to_string(),
-        Some((name, x)) => match x.trim_start_matches("Some(").trim_end_matches(')').parse::<f64>() {
-            Ok(um) => format!("{name}@{} mm", um * 1e-6),
-            Err(_) => key.to_string(),
-        },
-        None => key.to_string(),
-    }
-}
-
 fn sentence(i: &Inputs) -> String {
     let n = i.naming;
     let h = &i.shown.heldout;
@@ -215,7 +203,7 @@ fn report_md(i: &Inputs, verdict: &str, plots: &[String]) -> Result<String> {
         let mut pairs: Vec<String> = Vec::new();
         for a in 0..b.groups.len() {
             for d in 0..a {
-                pairs.push(format!("{}–{} {:+.2}", group_label(&o[b.groups[d]].key.1), group_label(&o[b.groups[a]].key.1), c[(a, d)]));
+                pairs.push(format!("{}–{} {:+.2}", o[b.groups[d]].label, o[b.groups[a]].label, c[(a, d)]));
             }
         }
         if !pairs.is_empty() && b.shrinkage < 1.0 {
