@@ -88,13 +88,13 @@ pub fn pairs_within(pos: &[Vec3], radius: &[f64], skin: f64) -> (Vec<u32>, Vec<u
             let mut found = Vec::new();
             for z in a[2]..=b[2] {
                 for y in a[1]..=b[1] {
-                    for x in a[0]..=b[0] {
-                        let cidx = flat([x, y, z]);
-                        for &j in &sorted[start[cidx] as usize..start[cidx + 1] as usize] {
-                            let j = j as usize;
-                            if if j < l { near(j, l) } else { near(l, j) } {
-                                found.push(j as u32);
-                            }
+                    // A row's cells a[0]..=b[0] are consecutive in the sort (the order of
+                    // `found` does not matter: it is filtered and sorted below).
+                    let row = flat([0, y, z]);
+                    for &j in &sorted[start[row + a[0]] as usize..start[row + b[0] + 1] as usize] {
+                        let j = j as usize;
+                        if if j < l { near(j, l) } else { near(l, j) } {
+                            found.push(j as u32);
                         }
                     }
                 }
@@ -130,14 +130,15 @@ pub fn pairs_within(pos: &[Vec3], radius: &[f64], skin: f64) -> (Vec<u32>, Vec<u
         }
         let p = pos[i];
         let ci = cell_of(&p);
+        // The three cells of a row along x are consecutive in the sort: one run of candidates
+        // per (y, z) row (their order does not matter, `local` is sorted).
+        let (x0, x1) = (ci[0].saturating_sub(1), (ci[0] + 1).min(dims[0] - 1));
         for z in ci[2].saturating_sub(1)..=(ci[2] + 1).min(dims[2] - 1) {
             for y in ci[1].saturating_sub(1)..=(ci[1] + 1).min(dims[1] - 1) {
-                for x in ci[0].saturating_sub(1)..=(ci[0] + 1).min(dims[0] - 1) {
-                    let cidx = flat([x, y, z]);
-                    for &j in &sorted[start[cidx] as usize..start[cidx + 1] as usize] {
-                        if (j as usize) > i && near(i, j as usize) {
-                            local.push(j);
-                        }
+                let row = flat([0, y, z]);
+                for &j in &sorted[start[row + x0] as usize..start[row + x1 + 1] as usize] {
+                    if (j as usize) > i && near(i, j as usize) {
+                        local.push(j);
                     }
                 }
             }
