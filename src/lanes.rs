@@ -26,14 +26,7 @@ macro_rules! stage {
                 $stage { $($($name: [0.0; $n],)+)+ used: 0, item: [0; $n] }
             }
         }
-        impl $crate::lanes::Pooled for $stage {
-            fn pool<R>(f: impl FnOnce(&mut Vec<Box<Self>>) -> R) -> Option<R> {
-                thread_local! {
-                    static POOL: std::cell::RefCell<Vec<Box<$stage>>> = const { std::cell::RefCell::new(Vec::new()) };
-                }
-                POOL.try_with(|p| f(&mut p.borrow_mut())).ok()
-            }
-        }
+        $crate::lanes::pooled!($stage);
         impl $stage {
             /// Fills the unused lanes with lane 0's values, so they compute finite numbers
             /// that nobody reads.
@@ -45,6 +38,21 @@ macro_rules! stage {
     };
 }
 pub(crate) use stage;
+
+/// Implements [`Pooled`] for a type with a thread-local pool of its own.
+macro_rules! pooled {
+    ($t:ty) => {
+        impl $crate::lanes::Pooled for $t {
+            fn pool<R>(f: impl FnOnce(&mut Vec<Box<Self>>) -> R) -> Option<R> {
+                thread_local! {
+                    static POOL: std::cell::RefCell<Vec<Box<$t>>> = const { std::cell::RefCell::new(Vec::new()) };
+                }
+                POOL.try_with(|p| f(&mut p.borrow_mut())).ok()
+            }
+        }
+    };
+}
+pub(crate) use pooled;
 
 /// A scratch value kept by each thread between uses ([`Reused`]).
 pub(crate) trait Pooled: Default + 'static {

@@ -112,8 +112,11 @@ impl Scene {
         let cross = layout.split_cross(&mut self.pair_cross);
         let beside = !self.bonds.is_empty() && rayon::current_num_threads() > 1;
         let (force_ref, torque_ref, held_ref, cons_ref) = (&mut force, &mut torque, &mut held, &mut cons_buf);
+        // Each pass's own busy time, read only when the phase timer is on.
+        let timing = laps.is_on();
+        let busy = |started: Option<Instant>| started.map_or(0.0, |t| t.elapsed().as_secs_f64());
         let pair_pass = move || -> (Vec<PairSums>, f64) {
-            let started = Instant::now();
+            let started = timing.then(Instant::now);
             let sums = force_ref
                 .par_chunks_mut(BLOCK)
                 .zip(torque_ref.par_chunks_mut(BLOCK))
@@ -137,7 +140,7 @@ impl Scene {
                     let mut pending: Vec<Touching> = Vec::with_capacity(PENDING);
                     let mut evaluated = crate::lanes::Reused::<pair_lanes::Evaluated>::take();
                     let mut apply = |pending: &mut Vec<Touching>, states: &mut [ContactState], elastic: &mut [f64], cross: &mut [CrossLoad]| {
-                        pair_lanes::evaluate(p, models, lane_laws, n_mat, pending, states, dt, &newborn, &mut evaluated);
+                        pair_lanes::evaluate(p, models, lane_laws, n_mat, pending, states, dt, newborn, &mut evaluated);
                         for (k, t) in pending.iter().enumerate() {
                             let (i, j) = (t.i as usize, t.j as usize);
                             let Some(r) = evaluated.load(k) else {
@@ -202,14 +205,14 @@ impl Scene {
                     sums
                 })
                 .collect();
-            (sums, started.elapsed().as_secs_f64())
+            (sums, busy(started))
         };
         // Bond pass (per-bond results, gathered in the particle pass).
         let (bonds, bond_results, time) = (&mut self.bonds, &mut self.bond_results, self.time);
         let mut bond_pass = move || -> (Option<crate::bond::force::BondPass>, f64) {
-            let started = Instant::now();
+            let started = timing.then(Instant::now);
             let pass = (!bonds.is_empty()).then(|| bonds.compute(p, dt, time, bond_results));
-            (pass, started.elapsed().as_secs_f64())
+            (pass, busy(started))
         };
         let ((pair_sums, pair_seconds), (bond_pass, bond_seconds)) = if beside {
             rayon::join(pair_pass, bond_pass)
@@ -451,33 +454,32 @@ impl Scene {
             return;
         }
         let skin = self.pairs.skin;
-        let margins: Vec<Option<f64>> = walls
-            .iter()
-            .map(|w| {
-                if w.motion.is_fixed() {
-                    Some(skin)
-                } else if w.is_mesh() {
-                    Some(2.0 * skin)
-                } else {
-                    None
-                }
-            })
-            .collect();
+        let margin = |w: &crate::walls::Wall| {
+            if w.motion.is_fixed() {
+                Some(skin)
+            } else if w.is_mesh() {
+                Some(2.0 * skin)
+            } else {
+                None
+            }
+        };
         let bit = |w: usize, x: &Vec3, r: f64| -> u64 {
-            match margins[w] {
+            match margin(&walls[w]) {
                 Some(m) if !walls[w].may_touch(x, r, m) => 0,
                 _ => 1 << w,
             }
         };
         let all_walls = |x: &Vec3, r: f64| (0..walls.len()).fold(0u64, |mask, w| mask | bit(w, x, r));
-        let same_set = c.mask.len() == p.len() && c.id == p.id && c.skin == skin && c.margin == margins && c.pose.len() == walls.len();
+        // The particle set changes only with a new pair list: its ids are compared then.
+        let rebuilt = c.generation != self.pairs.generation;
+        let same_set = c.mask.len() == p.len() && c.skin == skin && c.margin.iter().copied().eq(walls.iter().map(margin)) && (!rebuilt || c.id == p.id);
         if !same_set {
             c.mask = (0..p.len()).into_par_iter().map(|k| all_walls(&p.pos[k], p.radius[k])).collect();
             c.at = p.pos.clone();
             c.radius = p.radius.clone();
             c.id = p.id.clone();
             c.skin = skin;
-            c.margin = margins;
+            c.margin = walls.iter().map(margin).collect();
             c.pose = walls.iter().map(|w| w.pose()).collect();
             c.generation = self.pairs.generation;
             return;
@@ -485,7 +487,7 @@ impl Scene {
         // Walls that moved: a fixed one by any amount (its margin is the skin only), a moving
         // mesh by a skin. Their bits are found again at the particles' x₀.
         let moved: Vec<usize> = (0..walls.len())
-            .filter(|&w| match margins[w] {
+            .filter(|&w| match c.margin[w] {
                 Some(_) if walls[w].motion.is_fixed() => walls[w].pose() != c.pose[w],
                 Some(_) => !(walls[w].travel_since(&c.pose[w]) < skin),
                 None => false,
@@ -501,7 +503,7 @@ impl Scene {
                 c.pose[w] = walls[w].pose();
             }
         }
-        if c.generation != self.pairs.generation {
+        if rebuilt {
             let half2 = (0.5 * skin).powi(2);
             let WallCandidates { mask, at, radius, .. } = c;
             mask.par_iter_mut().zip(at.par_iter_mut()).zip(radius.par_iter_mut()).enumerate().for_each(|(k, ((mask, at), radius))| {
@@ -808,7 +810,6 @@ mod tests {
         scene.prepare();
         let (mut hits, mut scratch) = (Vec::new(), Vec::new());
         let (mut contacts, mut culled, builds0) = (0usize, 0usize, scene.pairs.builds);
-        let mut risen = 0usize;
         for _ in 0..STEPS {
             scene.step();
             let mask = &scene.wall_candidates.mask;
@@ -827,7 +828,7 @@ mod tests {
             }
         }
         let n = scene.particles.len();
-        risen += scene.particles.vel[n - 25..].iter().filter(|v| v.z > 0.01).count();
+        let risen = scene.particles.vel[n - 25..].iter().filter(|v| v.z > 0.01).count();
         let builds = scene.pairs.builds - builds0;
         assert!(builds > 100, "neighbour builds: {builds}");
         assert!(contacts > 1000, "sphere-wall contacts seen: {contacts}");

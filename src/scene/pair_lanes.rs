@@ -75,14 +75,7 @@ impl Default for Evaluated {
     }
 }
 
-impl crate::lanes::Pooled for Evaluated {
-    fn pool<R>(f: impl FnOnce(&mut Vec<Box<Self>>) -> R) -> Option<R> {
-        thread_local! {
-            static POOL: std::cell::RefCell<Vec<Box<Evaluated>>> = const { std::cell::RefCell::new(Vec::new()) };
-        }
-        POOL.try_with(|p| f(&mut p.borrow_mut())).ok()
-    }
-}
+crate::lanes::pooled!(Evaluated);
 
 impl Evaluated {
     /// The load of pending pair `k`; `None` where a newborn pair's offset leaves no overlap.

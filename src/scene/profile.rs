@@ -63,6 +63,11 @@ impl Laps {
         Laps { last: on.then(Instant::now), seconds: [0.0; N_PHASES] }
     }
 
+    /// Whether the timer is on (a pass may then time itself, for [`Self::lap_shared`]).
+    pub(crate) fn is_on(&self) -> bool {
+        self.last.is_some()
+    }
+
     #[inline]
     pub(crate) fn lap(&mut self, phase: Phase) {
         if let Some(last) = self.last {
