@@ -181,8 +181,8 @@ const MEASURED: [(&str, &[(&str, Source, Source)]); 4] = [
             ("power of the eccentric −ω T_z (full machine)", Source::At(&["steady", "power_eccentric_w", "full_machine"]), Source::At(&["power_eccentric_mean_w", "full_machine"])),
         ],
     ),
-    // Σ F·v over the flow in both (the steady section's own `specific_energy_j_kg` is the
-    // eccentric power's; the whole run's field is Σ F·v's).
+    // Σ F·v over the flow in both (mean power over mean flow; the whole run's
+    // `specific_energy_j_kg` is the work over the discharged mass).
     (
         "specific_energy",
         &[(

@@ -401,7 +401,8 @@ enum BenchCommand {
         #[arg(long, default_value_t = 5)]
         repeat: usize,
     },
-    /// A crusher scenario (default: the b90-quick main job) timed with a loaded chamber.
+    /// A crusher scenario (default: scenarios/b90-batch.toml, the main job's batch form)
+    /// timed with a loaded chamber.
     Crusher {
         scenario: Option<PathBuf>,
         /// Simulated seconds before timing, to fill the chamber.
@@ -697,7 +698,7 @@ fn dispatch(cli: Cli) -> Result<()> {
             }
         }
         Command::Bench(BenchCommand::Crusher { scenario, warmup, from, steps, threads, json }) => {
-            let scenario = scenario.unwrap_or_else(config::main_job_path);
+            let scenario = scenario.unwrap_or_else(config::crusher_bench_path);
             let r = bench::crusher(&bench::CrusherOptions { scenario: scenario.clone(), warmup, from, steps, threads })?;
             if json {
                 let row = bench::JsonRow::new("crusher", r.particles, steps, threads, r.seconds, r.particle_steps, r.contacts_per_particle, r.peak_memory_bytes, r.scene_heap_bytes, &r.phases);

@@ -13,7 +13,7 @@
 //! parallel = 2          # runs at once (default: all cores), each on `threads` threads (1)
 //!
 //! [[scenario]]
-//! file = "../../scenarios/b90-quick.toml"
+//! file = "../../scenarios/b90-batch.toml"
 //!
 //! [[vary]]
 //! key = "crusher.css"

@@ -324,6 +324,7 @@ fn bad_crusher_settings_name_the_key() {
     check(&Case { extra: "[crusher.feed.continuous]\nlevel_height = 500.0", ..small_bonded_case("cube.csv") }, "crusher.feed.continuous.level_height");
     check(&Case { extra: "[crusher.feed.continuous]\nlevel_height = 20.0\nzone_depth = 0.5", ..small_bonded_case("cube.csv") }, "crusher.feed.continuous.zone_depth");
     check(&Case { extra: "[crusher.feed.continuous]\nlevel_height = 20.0\ncheck_interval = 0.0", ..small_bonded_case("cube.csv") }, "crusher.feed.continuous.check_interval");
+    check(&Case { extra: "[crusher.feed.continuous]\nlevel_height = 20.0\nmax_rocks_per_check = 0", ..small_bonded_case("cube.csv") }, "crusher.feed.continuous.max_rocks_per_check");
     check(&Case { extra: "[crusher.steady]\nmax_drift = 1.5", ..small_bonded_case("cube.csv") }, "crusher.steady.max_drift");
     check(&Case { extra: "[crusher.steady]\nmin_cycles = 1", ..small_bonded_case("cube.csv") }, "crusher.steady.min_cycles");
     check(&Case { extra: "[crusher.bond_power]\nwork_index = -3.0", ..small_bonded_case("cube.csv") }, "crusher.bond_power.work_index");
@@ -430,6 +431,42 @@ fn continuous_feed_keeps_the_level_in_a_band_and_resumes() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(std::fs::read_to_string(out.join("crusher.csv")).unwrap(), std::fs::read_to_string(out2.join("crusher.csv")).unwrap());
     assert_eq!(std::fs::read_to_string(out.join("discharge.csv")).unwrap(), std::fs::read_to_string(out2.join("discharge.csv")).unwrap());
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// A regulated feed (issue 14, the main job's small chamber): with `hold_up` the hopper adds
+/// rocks until the feed in the section weighs the hold-up — never more than one rock over it
+/// — and `max_rocks_per_check` caps each check (the feeder's capacity): 4 rocks to start, a
+/// hold-up of 8, one rock per check at most, so the fill takes four checks and the section then
+/// holds 8 rocks' mass less what left since the last check.
+#[test]
+fn hold_up_feed_keeps_the_section_mass_one_rock_per_check() {
+    let d = tmp("hold-up");
+    lattice_csv(&d.join("cube.csv"), 3, 0.5e-3);
+    let rock = 27.0 * 2650.0 * 4.0 / 3.0 * std::f64::consts::PI * 0.5e-3f64.powi(3);
+    let hold = 8.0 * rock;
+    let extra = format!("[crusher.feed.continuous]\nlevel_height = 14.0\nzone_depth = 8.0\ncheck_interval = 0.005\nmax_rocks_per_check = 1\nhold_up = {hold:e}\n");
+    let case = Case { duration: 0.06, count: 4, ..small_bonded_case("cube.csv") };
+    let scn = scenario(&d, &case);
+    let text = std::fs::read_to_string(&scn).unwrap().replace("time_step_safety = 0.3\n", "time_step_safety = 0.3\ngravity = [0.0, 0.0, -9.81]\n") + "\n" + &extra;
+    std::fs::write(&scn, &text).unwrap();
+    let out = d.join("out");
+    let o = run(&scn, &out, &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rs = rows(&out.join("crusher.csv"));
+    let mut fed = 0.0;
+    for r in &rs {
+        assert!(r[15] - fed <= 1.0, "more than one rock in one check at t = {}: {} after {fed}", r[0], r[15]);
+        fed = r[15];
+        assert!(r[3] <= hold + rock * (1.0 + 1e-9), "section holds {} kg at t = {}, over the hold-up {hold} + one rock", r[3], r[0]);
+    }
+    assert!(fed >= 4.0, "the hold-up needs at least 4 rocks ({fed} added)");
+    // From the fourth check on (release 2 ms + 4 × 5 ms), the section stays within one rock.
+    let late: Vec<&Vec<f64>> = rs.iter().filter(|r| r[0] > 0.025).collect();
+    let low = late.iter().map(|r| r[3]).fold(f64::INFINITY, f64::min);
+    let discharged = rs.last().unwrap()[2];
+    eprintln!("hold-up {hold:.3e} kg: lowest after the fill {low:.3e}, {fed} rocks added, {discharged:.3e} kg discharged");
+    assert!(low >= hold - rock * (1.0 + 1e-9), "the section fell to {low} kg, more than a rock below the hold-up {hold}");
     let _ = std::fs::remove_dir_all(&d);
 }
 

@@ -56,6 +56,15 @@ fn b90_replacement_cases_share_the_bpm_feed() {
             assert!(line.starts_with("feed: 17 rocks") && line.contains("F80 7.70 mm"), "{line}");
         }
     }
+    // The main job and its batch form, each with its replacement siblings: 16 rocks, one mass.
+    for job in ["b90-quick", "b90-batch"] {
+        let (bpm_line, bpm_mass) = feed(job);
+        assert!(bpm_line.starts_with("feed: 16 rocks"), "{bpm_line}");
+        for model in ["tavares", "ab-t10"] {
+            let (line, mass) = feed(&format!("{job}-{model}"));
+            assert!((mass - bpm_mass).abs() < 1e-3 * bpm_mass && line.starts_with("feed: 16 rocks"), "{job}-{model}: {line} vs {bpm_line}");
+        }
+    }
 }
 
 /// Every shipped calibration, discrepancy study and sweep loads (their scenarios, keys and

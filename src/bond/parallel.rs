@@ -241,7 +241,7 @@ fn step(props: &Props, m: &Kinematics, loads: &mut Loads, damping: Option<Dampin
         // Released: the mean of the energy before and after this step's increment. The failed
         // bond's new load is never applied (no second half kick), so the spheres did only
         // half of the increment's work on it; booking the whole of it made ½ ΔE out of
-        // nothing per failure (0.1 mJ for one bond of b90-quick sheared at 10 m/s).
+        // nothing per failure (0.1 mJ for one bond of b90-batch sheared at 10 m/s).
         let before = sec.strain_energy(kn, ks, held.0, &held.1, held.2, &held.3);
         let (sigma, tau) = (fnv * inv_area + ms.norm() * r_over_i, fs.norm() * inv_area + mnv.abs() * (0.5 * r_over_i));
         failures.push(Failure { mode, released: 0.5 * (before + stored), sigma, tau, offset: None, element: None });

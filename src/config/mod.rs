@@ -128,3 +128,9 @@ pub fn load(file: &Path) -> Result<LoadedScenario, ConfigError> {
 pub fn main_job_path() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/b90-quick.toml")
 }
+
+/// `bench crusher`'s default: the main job in its batch form (16 rocks, no hopper), the
+/// chamber issue 13's figures were measured on.
+pub fn crusher_bench_path() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/b90-batch.toml")
+}

@@ -170,6 +170,15 @@ pub struct ContinuousCfg {
     pub check_interval: Option<f64>,
     /// Time after which no rocks are added, s (default: never).
     pub until: Option<f64>,
+    /// The feeder's capacity: at most this many rocks per check (default: as many as the zone
+    /// holds). A small chamber whose hold-up is a dozen rocks needs it — filling the whole zone
+    /// at once overshoots the level by several rocks.
+    pub max_rocks_per_check: Option<usize>,
+    /// Feed to keep in the section instead of a level, kg: at each check rocks are added to the
+    /// zone above `level_height` (then only the zone's floor) until the feed in the machine
+    /// weighs this much. A regulated feed for a chamber too small to be choke fed (its level
+    /// is set by the few rocks wedged at the top of the bed).
+    pub hold_up: Option<f64>,
 }
 
 #[derive(Clone, Debug, Deserialize, Serialize)]

@@ -3,7 +3,9 @@
 //! small to reach one; the lab keeps the feed level with a vibrating feeder. Here a level
 //! sensor reads the top of the bed (the height above which only one rock's mass of feed lies)
 //! every `check_interval`; while it is below `level_height` the hopper zone just above the
-//! level is filled with rocks wherever they fit. Each check draws from its own seeded stream,
+//! level is filled with rocks wherever they fit (or with at most `max_rocks_per_check`, the
+//! feeder's capacity); or, with `hold_up`, rocks are added until the feed in the machine
+//! weighs that much (a regulated feed for a chamber too small to be choke fed). Each check draws from its own seeded stream,
 //! so a resumed run inserts exactly the rocks of an uninterrupted one.
 
 use super::{Chamber, Nutation, chamber};
@@ -94,6 +96,10 @@ pub struct ContinuousFeed {
     /// Rocks are placed between the level height and this height, m.
     pub zone_top: f64,
     pub check_interval: f64,
+    /// Most rocks one check adds (the feeder's capacity).
+    pub max_rocks: usize,
+    /// Feed mass kept in the section (kg) instead of the level, if given.
+    pub hold_up: Option<f64>,
     pub until: f64,
     pub drop_speed: f64,
     pub seed: u64,
@@ -128,9 +134,21 @@ impl ContinuousFeed {
         f64::NEG_INFINITY
     }
 
+    /// How much feed one check may add, kg: nothing while the bed's top reads at the set
+    /// level (or the section holds its hold-up), else no limit (level control) or the hold-up's
+    /// deficit (the last rock may pass it).
+    pub fn wanted(&self, level: f64, feed_in_machine: f64) -> f64 {
+        match self.hold_up {
+            Some(h) => (h - feed_in_machine).max(0.0),
+            None if level < self.level_height => f64::INFINITY,
+            None => 0.0,
+        }
+    }
+
     /// The rocks of one check (number `check`): the hopper zone filled where rocks fit among
-    /// the current particles, at random orientations, templates drawn by their weights.
-    pub fn fill(&self, check: u64, chamber: &Chamber, nutation: &Nutation, t: f64, p: &Particles) -> Vec<NewRock> {
+    /// the current particles, at random orientations, templates drawn by their weights, until
+    /// `mass` kg were added or the feeder's capacity is reached.
+    pub fn fill(&self, check: u64, chamber: &Chamber, nutation: &Nutation, t: f64, p: &Particles, mass: f64) -> Vec<NewRock> {
         let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(crate::output::mixed_hash(&format!("feed {} {check}", self.seed)));
         let big = self.templates.iter().map(|r| r.bound).fold(p.max_radius(), f64::max);
         let classes: Vec<(f64, usize)> = self.templates.iter().map(|t| (t.bound, t.weight)).collect();
@@ -163,7 +181,7 @@ impl ContinuousFeed {
             let Some(at) = wedge.place(&mut rng, &mut placer, self.level_height, self.zone_top, tpl.bound, 400) else { break };
             let rot = crate::config::random_rotation(&mut rng);
             out.push(NewRock { spheres: tpl.spheres.iter().map(|(x, r)| (at + rot * x, *r)).collect(), size: tpl.size, mass: tpl.mass, mass_scale: tpl.mass_scale });
-            if out.len() >= 10_000 {
+            if out.len() >= self.max_rocks.min(10_000) || out.iter().map(|r| r.mass).sum::<f64>() >= mass {
                 break;
             }
         }

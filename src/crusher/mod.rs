@@ -252,10 +252,11 @@ impl Crusher {
         self.state.feed_checks += 1;
         let level = cf.level(&scene.particles);
         self.state.level = Some(level);
-        if level >= cf.level_height {
+        let wanted = cf.wanted(level, self.chamber_mass(scene));
+        if !(wanted > 0.0) {
             return;
         }
-        let rocks = cf.fill(check, &self.chamber, &self.nutation, scene.time, &scene.particles);
+        let rocks = cf.fill(check, &self.chamber, &self.nutation, scene.time, &scene.particles, wanted);
         if rocks.is_empty() {
             return;
         }

@@ -168,8 +168,12 @@ pub struct SteadySummary {
     /// loaded share of the section's mantle area, %.
     pub mantle_pressure_loaded_pa: f64,
     pub mantle_loaded_area_percent: f64,
-    /// Eccentric power over mass flow, both from the window, J/kg.
+    /// Σ F·v over mass flow, both from the window, J/kg (seed 004 table 2's power over flow;
+    /// the whole run's `specific_energy_j_kg` is Σ F·v's too).
     pub specific_energy_j_kg: Option<f64>,
+    /// The eccentric's −ω T_z over mass flow, J/kg (negative where a prescribed head spin's
+    /// axis takes the bed's friction torque: the spin's drive then supplies the work).
+    pub specific_energy_eccentric_j_kg: Option<f64>,
     pub product_clusters: usize,
     /// Of the product discharged in the window (a replacement model's accounted fines, which
     /// carry no time, prorated by the window's share of the discharged mass).
@@ -334,10 +338,16 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
     use super::steady::{Evidence, Signal};
     let signals = [
         Signal { name: "mass_flow", values: cm("mass_flow_section"), evidence: Evidence::NoDrift },
-        Signal { name: "power", values: cm("power_eccentric_section"), evidence: Evidence::NoDrift },
+        // Σ F·v, the work done on the rock: with a prescribed head spin the eccentric's share
+        // −ω T_z changes sign from cycle to cycle (the spin's axis takes the bed's friction
+        // torque), and the drift of a mean near zero says nothing.
+        Signal { name: "power", values: cm("power_fv_section"), evidence: Evidence::NoDrift },
         Signal { name: "chamber_mass", values: cm("chamber_mass"), evidence: Evidence::Level },
     ];
-    let (steady, not_steady) = match super::steady::find(&signals, c.release_time, cycle, c.steady_rule) {
+    // The cycle after the one whose flow first was not zero (none: no window).
+    let flow_cycles = &signals.iter().find(|s| s.name == "mass_flow").expect("listed above").values;
+    let began = flow_cycles.iter().position(|f| *f > 0.0).map_or(usize::MAX, |k| k + 1);
+    let (steady, not_steady) = match super::steady::find_from(&signals, c.release_time, cycle, c.steady_rule, began) {
         Ok(win) => {
             let wm = |name: &str| super::steady::window_mean(&series(name), win.start_s, win.end_s);
             let inside: Vec<&super::Discharged> = product.iter().copied().filter(|d| d.time > win.start_s && d.time <= win.end_s).collect();
@@ -364,7 +374,8 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
                 mantle_pressure_pa: wm("mantle_pressure"),
                 mantle_pressure_loaded_pa: w_loaded,
                 mantle_loaded_area_percent: 100.0 * w_share,
-                specific_energy_j_kg: (flow > 0.0).then(|| pe / flow),
+                specific_energy_j_kg: (flow > 0.0).then(|| wm("power_fv_section") / flow),
+                specific_energy_eccentric_j_kg: (flow > 0.0).then(|| pe / flow),
                 product_clusters: inside.len(),
                 p80_mm: w_p80.map(|x| x * 1e3),
                 bond_power_w: w_p80.zip(f80).and_then(|(p, f)| c.bond_power(flow * c.scale, p, f)),

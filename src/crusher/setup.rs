@@ -321,6 +321,15 @@ pub fn build<R: rand::Rng>(
             if !(check > 0.0) {
                 return Err(err(file, "crusher.feed.continuous.check_interval", format!("must be positive, s (got {check})")));
             }
+            let max_rocks = cc.max_rocks_per_check.unwrap_or(usize::MAX);
+            if max_rocks == 0 {
+                return Err(err(file, "crusher.feed.continuous.max_rocks_per_check", "must be at least 1 (leave it out for no limit)".into()));
+            }
+            if let Some(h) = cc.hold_up {
+                if !(h > 0.0 && h.is_finite()) {
+                    return Err(err(file, "crusher.feed.continuous.hold_up", format!("must be a positive mass, kg in the section (got {h})")));
+                }
+            }
             Some(super::feed::ContinuousFeed {
                 templates,
                 families: Vec::new(),
@@ -329,6 +338,8 @@ pub fn build<R: rand::Rng>(
                 level_height: level,
                 zone_top: level + depth,
                 check_interval: check,
+                max_rocks,
+                hold_up: cc.hold_up,
                 until: cc.until.unwrap_or(f64::INFINITY),
                 drop_speed: feed.drop_speed,
                 seed: 0,

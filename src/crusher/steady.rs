@@ -131,7 +131,18 @@ pub struct Signal<'a> {
 /// Finds the longest steady window ending at the last complete cycle. `signals` are the cycle
 /// means of each signal (equal lengths), `t0` the start of cycle 0.
 pub fn find(signals: &[Signal], t0: f64, cycle: f64, rule: SteadyRule) -> Result<SteadyWindow, NotSteady> {
+    find_from(signals, t0, cycle, rule, 0)
+}
+
+/// As [`find`], with no window starting before cycle `earliest` (a crusher's: the cycle after
+/// the one its discharge began in — a chamber still filling, fed to a set hold-up, reads level
+/// and its zero flow does not drift, yet nothing has come through it). When that leaves no
+/// window of `min_cycles`, the worst signal is `"discharge"`.
+pub fn find_from(signals: &[Signal], t0: f64, cycle: f64, rule: SteadyRule, earliest: usize) -> Result<SteadyWindow, NotSteady> {
     let n = signals.iter().map(|s| s.values.len()).min().unwrap_or(0);
+    if n >= rule.min_cycles.max(3) && earliest > n - rule.min_cycles.max(3) {
+        return Err(NotSteady { cycles_available: n, worst_signal: "discharge".into(), worst_drift_percent: f64::INFINITY, worst_drift_two_se_percent: 0.0 });
+    }
     let steady = |first: usize| {
         signals.iter().all(|s| {
             let (d, se) = drift(&s.values[first..n]);
@@ -139,7 +150,7 @@ pub fn find(signals: &[Signal], t0: f64, cycle: f64, rule: SteadyRule) -> Result
         })
     };
     if n >= rule.min_cycles.max(3) {
-        if let Some(first) = (0..=n - rule.min_cycles.max(3)).find(|&k| steady(k)) {
+        if let Some(first) = (earliest..=n - rule.min_cycles.max(3)).find(|&k| steady(k)) {
             let drifts: Vec<(f64, f64)> = signals.iter().map(|s| drift(&s.values[first..n])).collect();
             let named = |f: &dyn Fn(&(f64, f64)) -> f64| signals.iter().zip(&drifts).map(|(s, d)| (s.name.to_string(), f(d))).collect();
             return Ok(SteadyWindow {
@@ -181,6 +192,31 @@ mod tests {
                 (t, level * ripple)
             })
             .collect()
+    }
+
+    #[test]
+    fn no_window_opens_before_the_discharge_began() {
+        // A hold-up kept level from the start and a flow that is zero for 3 cycles, then
+        // noisy about a level: the noise hides the step from the drift test, so only the
+        // discharge's start keeps the window out of the filling cycles.
+        let flow: Vec<f64> = (0..16)
+            .map(|k| {
+                if k < 3 {
+                    0.0
+                } else if k % 2 == 0 {
+                    0.4
+                } else {
+                    1.6
+                }
+            })
+            .collect();
+        let mass = vec![1.0; 16];
+        let signals = [Signal { name: "mass_flow", values: flow, evidence: Evidence::NoDrift }, Signal { name: "chamber_mass", values: mass, evidence: Evidence::Level }];
+        assert_eq!(find(&signals, 0.0, 0.1, SteadyRule::default()).expect("the drift test alone passes").cycles, 16);
+        let w = find_from(&signals, 0.0, 0.1, SteadyRule::default(), 4).expect("steady after the start");
+        assert_eq!((w.cycles, w.start_s), (12, 0.4));
+        let e = find_from(&signals, 0.0, 0.1, SteadyRule::default(), 7).unwrap_err();
+        assert_eq!(e.worst_signal, "discharge");
     }
 
     #[test]
