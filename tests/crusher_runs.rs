@@ -325,6 +325,7 @@ fn bad_crusher_settings_name_the_key() {
     check(&Case { extra: "[crusher.feed.continuous]\nlevel_height = 20.0\nzone_depth = 0.5", ..small_bonded_case("cube.csv") }, "crusher.feed.continuous.zone_depth");
     check(&Case { extra: "[crusher.feed.continuous]\nlevel_height = 20.0\ncheck_interval = 0.0", ..small_bonded_case("cube.csv") }, "crusher.feed.continuous.check_interval");
     check(&Case { extra: "[crusher.feed.continuous]\nlevel_height = 20.0\nmax_rocks_per_check = 0", ..small_bonded_case("cube.csv") }, "crusher.feed.continuous.max_rocks_per_check");
+    check(&Case { extra: "[crusher.feed.continuous]\nlevel_height = 20.0\nhold_up = -1.0e-3", ..small_bonded_case("cube.csv") }, "crusher.feed.continuous.hold_up");
     check(&Case { extra: "[crusher.steady]\nmax_drift = 1.5", ..small_bonded_case("cube.csv") }, "crusher.steady.max_drift");
     check(&Case { extra: "[crusher.steady]\nmin_cycles = 1", ..small_bonded_case("cube.csv") }, "crusher.steady.min_cycles");
     check(&Case { extra: "[crusher.bond_power]\nwork_index = -3.0", ..small_bonded_case("cube.csv") }, "crusher.bond_power.work_index");
@@ -461,7 +462,8 @@ fn hold_up_feed_keeps_the_section_mass_one_rock_per_check() {
         assert!(r[3] <= hold + rock * (1.0 + 1e-9), "section holds {} kg at t = {}, over the hold-up {hold} + one rock", r[3], r[0]);
     }
     assert!(fed >= 4.0, "the hold-up needs at least 4 rocks ({fed} added)");
-    // From the fourth check on (release 2 ms + 4 × 5 ms), the section stays within one rock.
+    // After the fourth check (checks at 0, 5, 10, 15 ms; 25 ms leaves a margin), the section
+    // stays within one rock.
     let late: Vec<&Vec<f64>> = rs.iter().filter(|r| r[0] > 0.025).collect();
     let low = late.iter().map(|r| r[3]).fold(f64::INFINITY, f64::min);
     let discharged = rs.last().unwrap()[2];

@@ -156,12 +156,13 @@ pub enum MassCorrection {
     Density,
 }
 
-/// `[crusher.feed.continuous]`: a hopper refilled to keep the feed level.
+/// `[crusher.feed.continuous]`: a hopper refilled to keep the feed level (or, with `hold_up`,
+/// the feed's mass in the section).
 #[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct ContinuousCfg {
     /// Height the bed's top is kept at (length_unit): while the level reads below it, the
-    /// zone above it is filled with rocks.
+    /// zone above it is filled with rocks. With `hold_up` only the zone's floor.
     pub level_height: f64,
     /// Depth of the zone filled above `level_height` (length_unit; default: two of the
     /// largest rock's bounding diameters).
@@ -177,7 +178,9 @@ pub struct ContinuousCfg {
     /// Feed to keep in the section instead of a level, kg: at each check rocks are added to the
     /// zone above `level_height` (then only the zone's floor) until the feed in the machine
     /// weighs this much. A regulated feed for a chamber too small to be choke fed (its level
-    /// is set by the few rocks wedged at the top of the bed).
+    /// is set by the few rocks wedged at the top of the bed). With a replacement model the
+    /// accounted fines count as discharged when they are made (as in the mass balance), so
+    /// the hold-up is of the resolved pieces.
     pub hold_up: Option<f64>,
 }
 

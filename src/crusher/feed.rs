@@ -5,8 +5,9 @@
 //! every `check_interval`; while it is below `level_height` the hopper zone just above the
 //! level is filled with rocks wherever they fit (or with at most `max_rocks_per_check`, the
 //! feeder's capacity); or, with `hold_up`, rocks are added until the feed in the machine
-//! weighs that much (a regulated feed for a chamber too small to be choke fed). Each check draws from its own seeded stream,
-//! so a resumed run inserts exactly the rocks of an uninterrupted one.
+//! weighs that much (a regulated feed for a chamber too small to be choke fed). Each check
+//! draws from its own seeded stream, so a resumed run inserts exactly the rocks of an
+//! uninterrupted one.
 
 use super::{Chamber, Nutation, chamber};
 use crate::bond::{BondFamily, Bonds};

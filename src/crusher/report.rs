@@ -346,7 +346,7 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
     ];
     // The cycle after the one whose flow first was not zero (none: no window).
     let flow_cycles = &signals.iter().find(|s| s.name == "mass_flow").expect("listed above").values;
-    let began = flow_cycles.iter().position(|f| *f > 0.0).map_or(usize::MAX, |k| k + 1);
+    let began = super::steady::first_window_cycle(flow_cycles);
     let (steady, not_steady) = match super::steady::find_from(&signals, c.release_time, cycle, c.steady_rule, began) {
         Ok(win) => {
             let wm = |name: &str| super::steady::window_mean(&series(name), win.start_s, win.end_s);

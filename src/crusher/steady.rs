@@ -134,6 +134,12 @@ pub fn find(signals: &[Signal], t0: f64, cycle: f64, rule: SteadyRule) -> Result
     find_from(signals, t0, cycle, rule, 0)
 }
 
+/// The first cycle a crusher's window may start in: the one after the first cycle whose mass
+/// flow is not zero (`usize::MAX` when nothing was discharged).
+pub fn first_window_cycle(flow: &[f64]) -> usize {
+    flow.iter().position(|f| *f > 0.0).map_or(usize::MAX, |k| k + 1)
+}
+
 /// As [`find`], with no window starting before cycle `earliest` (a crusher's: the cycle after
 /// the one its discharge began in — a chamber still filling, fed to a set hold-up, reads level
 /// and its zero flow does not drift, yet nothing has come through it). When that leaves no
@@ -217,6 +223,11 @@ mod tests {
         assert_eq!((w.cycles, w.start_s), (12, 0.4));
         let e = find_from(&signals, 0.0, 0.1, SteadyRule::default(), 7).unwrap_err();
         assert_eq!(e.worst_signal, "discharge");
+        // The earliest cycle from the flow: the one after the first that discharged.
+        assert_eq!(first_window_cycle(&signals[0].values), 4);
+        assert_eq!(first_window_cycle(&[0.0, 0.0]), usize::MAX);
+        let none = find_from(&signals, 0.0, 0.1, SteadyRule::default(), first_window_cycle(&[0.0; 16])).unwrap_err();
+        assert_eq!(none.worst_signal, "discharge");
     }
 
     #[test]
