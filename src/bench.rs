@@ -130,7 +130,7 @@ pub fn granular(opts: &GranularOptions) -> Result<BenchReport> {
         let n = particles.len();
         let mut scene = bed_scene(particles, 0.0)?;
         scene.run_steps(opts.relax);
-        let builds0 = scene.pairs.builds;
+        let builds0 = scene.pairs.total_builds;
         scene.profile = Some(PhaseTimes::default());
         let t0 = Instant::now();
         scene.run_steps(opts.steps);
@@ -144,7 +144,7 @@ pub fn granular(opts: &GranularOptions) -> Result<BenchReport> {
             particle_steps_per_s: n as f64 * opts.steps as f64 / seconds,
             contacts_per_particle: 2.0 * scene.particle_contacts as f64 / n as f64,
             wall_contacts: scene.wall_contact_count(),
-            neighbour_builds: scene.pairs.builds - builds0,
+            neighbour_builds: scene.pairs.total_builds - builds0,
             peak_memory_bytes: output::peak_memory_bytes(),
             scene_heap_bytes: scene.heap_bytes(),
             settle_steps,

@@ -415,7 +415,7 @@ fn drive(
         particle_contacts: scene.particle_contacts,
         wall_contacts: scene.wall_contact_count(),
         inlet_pending: inlets.pending(),
-        neighbour_list_builds: scene.pairs.builds,
+        neighbour_list_builds: scene.pairs.total_builds,
         wall_time_s: wall_time,
         particle_steps_per_s: if wall_time > 0.0 { particle_steps / wall_time } else { 0.0 },
         resumed_from_step: *resumed_from,

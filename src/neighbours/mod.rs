@@ -23,7 +23,11 @@ pub struct PairList {
     pub layout: BlockLayout,
     ref_pos: Vec<Vec3>,
     pub skin: f64,
+    /// Builds of this list (0: never built, see `is_stale`).
     pub builds: u64,
+    /// Builds of the scene's lists so far, carried through `reset` (a removed or inserted
+    /// particle set starts a new list) and through checkpoints: what a run reports.
+    pub total_builds: u64,
     /// Unique number of the last build (process-wide), so that data derived at a build (wall
     /// candidates) can tell whether it is current.
     pub generation: u64,
@@ -34,6 +38,12 @@ static GENERATION: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::
 impl PairList {
     pub fn new(skin: f64) -> PairList {
         PairList { skin, ..Default::default() }
+    }
+
+    /// An empty list for a new particle set (rebuilt at the next step), keeping the count of
+    /// builds so far.
+    pub fn reset(&mut self, skin: f64) {
+        *self = PairList { total_builds: self.total_builds, ..PairList::new(skin) };
     }
 
     pub fn len(&self) -> usize {
@@ -84,6 +94,7 @@ impl PairList {
         self.build_adjacency(pos.len());
         self.ref_pos = pos.to_vec();
         self.builds += 1;
+        self.total_builds += 1;
         self.generation = GENERATION.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     }
 
@@ -244,4 +255,26 @@ fn split_ranges<'a, T>(mut rest: &'a mut [T], starts: &[u32]) -> Vec<&'a mut [T]
         rest = tail;
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A run's count of builds survives a new particle set (the list is reset) and a
+    /// checkpoint restore (which builds once more), while the list's own count restarts.
+    #[test]
+    fn total_builds_survive_a_reset_and_a_restore() {
+        let pos = vec![Vec3::zeros(), Vec3::new(1.5e-3, 0.0, 0.0)];
+        let radius = vec![1e-3; 2];
+        let mut list = PairList::new(1e-4);
+        list.rebuild(&pos, &radius);
+        list.rebuild(&pos, &radius);
+        assert_eq!((list.builds, list.total_builds, list.len()), (2, 2, 1));
+        list.reset(1e-4);
+        assert!(list.is_stale(2) && list.is_empty());
+        assert_eq!((list.builds, list.total_builds), (0, 2));
+        list.restore(&pos, &radius, &[]);
+        assert_eq!((list.builds, list.total_builds, list.len()), (1, 3, 1));
+    }
 }

@@ -809,7 +809,7 @@ mod tests {
         let mut scene = Scene::new(p, walls, table, settings).expect("valid scene");
         scene.prepare();
         let (mut hits, mut scratch) = (Vec::new(), Vec::new());
-        let (mut contacts, mut culled, builds0) = (0usize, 0usize, scene.pairs.builds);
+        let (mut contacts, mut culled, builds0) = (0usize, 0usize, scene.pairs.total_builds);
         for _ in 0..STEPS {
             scene.step();
             let mask = &scene.wall_candidates.mask;
@@ -829,7 +829,7 @@ mod tests {
         }
         let n = scene.particles.len();
         let risen = scene.particles.vel[n - 25..].iter().filter(|v| v.z > 0.01).count();
-        let builds = scene.pairs.builds - builds0;
+        let builds = scene.pairs.total_builds - builds0;
         assert!(builds > 100, "neighbour builds: {builds}");
         assert!(contacts > 1000, "sphere-wall contacts seen: {contacts}");
         // Most sphere-wall tests are culled.

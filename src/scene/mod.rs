@@ -52,6 +52,9 @@ pub struct SceneState {
     pub time: f64,
     pub steps: u64,
     pub pair_states: Vec<(u32, u32, ContactState)>,
+    /// Neighbour-list builds so far (a checkpoint from before it: 0).
+    #[serde(default)]
+    pub neighbour_builds: u64,
     pub wall_contacts: Vec<Vec<WallContact>>,
     pub energy: EnergyLedger,
     pub wall_work: Vec<f64>,
@@ -217,7 +220,7 @@ impl Scene {
             p.mass[k] = density * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
             p.inertia[k] = 0.4 * p.mass[k] * r * r;
         }
-        self.pairs = PairList::new(self.settings.skin);
+        self.pairs.reset(self.settings.skin);
         self.forces_valid = false;
     }
 
@@ -342,7 +345,7 @@ impl Scene {
         }
         let n = self.particles.len();
         self.bonds.build_adjacency(n);
-        self.pairs = PairList::new(self.settings.skin);
+        self.pairs.reset(self.settings.skin);
         self.pairs.restore(&self.particles.pos, &self.particles.radius, &pair_states);
         self.forces_valid = false;
     }
@@ -493,6 +496,7 @@ impl Scene {
             time: self.time,
             steps: self.steps,
             pair_states: self.pairs.active_states(),
+            neighbour_builds: self.pairs.total_builds,
             wall_contacts: self.wall_contacts.clone(),
             energy: self.energy.clone(),
             wall_work: self.walls.iter().map(|w| w.work).collect(),
@@ -534,7 +538,9 @@ impl Scene {
         self.accounted_fines = s.accounted_fines;
         self.applied_loads = s.applied_loads;
         self.bonds.build_adjacency(self.particles.len());
-        self.pairs = PairList::new(self.settings.skin);
+        self.pairs.reset(self.settings.skin);
+        // The restore's own build counts: a resumed run rebuilds at the checkpoint.
+        self.pairs.total_builds = s.neighbour_builds;
         self.pairs.restore(&self.particles.pos, &self.particles.radius, &s.pair_states);
         self.check_materials()?;
         Ok(())
