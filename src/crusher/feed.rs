@@ -165,6 +165,7 @@ impl ContinuousFeed {
         let wedge = Wedge { chamber, poses, half: self.section_half, full: self.full_circle, margin: 0.2e-3 };
         let total: usize = self.templates.iter().map(|t| t.weight).sum();
         let mut out = Vec::new();
+        let mut added = 0.0;
         loop {
             let mut pick = rng.random_range(0..total.max(1));
             let tpl = self
@@ -182,7 +183,8 @@ impl ContinuousFeed {
             let Some(at) = wedge.place(&mut rng, &mut placer, self.level_height, self.zone_top, tpl.bound, 400) else { break };
             let rot = crate::config::random_rotation(&mut rng);
             out.push(NewRock { spheres: tpl.spheres.iter().map(|(x, r)| (at + rot * x, *r)).collect(), size: tpl.size, mass: tpl.mass, mass_scale: tpl.mass_scale });
-            if out.len() >= self.max_rocks.min(10_000) || out.iter().map(|r| r.mass).sum::<f64>() >= mass {
+            added += tpl.mass;
+            if out.len() >= self.max_rocks.min(10_000) || added >= mass {
                 break;
             }
         }

@@ -336,17 +336,17 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
     // Steady window: cycle means from the release on.
     let cm = |name: &str| super::steady::cycle_means(&series(name), c.release_time, cycle);
     use super::steady::{Evidence, Signal};
+    let flow_cycles = cm("mass_flow_section");
+    // The cycle after the one whose flow first was not zero (none: no window).
+    let began = super::steady::first_window_cycle(&flow_cycles);
     let signals = [
-        Signal { name: "mass_flow", values: cm("mass_flow_section"), evidence: Evidence::NoDrift },
+        Signal { name: "mass_flow", values: flow_cycles, evidence: Evidence::NoDrift },
         // Σ F·v, the work done on the rock: with a prescribed head spin the eccentric's share
         // −ω T_z changes sign from cycle to cycle (the spin's axis takes the bed's friction
         // torque), and the drift of a mean near zero says nothing.
         Signal { name: "power", values: cm("power_fv_section"), evidence: Evidence::NoDrift },
         Signal { name: "chamber_mass", values: cm("chamber_mass"), evidence: Evidence::Level },
     ];
-    // The cycle after the one whose flow first was not zero (none: no window).
-    let flow_cycles = &signals.iter().find(|s| s.name == "mass_flow").expect("listed above").values;
-    let began = super::steady::first_window_cycle(flow_cycles);
     let (steady, not_steady) = match super::steady::find_from(&signals, c.release_time, cycle, c.steady_rule, began) {
         Ok(win) => {
             let wm = |name: &str| super::steady::window_mean(&series(name), win.start_s, win.end_s);

@@ -146,7 +146,8 @@ pub fn first_window_cycle(flow: &[f64]) -> usize {
 /// window of `min_cycles`, the worst signal is `"discharge"`.
 pub fn find_from(signals: &[Signal], t0: f64, cycle: f64, rule: SteadyRule, earliest: usize) -> Result<SteadyWindow, NotSteady> {
     let n = signals.iter().map(|s| s.values.len()).min().unwrap_or(0);
-    if n >= rule.min_cycles.max(3) && earliest > n - rule.min_cycles.max(3) {
+    let shortest = rule.min_cycles.max(3);
+    if n >= shortest && earliest > n - shortest {
         return Err(NotSteady { cycles_available: n, worst_signal: "discharge".into(), worst_drift_percent: f64::INFINITY, worst_drift_two_se_percent: 0.0 });
     }
     let steady = |first: usize| {
@@ -155,8 +156,8 @@ pub fn find_from(signals: &[Signal], t0: f64, cycle: f64, rule: SteadyRule, earl
             s.evidence.judged(d, se) <= rule.max_drift
         })
     };
-    if n >= rule.min_cycles.max(3) {
-        if let Some(first) = (earliest..=n - rule.min_cycles.max(3)).find(|&k| steady(k)) {
+    if n >= shortest {
+        if let Some(first) = (earliest..=n - shortest).find(|&k| steady(k)) {
             let drifts: Vec<(f64, f64)> = signals.iter().map(|s| drift(&s.values[first..n])).collect();
             let named = |f: &dyn Fn(&(f64, f64)) -> f64| signals.iter().zip(&drifts).map(|(s, d)| (s.name.to_string(), f(d))).collect();
             return Ok(SteadyWindow {
@@ -169,7 +170,7 @@ pub fn find_from(signals: &[Signal], t0: f64, cycle: f64, rule: SteadyRule, earl
         }
     }
     // The signal that fails its test by most over the last `min_cycles` cycles.
-    let last = n.saturating_sub(rule.min_cycles.max(3));
+    let last = n.saturating_sub(shortest);
     let (worst, d, two_se) = signals
         .iter()
         .map(|s| {
