@@ -291,18 +291,17 @@ impl Scene {
                             continue;
                         }
                         // Added one by one as before (the load's rounding is unchanged);
-                        // their sum kept apart for the correction.
-                        if e & 1 == 0 {
-                            f += r.force;
-                            t += r.torque_i;
-                            f_bond += r.force;
-                            t_bond += r.torque_i;
-                        } else {
-                            f -= r.force;
-                            t += r.torque_j;
-                            f_bond -= r.force;
-                            t_bond += r.torque_j;
-                        }
+                        // their sum kept apart for the correction. The end is a select, not a
+                        // branch (i or j in no learnable pattern: a quarter of the bonded
+                        // bench's branch misses were here); F · (−1) and f + (−F) are exactly
+                        // −F and f − F, so the sums are bit for bit those of the branch.
+                        let end = (e & 1) as usize;
+                        let force = r.force * [1.0, -1.0][end];
+                        let torque = *[&r.torque_i, &r.torque_j][end];
+                        f += force;
+                        t += torque;
+                        f_bond += force;
+                        t_bond += torque;
                     }
                     if nw > 0 {
                         hits.clear();
