@@ -297,16 +297,13 @@ pub fn crusher(opts: &CrusherOptions) -> Result<CrusherReport> {
         let start_time = scene.time;
         let t0 = Instant::now();
         let mut particle_steps = 0.0;
-        let (mut neighbour_builds, mut generation) = (0, scene.pairs.generation);
+        let builds0 = scene.pairs.total_builds;
         for _ in 0..opts.steps {
             scene.step();
             machine.step_hook(&mut scene);
             particle_steps += scene.particles.len() as f64;
-            if scene.pairs.generation != generation {
-                neighbour_builds += 1;
-                generation = scene.pairs.generation;
-            }
         }
+        let neighbour_builds = scene.pairs.total_builds - builds0;
         let seconds = t0.elapsed().as_secs_f64();
         Ok(CrusherReport {
             start_time,
