@@ -48,7 +48,7 @@ radius = 0.001
 "#;
 
 fn case(name: &str, text: &str) -> (PathBuf, std::process::Output, PathBuf) {
-    let d = std::env::temp_dir().join(format!("bpm-bad-{name}-{}", std::process::id()));
+    let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("bpm-bad-{name}"));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     let file = d.join(format!("{name}.toml"));
@@ -129,7 +129,8 @@ fn write_ascii_stl(path: &Path, drop_last: bool) {
 
 #[test]
 fn non_closed_stl() {
-    let d = std::env::temp_dir().join(format!("bpm-stldata-{}", std::process::id()));
+    let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("bpm-stldata");
+    let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     write_ascii_stl(&d.join("open.stl"), true);
     write_ascii_stl(&d.join("closed.stl"), false);
@@ -142,7 +143,8 @@ fn non_closed_stl() {
 
 #[test]
 fn particle_csv_without_radius_column() {
-    let d = std::env::temp_dir().join(format!("bpm-csvdata-{}", std::process::id()));
+    let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("bpm-csvdata");
+    let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     std::fs::write(d.join("p.csv"), "x,y,z,r\n0,0,0.002,0.001\n").unwrap();
     let text = format!("{GOOD}\n[[particles_csv]]\nfile = \"{}\"\nmaterial = \"rock\"\n", d.join("p.csv").display());

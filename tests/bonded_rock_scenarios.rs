@@ -9,7 +9,7 @@ use std::path::PathBuf;
 use std::process::Command;
 
 fn run(scenario: &str, out: &str, extra: &[&str]) -> serde_json::Value {
-    let out = std::env::temp_dir().join(format!("bpm-{out}-{}", std::process::id()));
+    let out = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("bpm-{out}"));
     let _ = std::fs::remove_dir_all(&out);
     let mut args = vec!["run".to_string(), repo().join(scenario).display().to_string(), "--out".into(), out.display().to_string(), "--quiet".into()];
     args.extend(extra.iter().map(|s| s.to_string()));
@@ -80,7 +80,7 @@ fn rock_instances_are_separate_clusters() {
     let text = std::fs::read_to_string(repo().join("scenarios/rock-batch.toml")).unwrap();
     let short = text.replace("duration = 0.01 ", "duration = 0.00001 ").replace("../rocks/", &format!("{}/rocks/", repo().display()));
     assert_ne!(short, text);
-    let file = std::env::temp_dir().join(format!("bpm-rock-batch-{}.toml", std::process::id()));
+    let file = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("bpm-rock-batch.toml");
     std::fs::write(&file, short).unwrap();
     let s = run(file.to_str().unwrap(), "batch", &[]);
     let _ = std::fs::remove_file(&file);
@@ -120,9 +120,9 @@ fn flat_jointed_run_resumes_to_the_identical_state() {
 fn resumes_identically(tag: &str, edit: impl Fn(String) -> String) {
     let text = std::fs::read_to_string(repo().join("scenarios/bonded-drop.toml")).unwrap();
     let text = edit(text.replace("../rocks/", &format!("{}/rocks/", repo().display())).replace("vtk_interval = 0.0002", "vtk_interval = 0.0002\ncheckpoint_interval = 0.0005"));
-    let file = std::env::temp_dir().join(format!("bpm-drop-resume-{tag}-{}.toml", std::process::id()));
+    let file = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("bpm-drop-resume-{tag}.toml"));
     std::fs::write(&file, &text).unwrap();
-    let base = std::env::temp_dir().join(format!("bpm-drop-resume-out-{tag}-{}", std::process::id()));
+    let base = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("bpm-drop-resume-out-{tag}"));
     let _ = std::fs::remove_dir_all(&base);
     let bpm = |out: &str, extra: &[&str]| {
         let mut args = vec!["run".to_string(), file.display().to_string(), "--out".into(), base.join(out).display().to_string(), "--quiet".into()];

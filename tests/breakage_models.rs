@@ -240,7 +240,7 @@ fn progeny_conserve_mass_and_momentum_and_respect_the_minimum_size() {
 /// optionally the stored-energy judgement); returns the summary, the output folder and the
 /// number of first breaks among the 100 spheres.
 fn impact_series_run(e: f64, extra: &str) -> (serde_json::Value, PathBuf, usize) {
-    let out = std::env::temp_dir().join(format!("bpm-dropweight-{e}-{}-{}", extra.len(), std::process::id()));
+    let out = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("bpm-dropweight-{e}-{}", extra.len()));
     let _ = std::fs::remove_dir_all(&out);
     std::fs::create_dir_all(&out).unwrap();
     let text = std::fs::read_to_string(repo().join("scenarios/drop-weight-tavares.toml"))
@@ -370,7 +370,7 @@ fn loading_thresholds_are_the_models_probabilities() {
 }
 
 fn run_scenario(name: &str, extra: &[&str]) -> (PathBuf, serde_json::Value) {
-    let out = std::env::temp_dir().join(format!("bpm-prm-{name}-{}", std::process::id()));
+    let out = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("bpm-prm-{name}"));
     let _ = std::fs::remove_dir_all(&out);
     let mut args = vec!["run".to_string(), repo().join(format!("scenarios/{name}.toml")).display().to_string(), "--out".into(), out.display().to_string(), "--quiet".into()];
     args.extend(extra.iter().map(|s| s.to_string()));
@@ -398,7 +398,7 @@ fn double_plate_compression_breaks_the_sphere_at_its_strength() {
 #[test]
 fn an_interrupted_replacement_run_resumes_identically() {
     let (full, _) = run_scenario("drop-weight-tavares", &["--threads", "1"]);
-    let out = std::env::temp_dir().join(format!("bpm-prm-resume-{}", std::process::id()));
+    let out = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("bpm-prm-resume");
     let _ = std::fs::remove_dir_all(&out);
     let scn = repo().join("scenarios/drop-weight-tavares.toml");
     let base = ["run", scn.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet", "--threads", "1"];

@@ -15,7 +15,7 @@ const HIDDEN_SIGMA: f64 = 25.0e6;
 
 /// calibration/twin-ucs.toml with its driver replaced, written into a fresh folder.
 fn twin_file(name: &str, driver: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("bpm-cal-{name}-{}", std::process::id()));
+    let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("bpm-cal-{name}"));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     let text = std::fs::read_to_string(repo().join("calibration/twin-ucs.toml")).unwrap();
@@ -167,7 +167,7 @@ fn bad_calibration_files_name_the_key() {
 /// `confining` list that is no series is refused with the key.
 #[test]
 fn a_triaxial_series_gives_the_envelope_properties() {
-    let d = std::env::temp_dir().join(format!("bpm-cal-triaxial-{}", std::process::id()));
+    let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("bpm-cal-triaxial");
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     let ucs = "[ucs]\nlength_unit = \"mm\"\ndiameter = 4.0\nheight = 8.0\nplaten_material = \"steel\"\nplaten_speed = 0.1\nstop_fraction = 0.7\n";

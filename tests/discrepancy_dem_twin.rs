@@ -23,7 +23,7 @@ fn json(p: &std::path::Path) -> Value {
 fn tiny_dem_twin_with_a_hidden_rate_law_is_named_and_its_gap_shrinks() {
     let repo = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let study = repo.join("analysis/discrepancy/tiny-dem/study.toml");
-    let d = std::env::temp_dir().join(format!("bpm-disc-dem-{}", std::process::id()));
+    let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("bpm-disc-dem");
     let _ = std::fs::remove_dir_all(&d);
     let cache = d.join("cache");
     let start = std::time::Instant::now();

@@ -157,7 +157,8 @@ fn border_regions_are_dropped_and_overlaps_merge_in_the_discharged_scene() {
 
 #[test]
 fn bad_csv_input_gets_a_clear_error() {
-    let d = std::env::temp_dir().join(format!("bpm-psd-bad-{}", std::process::id()));
+    let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("bpm-psd-bad");
+    let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     let no_cluster = d.join("a.csv");
     std::fs::write(&no_cluster, "x,y,z,radius\n0,0,0,0.001\n").unwrap();

@@ -93,7 +93,7 @@ fn pack_scale_sizes_the_shape_and_is_part_of_the_cache_key() {
     // `bpm pack --scale k` packs the STL scaled by k: the mesh volume is k³ that at scale 1
     // (exact) and the packed rock's extents grow by about k (within a sphere diameter); the
     // scale is part of the cache key, so a scaled packing is not taken for the unscaled one.
-    let d = std::env::temp_dir().join(format!("bpm-pack-scale-{}", std::process::id()));
+    let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("bpm-pack-scale");
     let _ = std::fs::remove_dir_all(&d);
     let stl = Path::new(env!("CARGO_MANIFEST_DIR")).join("rocks/rock-7mm-b.stl");
     let pack_at = |scale: f64, out: &str| {

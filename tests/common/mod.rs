@@ -133,9 +133,10 @@ pub fn repo() -> std::path::PathBuf {
     std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
-/// An empty folder of the system's temp dir for one test, unique to this process.
+/// An empty folder for one test under Cargo's scratch dir for integration tests (`target/tmp`):
+/// emptied when the test starts again, so runs do not pile up in the system's temp dir.
 pub fn fresh_dir(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("bpm-{name}-{}", std::process::id()));
+    let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("bpm-{name}"));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
