@@ -20,7 +20,7 @@ enum Command {
     ///
     /// Writes OUT/summary.json (only when the run completes), timeseries.csv, walls.csv,
     /// particles.csv, vtk/*.vtu with particles.pvd and walls.pvd for ParaView, and
-    /// checkpoint.json at the scenario's checkpoint interval.
+    /// checkpoint.json at the scenario's checkpoint interval (kept at the end, for --resume --until).
     Run {
         scenario: Option<PathBuf>,
         /// Output folder (default: runs/<simulation.name>).
@@ -38,6 +38,11 @@ enum Command {
         /// Stop with an error right after this step, as if killed (for testing resume).
         #[arg(long, hide = true)]
         halt_at_step: Option<u64>,
+        /// End time in seconds, in place of the scenario's simulation.duration. With --resume
+        /// it extends a run (a finished one too: `bpm run` keeps the end state's checkpoint
+        /// where the scenario writes checkpoints) without editing its scenario.
+        #[arg(long, value_name = "SECONDS")]
+        until: Option<f64>,
     },
     /// Validate a scenario without running it.
     Check { scenario: PathBuf },
@@ -444,13 +449,13 @@ fn mpi_session(mpi: bool, what: &str) -> Result<Option<Option<bpm::cluster::Sess
 
 fn dispatch(cli: Cli) -> Result<()> {
     match cli.command {
-        Command::Run { scenario, out, threads, resume, quiet, halt_at_step } => {
+        Command::Run { scenario, out, threads, resume, quiet, halt_at_step, until } => {
             let loaded = match &scenario {
                 Some(p) => config::load(p)?,
                 None => config::load(&config::main_job_path())?,
             };
             let out = out.unwrap_or_else(|| PathBuf::from("runs").join(&loaded.scenario.simulation.name));
-            let opts = runner::RunOptions { out: out.clone(), threads, resume, progress: !quiet && std::io::stderr().is_terminal(), halt_at_step };
+            let opts = runner::RunOptions { out: out.clone(), threads, resume, progress: !quiet && std::io::stderr().is_terminal(), halt_at_step, until, keep_final_checkpoint: true };
             let s = runner::run(&loaded, &opts)?;
             println!("run complete: {}", out.display());
             println!("  simulated {:.4} s in {} steps of {:.3e} s; {} particles", s.simulated_time, s.steps, s.time_step, s.particles);

@@ -19,6 +19,20 @@ pub struct RunOptions {
     pub progress: bool,
     /// Stop with an error right after this step, as if killed (tests of resume).
     pub halt_at_step: Option<u64>,
+    /// End time, s, in place of `simulation.duration` (`bpm run --until`): a resumed run goes on
+    /// past the scenario's duration without changing its text (the checkpoint's key).
+    pub until: Option<f64>,
+    /// Keep a checkpoint of the end state (`bpm run`, where the scenario writes checkpoints), so
+    /// that `--resume --until` can extend a finished run. The drivers of many runs
+    /// (calibration, studies, the discrepancy workflow) leave it off to spare the disk.
+    pub keep_final_checkpoint: bool,
+}
+
+impl RunOptions {
+    /// A run into `out` with the default options (no resume, no progress bar).
+    pub fn new(out: PathBuf) -> RunOptions {
+        RunOptions { out, threads: None, resume: false, progress: false, halt_at_step: None, until: None, keep_final_checkpoint: false }
+    }
 }
 
 #[derive(Serialize, Deserialize)]
@@ -85,6 +99,9 @@ pub struct Summary {
     /// Why the run ended before `simulation.duration` (a machine's stop condition), if it did.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub stopped_early: Option<String>,
+    /// The end time given by `--until`, s, where it replaced `simulation.duration`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub until: Option<f64>,
 }
 
 #[derive(Serialize, Default)]
@@ -148,8 +165,23 @@ fn run_in_pool(loaded: &LoadedScenario, opts: &RunOptions, threads: usize) -> Re
     let ck_path = out.join("checkpoint.json");
     let mut resumed_from = None;
     let mut ck: Option<Checkpoint> = None;
+    if let Some(u) = opts.until
+        && !(u.is_finite() && u > 0.0)
+    {
+        bail!("--until {u}: the end time must be a positive number of seconds");
+    }
     if opts.resume {
-        ck = Some(read_checkpoint(&ck_path, loaded, "--resume")?);
+        let c = read_checkpoint(&ck_path, loaded, "--resume")?;
+        let end = opts.until.unwrap_or(loaded.scenario.simulation.duration);
+        if end < c.state.time + 0.5 * scene.settings.dt {
+            bail!(
+                "{}: the checkpoint is at t = {:.6e} s, not before the end time {end:.6e} s ({}): nothing to run; give a later --until to go on",
+                ck_path.display(),
+                c.state.time,
+                if opts.until.is_some() { "--until" } else { "simulation.duration" }
+            );
+        }
+        ck = Some(c);
     }
     std::fs::create_dir_all(out.join("vtk")).with_context(|| format!("cannot create output folder {}", out.display()))?;
     let _ = std::fs::remove_file(out.join("summary.json"));
@@ -164,7 +196,9 @@ fn run_in_pool(loaded: &LoadedScenario, opts: &RunOptions, threads: usize) -> Re
             let json = serde_json::to_string_pretty(&summary)?;
             output::write_atomic(&out.join("summary.json"), json.as_bytes())?;
             let _ = std::fs::remove_file(out.join("INCOMPLETE"));
-            let _ = std::fs::remove_file(&ck_path);
+            if !(opts.keep_final_checkpoint && loaded.scenario.output.checkpoint_interval.is_some()) {
+                let _ = std::fs::remove_file(&ck_path);
+            }
             Ok(summary)
         }
         Err(e) => {
@@ -257,10 +291,12 @@ fn drive(
     let s = &loaded.scenario;
     let out = &opts.out;
     let dt = scene.settings.dt;
-    let total_steps = (s.simulation.duration / dt).round().max(1.0) as u64;
+    let end_time = opts.until.unwrap_or(s.simulation.duration);
+    let total_steps = (end_time / dt).round().max(1.0) as u64;
     let ts_every = steps_for(s.output.interval, dt).unwrap_or((total_steps / 100).max(1));
     let vtk_every = steps_for(s.output.vtk_interval, dt);
     let ck_every = steps_for(s.output.checkpoint_interval, dt);
+    let keep_end = opts.keep_final_checkpoint && ck_every.is_some();
     let plane_size = plane_display_size(scene);
 
     let (mut wr, mut frames);
@@ -322,6 +358,19 @@ fn drive(
         inlets.apply(scene);
         particle_steps += scene.particles.len() as f64;
         let k = scene.steps;
+        // The end state's checkpoint holds what a periodic one at this step would: where the
+        // end is off the output interval, it is written before the end's extra row (whose
+        // rates are taken from the row before, so a run resumed past it would differ).
+        let end_off_grid = keep_end && !stop && k == total_steps && !k.is_multiple_of(ts_every);
+        let on_vtk_grid = vtk_every.is_some_and(|v| k.is_multiple_of(v));
+        if end_off_grid {
+            if on_vtk_grid {
+                snapshot(scene, out, plane_size, &mut frames)?;
+            }
+            write_failures(scene, machine, &mut wr.fl)?;
+            wr.flush()?;
+            write_checkpoint(out, hash, scene, inlets, machine, breakage, &wr, &frames)?;
+        }
         if k.is_multiple_of(ts_every) || k == total_steps || stop {
             if let Some(i) = scene.find_non_finite() {
                 bail!(
@@ -334,32 +383,18 @@ fn drive(
             record(scene, machine, &mut wr)?;
             bar.set_message(format!("t = {:.4} s, {} particles", scene.time, scene.particles.len()));
         }
-        if vtk_every.is_some_and(|v| k.is_multiple_of(v)) {
+        if on_vtk_grid && !end_off_grid {
             snapshot(scene, out, plane_size, &mut frames)?;
         }
         if stop {
             stopped_early = Some(format!("the {} machine's end condition at t = {:.6e} s (step {k})", machine.as_ref().map_or("", |m| m.name()), scene.time));
             break;
         }
-        if ck_every.is_some_and(|c| k.is_multiple_of(c)) && k < total_steps {
+        let periodic = ck_every.is_some_and(|c| k.is_multiple_of(c)) && k < total_steps;
+        if periodic || (keep_end && k == total_steps && !end_off_grid) {
             write_failures(scene, machine, &mut wr.fl)?;
             wr.flush()?;
-            let c = Checkpoint {
-                bpm_version: env!("CARGO_PKG_VERSION").into(),
-                scenario_hash: hash,
-                state: scene.save_state(),
-                inlets: inlets.clone(),
-                timeseries_rows: wr.ts.rows,
-                walls_rows: wr.wl.rows,
-                failure_rows: wr.fl.rows,
-                machine: machine.as_ref().map(|m| m.save()),
-                machine_rows: wr.cr.as_ref().map_or(0, |c| c.rows),
-                breakage: breakage.as_ref().map(|b| serde_json::to_value(&b.state).expect("state serialises")),
-                vtk_frames: frames.particles.clone(),
-                wall_frames: frames.walls.clone(),
-                bond_frames: frames.bonds.clone(),
-            };
-            output::write_atomic(&out.join("checkpoint.json"), serde_json::to_string(&c)?.as_bytes())?;
+            write_checkpoint(out, hash, scene, inlets, machine, breakage, &wr, &frames)?;
         }
         if opts.halt_at_step == Some(k) {
             write_failures(scene, machine, &mut wr.fl)?;
@@ -425,7 +460,40 @@ fn drive(
         bonds,
         machine: machine_summary,
         stopped_early,
+        until: opts.until,
     })
+}
+
+/// Writes `out/checkpoint.json`: everything `--resume` needs to go on bit for bit (the series
+/// files are cut back to the rows counted here).
+#[allow(clippy::too_many_arguments)]
+fn write_checkpoint(
+    out: &Path,
+    hash: u64,
+    scene: &Scene,
+    inlets: &InletRunner,
+    machine: &Option<Box<dyn Machine>>,
+    breakage: &Option<crate::breakage::replace::Replacement>,
+    wr: &Writers,
+    frames: &Frames,
+) -> Result<()> {
+    let c = Checkpoint {
+        bpm_version: env!("CARGO_PKG_VERSION").into(),
+        scenario_hash: hash,
+        state: scene.save_state(),
+        inlets: inlets.clone(),
+        timeseries_rows: wr.ts.rows,
+        walls_rows: wr.wl.rows,
+        failure_rows: wr.fl.rows,
+        machine: machine.as_ref().map(|m| m.save()),
+        machine_rows: wr.cr.as_ref().map_or(0, |c| c.rows),
+        breakage: breakage.as_ref().map(|b| serde_json::to_value(&b.state).expect("state serialises")),
+        vtk_frames: frames.particles.clone(),
+        wall_frames: frames.walls.clone(),
+        bond_frames: frames.bonds.clone(),
+    };
+    output::write_atomic(&out.join("checkpoint.json"), serde_json::to_string(&c)?.as_bytes())?;
+    Ok(())
 }
 
 fn plane_display_size(scene: &Scene) -> f64 {

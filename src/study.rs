@@ -306,7 +306,7 @@ fn execute(study: &Study, out: &Path, k: usize) -> Result<()> {
     let dir = out.join("runs").join(r.key());
     let loaded = &r.loaded;
     let resume = dir.join("checkpoint.json").is_file();
-    let opts = RunOptions { out: dir.clone(), threads: Some(study.threads), resume, progress: false, halt_at_step: None };
+    let opts = RunOptions { threads: Some(study.threads), resume, ..RunOptions::new(dir.clone()) };
     let attempt = runner::run(loaded, &opts);
     // A checkpoint of other code or text is refused: start that run afresh.
     if resume && attempt.is_err() {

@@ -141,6 +141,27 @@ fn resumes_identically(tag: &str, edit: impl Fn(String) -> String) {
     }
     let failures = std::fs::read_to_string(base.join("full/bond_failures.csv")).unwrap().lines().count() - 1;
     assert!(failures > 0);
+
+    // A finished run extended with --resume --until: the first part ends at 1.3 ms (off the
+    // output interval, so its end row is one a straight run does not have), keeps its end
+    // state's checkpoint, and the extension reaches the straight run's state bit for bit.
+    let short = bpm("extended", &["--until", "0.0013"]);
+    assert!(short.status.success(), "{}", String::from_utf8_lossy(&short.stderr));
+    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(base.join("extended/summary.json")).unwrap()).unwrap();
+    assert!((summary["simulated_time"].as_f64().unwrap() - 0.0013).abs() < 1e-6, "{}", summary["simulated_time"]);
+    assert_eq!(summary["until"].as_f64(), Some(0.0013));
+    assert!(base.join("extended/checkpoint.json").exists(), "the end state's checkpoint is kept");
+    let back = bpm("extended", &["--resume", "--until", "0.001"]);
+    let err = String::from_utf8_lossy(&back.stderr);
+    assert!(!back.status.success() && err.contains("--until") && err.contains("nothing to run"), "{err}");
+    assert!(base.join("extended/summary.json").exists(), "a refused resume leaves the finished run as it was");
+    let on = bpm("extended", &["--resume", "--threads", "1"]);
+    assert!(on.status.success(), "{}", String::from_utf8_lossy(&on.stderr));
+    for f in ["particles.csv", "bond_failures.csv", "clusters.csv", "timeseries.csv", "walls.csv"] {
+        let a = std::fs::read_to_string(base.join("full").join(f)).unwrap();
+        let b = std::fs::read_to_string(base.join("extended").join(f)).unwrap();
+        assert_eq!(a, b, "{f} differs after extending the run");
+    }
     let _ = std::fs::remove_dir_all(&base);
     let _ = std::fs::remove_file(&file);
 }

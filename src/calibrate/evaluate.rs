@@ -162,7 +162,7 @@ pub fn simulate_into_cache(scenario: &Path, machine: &str, text: &str, key: &str
     }
     let run_dir = out.join("runs").join(key);
     let loaded = crate::config::parse(text, scenario).map_err(|e| anyhow!("{e}"))?;
-    let opts = RunOptions { out: run_dir.clone(), threads: Some(1), resume: false, progress: false, halt_at_step: None };
+    let opts = RunOptions { threads: Some(1), ..RunOptions::new(run_dir.clone()) };
     let summary = runner::run(&loaded, &opts).with_context(|| format!("simulation {key} of {}", scenario.display()))?;
     let section = summary.machine.get(machine).cloned().ok_or_else(|| anyhow!("{}: no {machine} section in the summary", run_dir.display()))?;
     let c = Cached { machine: machine.into(), section: section.clone(), wall_time_s: summary.wall_time_s };

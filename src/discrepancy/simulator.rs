@@ -254,7 +254,7 @@ pub fn cached_record(cache: &Path, key: &str) -> Option<Record> {
 pub fn simulate_record(scenario: &Path, text: &str, key: &str, cache: &Path, scratch: &Path, test: &str) -> Result<Record> {
     let loaded = crate::config::parse(text, scenario).map_err(|e| anyhow!("{e}"))?;
     let run_dir = scratch.join(key);
-    let opts = crate::runner::RunOptions { out: run_dir.clone(), threads: Some(1), resume: false, progress: false, halt_at_step: None };
+    let opts = crate::runner::RunOptions { threads: Some(1), ..crate::runner::RunOptions::new(run_dir.clone()) };
     let summary = crate::runner::run(&loaded, &opts).with_context(|| format!("simulation {key} of {}", scenario.display()))?;
     let json = serde_json::to_value(&summary)?;
     let mut rec = Record { wall_time_s: summary.wall_time_s, ..Default::default() };

@@ -221,7 +221,7 @@ pub fn run(plan: &Plan, out: &Path, threads: Option<usize>, progress: bool) -> R
         if progress {
             eprintln!("triaxial test at σ3 = {:.1} MPa → {}", s3 * 1e-6, dir.display());
         }
-        runner::run(loaded, &RunOptions { out: dir.clone(), threads, resume: false, progress: progress && plan.parallel == 1, halt_at_step: None })?;
+        runner::run(loaded, &RunOptions { threads, progress: progress && plan.parallel == 1, ..RunOptions::new(dir.clone()) })?;
         Ok(())
     });
     for r in ran {
