@@ -186,6 +186,11 @@ fn run_in_pool(loaded: &LoadedScenario, opts: &RunOptions, threads: usize) -> Re
     std::fs::create_dir_all(out.join("vtk")).with_context(|| format!("cannot create output folder {}", out.display()))?;
     let _ = std::fs::remove_file(out.join("summary.json"));
     let _ = std::fs::remove_file(out.join("FAILED.txt"));
+    if !opts.resume {
+        // A fresh run into a used folder: an older run's checkpoint (finished runs keep theirs)
+        // must not be resumed against this run's files.
+        let _ = std::fs::remove_file(&ck_path);
+    }
     output::write_atomic(&out.join("INCOMPLETE"), b"This run has not finished: summary.json is written only when it completes.\n")?;
     std::fs::write(out.join("scenario.toml"), &loaded.text)?;
 
@@ -196,7 +201,11 @@ fn run_in_pool(loaded: &LoadedScenario, opts: &RunOptions, threads: usize) -> Re
             let json = serde_json::to_string_pretty(&summary)?;
             output::write_atomic(&out.join("summary.json"), json.as_bytes())?;
             let _ = std::fs::remove_file(out.join("INCOMPLETE"));
-            if !(opts.keep_final_checkpoint && loaded.scenario.output.checkpoint_interval.is_some()) {
+            // The end state's checkpoint stays (for --resume --until); a run that a machine's
+            // end condition stopped has none, and its last periodic one would only replay to
+            // the same stop.
+            let kept = opts.keep_final_checkpoint && loaded.scenario.output.checkpoint_interval.is_some() && summary.stopped_early.is_none();
+            if !kept {
                 let _ = std::fs::remove_file(&ck_path);
             }
             Ok(summary)
@@ -293,7 +302,10 @@ fn drive(
     let dt = scene.settings.dt;
     let end_time = opts.until.unwrap_or(s.simulation.duration);
     let total_steps = (end_time / dt).round().max(1.0) as u64;
-    let ts_every = steps_for(s.output.interval, dt).unwrap_or((total_steps / 100).max(1));
+    // Without an output interval, a hundred rows over the scenario's duration (not over an
+    // --until end, so that an extended run keeps a straight run's rows).
+    let duration_steps = (s.simulation.duration / dt).round().max(1.0) as u64;
+    let ts_every = steps_for(s.output.interval, dt).unwrap_or((duration_steps / 100).max(1));
     let vtk_every = steps_for(s.output.vtk_interval, dt);
     let ck_every = steps_for(s.output.checkpoint_interval, dt);
     let keep_end = opts.keep_final_checkpoint && ck_every.is_some();
@@ -361,8 +373,14 @@ fn drive(
         // The end state's checkpoint holds what a periodic one at this step would: where the
         // end is off the output interval, it is written before the end's extra row (whose
         // rates are taken from the row before, so a run resumed past it would differ).
-        let end_off_grid = keep_end && !stop && k == total_steps && !k.is_multiple_of(ts_every);
+        let mut end_off_grid = keep_end && !stop && k == total_steps && !k.is_multiple_of(ts_every);
         let on_vtk_grid = vtk_every.is_some_and(|v| k.is_multiple_of(v));
+        if end_off_grid {
+            // A blown-up end state is not kept: the record below reports it.
+            if scene.find_non_finite().is_some() {
+                end_off_grid = false;
+            }
+        }
         if end_off_grid {
             if on_vtk_grid {
                 snapshot(scene, out, plane_size, &mut frames)?;
@@ -663,7 +681,10 @@ fn snapshot(scene: &Scene, out: &Path, plane_size: f64, frames: &mut Frames) -> 
 /// Whether `dir` holds a finished run (summary.json, written last) of exactly this scenario
 /// text: what `bpm study` and `bpm envelope` read instead of running again.
 pub fn finished(dir: &Path, text: &str) -> bool {
-    dir.join("summary.json").is_file() && std::fs::read_to_string(dir.join("scenario.toml")).is_ok_and(|t| t == text)
+    let summary = std::fs::read_to_string(dir.join("summary.json"));
+    // A run ended by `--until` is not the scenario's run.
+    let scenario_end = summary.is_ok_and(|j| serde_json::from_str::<serde_json::Value>(&j).is_ok_and(|v| v.get("until").is_none_or(|u| u.is_null())));
+    scenario_end && std::fs::read_to_string(dir.join("scenario.toml")).is_ok_and(|t| t == text)
 }
 
 /// Runs `f(k)` for every k in 0..n on `parallel` plain threads, each taking the next k when it

@@ -151,6 +151,9 @@ fn resumes_identically(tag: &str, edit: impl Fn(String) -> String) {
     assert!((summary["simulated_time"].as_f64().unwrap() - 0.0013).abs() < 1e-6, "{}", summary["simulated_time"]);
     assert_eq!(summary["until"].as_f64(), Some(0.0013));
     assert!(base.join("extended/checkpoint.json").exists(), "the end state's checkpoint is kept");
+    let end_row = std::fs::read_to_string(base.join("extended/timeseries.csv")).unwrap().lines().last().unwrap().split(',').next().unwrap().to_string();
+    let straight = std::fs::read_to_string(base.join("full/timeseries.csv")).unwrap();
+    assert!(!straight.lines().any(|l| l.starts_with(&format!("{end_row},"))), "the first part's end row (t = {end_row} s) is one the straight run does not have");
     let back = bpm("extended", &["--resume", "--until", "0.001"]);
     let err = String::from_utf8_lossy(&back.stderr);
     assert!(!back.status.success() && err.contains("--until") && err.contains("nothing to run"), "{err}");

@@ -238,9 +238,10 @@ fn progeny_conserve_mass_and_momentum_and_respect_the_minimum_size() {
 
 /// Runs the shipped impact series with the restitution of both contact laws set to `e` (and
 /// optionally the stored-energy judgement); returns the summary, the output folder and the
-/// number of first breaks among the 100 spheres.
-fn impact_series_run(e: f64, extra: &str) -> (serde_json::Value, PathBuf, usize) {
-    let out = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("bpm-dropweight-{e}-{}", extra.len()));
+/// number of first breaks among the 100 spheres. `test` names the calling test: its folder
+/// is its own (tests of one binary run at once).
+fn impact_series_run(test: &str, e: f64, extra: &str) -> (serde_json::Value, PathBuf, usize) {
+    let out = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("bpm-dropweight-{test}-{e}-{}", extra.len()));
     let _ = std::fs::remove_dir_all(&out);
     std::fs::create_dir_all(&out).unwrap();
     let text = std::fs::read_to_string(repo().join("scenarios/drop-weight-tavares.toml"))
@@ -269,7 +270,7 @@ fn judged_impact_energy() -> f64 {
 
 #[test]
 fn dem_impact_series_breaks_as_the_model_says_and_keeps_the_books() {
-    let (s, out, first) = impact_series_run(0.5, "");
+    let (s, out, first) = impact_series_run("books", 0.5, "");
     let m = Tavares::copper_ore();
     let mut rd = csv::Reader::from_path(out.join("breakage.csv")).unwrap();
     let h = rd.headers().unwrap().clone();
@@ -307,9 +308,9 @@ fn impact_energy_makes_the_breakage_fraction_independent_of_restitution() {
     let m = Tavares::copper_ore();
     let p = m.p0(judged_impact_energy(), 0.02);
     let sd = (p * (1.0 - p) / 100.0).sqrt();
-    let (_, _, elastic) = impact_series_run(0.95, "");
-    let (_, _, stored) = impact_series_run(0.5, "loading_energy = \"stored\"\n");
-    let (_, _, plastic) = impact_series_run(0.5, "");
+    let (_, _, elastic) = impact_series_run("restitution", 0.95, "");
+    let (_, _, stored) = impact_series_run("restitution", 0.5, "loading_energy = \"stored\"\n");
+    let (_, _, plastic) = impact_series_run("restitution", 0.5, "");
     eprintln!("first breaks: e = 0.95 {elastic}, e = 0.5 {plastic} (impact energy), e = 0.5 stored energy {stored}; P0 {p:.3}");
     assert!((elastic as f64 / 100.0 - p).abs() < 3.0 * sd);
     assert!((plastic as f64 / 100.0 - p).abs() < 3.0 * sd);
