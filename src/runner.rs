@@ -33,6 +33,11 @@ impl RunOptions {
     pub fn new(out: PathBuf) -> RunOptions {
         RunOptions { out, threads: None, resume: false, progress: false, halt_at_step: None, until: None, keep_final_checkpoint: false }
     }
+
+    /// Whether this run of `s` writes and keeps its end state's checkpoint.
+    fn keeps_end_checkpoint(&self, s: &config::Scenario) -> bool {
+        self.keep_final_checkpoint && s.output.checkpoint_interval.is_some()
+    }
 }
 
 #[derive(Serialize, Deserialize)]
@@ -204,7 +209,7 @@ fn run_in_pool(loaded: &LoadedScenario, opts: &RunOptions, threads: usize) -> Re
             // The end state's checkpoint stays (for --resume --until); a run that a machine's
             // end condition stopped has none, and its last periodic one would only replay to
             // the same stop.
-            let kept = opts.keep_final_checkpoint && loaded.scenario.output.checkpoint_interval.is_some() && summary.stopped_early.is_none();
+            let kept = opts.keeps_end_checkpoint(&loaded.scenario) && summary.stopped_early.is_none();
             if !kept {
                 let _ = std::fs::remove_file(&ck_path);
             }
@@ -308,7 +313,7 @@ fn drive(
     let ts_every = steps_for(s.output.interval, dt).unwrap_or((duration_steps / 100).max(1));
     let vtk_every = steps_for(s.output.vtk_interval, dt);
     let ck_every = steps_for(s.output.checkpoint_interval, dt);
-    let keep_end = opts.keep_final_checkpoint && ck_every.is_some();
+    let keep_end = opts.keeps_end_checkpoint(s);
     let plane_size = plane_display_size(scene);
 
     let (mut wr, mut frames);
@@ -373,14 +378,9 @@ fn drive(
         // The end state's checkpoint holds what a periodic one at this step would: where the
         // end is off the output interval, it is written before the end's extra row (whose
         // rates are taken from the row before, so a run resumed past it would differ).
-        let mut end_off_grid = keep_end && !stop && k == total_steps && !k.is_multiple_of(ts_every);
+        // A blown-up end state is not kept: the record below reports it.
+        let end_off_grid = keep_end && !stop && k == total_steps && !k.is_multiple_of(ts_every) && scene.find_non_finite().is_none();
         let on_vtk_grid = vtk_every.is_some_and(|v| k.is_multiple_of(v));
-        if end_off_grid {
-            // A blown-up end state is not kept: the record below reports it.
-            if scene.find_non_finite().is_some() {
-                end_off_grid = false;
-            }
-        }
         if end_off_grid {
             if on_vtk_grid {
                 snapshot(scene, out, plane_size, &mut frames)?;

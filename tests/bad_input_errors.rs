@@ -1,6 +1,7 @@
 //! Bad input gets a clear error that names the file and the key, a non-zero exit, and leaves no
 //! result folder that looks complete.
 
+mod common;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -48,9 +49,7 @@ radius = 0.001
 "#;
 
 fn case(name: &str, text: &str) -> (PathBuf, std::process::Output, PathBuf) {
-    let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("bpm-bad-{name}"));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
+    let d = common::fresh_dir(&format!("bad-{name}"));
     let file = d.join(format!("{name}.toml"));
     std::fs::write(&file, text).unwrap();
     let out = d.join("out");
@@ -129,9 +128,7 @@ fn write_ascii_stl(path: &Path, drop_last: bool) {
 
 #[test]
 fn non_closed_stl() {
-    let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("bpm-stldata");
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
+    let d = common::fresh_dir("stldata");
     write_ascii_stl(&d.join("open.stl"), true);
     write_ascii_stl(&d.join("closed.stl"), false);
     let mesh_wall = |f: &str| format!("{GOOD}\n[[wall]]\nkind = \"mesh\"\nfile = \"{}\"\nunit = \"mm\"\nmaterial = \"steel\"\n", d.join(f).display());
@@ -143,9 +140,7 @@ fn non_closed_stl() {
 
 #[test]
 fn particle_csv_without_radius_column() {
-    let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("bpm-csvdata");
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
+    let d = common::fresh_dir("csvdata");
     std::fs::write(d.join("p.csv"), "x,y,z,r\n0,0,0.002,0.001\n").unwrap();
     let text = format!("{GOOD}\n[[particles_csv]]\nfile = \"{}\"\nmaterial = \"rock\"\n", d.join("p.csv").display());
     expect_error("csv", &text, &["particles_csv[0].file", "missing column `radius`"]);

@@ -9,8 +9,7 @@ use std::path::PathBuf;
 use std::process::Command;
 
 fn run(scenario: &str, out: &str, extra: &[&str]) -> serde_json::Value {
-    let out = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("bpm-{out}"));
-    let _ = std::fs::remove_dir_all(&out);
+    let out = common::fresh_dir(out);
     let mut args = vec!["run".to_string(), repo().join(scenario).display().to_string(), "--out".into(), out.display().to_string(), "--quiet".into()];
     args.extend(extra.iter().map(|s| s.to_string()));
     let o = Command::new(env!("CARGO_BIN_EXE_bpm")).args(&args).output().unwrap();
@@ -122,8 +121,7 @@ fn resumes_identically(tag: &str, edit: impl Fn(String) -> String) {
     let text = edit(text.replace("../rocks/", &format!("{}/rocks/", repo().display())).replace("vtk_interval = 0.0002", "vtk_interval = 0.0002\ncheckpoint_interval = 0.0005"));
     let file = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("bpm-drop-resume-{tag}.toml"));
     std::fs::write(&file, &text).unwrap();
-    let base = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("bpm-drop-resume-out-{tag}"));
-    let _ = std::fs::remove_dir_all(&base);
+    let base = common::fresh_dir(&format!("drop-resume-out-{tag}"));
     let bpm = |out: &str, extra: &[&str]| {
         let mut args = vec!["run".to_string(), file.display().to_string(), "--out".into(), base.join(out).display().to_string(), "--quiet".into()];
         args.extend(extra.iter().map(|s| s.to_string()));

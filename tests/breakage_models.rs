@@ -241,9 +241,7 @@ fn progeny_conserve_mass_and_momentum_and_respect_the_minimum_size() {
 /// number of first breaks among the 100 spheres. `test` names the calling test: its folder
 /// is its own (tests of one binary run at once).
 fn impact_series_run(test: &str, e: f64, extra: &str) -> (serde_json::Value, PathBuf, usize) {
-    let out = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("bpm-dropweight-{test}-{e}-{}", extra.len()));
-    let _ = std::fs::remove_dir_all(&out);
-    std::fs::create_dir_all(&out).unwrap();
+    let out = common::fresh_dir(&format!("dropweight-{test}-{e}-{}", extra.len()));
     let text = std::fs::read_to_string(repo().join("scenarios/drop-weight-tavares.toml"))
         .unwrap()
         .replace("restitution = 0.5\n", &format!("restitution = {e}\n"))
@@ -371,8 +369,7 @@ fn loading_thresholds_are_the_models_probabilities() {
 }
 
 fn run_scenario(name: &str, extra: &[&str]) -> (PathBuf, serde_json::Value) {
-    let out = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("bpm-prm-{name}"));
-    let _ = std::fs::remove_dir_all(&out);
+    let out = common::fresh_dir(&format!("prm-{name}"));
     let mut args = vec!["run".to_string(), repo().join(format!("scenarios/{name}.toml")).display().to_string(), "--out".into(), out.display().to_string(), "--quiet".into()];
     args.extend(extra.iter().map(|s| s.to_string()));
     let o = std::process::Command::new(env!("CARGO_BIN_EXE_bpm")).args(&args).output().unwrap();
@@ -399,8 +396,7 @@ fn double_plate_compression_breaks_the_sphere_at_its_strength() {
 #[test]
 fn an_interrupted_replacement_run_resumes_identically() {
     let (full, _) = run_scenario("drop-weight-tavares", &["--threads", "1"]);
-    let out = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("bpm-prm-resume");
-    let _ = std::fs::remove_dir_all(&out);
+    let out = common::fresh_dir("prm-resume");
     let scn = repo().join("scenarios/drop-weight-tavares.toml");
     let base = ["run", scn.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet", "--threads", "1"];
     let o = std::process::Command::new(env!("CARGO_BIN_EXE_bpm")).args(base).args(["--halt-at-step", "1500"]).output().unwrap();

@@ -15,9 +15,7 @@ const HIDDEN_SIGMA: f64 = 25.0e6;
 
 /// calibration/twin-ucs.toml with its driver replaced, written into a fresh folder.
 fn twin_file(name: &str, driver: &str) -> PathBuf {
-    let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("bpm-cal-{name}"));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
+    let d = common::fresh_dir(&format!("cal-{name}"));
     let text = std::fs::read_to_string(repo().join("calibration/twin-ucs.toml")).unwrap();
     let head = &text[..text.find("[driver]").unwrap()];
     let text = format!("{head}[driver]\n{driver}\n").replace("\"../scenarios/", &format!("\"{}/scenarios/", repo().display()));
@@ -167,9 +165,7 @@ fn bad_calibration_files_name_the_key() {
 /// `confining` list that is no series is refused with the key.
 #[test]
 fn a_triaxial_series_gives_the_envelope_properties() {
-    let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("bpm-cal-triaxial");
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
+    let d = common::fresh_dir("cal-triaxial");
     let ucs = "[ucs]\nlength_unit = \"mm\"\ndiameter = 4.0\nheight = 8.0\nplaten_material = \"steel\"\nplaten_speed = 0.1\nstop_fraction = 0.7\n";
     let text = std::fs::read_to_string(repo().join("scenarios/ucs-small.toml")).unwrap().replace("../rocks", &repo().join("rocks").display().to_string());
     assert!(text.contains(ucs));

@@ -62,9 +62,7 @@ radius = 0.0007
 "#;
 
 fn dir(name: &str) -> PathBuf {
-    let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("bpm-{name}"));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
+    let d = common::fresh_dir(name);
     // A tilted open plate (mm) inside the box, as a mesh wall.
     let mut m = bpm::geometry::TriMesh::grid_rectangle(1.0, 14.0, 1.0, 14.0, 0.0, 6, 6);
     for v in &mut m.vertices {

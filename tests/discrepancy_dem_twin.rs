@@ -11,6 +11,7 @@
 //! speed, and 0.12 then scored T = 10.4 against the library's rate law (Holm p = 0.016 > α),
 //! a test of detection power rather than of naming; n = 0.2 scores T = 56.
 
+mod common;
 use serde_json::Value;
 use std::path::PathBuf;
 use std::process::Command;
@@ -23,8 +24,7 @@ fn json(p: &std::path::Path) -> Value {
 fn tiny_dem_twin_with_a_hidden_rate_law_is_named_and_its_gap_shrinks() {
     let repo = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let study = repo.join("analysis/discrepancy/tiny-dem/study.toml");
-    let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("bpm-disc-dem");
-    let _ = std::fs::remove_dir_all(&d);
+    let d = common::fresh_dir("disc-dem");
     let cache = d.join("cache");
     let start = std::time::Instant::now();
     let o = Command::new(env!("CARGO_BIN_EXE_bpm"))

@@ -3,6 +3,7 @@
 //! spheres and ellipsoid clusters in the right sieve classes, border removal, overlap
 //! merging in the discharged scene, mass conservation of the exact PSD, bad CSV input.
 
+mod common;
 use bpm::Vec3;
 use bpm::psd::cli::{PsdOptions, exact, image_discharged, image_singulated, read_clusters};
 use bpm::psd::regions::{Threshold, regions};
@@ -157,9 +158,7 @@ fn border_regions_are_dropped_and_overlaps_merge_in_the_discharged_scene() {
 
 #[test]
 fn bad_csv_input_gets_a_clear_error() {
-    let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("bpm-psd-bad");
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
+    let d = common::fresh_dir("psd-bad");
     let no_cluster = d.join("a.csv");
     std::fs::write(&no_cluster, "x,y,z,radius\n0,0,0,0.001\n").unwrap();
     let e = read_clusters(&no_cluster, "cluster").unwrap_err().to_string();

@@ -2,6 +2,7 @@
 //! of a non-convex shape keeps every centre inside, meets its reported bounds, and is the same
 //! for the same seed; bad shapes and size parameters are rejected with clear errors.
 
+mod common;
 use bpm::geometry::TriMesh;
 use bpm::geometry::inside::{contains, winding_number};
 use bpm::geometry::rock::RockSpec;
@@ -93,8 +94,7 @@ fn pack_scale_sizes_the_shape_and_is_part_of_the_cache_key() {
     // `bpm pack --scale k` packs the STL scaled by k: the mesh volume is k³ that at scale 1
     // (exact) and the packed rock's extents grow by about k (within a sphere diameter); the
     // scale is part of the cache key, so a scaled packing is not taken for the unscaled one.
-    let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("bpm-pack-scale");
-    let _ = std::fs::remove_dir_all(&d);
+    let d = common::fresh_dir("pack-scale");
     let stl = Path::new(env!("CARGO_MANIFEST_DIR")).join("rocks/rock-7mm-b.stl");
     let pack_at = |scale: f64, out: &str| {
         let o = std::process::Command::new(env!("CARGO_BIN_EXE_bpm"))

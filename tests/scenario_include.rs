@@ -2,6 +2,7 @@
 //! included values, and its run text (hashed for resume and caches, copied into the run folder)
 //! holds them, so that an edited include file is a different run and not a stale cache hit.
 
+mod common;
 use std::path::PathBuf;
 
 fn root() -> PathBuf {
@@ -36,8 +37,7 @@ fn the_granite_scenarios_share_one_flat_joint_set() {
 
 #[test]
 fn an_edited_include_file_is_a_different_run_and_scenario_keys_win() {
-    let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("bpm-include");
-    let _ = std::fs::remove_dir_all(&d);
+    let d = common::fresh_dir("include");
     let scn = granite_ucs_elsewhere();
     std::fs::create_dir_all(d.join("bonds")).unwrap();
     let set = std::fs::read_to_string(root().join("scenarios/bonds/granite-flat-joint.toml")).unwrap();
@@ -72,9 +72,7 @@ fn an_edited_include_file_is_a_different_run_and_scenario_keys_win() {
 /// include to replace is refused with the key named.
 #[test]
 fn a_calibration_test_may_name_the_bond_set_it_starts_from() {
-    let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("bpm-test-bonds");
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
+    let d = common::fresh_dir("test-bonds");
     let start = std::fs::read_to_string(root().join("scenarios/bonds/granite-flat-joint.toml")).unwrap().replace("elements_angular = 4", "elements_angular = 5");
     std::fs::write(d.join("start.toml"), &start).unwrap();
     let scn = root().join("scenarios/granite-ucs.toml");
@@ -111,9 +109,7 @@ fn a_calibration_test_may_name_the_bond_set_it_starts_from() {
 /// or a value it refuses names `test[0].set` when the file loads.
 #[test]
 fn a_calibration_test_may_set_scenario_keys() {
-    let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("bpm-test-set");
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
+    let d = common::fresh_dir("test-set");
     let scn = root().join("scenarios/granite-brazilian.toml");
     let cal = |set: &str| {
         format!(
@@ -148,8 +144,7 @@ fn a_calibration_test_may_set_scenario_keys() {
 /// comparison that names one cannot find it broken.
 #[test]
 fn every_kept_bond_set_loads_in_the_granite_scenarios() {
-    let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("bpm-bond-sets");
-    let _ = std::fs::remove_dir_all(&d);
+    let d = common::fresh_dir("bond-sets");
     std::fs::create_dir_all(d.join("bonds")).unwrap();
     let scn = granite_ucs_elsewhere();
     let mut sets = 0;

@@ -10,9 +10,7 @@ use std::process::Command;
 
 /// The shipped small cylinder with edits (`from`, `to`) applied to its text.
 fn run(name: &str, edits: &[(&str, String)]) -> serde_json::Value {
-    let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("bpm-ucs-{name}"));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
+    let d = common::fresh_dir(&format!("ucs-{name}"));
     let mut text = std::fs::read_to_string(repo().join("scenarios/ucs-small.toml")).unwrap().replace("../rocks", &repo().join("rocks").display().to_string()).replace("vtk_interval = 0.0002\n", "");
     for (from, to) in edits {
         assert!(text.contains(from), "{from} not in the scenario");
