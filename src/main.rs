@@ -461,6 +461,14 @@ fn dispatch(cli: Cli) -> Result<()> {
             println!("  simulated {:.4} s in {} steps of {:.3e} s; {} particles", s.simulated_time, s.steps, s.time_step, s.particles);
             println!("  wall time {:.2} s, particle-steps/s: {:.4e}, threads {}", s.wall_time_s, s.particle_steps_per_s, s.threads);
             println!("  energy balance residual {:.3e} J (relative {:.2e})", s.energy.residual, s.energy.relative_residual);
+            let feed = |k: &str| s.machine.get("crusher").and_then(|c| c.get(k)).and_then(|v| v.as_u64()).unwrap_or(0);
+            if feed("feed_checks_starved") > 0 {
+                println!(
+                    "  note: {} of the {} feed checks wanted rocks and found no place for one in the hopper zone (crusher.feed.continuous: raise level_height to where the liners' gap passes the rocks, or deepen zone_depth)",
+                    feed("feed_checks_starved"),
+                    feed("feed_checks")
+                );
+            }
             println!("  open {}/particles.pvd in ParaView", out.display());
         }
         Command::Calibrate { file, out, quiet, mpi } => {

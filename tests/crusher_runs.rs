@@ -469,6 +469,31 @@ fn hold_up_feed_keeps_the_section_mass_one_rock_per_check() {
     let discharged = rs.last().unwrap()[2];
     eprintln!("hold-up {hold:.3e} kg: lowest after the fill {low:.3e}, {fed} rocks added, {discharged:.3e} kg discharged");
     assert!(low >= hold - rock * (1.0 + 1e-9), "the section fell to {low} kg, more than a rock below the hold-up {hold}");
+    // Every check found room (none starved).
+    let c = &summary(&out)["crusher"];
+    assert_eq!((c["feed_checks"].as_u64(), c["feed_checks_starved"].as_u64()), (Some(12), Some(0)));
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// A hopper zone where the liners' gap cannot pass a rock (just above the exit: CSS 2.2 mm against
+/// 5.2 mm cubes) places none: each check that wanted feed is counted as starved and `bpm run`
+/// says so, instead of a run that reads as fed.
+#[test]
+fn a_zone_too_narrow_for_the_rocks_is_reported_starved() {
+    let d = tmp("starved");
+    lattice_csv(&d.join("cube.csv"), 3, 0.5e-3);
+    let extra = "[crusher.feed.continuous]\nlevel_height = 0.5\nzone_depth = 6.0\ncheck_interval = 0.005\nhold_up = 1.0\n";
+    let case = Case { duration: 0.02, count: 2, ..small_bonded_case("cube.csv") };
+    let scn = scenario(&d, &case);
+    let text = std::fs::read_to_string(&scn).unwrap() + "\n" + extra;
+    std::fs::write(&scn, &text).unwrap();
+    let out = d.join("out");
+    let o = run(&scn, &out, &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let c = &summary(&out)["crusher"];
+    assert_eq!((c["feed_checks"].as_u64(), c["feed_checks_starved"].as_u64(), c["feed_rocks_added"].as_u64()), (Some(4), Some(4), Some(0)));
+    let printed = String::from_utf8_lossy(&o.stdout);
+    assert!(printed.contains("4 of the 4 feed checks wanted rocks and found no place"), "{printed}");
     let _ = std::fs::remove_dir_all(&d);
 }
 

@@ -80,6 +80,10 @@ pub struct CrusherState {
     pub next_cluster: u32,
     #[serde(default)]
     pub fed: Vec<[f64; 2]>,
+    /// Checks that wanted feed but found no place for a rock in the hopper zone (too narrow
+    /// for the rocks where the liners close in, or full).
+    #[serde(default)]
+    pub feed_checks_starved: u64,
     /// The level read at the last check, m (NaN before the first).
     #[serde(default)]
     pub level: Option<f64>,
@@ -258,6 +262,7 @@ impl Crusher {
         }
         let rocks = cf.fill(check, &self.chamber, &self.nutation, scene.time, &scene.particles, wanted);
         if rocks.is_empty() {
+            self.state.feed_checks_starved += 1;
             return;
         }
         let mut bonds = std::mem::take(&mut scene.bonds);

@@ -52,6 +52,11 @@ pub struct CrusherSummary {
     pub feed_rocks: usize,
     /// Of them, added during the run by the continuous feed.
     pub feed_rocks_added: usize,
+    /// Continuous feed: level checks made, and of them those that wanted feed but could place
+    /// no rock in the hopper zone (`bpm run` says so at the end: the zone is too narrow or
+    /// full, and the run is then not choke or regulated fed as its scenario says).
+    pub feed_checks: u64,
+    pub feed_checks_starved: u64,
     pub feed_mass_kg: Both,
     pub discharged_mass_kg: Both,
     pub chamber_mass_kg: f64,
@@ -421,6 +426,8 @@ pub fn finish(c: &Crusher, scene: &crate::scene::Scene, out: &Path) -> Result<Cr
         scale_to_full_machine: c.scale,
         feed_rocks: feed_sizes.len(),
         feed_rocks_added: c.state.fed.len(),
+        feed_checks: c.state.feed_checks,
+        feed_checks_starved: c.state.feed_checks_starved,
         feed_mass_kg: both(c.total_feed_mass()),
         discharged_mass_kg: both(total),
         chamber_mass_kg: c.chamber_mass(scene),
