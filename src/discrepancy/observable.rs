@@ -157,6 +157,19 @@ impl Observable {
             Observable::T10 | Observable::PsdPassing => return None,
         })
     }
+
+    /// Key of the value over a crusher run's steady window (summary `crusher.steady`,
+    /// crusher/steady.rs), for the observables a window has: what a lab measures at steady
+    /// state. The product curve (`psd_passing`) is the whole run's.
+    pub fn steady_path(self) -> Option<&'static [&'static str]> {
+        Some(match self {
+            Observable::Power => &["crusher", "steady", "power_fv_w", "full_machine"],
+            Observable::MassFlow => &["crusher", "steady", "mass_flow_kg_s", "full_machine"],
+            Observable::P80 => &["crusher", "steady", "p80_mm"],
+            Observable::SpecificEnergy => &["crusher", "steady", "specific_energy_j_kg"],
+            _ => return None,
+        })
+    }
 }
 
 /// Passing fraction at sieve `x` (mm) of a cumulative curve of (sieve mm, passing 0–1), linear

@@ -26,6 +26,8 @@ pub struct Inputs<'a> {
     pub naming: &'a Naming,
     pub shown: &'a Shown,
     pub simulations: (usize, usize),
+    /// Crusher simulations read in their steady window, and over the whole run (none found).
+    pub crusher_windows: (usize, usize),
     pub wall_time_s: f64,
 }
 
@@ -146,7 +148,7 @@ pub fn write(out: &Path, i: &Inputs) -> Result<serde_json::Value> {
         "effects": i.naming.effects,
         "parameters": parameters,
         "heldout": held,
-        "simulations": { "run": i.simulations.0, "cached": i.simulations.1, "design_jobs": i.plan.jobs(study).len(), "budget": study.budget },
+        "simulations": { "run": i.simulations.0, "cached": i.simulations.1, "design_jobs": i.plan.jobs(study).len(), "budget": study.budget, "crusher_steady_window": i.crusher_windows.0, "crusher_whole_run": i.crusher_windows.1 },
         "base_fit": {
             "parameters": study.params.iter().zip(&i.det.fit.x).map(|(p, x)| json!({ "name": p.name, "base_point": p.value, "fitted": p.at(*x), "design_coordinate": x })).collect::<Vec<_>>(),
             "chi2": i.det.chi2, "dof": i.det.dof,
@@ -188,6 +190,13 @@ fn report_md(i: &Inputs, verdict: &str, plots: &[String]) -> Result<String> {
         study.budget,
         i.wall_time_s
     )?;
+    let (steady, whole) = i.crusher_windows;
+    if steady + whole > 0 {
+        writeln!(
+            r,
+            "Crusher simulations: {steady} read in their steady window (crusher/steady.rs), {whole} over the whole run (no steady window found); the product curve is always the whole run's.\n"
+        )?;
+    }
     writeln!(r, "## Base fit (fit conditions only)\n\n| parameter | base point | fitted |\n|---|---|---|")?;
     for (p, x) in study.params.iter().zip(&i.det.fit.x) {
         writeln!(r, "| {} | {:.4e} | {:.4e} |", p.name, p.value, p.at(*x))?;

@@ -45,6 +45,10 @@ pub struct Record {
     pub cluster_diameters: Vec<f64>,
     #[serde(default)]
     pub wall_time_s: f64,
+    /// The steady window (start, end s) a crusher run's power, mass flow and P80 were read in;
+    /// None: over the whole run (no crusher, or no steady window found).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub window: Option<(f64, f64)>,
     /// Why the simulation failed (never cached; the caller decides whether that is fatal).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub error: Option<String>,
@@ -132,7 +136,7 @@ pub struct Dem<'a> {
 
 /// Bumped whenever a change of the simulation code changes what a scenario gives, so that
 /// no cache hands back a result of older code (the key hashes the scenario text only).
-const CACHE_EPOCH: u32 = 2;
+const CACHE_EPOCH: u32 = 3;
 
 impl<'a> Dem<'a> {
     pub fn new(study: &'a Study, cache: &Path, scratch: &Path, parallel: usize) -> Result<Dem<'a>> {
@@ -257,14 +261,8 @@ pub fn simulate_record(scenario: &Path, text: &str, key: &str, cache: &Path, scr
     let opts = crate::runner::RunOptions { threads: Some(1), ..crate::runner::RunOptions::new(run_dir.clone()) };
     let summary = crate::runner::run(&loaded, &opts).with_context(|| format!("simulation {key} of {}", scenario.display()))?;
     let json = serde_json::to_value(&summary)?;
-    let mut rec = Record { wall_time_s: summary.wall_time_s, ..Default::default() };
-    for o in Observable::ALL {
-        if let Some(path) = o.summary_path()
-            && let Some(v) = path.iter().try_fold(&json, |j, k| j.get(k)).and_then(|v| v.as_f64())
-        {
-            rec.values.insert(o.name().into(), v);
-        }
-    }
+    let (values, window) = summary_values(&json);
+    let mut rec = Record { wall_time_s: summary.wall_time_s, values, window, ..Default::default() };
     if let Some(t10) = mean_t10(&run_dir.join("breakage.csv")) {
         rec.values.insert(Observable::T10.name().into(), t10);
     }
@@ -287,6 +285,25 @@ pub fn simulate_record(scenario: &Path, text: &str, key: &str, cache: &Path, scr
     let mut log = std::fs::OpenOptions::new().create(true).append(true).open(cache.join("simulations.log"))?;
     writeln!(log, "{key} {test} {:.2} s", rec.wall_time_s)?;
     Ok(rec)
+}
+
+/// The observables a run's summary holds. A crusher run with a steady window is read in it
+/// (its start and end are returned), one without over the whole run — as `bpm compare` reads
+/// runs against measured data.
+fn summary_values(json: &serde_json::Value) -> (BTreeMap<String, f64>, Option<(f64, f64)>) {
+    let at = |path: &[&str]| path.iter().try_fold(json, |j, k| j.get(k)).and_then(|v| v.as_f64());
+    let window = at(&["crusher", "steady", "window", "start_s"]).zip(at(&["crusher", "steady", "window", "end_s"]));
+    let mut values = BTreeMap::new();
+    for o in Observable::ALL {
+        let path = match (window, o.steady_path()) {
+            (Some(_), Some(steady)) => Some(steady),
+            _ => o.summary_path(),
+        };
+        if let Some(v) = path.and_then(at) {
+            values.insert(o.name().into(), v);
+        }
+    }
+    (values, window)
 }
 
 /// Equivalent diameters of the clusters of the scenario's particle CSVs (specimens, rocks).
@@ -414,5 +431,43 @@ pub fn bare_candidate(effect: &'static dyn Effect) -> Candidate {
         upper: effect.parameters().iter().map(|p| p.upper).collect(),
         typical: effect.parameters().iter().map(|p| p.typical).collect(),
         settings: BTreeMap::new(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A crusher summary as the runner writes it (the keys the study reads), with or without a
+    /// steady window.
+    fn crusher_summary(steady: bool) -> serde_json::Value {
+        let window = serde_json::json!({
+            "window": { "start_s": 0.15, "end_s": 0.65, "cycles": 10 },
+            "power_fv_w": { "section": 1.0, "full_machine": 9.0 },
+            "mass_flow_kg_s": { "section": 0.001, "full_machine": 0.009 },
+            "p80_mm": 2.5,
+            "specific_energy_j_kg": 1000.0,
+        });
+        serde_json::json!({ "crusher": {
+            "power_fv_mean_w": { "section": 2.0, "full_machine": 18.0 },
+            "mass_flow_mean_kg_s": { "section": 0.002, "full_machine": 0.018 },
+            "p80_mm": 3.0,
+            "specific_energy_power_over_flow_j_kg": 1500.0,
+            "steady": if steady { window } else { serde_json::Value::Null },
+        }})
+    }
+
+    #[test]
+    fn crusher_runs_are_read_in_their_steady_window() {
+        let (v, window) = summary_values(&crusher_summary(true));
+        assert_eq!(window, Some((0.15, 0.65)));
+        assert_eq!((v["power"], v["mass_flow"], v["p80"], v["specific_energy"]), (9.0, 0.009, 2.5, 1000.0));
+        // Without a window: the whole run's means, and no window recorded.
+        let (v, window) = summary_values(&crusher_summary(false));
+        assert_eq!(window, None);
+        assert_eq!((v["power"], v["mass_flow"], v["p80"], v["specific_energy"]), (18.0, 0.018, 3.0, 1500.0));
+        // A lab test's summary has no crusher section: its own keys, no window.
+        let (v, window) = summary_values(&serde_json::json!({ "ucs": { "ucs_pa": 5e7, "youngs_modulus_pa": 2e10 } }));
+        assert_eq!((window, v["ucs_strength"], v.len()), (None, 5e7, 2));
     }
 }
