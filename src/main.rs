@@ -464,7 +464,7 @@ fn dispatch(cli: Cli) -> Result<()> {
             let feed = |k: &str| s.machine.get("crusher").and_then(|c| c.get(k)).and_then(|v| v.as_u64()).unwrap_or(0);
             if feed("feed_checks_starved") > 0 {
                 println!(
-                    "  note: {} of the {} feed checks wanted rocks and found no place for one in the hopper zone (crusher.feed.continuous: raise level_height to where the liners' gap passes the rocks, or deepen zone_depth)",
+                    "  note: {} of the {} feed checks wanted rocks and found no place for one in the hopper zone (crusher.feed.continuous: the zone is too narrow for the rocks — raise level_height to where the liners' gap passes them, or deepen zone_depth — or still full of falling rocks)",
                     feed("feed_checks_starved"),
                     feed("feed_checks")
                 );

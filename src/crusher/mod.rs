@@ -81,7 +81,7 @@ pub struct CrusherState {
     #[serde(default)]
     pub fed: Vec<[f64; 2]>,
     /// Checks that wanted feed but found no place for a rock in the hopper zone (too narrow
-    /// for the rocks where the liners close in, or full).
+    /// for the rocks where the liners close in, or full; older checkpoints: from the resume on).
     #[serde(default)]
     pub feed_checks_starved: u64,
     /// The level read at the last check, m (NaN before the first).

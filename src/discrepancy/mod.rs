@@ -163,10 +163,6 @@ pub fn run(args: &RunArgs) -> Result<serde_json::Value> {
     });
     let shown = show::show(&s, sim.as_ref(), &plan, &det.fit.x, chosen.as_ref().map(|(sp, x)| (*sp, x.as_slice())), &held)?;
     let (run, cached) = sim.counts();
-    // Crusher runs are read in their steady windows where they found one (as `bpm compare`).
-    let dem = study.simulator.kind == study::SimulatorKind::Dem;
-    let crusher: Vec<&simulator::Record> = done.values().filter(|r| dem && r.values.contains_key(observable::Observable::MassFlow.name())).collect();
-    let in_window = crusher.iter().filter(|r| r.window.is_some()).count();
     let summary = report::write(
         out,
         &report::Inputs {
@@ -179,7 +175,7 @@ pub fn run(args: &RunArgs) -> Result<serde_json::Value> {
             naming: &naming,
             shown: &shown,
             simulations: (run, cached),
-            crusher_windows: (in_window, crusher.len() - in_window),
+            crusher_windows: sim.crusher_windows(),
             wall_time_s: start.elapsed().as_secs_f64(),
         },
     )?;

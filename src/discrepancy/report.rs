@@ -26,7 +26,9 @@ pub struct Inputs<'a> {
     pub naming: &'a Naming,
     pub shown: &'a Shown,
     pub simulations: (usize, usize),
-    /// Crusher simulations read in their steady window, and over the whole run (none found).
+    /// Distinct crusher simulations (design, added levels, refits and held-out runs) read in
+    /// their steady window, and over the whole run (none found). Chosen per run, as `bpm
+    /// compare` does: a study whose runs only sometimes reach a window mixes both.
     pub crusher_windows: (usize, usize),
     pub wall_time_s: f64,
 }

@@ -110,6 +110,11 @@ pub trait Simulator: Sync {
     fn cached(&self, job: &Job) -> bool;
     /// Simulations run now and taken from the cache.
     fn counts(&self) -> (usize, usize);
+    /// Distinct crusher simulations handed out so far, read in their steady window and over
+    /// the whole run (none found).
+    fn crusher_windows(&self) -> (usize, usize) {
+        (0, 0)
+    }
     /// Scenario values of the conditions per test (what a row leaving a cell empty gets).
     fn defaults(&self, study: &Study) -> Result<super::data::Defaults>;
 }
@@ -132,6 +137,8 @@ pub struct Dem<'a> {
     reused: AtomicUsize,
     /// Wall time seen per (test, point), to start the longest simulations first.
     seen: std::sync::Mutex<BTreeMap<String, f64>>,
+    /// Per crusher simulation handed out (by key): read in a steady window or not.
+    windows: std::sync::Mutex<BTreeMap<String, bool>>,
 }
 
 /// Bumped whenever a change of the simulation code changes what a scenario gives, so that
@@ -142,7 +149,16 @@ impl<'a> Dem<'a> {
     pub fn new(study: &'a Study, cache: &Path, scratch: &Path, parallel: usize) -> Result<Dem<'a>> {
         std::fs::create_dir_all(cache).with_context(|| format!("cannot create {}", cache.display()))?;
         std::fs::create_dir_all(scratch)?;
-        Ok(Dem { study, cache: cache.to_path_buf(), scratch: scratch.to_path_buf(), parallel: parallel.max(1), fresh: AtomicUsize::new(0), reused: AtomicUsize::new(0), seen: Default::default() })
+        Ok(Dem {
+            study,
+            cache: cache.to_path_buf(),
+            scratch: scratch.to_path_buf(),
+            parallel: parallel.max(1),
+            fresh: AtomicUsize::new(0),
+            reused: AtomicUsize::new(0),
+            seen: Default::default(),
+            windows: Default::default(),
+        })
     }
 
     /// The scenario text of a job: the base model's edits (parameters, packing, no VTK), the
@@ -245,6 +261,18 @@ impl<'a> Dem<'a> {
     }
 }
 
+impl Dem<'_> {
+    /// Books which crusher records (those with a mass flow) were read in a steady window.
+    fn note_windows(&self, by_key: &BTreeMap<String, Record>) {
+        let mut w = self.windows.lock().unwrap();
+        for (k, r) in by_key {
+            if r.error.is_none() && r.values.contains_key(Observable::MassFlow.name()) {
+                w.insert(k.clone(), r.window.is_some());
+            }
+        }
+    }
+}
+
 /// The record CACHE/<key>.json holds, if it holds a readable one (else the simulation is due).
 pub fn cached_record(cache: &Path, key: &str) -> Option<Record> {
     let text = std::fs::read_to_string(cache.join(format!("{key}.json"))).ok()?;
@@ -289,7 +317,8 @@ pub fn simulate_record(scenario: &Path, text: &str, key: &str, cache: &Path, scr
 
 /// The observables a run's summary holds. A crusher run with a steady window is read in it
 /// (its start and end are returned), one without over the whole run — as `bpm compare` reads
-/// runs against measured data.
+/// runs against measured data. No fallback per observable: a window without a P80 (nothing
+/// discharged in it) leaves P80 missing, as in `bpm compare`.
 fn summary_values(json: &serde_json::Value) -> (BTreeMap<String, f64>, Option<(f64, f64)>) {
     let at = |path: &[&str]| path.iter().try_fold(json, |j, k| j.get(k)).and_then(|v| v.as_f64());
     let window = at(&["crusher", "steady", "window", "start_s"]).zip(at(&["crusher", "steady", "window", "end_s"]));
@@ -353,6 +382,7 @@ impl Simulator for Dem<'_> {
         }
         if crate::cluster::active() {
             let by_key = self.run_on_cluster(jobs, &keys, &unique)?;
+            self.note_windows(&by_key);
             return Ok(keys.iter().map(|k| by_key[k].clone()).collect());
         }
         // Longest first (by what this point has taken so far; unknown points lead), each worker
@@ -392,6 +422,7 @@ impl Simulator for Dem<'_> {
         for (&k, r) in unique.iter().zip(ran) {
             by_key.insert(keys[k].clone(), r.unwrap_or_else(|e| Record { error: Some(format!("{e:#}")), ..Default::default() }));
         }
+        self.note_windows(&by_key);
         Ok(keys.iter().map(|k| by_key[k].clone()).collect())
     }
 
@@ -405,6 +436,12 @@ impl Simulator for Dem<'_> {
 
     fn counts(&self) -> (usize, usize) {
         (self.fresh.load(Ordering::Relaxed), self.reused.load(Ordering::Relaxed))
+    }
+
+    fn crusher_windows(&self) -> (usize, usize) {
+        let w = self.windows.lock().unwrap();
+        let steady = w.values().filter(|&&s| s).count();
+        (steady, w.len() - steady)
     }
 
     fn defaults(&self, study: &Study) -> Result<super::data::Defaults> {
