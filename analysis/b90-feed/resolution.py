@@ -6,7 +6,9 @@ same loading). Per run: fraction spheres per rock, discharged share of the feed,
 liberated share (single fraction spheres, below the resolvable size), P80 of the surviving
 clusters ≥ 0.5 mm (seed 004's convention) and P80 with liberated spheres as fines — by the
 crusher's sieve rule (√2 classes from 1 mm, intermediate extent, mass-weighted, log
-interpolation).
+interpolation). Runs with a steady window in their summary (the regulated-feed form of the
+scenarios since 2026-12-25) get a third table: the window's means, its product's P80 and the
+liberated share of what left during it.
 Usage: python3 analysis/b90-feed/resolution.py RUN_DIR... [--time T]"""
 import csv, json, math, sys
 
@@ -68,3 +70,24 @@ for d, s, rows in runs:
     fmt = lambda v: "–" if v is None else f"{v:.2f} mm"
     print(f"| {d.rstrip('/').split('/')[-1]} | {s['simulated_time']:.3f} | {len(clusters)} | {100 * lib / feed:.1f} | {fmt(p80([x for x in clusters if x[0] >= 0.5e-3]))} | "
           f"{fmt(p80(clusters + [(0.0, lib)]))} | {100 * max(m for _, m in clusters) / feed:.1f} |")
+
+steady = [(d, s, rows) for d, s, rows in runs if s["crusher"].get("steady")]
+for d, s, rows in runs:
+    ns = s["crusher"].get("not_steady")
+    if ns and not s["crusher"].get("steady"):
+        print(f"\n{d}: no steady window ({ns['cycles_available']} cycles; worst {ns['worst_signal']} drift {ns['worst_drift_percent']:.1f} %)")
+if steady:
+    print("\nsteady window (summary.json `steady`; mass flow and power full machine)\n")
+    print("| run | window s (cycles) | mass flow kg/s corrected / spheres | Σ F·v W | J/kg | product clusters | P80 clusters ≥ 0.5 mm | liberated % of the window's product | wall |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for d, s, rows in steady:
+        st = s["crusher"]["steady"]
+        w = st["window"]
+        prod = [r for r in rows if w["start_s"] <= float(r["time"]) <= w["end_s"] and r["material"] == "granite"]
+        mass = sum(float(r["mass"]) for r in prod)
+        lib = sum(float(r["mass"]) for r in prod if int(r["fractions"]) == 1)
+        fmt = lambda v, f="{:.2f}": "–" if v is None else f.format(v)
+        print(f"| {d.rstrip('/').split('/')[-1]} | {w['start_s']:.3f}–{w['end_s']:.3f} ({w['cycles']}) | "
+              f"{st['mass_flow_kg_s']['full_machine']:.4f} / {st['mass_flow_spheres_kg_s']['full_machine']:.4f} | {st['power_fv_w']['full_machine']:.1f} | "
+              f"{fmt(st.get('specific_energy_j_kg'), '{:.0f}')} | {st['product_clusters']} | {fmt(st.get('p80_clusters_exact_mm'))} mm | "
+              f"{100 * lib / mass if mass else 0:.0f} | {s['wall_time_s'] / 60:.0f} min |")
