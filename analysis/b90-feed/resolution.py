@@ -78,7 +78,7 @@ for d, s, rows in runs:
         print(f"\n{d}: no steady window ({ns['cycles_available']} cycles; worst {ns['worst_signal']} drift {ns['worst_drift_percent']:.1f} %)")
 if steady:
     print("\nsteady window (summary.json `steady`; mass flow and power full machine)\n")
-    print("| run | window s (cycles) | mass flow kg/s corrected / spheres | Σ F·v W | J/kg | product clusters | P80 clusters ≥ 0.5 mm | liberated % of the window's product | wall |")
+    print("| run | window s (cycles) | mass flow kg/s corrected / spheres | Σ F·v W | J/kg | product clusters | P80 clusters ≥ 0.5 mm | liberated % of the window's product | wall of the last invocation |")
     print("|---|---|---|---|---|---|---|---|---|")
     for d, s, rows in steady:
         st = s["crusher"]["steady"]
@@ -90,4 +90,4 @@ if steady:
         print(f"| {d.rstrip('/').split('/')[-1]} | {w['start_s']:.3f}–{w['end_s']:.3f} ({w['cycles']}) | "
               f"{st['mass_flow_kg_s']['full_machine']:.4f} / {st['mass_flow_spheres_kg_s']['full_machine']:.4f} | {st['power_fv_w']['full_machine']:.1f} | "
               f"{fmt(st.get('specific_energy_j_kg'), '{:.0f}')} | {st['product_clusters']} | {fmt(st.get('p80_clusters_exact_mm'))} mm | "
-              f"{100 * lib / mass if mass else 0:.0f} | {s['wall_time_s'] / 60:.0f} min |")
+              f"{100 * lib / mass if mass else 0:.0f} | {s['wall_time_s'] / 60:.0f} min{' (resumed)' if s.get('resumed_from_step') else ''} |")
