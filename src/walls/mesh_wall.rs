@@ -1,5 +1,6 @@
-//! Triangle-mesh wall: topology flags for edge/vertex contacts and a body-frame cell grid of
-//! triangles for candidate lookup.
+//! Triangle-mesh wall: topology flags for edge/vertex contacts and body-frame cell grids of
+//! triangles for candidate lookup (one per sphere size class: a sphere tests the cell of the
+//! finest grid built for its radius).
 //!
 //! Face/edge/vertex contacts without double counting: an edge between two coplanar triangles,
 //! or a concave edge seen from the sphere's side, never gives a contact (the faces do); a
@@ -39,7 +40,9 @@ pub struct MeshWall {
     /// closest-point computation.
     bounds: Vec<(Vec3, f64)>,
     edge_kind: Vec<[EdgeKind; 3]>,
-    grid: TriangleGrid,
+    /// Triangle grids for radii up to their `reach`, finest first; the last is sized for the
+    /// `reach` given to [`MeshWall::new`].
+    grids: Vec<TriangleGrid>,
     /// Largest distance of a vertex from the body origin, m.
     body_radius: f64,
 }
@@ -50,7 +53,7 @@ impl MeshWall {
     pub fn new(mesh: TriMesh, reach: f64) -> MeshWall {
         let normals: Vec<Vec3> = (0..mesh.triangles.len()).map(|t| mesh.normal(t)).collect();
         let edge_kind = classify_edges(&mesh, &normals);
-        let grid = TriangleGrid::new(&mesh, reach);
+        let grids = TriangleGrid::levels(&mesh, reach);
         let bounds = (0..mesh.triangles.len())
             .map(|t| {
                 let [a, b, c] = mesh.corners(t);
@@ -59,11 +62,20 @@ impl MeshWall {
             })
             .collect();
         let body_radius = mesh.vertices.iter().map(|v| v.norm()).fold(0.0, f64::max);
-        MeshWall { mesh, normals, bounds, edge_kind, grid, body_radius }
+        MeshWall { mesh, normals, bounds, edge_kind, grids, body_radius }
     }
 
     pub fn reach(&self) -> f64 {
-        self.grid.reach
+        self.coarsest().reach
+    }
+
+    fn coarsest(&self) -> &TriangleGrid {
+        self.grids.last().expect("at least one grid")
+    }
+
+    /// The finest grid built for spheres of radius r; None when r exceeds every grid's reach.
+    fn grid_for(&self, r: f64) -> Option<&TriangleGrid> {
+        self.grids.iter().find(|g| r <= g.reach)
     }
 
     /// Largest distance of a vertex from the body origin, m (bounds how far the surface moves
@@ -84,11 +96,11 @@ impl MeshWall {
     /// Contacts of a sphere (centre `p` in body frame, radius `r`) with the mesh, appended to
     /// `out` in triangle order, one per distinct closest point.
     pub fn contacts(&self, p: &Vec3, r: f64, out: &mut Vec<MeshHit>) {
-        if r <= self.grid.reach {
-            self.contacts_among(self.grid.candidates(p), p, r, out);
+        if let Some(grid) = self.grid_for(r) {
+            self.contacts_among(grid.candidates(p), p, r, out);
         } else {
-            // A sphere larger than the grid was built for: gather the cells it can reach.
-            let list = self.grid.candidates_within(p, r);
+            // A sphere larger than the grids were built for: gather the cells it can reach.
+            let list = self.coarsest().candidates_within(p, r);
             self.contacts_among(&list, p, r, out);
         }
     }
@@ -110,7 +122,10 @@ impl MeshWall {
             let (q, _) = closest_point_on_triangle(p, &a, &b, &c);
             (p - q).norm_squared() < r * r
         };
-        if r <= self.grid.reach { self.grid.candidates(p).iter().any(|&t| near(t)) } else { self.grid.candidates_within(p, r).into_iter().any(near) }
+        match self.grid_for(r) {
+            Some(grid) => grid.candidates(p).iter().any(|&t| near(t)),
+            None => self.coarsest().candidates_within(p, r).into_iter().any(near),
+        }
     }
 
     fn contacts_among(&self, candidates: &[u32], p: &Vec3, r: f64, out: &mut Vec<MeshHit>) {
@@ -232,6 +247,17 @@ fn classify_edges(mesh: &TriMesh, normals: &[Vec3]) -> Vec<[EdgeKind; 3]> {
     kinds
 }
 
+/// Mean edge length of a mesh's triangles, m.
+fn mean_edge(mesh: &TriMesh) -> f64 {
+    (0..mesh.triangles.len())
+        .map(|t| {
+            let [a, b, c] = mesh.corners(t);
+            ((b - a).norm() + (c - b).norm() + (a - c).norm()) / 3.0
+        })
+        .sum::<f64>()
+        / mesh.triangles.len().max(1) as f64
+}
+
 /// Uniform grid over the mesh's bounding box; each cell lists the triangles whose bounding
 /// box, inflated by `reach`, overlaps it, so a sphere only tests its own cell.
 #[derive(Clone, Debug)]
@@ -244,19 +270,35 @@ struct TriangleGrid {
     reach: f64,
 }
 
+/// Finer grids kept below the one sized for the largest sphere (reach/2, reach/4, …).
+const FINER_LEVELS: usize = 3;
+
 impl TriangleGrid {
+    /// The grid for `reach` and finer ones at half its reach, a quarter, … while a level still
+    /// shrinks the lists a sphere tests: a cell is never smaller than the mean edge, so once
+    /// 2·reach is below it only the inflation shrinks (stopped at a quarter of the edge). Every
+    /// list keeps its triangles in ascending order and holds every triangle within the grid's
+    /// reach of its cell, so any grid whose reach covers a sphere finds the same contacts in
+    /// the same order: which grid a sphere uses changes no result. A crusher's progeny and fine
+    /// fractions (0.5–1 mm) beside its 2.2 mm feed test a fifth of the triangles.
+    fn levels(mesh: &TriMesh, reach: f64) -> Vec<TriangleGrid> {
+        let edge = mean_edge(mesh);
+        let mut reaches = vec![reach];
+        while reaches.len() <= FINER_LEVELS {
+            let next = 0.5 * reaches.last().expect("non-empty");
+            if next < 0.25 * edge {
+                break;
+            }
+            reaches.push(next);
+        }
+        reaches.iter().rev().map(|&r| TriangleGrid::new(mesh, r)).collect()
+    }
+
     fn new(mesh: &TriMesh, reach: f64) -> TriangleGrid {
         let (lo, hi) = mesh.bounds();
         let origin = lo - Vec3::repeat(reach);
         let extent = hi - lo + Vec3::repeat(2.0 * reach);
-        let mean_edge = (0..mesh.triangles.len())
-            .map(|t| {
-                let [a, b, c] = mesh.corners(t);
-                ((b - a).norm() + (c - b).norm() + (a - c).norm()) / 3.0
-            })
-            .sum::<f64>()
-            / mesh.triangles.len().max(1) as f64;
-        let mut cell = (2.0 * reach).max(mean_edge).max(1e-12);
+        let mut cell = (2.0 * reach).max(mean_edge(mesh)).max(1e-12);
         // Keep the grid to at most ~2 million cells.
         while (extent / cell).iter().map(|e| e.ceil().max(1.0)).product::<f64>() > 2e6 {
             cell *= 1.5;
@@ -328,6 +370,52 @@ impl TriangleGrid {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A revolved liner with 2 mm facets, as a crusher builds it, and spheres from 0.25 to
+    /// 2.5 mm all over it: the finer grids' contacts are those of the grid sized for the
+    /// largest sphere, bit for bit and in the same order, and the small spheres test far fewer
+    /// candidates.
+    #[test]
+    fn finer_grids_find_the_same_contacts_from_fewer_candidates() {
+        use rand::{RngExt, SeedableRng};
+        let profile = crate::crusher::liner::Profile::new(vec![(0.040, 0.0), (0.030, 0.030), (0.012, 0.060)]).unwrap();
+        let wall = MeshWall::new(profile.revolve(0.0, std::f64::consts::TAU, 2e-3, true), 2.2e-3);
+        assert!(wall.grids.len() >= 3, "levels for reaches {:?}", wall.grids.iter().map(|g| g.reach).collect::<Vec<_>>());
+        let coarse = wall.coarsest();
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(7);
+        let (mut fine_tested, mut coarse_tested, mut contacts) = (0, 0, 0);
+        for _ in 0..20_000 {
+            let z: f64 = rng.random_range(-0.003..0.063);
+            let th = rng.random_range(0.0..std::f64::consts::TAU);
+            let r: f64 = rng.random_range(0.25e-3..2.5e-3);
+            let rho = profile.radius_at(z.clamp(0.0, 0.06)).unwrap() + rng.random_range(-1.0..1.0) * r;
+            let p = Vec3::new(rho * th.cos(), rho * th.sin(), z);
+            let mut fine = Vec::new();
+            wall.contacts(&p, r, &mut fine);
+            let mut reference = Vec::new();
+            if r <= coarse.reach {
+                wall.contacts_among(coarse.candidates(&p), &p, r, &mut reference);
+                if r <= 0.25 * coarse.reach {
+                    coarse_tested += coarse.candidates(&p).len();
+                    fine_tested += wall.grid_for(r).unwrap().candidates(&p).len();
+                }
+            } else {
+                wall.contacts_among(&coarse.candidates_within(&p, r), &p, r, &mut reference);
+            }
+            assert_eq!(fine.len(), reference.len(), "at {p:?}, r = {r}");
+            for (a, b) in fine.iter().zip(&reference) {
+                assert_eq!((a.triangle, a.point.x.to_bits(), a.point.y.to_bits(), a.point.z.to_bits()), (b.triangle, b.point.x.to_bits(), b.point.y.to_bits(), b.point.z.to_bits()));
+            }
+            if !reference.is_empty() {
+                assert!(wall.within(&p, r), "within() misses a contact at {p:?}, r = {r}");
+            }
+            contacts += fine.len();
+        }
+        assert!(contacts > 5_000, "spheres touching the liner: {contacts}");
+        // Spheres of a quarter of the largest radius: (2 mm cell + 2 × 0.55 mm)² against
+        // (4.4 mm + 2 × 2.2 mm)² of liner surface, ≈ 1/8.
+        assert!((fine_tested as f64) < 0.25 * coarse_tested as f64, "candidates tested by the small spheres: {fine_tested} with the finer grids, {coarse_tested} with one");
+    }
 
     /// A valley of two 10 × 10 mm facets meeting along the y axis at a 5° concave crease (seen
     /// from above, where the normals point): a shallow crease of a faceted smooth surface.
